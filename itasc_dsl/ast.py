@@ -1,0 +1,388 @@
+"""Surface syntax of a spec: what the user wrote, with a span on every node, no meaning.
+
+The parser builds these; the checker (``check.py``) turns them into the IR. Numbers keep
+the text the user wrote, so ``itascc fmt`` reprints them unchanged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Union
+
+from .source import Span
+
+# ---- leaves and expressions ---------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Ident:
+    name: str
+    span: Span
+
+
+@dataclass(frozen=True)
+class Str:
+    value: str
+    span: Span
+
+
+@dataclass(frozen=True)
+class Number:
+    text: str
+    span: Span
+
+    @property
+    def value(self) -> float:
+        return float(self.text)
+
+
+@dataclass(frozen=True)
+class Name:
+    name: str
+    span: Span
+
+
+@dataclass(frozen=True)
+class Call:
+    function: Ident
+    args: tuple[Expr, ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class Unary:
+    op: str  # "-"
+    operand: Expr
+    span: Span
+
+
+@dataclass(frozen=True)
+class Binary:
+    op: str  # "+" "-" "*" "/"
+    left: Expr
+    right: Expr
+    span: Span
+
+
+@dataclass(frozen=True)
+class Vector:
+    items: tuple[Expr, ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class WithUnit:
+    value: Expr
+    unit: str  # as written: "deg", "m", "rad/s", "1/s", ...
+    span: Span
+    unit_span: Span
+
+
+Expr = Union[Number, Name, Call, Unary, Binary, Vector, WithUnit]
+
+
+@dataclass(frozen=True)
+class Ref:
+    """A dotted reference to an output: ``grasp.r``, ``q.arm_j1``, ``i_z``."""
+
+    parts: tuple[Ident, ...]
+    span: Span
+
+    @property
+    def text(self) -> str:
+        return ".".join(p.name for p in self.parts)
+
+
+@dataclass(frozen=True)
+class Comment:
+    text: str  # including the leading '#'
+    span: Span
+
+
+# ---- declarations --------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Task:
+    name: Ident
+    span: Span
+
+
+@dataclass(frozen=True)
+class Flag:
+    name: Ident
+    value: bool
+    span: Span
+    value_text: str = "on"
+
+
+@dataclass(frozen=True)
+class Const:
+    name: Ident
+    value: Expr
+    span: Span
+
+
+@dataclass(frozen=True)
+class Param:
+    name: Ident
+    value: Expr
+    span: Span
+
+
+@dataclass(frozen=True)
+class Orientation:
+    kind: str  # "rpy" | "quat"
+    value: Expr
+    span: Span
+
+
+@dataclass(frozen=True)
+class Group:
+    name: Ident
+    joints: tuple[Ident, ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class Initial:
+    target: Ident  # a joint or a group
+    value: Expr
+    span: Span
+
+
+@dataclass(frozen=True)
+class JointWeight:
+    target: Ident  # a joint or a group
+    value: Expr
+    span: Span
+
+
+@dataclass(frozen=True)
+class Base:
+    position: Expr
+    orientation: Orientation | None
+    span: Span
+
+
+RobotStmt = Union[Group, Initial, JointWeight, Base]
+
+
+@dataclass(frozen=True)
+class Robot:
+    name: Ident
+    path: Str
+    body: tuple[RobotStmt, ...]
+    span: Span
+    has_body: bool = False
+
+
+@dataclass(frozen=True)
+class Scene:
+    path: Str
+    span: Span
+
+
+@dataclass(frozen=True)
+class Object:
+    name: Ident
+    is_param: bool
+    position: Expr
+    orientation: Orientation | None
+    span: Span
+
+
+@dataclass(frozen=True)
+class Frame:
+    name: Ident
+    on: Ident  # `world`, an object, or a robot
+    part: str | None  # "site" | "link" when `on` is a robot
+    part_name: Ident | None
+    position: Expr | None
+    orientation: Orientation | None
+    span: Span
+
+
+@dataclass(frozen=True)
+class Coordinate:
+    name: Ident
+    motion: Ident | None  # custom chains: tx ty tz rx ry rz
+    span: Span
+
+
+@dataclass(frozen=True)
+class Chain:
+    name: Ident
+    chain_type: Ident
+    source: Ident  # frame o1
+    target: Ident  # frame o2
+    coordinates: tuple[Coordinate, ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class Output:
+    name: Ident
+    ref: Ref
+    span: Span
+
+
+@dataclass(frozen=True)
+class Option:
+    """``key value`` pair of an index, a synergy or a constraint."""
+
+    key: str
+    value: Expr | Ident
+    span: Span
+    key_span: Span
+
+
+@dataclass(frozen=True)
+class Index:
+    name: Ident
+    kind: Ident
+    options: tuple[Option, ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class Synergy:
+    name: Ident
+    group: Ident
+    body: tuple[Option, ...]  # "column" and "offset" statements
+    span: Span
+
+
+@dataclass(frozen=True)
+class Constant:
+    value: Expr
+    span: Span
+
+
+@dataclass(frozen=True)
+class Ramp:
+    profile: str  # "ramp" (linear) | "smooth" (quintic, zero velocity and acceleration at ends)
+    start: Expr
+    end: Expr
+    duration: Expr
+    span: Span
+
+
+Target = Union[Constant, Ramp]
+
+
+@dataclass(frozen=True)
+class Constraint:
+    name: Ident
+    ref: Ref
+    kind: str  # "equality" | "band"
+    target: Target | None  # equality
+    band: Expr | None  # band: a 2-vector [lower, upper]
+    options: tuple[Option, ...]  # gain, priority, weight, if
+    span: Span
+
+
+@dataclass(frozen=True)
+class PositionLimit:
+    joint: Ident
+    value: Expr
+    span: Span
+
+
+@dataclass(frozen=True)
+class VelocityLimit:
+    joint: Ident
+    value: Expr
+    span: Span
+
+
+@dataclass(frozen=True)
+class LimitGain:
+    value: Expr
+    span: Span
+
+
+LimitStmt = Union[PositionLimit, VelocityLimit, LimitGain]
+
+
+@dataclass(frozen=True)
+class Limits:
+    body: tuple[LimitStmt, ...]
+    span: Span
+
+
+# ---- phases -------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class CondElapsed:
+    op: str
+    value: Expr
+    span: Span
+
+
+@dataclass(frozen=True)
+class CondCompare:
+    ref: Ref
+    op: str
+    value: Expr
+    span: Span
+
+
+@dataclass(frozen=True)
+class CondWithin:
+    ref: Ref
+    tolerance: Expr
+    value: Expr
+    span: Span
+
+
+@dataclass(frozen=True)
+class CondNot:
+    operand: Condition
+    span: Span
+
+
+@dataclass(frozen=True)
+class CondBinary:
+    op: str  # "and" | "or"
+    left: Condition
+    right: Condition
+    span: Span
+
+
+Condition = Union[CondElapsed, CondCompare, CondWithin, CondNot, CondBinary]
+
+
+@dataclass(frozen=True)
+class Activate:
+    names: tuple[Ident, ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class Transition:
+    target: Ident
+    condition: Condition
+    span: Span
+
+
+@dataclass(frozen=True)
+class Phase:
+    name: Ident
+    body: tuple[Activate | Transition, ...]
+    span: Span
+
+
+Item = Union[
+    Task, Flag, Const, Param, Robot, Scene, Object, Frame, Chain, Output, Index, Synergy,
+    Constraint, Limits, Phase,
+]
+
+
+@dataclass(frozen=True)
+class Spec:
+    items: tuple[Item, ...]
+    comments: tuple[Comment, ...]
+    file: str
+    span: Span

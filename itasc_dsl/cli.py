@@ -1,0 +1,210 @@
+"""``itascc``: the command line. The only place that prints diagnostics (with carets).
+
+Exit codes: 0 success, 1 the spec (or a file it names) has errors, 2 bad command line,
+3 an internal error (a bug: the message asks for a report, no traceback unless
+``ITASC_DEBUG=1``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import traceback
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from . import __version__
+from .diagnostics import Diagnostic, SpecErrors, render
+from .source import Source
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = _parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "command", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args))
+    except SpecErrors as e:
+        _print_diagnostics(e.diagnostics, getattr(args, "_source", None))
+        return 1
+    except _CommandError as e:
+        print(f"itascc: error: {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("itascc: interrupted", file=sys.stderr)
+        return 130
+    except Exception as e:  # noqa: BLE001 - last line of defence: no traceback for users
+        if os.environ.get("ITASC_DEBUG"):
+            traceback.print_exc()
+        print(f"itascc: internal error: {type(e).__name__}: {e}\n"
+              "This is a bug in itascc; please report it with the spec "
+              "(set ITASC_DEBUG=1 for a traceback).", file=sys.stderr)
+        return 3
+
+
+class _CommandError(Exception):
+    """A failure that is not about the spec's text (output folder unwritable, ...)."""
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="itascc",
+        description="Compile iTaSC task specifications (.itasc) into real-time C controllers.",
+        epilog="Run `itascc COMMAND --help` for the options of a command.")
+    p.add_argument("--version", action="version", version=f"itascc {__version__}")
+    sub = p.add_subparsers(title="commands", metavar="COMMAND")
+
+    def command(name: str, help_text: str, func: Callable[[argparse.Namespace], int],
+                ) -> argparse.ArgumentParser:
+        c = sub.add_parser(name, help=help_text, description=help_text)
+        c.set_defaults(func=func, command=name)
+        return c
+
+    def spec_arg(c: argparse.ArgumentParser) -> None:
+        c.add_argument("spec", metavar="SPEC", help="the .itasc file")
+        c.add_argument("--set", metavar="NAME=VALUE", action="append", default=[],
+                       help="override a flag (on/off) or a constant (a number in SI units); "
+                            "may be repeated")
+
+    c = command("check", "check a spec; print every error and warning", _check)
+    spec_arg(c)
+    c.add_argument("-W", "--no-warnings", action="store_true", help="do not print warnings")
+
+    c = command("fmt", "print the spec in canonical layout (comments kept)", _fmt)
+    c.add_argument("spec", metavar="SPEC", help="the .itasc file")
+    c.add_argument("-i", "--in-place", action="store_true", help="rewrite the file")
+    c.add_argument("--check", action="store_true",
+                   help="exit 1 if the file is not in canonical layout; print nothing else")
+
+    c = command("dump", "print the AST or the checked IR as YAML (stable order)", _dump)
+    spec_arg(c)
+    what = c.add_mutually_exclusive_group(required=True)
+    what.add_argument("--ast", action="store_true", help="the syntax tree")
+    what.add_argument("--ir", action="store_true", help="the checked task program")
+
+    c = command("compile", "generate and build the C controller", _compile)
+    spec_arg(c)
+    c.add_argument("-o", "--output", metavar="DIR", required=True,
+                   help="output folder (created); receives NAME.c, NAME.h, NAME.yaml, "
+                        "libNAME.so")
+    return p
+
+
+# ---- helpers ------------------------------------------------------------------------------
+
+
+def _overrides(args: argparse.Namespace) -> dict[str, str]:
+    out: dict[str, str] = {}
+    for item in args.set:
+        name, eq, value = item.partition("=")
+        if not eq or not name.strip():
+            raise _CommandError(f"--set expects NAME=VALUE, got `{item}`")
+        out[name.strip()] = value.strip()
+    return out
+
+
+def _load(args: argparse.Namespace) -> tuple[Source, object]:
+    from .parser import parse, read_source
+
+    source = read_source(args.spec)
+    args._source = source
+    return source, parse(source)
+
+
+def _print_diagnostics(diags: Sequence[Diagnostic], source: Source | None) -> None:
+    for d in diags:
+        print(render(d, source), file=sys.stderr)
+    errors = sum(1 for d in diags if d.severity == "error")
+    warnings = len(diags) - errors
+    parts = []
+    if errors:
+        parts.append(f"{errors} error{'s' if errors != 1 else ''}")
+    if warnings:
+        parts.append(f"{warnings} warning{'s' if warnings != 1 else ''}")
+    if parts:
+        print(" and ".join(parts) + " generated.", file=sys.stderr)
+
+
+def _checked(args: argparse.Namespace) -> tuple[Source, object, list[Diagnostic]]:
+    from .check import check
+
+    source, spec = _load(args)
+    program, warnings = check(spec, source, _overrides(args))  # type: ignore[arg-type]
+    return source, program, warnings
+
+
+# ---- commands ---------------------------------------------------------------------------------
+
+
+def _check(args: argparse.Namespace) -> int:
+    source, _program, warnings = _checked(args)
+    if warnings and not args.no_warnings:
+        _print_diagnostics(warnings, source)
+    return 0
+
+
+def _fmt(args: argparse.Namespace) -> int:
+    from .fmt import format_spec
+
+    source, spec = _load(args)
+    text = format_spec(spec, source)  # type: ignore[arg-type]
+    if args.check:
+        return 0 if text == source.text else 1
+    if args.in_place:
+        if text != source.text:
+            path = Path(args.spec)
+            tmp = path.with_name(path.name + ".itascc-tmp")
+            try:
+                tmp.write_text(text, encoding="utf-8")
+                os.replace(tmp, path)
+            except OSError as e:
+                tmp.unlink(missing_ok=True)
+                raise _CommandError(f"cannot rewrite `{path}`: {e.strerror or e}") from None
+        return 0
+    sys.stdout.write(text)
+    return 0
+
+
+def _dump(args: argparse.Namespace) -> int:
+    if args.ast:
+        from .astdump import dump_ast
+
+        _source, spec = _load(args)
+        sys.stdout.write(dump_ast(spec))  # type: ignore[arg-type]
+        return 0
+    from .ir import dump
+
+    _source, program, _warnings = _checked(args)
+    sys.stdout.write(dump(program))  # type: ignore[arg-type]
+    return 0
+
+
+def _compile(args: argparse.Namespace) -> int:
+    import time
+
+    from .build import compile_problem
+    from .lower import lower
+
+    t0 = time.perf_counter()
+    source, program, warnings = _checked(args)
+    if warnings:
+        _print_diagnostics(warnings, source)
+    problem = lower(program)  # type: ignore[arg-type]
+    out = Path(args.output)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise _CommandError(f"cannot create `{out}`: {e.strerror or e}") from None
+    result = compile_problem(problem, out)
+    dt = time.perf_counter() - t0
+    print(f"itascc: wrote {out}/{program.name}.c, .h, .yaml and lib{program.name}.so "  # type: ignore
+          f"in {dt:.2f} s", file=sys.stderr)
+    del result
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,325 @@
+"""The resolved task program: names bound, units converted to SI, vectors sized.
+
+Produced by ``check.py`` and consumed by the symbolic stage. Every node keeps the span
+of the spec text it came from. ``dump`` writes a stable YAML view for golden files:
+same program, same bytes.
+
+Units inside the IR are SI: metres, radians, seconds. Poses are position (3,) in metres
+and unit quaternion (4,) as (w, x, y, z).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields, is_dataclass
+from typing import Any, Union
+
+from .source import Span
+
+# ---- runtime-capable scalar expressions ------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Num:
+    value: float
+
+    def __str__(self) -> str:
+        return _fmt(self.value)
+
+
+@dataclass(frozen=True)
+class ParamRef:
+    """A scalar runtime parameter (``param`` declaration), read from ``p`` at every step."""
+
+    name: str
+
+    def __str__(self) -> str:
+        return self.name
+
+
+@dataclass(frozen=True)
+class Op:
+    op: str  # "+", "-", "*", "/", "neg", or a function name: "sin", "cos", "sqrt", "abs"
+    args: tuple[Expr, ...]
+
+    def __str__(self) -> str:
+        if self.op == "neg":
+            return f"-({self.args[0]})"
+        if len(self.args) == 2 and self.op in "+-*/":
+            return f"({self.args[0]} {self.op} {self.args[1]})"
+        return f"{self.op}({', '.join(str(a) for a in self.args)})"
+
+
+Expr = Union[Num, ParamRef, Op]
+
+
+def constant_value(e: Expr) -> float | None:
+    """The value of an expression without parameters, else None."""
+    return e.value if isinstance(e, Num) else None
+
+
+# ---- scene -------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Joint:
+    name: str
+    robot: str
+    quantity: str  # "angle" (revolute) | "length" (prismatic)
+    lower: float
+    upper: float
+    velocity: float  # velocity limit, rad/s or m/s
+    initial: float
+    weight: float  # diagonal of W_q in the minimum-norm stage
+    span: Span
+
+
+@dataclass(frozen=True)
+class Robot:
+    name: str
+    path: str  # as written in the spec, relative to the spec's folder
+    groups: tuple[tuple[str, tuple[str, ...]], ...]
+    joints: tuple[str, ...]
+    base_position: tuple[float, float, float]
+    base_quaternion: tuple[float, float, float, float]
+    span: Span
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """A block of the runtime parameter vector ``p``."""
+
+    name: str
+    size: int
+    default: tuple[float, ...]
+    meaning: str
+    span: Span
+
+
+@dataclass(frozen=True)
+class Object:
+    name: str
+    position: tuple[float, float, float]  # fixed pose, or the default of the parameter
+    quaternion: tuple[float, float, float, float]
+    parameter: str | None  # name of the pose parameter when the pose is a runtime input
+    span: Span
+
+
+@dataclass(frozen=True)
+class Frame:
+    name: str
+    attached: str  # "world" | "object" | "robot"
+    owner: str  # object or robot name ("world" for the world)
+    part: str | None  # "site" | "link" for robot frames
+    part_name: str | None
+    position: tuple[float, float, float]  # offset in the owner frame
+    quaternion: tuple[float, float, float, float]
+    span: Span
+
+
+@dataclass(frozen=True)
+class Chain:
+    name: str
+    chain_type: str  # "cartesian" | "cylindrical" | "spherical" | "custom"
+    source: str  # frame o1
+    target: str  # frame o2
+    coordinates: tuple[str, ...]  # six names
+    motions: tuple[str, ...]  # six elementary motions (tx ty tz rx ry rz), custom chains
+    quantities: tuple[str, ...]  # "length" | "angle" per coordinate
+    span: Span
+
+
+@dataclass(frozen=True)
+class Index:
+    name: str
+    kind: str  # "manipulability"
+    of_frame: str
+    in_frame: str
+    direction: tuple[float, ...]  # (6,) unit twist direction [v; w] in `in_frame`
+    joints: tuple[str, ...]  # Jacobian columns used
+    weights: tuple[float, ...]  # per joint in `joints`
+    damping: float
+    span: Span
+
+
+@dataclass(frozen=True)
+class Synergy:
+    name: str
+    group: str
+    joints: tuple[str, ...]
+    matrix: tuple[tuple[float, ...], ...]  # (len(joints), n_synergies), row-major
+    offset: tuple[float, ...]  # (len(joints),)
+    span: Span
+
+
+@dataclass(frozen=True)
+class Output:
+    """One scalar of ``y``: a feature coordinate, a joint position, or an index."""
+
+    name: str  # "grasp.r", "q.arm_j1", "i_z"
+    kind: str  # "feature" | "joint" | "index"
+    source: str  # chain, joint or index name
+    coordinate: int  # feature: 0..5; else 0
+    quantity: str  # "length" | "angle" | "plain"
+    span: Span
+
+    @property
+    def wraps(self) -> bool:
+        """Angle errors of feature angles wrap to (-pi, pi]; joint errors do not."""
+        return self.kind == "feature" and self.quantity == "angle"
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Desired values of a constraint's outputs over time since its phase started."""
+
+    profile: str  # "constant" | "ramp" | "smooth"
+    start: tuple[Expr, ...]  # per output
+    end: tuple[Expr, ...]  # per output (== start for constants)
+    duration: float  # seconds (0 for constants)
+    span: Span
+
+
+@dataclass(frozen=True)
+class Constraint:
+    name: str
+    level: int  # 1 = highest soft priority; joint limits are the hard level 0
+    kind: str  # "equality" | "band"
+    outputs: tuple[str, ...]
+    target: Trajectory | None  # equality
+    lower: tuple[Expr, ...] | None  # band, per output
+    upper: tuple[Expr, ...] | None
+    gain: Expr
+    weight: Expr
+    enabled: bool  # False when its `if` flag is off
+    guard: str | None
+    synergy: str | None  # the synergy a joint-space target came from
+    span: Span
+
+
+@dataclass(frozen=True)
+class Condition:
+    """Transition condition. ``op``: "and" "or" "not" combine ``args``; the atoms are
+    "elapsed" (time in the phase ``cmp`` value), "compare" (output ``cmp`` value) and
+    "within" (|output - value| <= tolerance)."""
+
+    op: str
+    args: tuple[Condition, ...] = ()
+    output: str | None = None
+    cmp: str | None = None
+    value: float = 0.0
+    tolerance: float = 0.0
+    span: Span | None = None
+
+    def __str__(self) -> str:
+        if self.op in ("and", "or"):
+            return f"({self.args[0]} {self.op} {self.args[1]})"
+        if self.op == "not":
+            return f"not {self.args[0]}"
+        if self.op == "elapsed":
+            return f"elapsed {self.cmp} {_fmt(self.value)}"
+        if self.op == "compare":
+            return f"{self.output} {self.cmp} {_fmt(self.value)}"
+        return f"{self.output} within {_fmt(self.tolerance)} of {_fmt(self.value)}"
+
+
+@dataclass(frozen=True)
+class Transition:
+    target: str
+    condition: Condition
+    span: Span
+
+
+@dataclass(frozen=True)
+class Phase:
+    name: str
+    active: tuple[str, ...]  # enabled constraints active in this phase
+    transitions: tuple[Transition, ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class TaskProgram:
+    name: str
+    source: str
+    flags: tuple[tuple[str, bool], ...]
+    robots: tuple[Robot, ...]
+    joints: tuple[Joint, ...]  # q, in order
+    parameters: tuple[Parameter, ...]  # p, in order
+    objects: tuple[Object, ...]
+    frames: tuple[Frame, ...]
+    chains: tuple[Chain, ...]
+    indices: tuple[Index, ...]
+    synergies: tuple[Synergy, ...]
+    outputs: tuple[Output, ...]  # y, in order
+    aliases: tuple[tuple[str, str], ...]  # output declarations: alias -> output name
+    constraints: tuple[Constraint, ...]
+    levels: int
+    limit_gain: float
+    phases: tuple[Phase, ...]  # the first is the initial phase
+    scene: str | None
+    span: Span
+    spec_dir: str = field(default="", compare=False)  # absolute folder; not dumped
+
+    @property
+    def nq(self) -> int:
+        return len(self.joints)
+
+    @property
+    def np(self) -> int:
+        return sum(p.size for p in self.parameters)
+
+    @property
+    def ny(self) -> int:
+        return len(self.outputs)
+
+    def output(self, name: str) -> Output:
+        return next(o for o in self.outputs if o.name == name)
+
+    def constraint(self, name: str) -> Constraint:
+        return next(c for c in self.constraints if c.name == name)
+
+
+# ---- stable dump -------------------------------------------------------------------------
+
+
+def _fmt(x: float) -> str:
+    if isinstance(x, float) and math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    r = repr(float(x))
+    return r[:-2] if r.endswith(".0") else r
+
+
+def to_plain(node: Any) -> Any:
+    """IR -> nested dicts/lists of str, int, float, bool; field order kept, spans short."""
+    if isinstance(node, Span):
+        return node.short
+    if isinstance(node, (Num, ParamRef, Op)):
+        return node.value if isinstance(node, Num) else str(node)
+    if isinstance(node, Condition):
+        return {"when": str(node), "at": node.span.short if node.span else None}
+    if is_dataclass(node):
+        out: dict[str, Any] = {}
+        for f in fields(node):
+            if f.name == "spec_dir":
+                continue
+            value = getattr(node, f.name)
+            out["at" if f.name == "span" else f.name] = to_plain(value)
+        return out
+    if isinstance(node, tuple):
+        if node and all(isinstance(x, tuple) and len(x) == 2 and isinstance(x[0], str)
+                        for x in node):
+            return {k: to_plain(v) for k, v in node}
+        return [to_plain(x) for x in node]
+    if isinstance(node, float):
+        if math.isinf(node):
+            return ".inf" if node > 0 else "-.inf"
+        return node
+    return node
+
+
+def dump(program: TaskProgram) -> str:
+    """Stable YAML text of the program (golden files)."""
+    from .yamlout import dump_yaml
+
+    return dump_yaml(to_plain(program))

@@ -1,0 +1,430 @@
+"""Text -> AST. Lark (LALR, positions kept) is used here and nowhere else.
+
+Reading is defensive: a file that is missing, too large, binary or not UTF-8 becomes a
+located :class:`SourceProblem`, and every Lark failure becomes one :class:`SyntaxProblem`
+at the offending token. Nothing else escapes.
+"""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+from typing import Any
+
+from . import ast
+from .diagnostics import SourceProblem, SpecErrors, SyntaxProblem
+from .resources import grammar_dir
+from .source import Source, Span
+
+MAX_SPEC_BYTES = 1_000_000  # a task spec is a page or two; anything this large is a mistake
+
+
+def read_source(path: str | Path, display: str | None = None) -> Source:
+    """Read a spec file. Raises :class:`SpecErrors` with one located error on failure."""
+    path = Path(path)
+    name = display if display is not None else str(path)
+    start = Span(1, 1, 1, 2, name)
+    try:
+        if path.is_dir():
+            _fail(SourceProblem(f"`{path}` is a directory, not a spec file", start))
+        size = path.stat().st_size
+        if size > MAX_SPEC_BYTES:
+            _fail(SourceProblem(
+                f"spec file is too large ({size / 1e6:.1f} MB; the limit is "
+                f"{MAX_SPEC_BYTES / 1e6:.0f} MB)", start))
+        data = path.read_bytes()
+    except FileNotFoundError:
+        _fail(SourceProblem(f"cannot read `{path}`: no such file", start))
+    except PermissionError:
+        _fail(SourceProblem(f"cannot read `{path}`: permission denied", start))
+    except OSError as e:
+        _fail(SourceProblem(f"cannot read `{path}`: {e.strerror or e}", start))
+    return source_from_bytes(data, name, path)
+
+
+def source_from_bytes(data: bytes, name: str, path: Path | None = None) -> Source:
+    """Decode spec text; binary or non-UTF-8 content is reported where it starts."""
+    if len(data) > MAX_SPEC_BYTES:
+        _fail(SourceProblem(
+            f"spec is too large ({len(data) / 1e6:.1f} MB; the limit is "
+            f"{MAX_SPEC_BYTES / 1e6:.0f} MB)", Span(1, 1, 1, 2, name)))
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        line, col = _position(data[: e.start].decode("utf-8", "replace"))
+        _fail(SourceProblem("file is not UTF-8 text (binary data?)", Span(line, col, line,
+                                                                           col + 1, name)))
+    if text.startswith("\ufeff"):
+        text = text[1:]
+    nul = text.find("\0")
+    if nul >= 0:
+        line, col = _position(text[:nul])
+        _fail(SourceProblem("file contains a NUL byte (binary data?)",
+                            Span(line, col, line, col + 1, name)))
+    return Source(name, text, path)
+
+
+def parse(source: Source) -> ast.Spec:
+    """Parse a spec. Raises :class:`SpecErrors` holding the first syntax error."""
+    import lark
+
+    parser = _lark()
+    _COMMENTS.clear()
+    try:
+        tree = parser.parse(source.text)
+    except lark.exceptions.UnexpectedInput as e:
+        _fail(SyntaxProblem(*_describe(e, source, parser)))
+    except RecursionError:
+        _fail(SyntaxProblem("expression nested too deeply", Span(1, 1, 1, 2, source.name)))
+    comments = list(_COMMENTS)
+    _COMMENTS.clear()
+    return _Builder(source.name, comments).build(tree)
+
+
+def parse_text(text: str, name: str = "<spec>") -> ast.Spec:
+    return parse(source_from_bytes(text.encode("utf-8"), name))
+
+
+# ---- Lark -----------------------------------------------------------------------------
+
+
+# Comments are ignored by the grammar but kept for `fmt`: the lexer hands each one to
+# this list, which `parse` empties before and after every parse.
+_COMMENTS: list[Any] = []
+
+
+@functools.cache
+def _lark() -> Any:
+    import lark
+
+    grammar = (grammar_dir() / "itasc.lark").read_text(encoding="utf-8")
+    return lark.Lark(grammar, parser="lalr", propagate_positions=True,
+                     maybe_placeholders=False, lexer="contextual",
+                     lexer_callbacks={"COMMENT": _COMMENTS.append})
+
+
+def _fail(error: Exception) -> None:
+    raise SpecErrors([error.diagnostic])  # type: ignore[attr-defined]
+
+
+def _position(prefix: str) -> tuple[int, int]:
+    line = prefix.count("\n") + 1
+    col = len(prefix) - (prefix.rfind("\n") + 1) + 1
+    return line, col
+
+
+def _describe(e: Any, source: Source, parser: Any) -> tuple[str, Span]:
+    import lark
+
+    patterns = {t.name: t.pattern for t in parser.terminals}
+
+    def show(name: str) -> str:
+        friendly = {"NAME": "a name", "NUMBER": "a number", "STRING": 'a quoted "path"',
+                    "UNIT": "a unit", "$END": "end of file"}
+        if name in friendly:
+            return friendly[name]
+        pattern = patterns.get(name)
+        if pattern is not None and pattern.type == "str":
+            return f"`{pattern.value}`"
+        return name.lower()
+
+    def expected(names: set[str]) -> str:
+        shown = sorted({show(n) for n in names})
+        if len(shown) > 10:
+            shown = shown[:10] + ["..."]
+        return ", ".join(shown)
+
+    if isinstance(e, lark.exceptions.UnexpectedCharacters):
+        line, col = e.line, e.column
+        char = source.text[e.pos_in_stream] if e.pos_in_stream < len(source.text) else "?"
+        what = repr(char) if not char.isprintable() else f"`{char}`"
+        msg = f"unexpected character {what}"
+        if e.allowed:
+            msg += f"; expected {expected(set(e.allowed))}"
+        return msg, Span(line, col, line, col + 1, source.name)
+    if isinstance(e, lark.exceptions.UnexpectedEOF):
+        lines = source.text.splitlines() or [""]
+        line, col = len(lines), len(lines[-1]) + 1
+        return (f"unexpected end of file; expected {expected(set(e.expected))}",
+                Span(line, col, line, col + 1, source.name))
+    if isinstance(e, lark.exceptions.UnexpectedToken):
+        tok = e.token
+        if tok.type == "$END":
+            lines = source.text.splitlines() or [""]
+            line, col = len(lines), len(lines[-1]) + 1
+            return (f"unexpected end of file; expected {expected(set(e.expected))}",
+                    Span(line, col, line, col + 1, source.name))
+        span = Span(tok.line, tok.column, tok.end_line or tok.line,
+                    tok.end_column or tok.column + 1, source.name)
+        return f"unexpected `{tok}`; expected {expected(set(e.expected))}", span
+    line = getattr(e, "line", 1) or 1
+    col = getattr(e, "column", 1) or 1
+    return "syntax error", Span(line, col, line, col + 1, source.name)
+
+
+# ---- tree -> AST ------------------------------------------------------------------------
+
+
+class _Builder:
+    """Turns Lark's tree into AST nodes; one method per grammar rule."""
+
+    def __init__(self, file: str, comments: list) -> None:
+        self.file = file
+        self.comments = tuple(ast.Comment(str(c), self._tok_span(c)) for c in comments)
+
+    def build(self, tree: Any) -> ast.Spec:
+        items = tuple(self.visit(child) for child in tree.children)
+        end = items[-1].span if items else Span(1, 1, 1, 1, self.file)
+        start = items[0].span if items else end
+        return ast.Spec(items, self.comments, self.file, start.to(end))
+
+    # -- helpers
+
+    def _span(self, meta: Any) -> Span:
+        return Span(meta.line, meta.column, meta.end_line, meta.end_column, self.file)
+
+    def _tok_span(self, tok: Any) -> Span:
+        end_line = tok.end_line if tok.end_line is not None else tok.line
+        end_col = tok.end_column if tok.end_column is not None else tok.column + len(tok)
+        return Span(tok.line, tok.column, end_line, end_col, self.file)
+
+    def ident(self, tok: Any) -> ast.Ident:
+        return ast.Ident(str(tok), self._tok_span(tok))
+
+    def visit(self, node: Any) -> Any:
+        import lark
+
+        if isinstance(node, lark.Token):
+            return node
+        method = getattr(self, "r_" + node.data, None)
+        if method is None:  # pragma: no cover - the grammar and this class go together
+            raise AssertionError(f"no builder for rule {node.data}")
+        return method(node, self._span(node.meta))
+
+    def kids(self, node: Any) -> list[Any]:
+        return [self.visit(c) for c in node.children]
+
+    # -- items
+
+    def r_task(self, n: Any, s: Span) -> ast.Task:
+        return ast.Task(self.ident(n.children[0]), s)
+
+    def r_scene(self, n: Any, s: Span) -> ast.Scene:
+        return ast.Scene(self._str(n.children[0]), s)
+
+    def r_flag(self, n: Any, s: Span) -> ast.Flag:
+        word = str(n.children[1].children[0])
+        return ast.Flag(self.ident(n.children[0]), word in ("on", "true"), s, word)
+
+    def r_const(self, n: Any, s: Span) -> ast.Const:
+        return ast.Const(self.ident(n.children[0]), self.visit(n.children[1]), s)
+
+    def r_param(self, n: Any, s: Span) -> ast.Param:
+        return ast.Param(self.ident(n.children[0]), self.visit(n.children[1]), s)
+
+    def r_robot(self, n: Any, s: Span) -> ast.Robot:
+        body: tuple = ()
+        has_body = len(n.children) > 2
+        if has_body:
+            body = tuple(self.visit(c) for c in n.children[2].children)
+        return ast.Robot(self.ident(n.children[0]), self._str(n.children[1]), body, s, has_body)
+
+    def r_group(self, n: Any, s: Span) -> ast.Group:
+        return ast.Group(self.ident(n.children[0]), self._names(n.children[1]), s)
+
+    def r_initial(self, n: Any, s: Span) -> ast.Initial:
+        return ast.Initial(self.ident(n.children[0]), self.visit(n.children[1]), s)
+
+    def r_joint_weight(self, n: Any, s: Span) -> ast.JointWeight:
+        return ast.JointWeight(self.ident(n.children[0]), self.visit(n.children[1]), s)
+
+    def r_base(self, n: Any, s: Span) -> ast.Base:
+        orient = self.visit(n.children[1]) if len(n.children) > 1 else None
+        return ast.Base(self.visit(n.children[0]), orient, s)
+
+    def r_object(self, n: Any, s: Span) -> ast.Object:
+        ch = list(n.children)
+        name = self.ident(ch.pop(0))
+        is_param = bool(ch) and not isinstance(ch[0], str) and ch[0].data == "param_flag"
+        if is_param:
+            ch.pop(0)
+        position = self.visit(ch.pop(0))
+        orient = self.visit(ch[0]) if ch else None
+        return ast.Object(name, is_param, position, orient, s)
+
+    def r_orientation(self, n: Any, s: Span) -> ast.Orientation:
+        return ast.Orientation(str(n.children[0].children[0]), self.visit(n.children[1]), s)
+
+    def r_frame(self, n: Any, s: Span) -> ast.Frame:
+        ch = list(n.children)
+        name, on = self.ident(ch[0]), self.ident(ch[1])
+        part = part_name = position = orient = None
+        for c in ch[2:]:
+            if c.data == "frame_part":
+                part = str(c.children[0].children[0])
+                part_name = self.ident(c.children[1])
+            elif c.data == "offset":
+                for o in c.children:
+                    if getattr(o, "data", None) == "orientation":
+                        orient = self.visit(o)
+                    else:
+                        position = self.visit(o)
+        return ast.Frame(name, on, part, part_name, position, orient, s)
+
+    def r_chain(self, n: Any, s: Span) -> ast.Chain:
+        ch = n.children
+        coords: tuple = ()
+        if len(ch) > 4:
+            coords = tuple(self.visit(c) for c in ch[4].children)
+        return ast.Chain(self.ident(ch[0]), self.ident(ch[1]), self.ident(ch[2]),
+                         self.ident(ch[3]), coords, s)
+
+    def r_coordinate(self, n: Any, s: Span) -> ast.Coordinate:
+        if len(n.children) == 2:
+            return ast.Coordinate(self.ident(n.children[1]), self.ident(n.children[0]), s)
+        return ast.Coordinate(self.ident(n.children[0]), None, s)
+
+    def r_output(self, n: Any, s: Span) -> ast.Output:
+        return ast.Output(self.ident(n.children[0]), self.visit(n.children[1]), s)
+
+    def r_index(self, n: Any, s: Span) -> ast.Index:
+        options = tuple(self._option(c) for c in n.children[2:])
+        return ast.Index(self.ident(n.children[0]), self.ident(n.children[1]), options, s)
+
+    def r_synergy(self, n: Any, s: Span) -> ast.Synergy:
+        body = tuple(self._option(c) for c in n.children[2:])
+        return ast.Synergy(self.ident(n.children[0]), self.ident(n.children[1]), body, s)
+
+    def _option(self, n: Any) -> ast.Option:
+        key_tok = n.children[0].children[0]
+        return ast.Option(str(key_tok), self.visit(n.children[1]), self._span(n.meta),
+                          self._tok_span(key_tok))
+
+    def r_constraint(self, n: Any, s: Span) -> ast.Constraint:
+        ch = n.children
+        name, ref, body = self.ident(ch[0]), self.visit(ch[1]), ch[2]
+        options = tuple(self.visit(c) for c in ch[3:])
+        if body.data == "equality":
+            return ast.Constraint(name, ref, "equality", self.visit(body.children[0]), None,
+                                  options, s)
+        return ast.Constraint(name, ref, "band", None, self.visit(body.children[0]), options, s)
+
+    def r_constant(self, n: Any, s: Span) -> ast.Constant:
+        return ast.Constant(self.visit(n.children[0]), s)
+
+    def r_ramp(self, n: Any, s: Span) -> ast.Ramp:
+        a, b, d = self.kids(n)
+        return ast.Ramp("ramp", a, b, d, s)
+
+    def r_smooth(self, n: Any, s: Span) -> ast.Ramp:
+        a, b, d = self.kids(n)
+        return ast.Ramp("smooth", a, b, d, s)
+
+    def _constraint_option(self, key: str, n: Any, s: Span) -> ast.Option:
+        first = n.meta
+        key_span = Span(first.line, first.column, first.line, first.column + len(key),
+                        self.file)
+        child = n.children[0]
+        value = self.visit(child) if not hasattr(child, "type") else self.ident(child)
+        return ast.Option(key, value, s, key_span)
+
+    def r_gain(self, n: Any, s: Span) -> ast.Option:
+        return self._constraint_option("gain", n, s)
+
+    def r_priority(self, n: Any, s: Span) -> ast.Option:
+        return self._constraint_option("priority", n, s)
+
+    def r_weight(self, n: Any, s: Span) -> ast.Option:
+        return self._constraint_option("weight", n, s)
+
+    def r_guard(self, n: Any, s: Span) -> ast.Option:
+        return self._constraint_option("if", n, s)
+
+    def r_limits(self, n: Any, s: Span) -> ast.Limits:
+        return ast.Limits(tuple(self.kids(n)), s)
+
+    def r_position_limit(self, n: Any, s: Span) -> ast.PositionLimit:
+        return ast.PositionLimit(self.ident(n.children[0]), self.visit(n.children[1]), s)
+
+    def r_velocity_limit(self, n: Any, s: Span) -> ast.VelocityLimit:
+        return ast.VelocityLimit(self.ident(n.children[0]), self.visit(n.children[1]), s)
+
+    def r_limit_gain(self, n: Any, s: Span) -> ast.LimitGain:
+        return ast.LimitGain(self.visit(n.children[0]), s)
+
+    def r_phase(self, n: Any, s: Span) -> ast.Phase:
+        return ast.Phase(self.ident(n.children[0]), tuple(self.kids(n)[1:]), s)
+
+    def r_activate(self, n: Any, s: Span) -> ast.Activate:
+        return ast.Activate(self._names(n.children[0]), s)
+
+    def r_transition(self, n: Any, s: Span) -> ast.Transition:
+        return ast.Transition(self.ident(n.children[0]), self.visit(n.children[1]), s)
+
+    def r_cond_or(self, n: Any, s: Span) -> ast.CondBinary:
+        a, b = self.kids(n)
+        return ast.CondBinary("or", a, b, s)
+
+    def r_cond_and(self, n: Any, s: Span) -> ast.CondBinary:
+        a, b = self.kids(n)
+        return ast.CondBinary("and", a, b, s)
+
+    def r_cond_not(self, n: Any, s: Span) -> ast.CondNot:
+        return ast.CondNot(self.visit(n.children[0]), s)
+
+    def r_cond_elapsed(self, n: Any, s: Span) -> ast.CondElapsed:
+        return ast.CondElapsed(str(n.children[0].children[0]), self.visit(n.children[1]), s)
+
+    def r_cond_compare(self, n: Any, s: Span) -> ast.CondCompare:
+        return ast.CondCompare(self.visit(n.children[0]), str(n.children[1].children[0]),
+                               self.visit(n.children[2]), s)
+
+    def r_cond_within(self, n: Any, s: Span) -> ast.CondWithin:
+        ref, tol, value = self.kids(n)
+        return ast.CondWithin(ref, tol, value, s)
+
+    # -- names and expressions
+
+    def r_ref(self, n: Any, s: Span) -> ast.Ref:
+        return ast.Ref(tuple(self.ident(t) for t in n.children), s)
+
+    def _names(self, n: Any) -> tuple[ast.Ident, ...]:
+        return tuple(self.ident(t) for t in n.children)
+
+    def _str(self, tok: Any) -> ast.Str:
+        return ast.Str(str(tok)[1:-1], self._tok_span(tok))
+
+    def r_number(self, n: Any, s: Span) -> ast.Number:
+        return ast.Number(str(n.children[0]), s)
+
+    def r_name(self, n: Any, s: Span) -> ast.Name:
+        return ast.Name(str(n.children[0]), s)
+
+    def r_call(self, n: Any, s: Span) -> ast.Call:
+        return ast.Call(self.ident(n.children[0]), tuple(self.kids(n)[1:]), s)
+
+    def r_vector(self, n: Any, s: Span) -> ast.Vector:
+        return ast.Vector(tuple(self.kids(n)), s)
+
+    def r_with_unit(self, n: Any, s: Span) -> ast.WithUnit:
+        tok = n.children[1]
+        return ast.WithUnit(self.visit(n.children[0]), str(tok), s, self._tok_span(tok))
+
+    def r_neg(self, n: Any, s: Span) -> ast.Unary:
+        return ast.Unary("-", self.visit(n.children[0]), s)
+
+    def _binary(self, op: str, n: Any, s: Span) -> ast.Binary:
+        a, b = self.kids(n)
+        return ast.Binary(op, a, b, s)
+
+    def r_add(self, n: Any, s: Span) -> ast.Binary:
+        return self._binary("+", n, s)
+
+    def r_sub(self, n: Any, s: Span) -> ast.Binary:
+        return self._binary("-", n, s)
+
+    def r_mul(self, n: Any, s: Span) -> ast.Binary:
+        return self._binary("*", n, s)
+
+    def r_div(self, n: Any, s: Span) -> ast.Binary:
+        return self._binary("/", n, s)

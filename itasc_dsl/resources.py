@@ -1,0 +1,30 @@
+"""Locate the data folders that ship with the compiler: the grammar and the C templates.
+
+In a checkout they are the top-level ``grammar/`` and ``codegen/`` folders; in an
+installed package they are the data packages ``itasc_dsl._grammar`` and
+``itasc_dsl._codegen`` (see ``pyproject.toml``).
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+from pathlib import Path
+
+_CHECKOUT = Path(__file__).resolve().parent.parent
+
+
+def _folder(checkout_name: str, package: str) -> Path:
+    local = _CHECKOUT / checkout_name
+    if local.is_dir() and (_CHECKOUT / "pyproject.toml").is_file():
+        return local
+    return Path(str(importlib.resources.files(package)))
+
+
+def grammar_dir() -> Path:
+    """Folder holding ``itasc.lark``."""
+    return _folder("grammar", "itasc_dsl._grammar")
+
+
+def codegen_dir() -> Path:
+    """Folder holding the C templates and hand-written C runtime pieces."""
+    return _folder("codegen", "itasc_dsl._codegen")

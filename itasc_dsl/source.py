@@ -1,0 +1,57 @@
+"""Source files and spans.
+
+A :class:`Span` locates a piece of a spec: file, 1-based line and column of its first
+character, and line and column one past its last character. Every AST and IR node
+carries one, and every diagnostic points at one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+
+@dataclass(frozen=True, order=True)
+class Span:
+    """A range of text in a source file (lines and columns are 1-based)."""
+
+    line: int
+    column: int
+    end_line: int
+    end_column: int
+    file: str = "<spec>"
+
+    def __str__(self) -> str:
+        return f"{self.file}:{self.line}:{self.column}"
+
+    def to(self, other: Span) -> Span:
+        """The span from the start of ``self`` to the end of ``other``."""
+        return Span(self.line, self.column, other.end_line, other.end_column, self.file)
+
+    @property
+    def short(self) -> str:
+        """``line:column``, as written into IR dumps."""
+        return f"{self.line}:{self.column}"
+
+
+@dataclass(frozen=True)
+class Source:
+    """The text of one spec file, with the name diagnostics show for it."""
+
+    name: str
+    text: str
+    path: Path | None = None
+
+    def line_text(self, line: int) -> str:
+        lines = self.text.splitlines()
+        if 1 <= line <= len(lines):
+            return lines[line - 1]
+        return ""
+
+    def span_at(self, line: int, column: int, length: int = 1) -> Span:
+        return Span(line, column, line, column + max(length, 1), self.name)
+
+    @property
+    def directory(self) -> Path:
+        """Folder that relative paths in the spec (robot models, scenes) resolve against."""
+        return self.path.parent if self.path is not None else Path.cwd()
