@@ -214,10 +214,10 @@ class _Checker:
         # may refer to things declared further down.
         for item in items:
             handler = handlers.get(type(item))
-            if handler is not None:
+            if handler is not None and self._owns(item.name, item):
                 self._guarded(handler, item)
         for item in items:
-            if isinstance(item, ast.Output):
+            if isinstance(item, ast.Output) and self._owns(item.name, item):
                 self._guarded(self._output, item)
         for item in items:
             if isinstance(item, ast.Limits):
@@ -235,6 +235,11 @@ class _Checker:
         self.out.raise_if_errors()
         program = self._program(joints, constraints, phases, scene)
         return program, self.out.warnings
+
+    def _owns(self, name: ast.Ident, node: Any) -> bool:
+        """Whether `node` is the declaration of `name` (not a rejected duplicate)."""
+        decl = self.decls.get(name.name)
+        return decl is not None and decl.node is node
 
     def _guarded(self, fn: Callable[[Any], Any], item: Any) -> Any:
         try:
@@ -587,6 +592,8 @@ class _Checker:
         for stmt in item.body:
             try:
                 if isinstance(stmt, ast.Group):
+                    if not self._owns(stmt.name, stmt):
+                        continue
                     groups[stmt.name.name] = self._group(stmt, model, name)
                     self.decls[stmt.name.name].value = groups[stmt.name.name]
                 elif isinstance(stmt, ast.Base):

@@ -48,6 +48,11 @@ def source_from_bytes(data: bytes, name: str, path: Path | None = None) -> Sourc
         _fail(SourceProblem(
             f"spec is too large ({len(data) / 1e6:.1f} MB; the limit is "
             f"{MAX_SPEC_BYTES / 1e6:.0f} MB)", Span(1, 1, 1, 2, name)))
+    nul = data.find(b"\0")
+    if nul >= 0:
+        line, col = _position(data[:nul].decode("utf-8", "replace"))
+        _fail(SourceProblem("file contains a NUL byte (binary data?)",
+                            Span(line, col, line, col + 1, name)))
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as e:
@@ -56,11 +61,6 @@ def source_from_bytes(data: bytes, name: str, path: Path | None = None) -> Sourc
                                                                            col + 1, name)))
     if text.startswith("\ufeff"):
         text = text[1:]
-    nul = text.find("\0")
-    if nul >= 0:
-        line, col = _position(text[:nul])
-        _fail(SourceProblem("file contains a NUL byte (binary data?)",
-                            Span(line, col, line, col + 1, name)))
     return Source(name, text, path)
 
 

@@ -17,7 +17,9 @@ def _folder(checkout_name: str, package: str) -> Path:
     local = _CHECKOUT / checkout_name
     if local.is_dir() and (_CHECKOUT / "pyproject.toml").is_file():
         return local
-    return Path(str(importlib.resources.files(package)))
+    # The data folders are namespace packages (no __init__.py); resolve them through the
+    # regular parent package, whose files() is a plain path.
+    return Path(str(importlib.resources.files("itasc_dsl"))) / package.rsplit(".", 1)[1]
 
 
 def grammar_dir() -> Path:

@@ -1,0 +1,37 @@
+# itasc-dsl: `make demo` runs the paper's scenario, `make test` the whole test suite.
+# Both set up their own virtual environment from nothing (Python 3.11 and gcc).
+
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed-stamp
+
+.PHONY: demo test golden lint fmt bench clean setup
+
+setup: $(STAMP)
+
+$(STAMP): pyproject.toml
+	@echo "== setting up $(VENV) (first run downloads CasADi, Pinocchio, MuJoCo: a minute or two)"
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip setuptools wheel
+	$(BIN)/python -m pip install --quiet -e '.[test,dev]'
+	@touch $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/python -m itasc_dsl.demo --out out
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+# Regenerate golden files on purpose; read `git diff tests/golden` before committing.
+golden: $(STAMP)
+	$(BIN)/python -m pytest -q --update-golden tests/test_golden.py
+
+lint: $(STAMP)
+	$(BIN)/ruff check itasc_dsl tests
+
+fmt: $(STAMP)
+	for f in specs/*.itasc; do $(BIN)/itascc fmt --in-place $$f; done
+
+clean:
+	rm -rf out build .pytest_cache

@@ -1,0 +1,37 @@
+"""Shared test fixtures: the repository root and golden-file comparison.
+
+Golden files are compared byte for byte and rewritten only with ``--update-golden``
+(or ``make golden``); read the diff before committing it.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+SPECS = ROOT / "specs"
+GOLDEN = ROOT / "tests" / "golden"
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption("--update-golden", action="store_true",
+                     help="rewrite golden files from the current output")
+
+
+@pytest.fixture
+def golden(request: pytest.FixtureRequest):
+    update = request.config.getoption("--update-golden")
+
+    def compare(relative: str, text: str) -> None:
+        path = GOLDEN / relative
+        if update:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(text, encoding="utf-8")
+            return
+        assert path.is_file(), f"missing golden file {path}; run `make golden`"
+        expected = path.read_text(encoding="utf-8")
+        assert text == expected, f"output differs from {path} (run `make golden` to update)"
+
+    return compare
