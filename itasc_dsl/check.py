@@ -31,6 +31,7 @@ from .diagnostics import (
     UnitMismatch,
     UnknownName,
     UnreachablePhase,
+    Unsupported,
     WrongType,
     did_you_mean,
 )
@@ -311,7 +312,7 @@ class _Checker:
 
     def _apply_overrides(self) -> None:
         start = Span(1, 1, 1, 2, self.source.name)
-        for key, text in self.overrides.items():
+        for key, _text in self.overrides.items():
             decl = self.decls.get(key)
             if decl is None or decl.kind not in ("flag", "const"):
                 choices = [n for n, d in self.decls.items() if d.kind in ("flag", "const")]
@@ -751,6 +752,12 @@ class _Checker:
                                       + (did_you_mean(got, _MOTIONS) if c.motion else ""), at)
                 moves.append(c.motion.name)
             motions = tuple(moves)
+            from .features import UnsupportedChain, custom_chain
+
+            try:
+                custom_chain(motions)
+            except UnsupportedChain as e:
+                raise Unsupported(f"custom chain `{item.name.name}`: {e}", item.span) from None
             coords = tuple(c.name.name for c in item.coordinates)
             quantities = tuple("length" if m[0] == "t" else "angle" for m in motions)
         else:
@@ -887,8 +894,8 @@ class _Checker:
             self.broken.add(item.name.name)
             return
         if len(targets) != 1:
-            raise WrongType("an output names one scalar; `{}` has {}".format(
-                item.ref.text, len(targets)), item.ref.span)
+            raise WrongType(f"an output names one scalar; `{item.ref.text}` has "
+                            f"{len(targets)}", item.ref.span)
         self.decls[item.name.name].value = targets[0]
 
     # -- references to outputs

@@ -90,6 +90,22 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("-o", "--output", metavar="DIR", required=True,
                    help="output folder (created); receives NAME.c, NAME.h, NAME.yaml, "
                         "libNAME.so")
+
+    c = command("solve", "position-level check with IPOPT: a configuration that meets the "
+                "constraints of a phase and optimises its lowest-priority rows", _solve)
+    spec_arg(c)
+    c.add_argument("--phase", metavar="NAME", help="phase to solve (default: the last one)")
+
+    c = command("run", "run the controller against the MuJoCo scene (physics on); writes "
+                "trace.csv and figures", _run)
+    spec_arg(c)
+    c.add_argument("--scene", metavar="MJCF", help="scene file (default: the spec's `scene`)")
+    c.add_argument("--duration", metavar="S", type=float, help="simulated seconds")
+    c.add_argument("--rate", metavar="HZ", type=float, default=1000.0,
+                   help="control rate (default 1000 Hz)")
+    c.add_argument("--out", metavar="DIR", default="out/run", help="output folder")
+    c.add_argument("--view", action="store_true", help="open the MuJoCo viewer if possible")
+    c.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
 
@@ -203,6 +219,34 @@ def _compile(args: argparse.Namespace) -> int:
     print(f"itascc: wrote {out}/{program.name}.c, .h, .yaml and lib{program.name}.so "  # type: ignore
           f"in {dt:.2f} s", file=sys.stderr)
     del result
+    return 0
+
+
+def _solve(args: argparse.Namespace) -> int:
+    from .solve import report, solve
+
+    source, program, warnings = _checked(args)
+    if warnings:
+        _print_diagnostics(warnings, source)
+    phases = [p.name for p in program.phases]  # type: ignore[attr-defined]
+    if args.phase is not None and args.phase not in phases:
+        from .diagnostics import did_you_mean
+
+        raise _CommandError(f"--phase: no phase `{args.phase}`" + did_you_mean(args.phase,
+                                                                             phases))
+    sol = solve(program, args.phase)  # type: ignore[arg-type]
+    print(report(sol))
+    return 0 if sol.feasible else 1
+
+
+def _run(args: argparse.Namespace) -> int:
+    from .sim import run_spec
+
+    _checked(args)  # report spec errors before anything is built
+    result = run_spec(args.spec, Path(args.out), scene=args.scene, duration=args.duration,
+                      rate_hz=args.rate, overrides=_overrides(args),
+                      progress=not args.no_progress, view=args.view)
+    print(f"itascc: wrote {result.trace}", file=sys.stderr)
     return 0
 
 
