@@ -1,0 +1,109 @@
+"""Configuration indices i = J(q): scalar functions of the joint positions (paper eq. 12, 16).
+
+The paper's index is the directional manipulability at a frame: ``i_x = 1 / m_x^2``, the
+squared (weighted) norm of the smallest joint velocity that produces the unit twist ``x``.
+Its gradient di/dq, which the controller uses to optimise the index in the null space of
+higher priorities, is CasADi's exact AD of the expression below (it needs second
+derivatives of the kinematics, which CasADi provides).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import casadi as ca
+
+__all__ = ["INDICES", "IndexType", "directional_manipulability", "DEFAULT_DAMPING"]
+
+DEFAULT_DAMPING = 1e-3
+
+
+def _cholesky(M: ca.SX) -> ca.SX:
+    """Lower-triangular L with L L' = M, for a symmetric positive definite (k, k) SX M.
+
+    Written out symbolically (no pivoting needed for SPD matrices): cheaper and better
+    conditioned in the generated code than a generic symbolic QR solve.
+    """
+    k = M.shape[0]
+    L = [[ca.SX(0) for _ in range(k)] for _ in range(k)]
+    for j in range(k):
+        s = M[j, j] - sum((L[j][m] * L[j][m] for m in range(j)), ca.SX(0))
+        L[j][j] = ca.sqrt(s)
+        for i in range(j + 1, k):
+            t = M[i, j] - sum((L[i][m] * L[j][m] for m in range(j)), ca.SX(0))
+            L[i][j] = t / L[j][j]
+    return ca.vertcat(*[ca.horzcat(*row) for row in L])
+
+
+def _spd_solve(M: ca.SX, b: ca.SX) -> ca.SX:
+    """M^-1 b for SPD M (k, k) and b (k, 1), by Cholesky and two triangular substitutions."""
+    L = _cholesky(M)
+    k = M.shape[0]
+    z: list[ca.SX] = []
+    for i in range(k):  # L z = b
+        z.append((b[i] - sum((L[i, m] * z[m] for m in range(i)), ca.SX(0))) / L[i, i])
+    y: list[ca.SX] = [ca.SX(0)] * k
+    for i in reversed(range(k)):  # L' y = z
+        y[i] = (z[i] - sum((L[m, i] * y[m] for m in range(i + 1, k)), ca.SX(0))) / L[i, i]
+    return ca.vertcat(*y)
+
+
+def directional_manipulability(
+    J: ca.SX,
+    direction: Sequence[float] | ca.DM | ca.SX,
+    weights: Sequence[float] | None = None,
+    damping: float = DEFAULT_DAMPING,
+) -> ca.SX:
+    """Directional manipulability index i = x' (J^+)' W J^+ x = 1 / m_x^2 (paper eq. 16).
+
+    J: (6, n) twist Jacobian, linear part first, expressed in the frame the direction is
+    given in; direction x: (6,) twist direction (normalised here when numeric; an SX
+    direction, e.g. rotated into another frame, must already be unit); weights: (n,) positive
+    joint weights W = diag(weights), None for W = I; damping: lambda >= 0.
+
+    Convention: J^+ = W^-1 J' (J W^-1 J')^-1 is the W-weighted pseudo-inverse, J^+ x the
+    joint velocity of least W-norm producing the twist x, and i its squared W-norm:
+    i = x' (J W^-1 J')^-1 x. For W = I this is the paper's x' (J^+)' J^+ x = x' (J J')^-1 x.
+    Damped: i = x' (J W^-1 J' + lambda^2 I)^-1 x, positive definite at and near singular
+    configurations, so i and its gradient stay finite; i <= 1 / lambda^2 (reached where x is
+    unreachable). Damping the inverse rather than the pseudo-inverse matters: the damped
+    pseudo-inverse J' (J J' + lambda^2 I)^-1 maps an unreachable x to 0, which would report a
+    singular direction as *infinitely* manipulable. Returns a (1, 1) SX.
+    """
+    J = J if isinstance(J, ca.SX) else ca.SX(J)
+    m, n = J.shape
+    x = ca.reshape(ca.SX(ca.DM(direction)) if not isinstance(direction, ca.SX) else direction, m, 1)
+    if not isinstance(direction, ca.SX):
+        nx = float(ca.norm_2(ca.DM(direction)))
+        if nx == 0.0:
+            raise ValueError("manipulability direction must be non-zero")
+        x = x / nx
+    if weights is None:
+        winv = ca.DM.ones(n)
+    else:
+        w = ca.DM(weights)
+        if w.numel() != n or float(ca.mmin(w)) <= 0:
+            raise ValueError(f"weights must be {n} positive numbers")
+        winv = 1.0 / w
+    JW = J * ca.repmat(winv.T, m, 1)  # J W^-1  (m, n)
+    M = ca.mtimes(JW, J.T) + (damping * damping) * ca.SX.eye(m)
+    return ca.dot(x, _spd_solve(M, x))
+
+
+@dataclass(frozen=True)
+class IndexType:
+    """A kind of configuration index: `build(J, direction, weights, damping)` -> (1, 1) SX."""
+
+    name: str
+    description: str
+    build: Callable[..., ca.SX]
+
+
+INDICES: dict[str, IndexType] = {
+    "manipulability": IndexType(
+        name="manipulability",
+        description="directional manipulability 1/m_x^2 = x' (J^+)' J^+ x (paper eq. 16)",
+        build=directional_manipulability,
+    ),
+}
