@@ -191,6 +191,9 @@ class Constraint:
     upper: tuple[Expr, ...] | None
     gain: Expr
     weight: Expr
+    # Damped least squares: the level's rows cost sum w s^2 + damping^2 |qdot|_W^2 (the
+    # largest damping of a level's active constraints; 0: the solver's own 1e-3)
+    damping: float
     enabled: bool  # False when its `if` flag is off
     guard: str | None
     synergy: str | None  # the synergy a joint-space target came from

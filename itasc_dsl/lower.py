@@ -226,7 +226,7 @@ class _Lowering:
             lo = ca.vertcat(*[self.value(v) for v in c.lower])
             hi = ca.vertcat(*[self.value(v) for v in c.upper])
             lb, ub = gain * (lo - y), gain * (hi - y)
-        return Rows(c.name, c.level, c.kind, A, lb, ub, self.value(c.weight))
+        return Rows(c.name, c.level, c.kind, A, lb, ub, self.value(c.weight), c.damping)
 
     def _joint_bounds(self) -> tuple[ca.SX, ca.SX]:
         k = self.program.limit_gain

@@ -78,7 +78,10 @@ def parse(source: Source) -> ast.Spec:
         _fail(SyntaxProblem("expression nested too deeply", Span(1, 1, 1, 2, source.name)))
     comments = list(_COMMENTS)
     _COMMENTS.clear()
-    return _Builder(source.name, comments).build(tree)
+    try:
+        return _Builder(source.name, comments, _keywords()).build(tree)
+    except SyntaxProblem as e:
+        raise SpecErrors([e.diagnostic]) from None
 
 
 def parse_text(text: str, name: str = "<spec>") -> ast.Spec:
@@ -101,6 +104,14 @@ def _lark() -> Any:
     return lark.Lark(grammar, parser="lalr", propagate_positions=True,
                      maybe_placeholders=False, lexer="contextual",
                      lexer_callbacks={"COMMENT": _COMMENTS.append})
+
+
+@functools.cache
+def _keywords() -> frozenset[str]:
+    """The grammar's words (`constraint`, `gain`, ...): never names, even where LALR's
+    contextual lexer would take them for one."""
+    return frozenset(t.pattern.value for t in _lark().terminals
+                     if t.pattern.type == "str" and t.pattern.value.isalpha())
 
 
 def _fail(error: Exception) -> None:
@@ -139,6 +150,12 @@ def _describe(e: Any, source: Source, parser: Any) -> tuple[str, Span]:
         char = source.text[e.pos_in_stream] if e.pos_in_stream < len(source.text) else "?"
         what = repr(char) if not char.isprintable() else f"`{char}`"
         msg = f"unexpected character {what}"
+        if char == '"':
+            line_end = source.text.find("\n", e.pos_in_stream)
+            rest = source.text[e.pos_in_stream + 1: line_end if line_end >= 0 else None]
+            if '"' not in rest:
+                return ("unterminated string: a path ends with `\"` on the same line",
+                        Span(line, col, line, col + 1, source.name))
         if e.allowed:
             msg += f"; expected {expected(set(e.allowed))}"
         return msg, Span(line, col, line, col + 1, source.name)
@@ -156,6 +173,15 @@ def _describe(e: Any, source: Source, parser: Any) -> tuple[str, Span]:
                     Span(line, col, line, col + 1, source.name))
         span = Span(tok.line, tok.column, tok.end_line or tok.line,
                     tok.end_column or tok.column + 1, source.name)
+        # A keyword where a value was due (`const k =` then `const g = 2` on the next
+        # line) is read as a name by the contextual lexer, and the error only shows one
+        # token later: point at the keyword instead.
+        history = getattr(e, "token_history", None) or []
+        prev = history[-1] if history else None
+        if prev is not None and prev.type == "NAME" and str(prev) in _keywords():
+            return (f"`{prev}` is a keyword, not a name here; is something missing before "
+                    "it?", Span(prev.line, prev.column, prev.end_line or prev.line,
+                                prev.end_column or prev.column + 1, source.name))
         return f"unexpected `{tok}`; expected {expected(set(e.expected))}", span
     line = getattr(e, "line", 1) or 1
     col = getattr(e, "column", 1) or 1
@@ -168,8 +194,9 @@ def _describe(e: Any, source: Source, parser: Any) -> tuple[str, Span]:
 class _Builder:
     """Turns Lark's tree into AST nodes; one method per grammar rule."""
 
-    def __init__(self, file: str, comments: list) -> None:
+    def __init__(self, file: str, comments: list, keywords: frozenset[str]) -> None:
         self.file = file
+        self.keywords = keywords
         self.comments = tuple(ast.Comment(str(c), self._tok_span(c)) for c in comments)
 
     def build(self, tree: Any) -> ast.Spec:
@@ -189,7 +216,13 @@ class _Builder:
         return Span(tok.line, tok.column, end_line, end_col, self.file)
 
     def ident(self, tok: Any) -> ast.Ident:
+        self._not_keyword(tok)
         return ast.Ident(str(tok), self._tok_span(tok))
+
+    def _not_keyword(self, tok: Any) -> None:
+        if str(tok) in self.keywords:
+            raise SyntaxProblem(f"`{tok}` is a keyword, not a name here; is something "
+                                "missing before it?", self._tok_span(tok))
 
     def visit(self, node: Any) -> Any:
         import lark
@@ -337,6 +370,9 @@ class _Builder:
     def r_weight(self, n: Any, s: Span) -> ast.Option:
         return self._constraint_option("weight", n, s)
 
+    def r_damping(self, n: Any, s: Span) -> ast.Option:
+        return self._constraint_option("damping", n, s)
+
     def r_guard(self, n: Any, s: Span) -> ast.Option:
         return self._constraint_option("if", n, s)
 
@@ -398,6 +434,7 @@ class _Builder:
         return ast.Number(str(n.children[0]), s)
 
     def r_name(self, n: Any, s: Span) -> ast.Name:
+        self._not_keyword(n.children[0])
         return ast.Name(str(n.children[0]), s)
 
     def r_call(self, n: Any, s: Span) -> ast.Call:

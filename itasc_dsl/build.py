@@ -1,0 +1,107 @@
+"""Write a controller's sources and build ``lib<name>.so`` with the C compiler.
+
+The library links DAQP statically (``libdaqpstat.a`` shipped in the casadi wheel), so
+it needs nothing but libc and libm at run time.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+
+from . import controller as ctl
+from . import emit as em
+
+#: flags of every controller build; the project's own code passes them with -Werror
+CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-fPIC")
+
+
+class BuildError(Exception):
+    """The C compiler is missing or rejected the generated code (message included)."""
+
+
+@dataclass(frozen=True)
+class BuildResult:
+    name: str
+    out_dir: Path
+    c_file: Path
+    h_file: Path
+    manifest_file: Path
+    library: Path
+    seconds: float  # wall time of synthesis + emission + compilation
+
+
+def casadi_dir() -> Path:
+    return Path(os.path.dirname(ca.__file__))
+
+
+def daqp_include_dir() -> Path:
+    """Folder holding ``daqp/api.h`` (the headers shipped in the casadi wheel)."""
+    return casadi_dir() / "include"
+
+
+def daqp_static_lib() -> Path:
+    return casadi_dir() / "libdaqpstat.a"
+
+
+def find_cc() -> str:
+    cc = os.environ.get("CC") or "gcc"
+    path = shutil.which(cc)
+    if not path:
+        raise BuildError(f"C compiler {cc!r} not found on PATH (set CC or install gcc)")
+    return path
+
+
+def _write(path: Path, text: str) -> None:
+    # newline="\n" and utf-8 so that the bytes do not depend on the platform
+    with open(path, "w", encoding="utf-8", newline="\n") as f:
+        f.write(text)
+
+
+def compile_c(c_file: Path, library: Path, include_dirs=()) -> None:
+    """``gcc -shared`` one generated translation unit into ``library``."""
+    lib = daqp_static_lib()
+    if not lib.is_file():
+        raise BuildError(f"DAQP static library not found at {lib} (casadi wheel incomplete?)")
+    cmd = [find_cc(), *CFLAGS, "-shared", "-I", str(c_file.parent), "-I",
+           str(daqp_include_dir()), *[f"-I{d}" for d in include_dirs],
+           "-o", str(library), str(c_file), str(lib), "-lm"]
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    except OSError as e:
+        raise BuildError(f"could not run the C compiler: {e}") from e
+    except subprocess.TimeoutExpired as e:
+        raise BuildError("the C compiler took more than 300 s") from e
+    if proc.returncode != 0:
+        raise BuildError(f"C compilation of {c_file.name} failed (exit {proc.returncode}):\n"
+                         f"{' '.join(cmd)}\n{proc.stderr.strip()}")
+
+
+def write_sources(sources: em.EmittedSources, out_dir: Path) -> tuple[Path, Path, Path]:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    c_file = out_dir / f"{sources.name}.c"
+    h_file = out_dir / f"{sources.name}.h"
+    m_file = out_dir / f"{sources.name}.yaml"
+    _write(c_file, sources.c_source)
+    _write(h_file, sources.header)
+    _write(m_file, sources.manifest)
+    return c_file, h_file, m_file
+
+
+def compile_problem(problem: ctl.SymbolicProblem, out_dir) -> BuildResult:
+    """Synthesize, emit, write ``<name>.{c,h,yaml}`` into ``out_dir`` and build the .so."""
+    t0 = time.perf_counter()
+    out_dir = Path(out_dir)
+    syn = ctl.synthesize(problem)
+    sources = em.emit(syn)
+    c_file, h_file, m_file = write_sources(sources, out_dir)
+    library = out_dir / f"lib{problem.name}.so"
+    compile_c(c_file, library)
+    return BuildResult(problem.name, out_dir, c_file, h_file, m_file, library,
+                       time.perf_counter() - t0)

@@ -1,0 +1,343 @@
+"""Symbolic control problem -> CasADi functions of one control step.
+
+The lead's lowering turns a checked task program into a :class:`SymbolicProblem`: every
+constraint becomes :class:`Rows` (``lb <= A qdot <= ub`` with a priority level and a
+weight), phases select which constraints are active, and conditions (``1.0``/``0.0``)
+trigger transitions.  This module turns that description into
+
+* :func:`synthesize` -> :class:`Synthesis`: the CasADi functions that the generated C
+  evaluates (QP data, hard bounds, outputs) and the static row/phase tables that the
+  hand-written C cascade (``codegen/cascade.c.in``) reads;
+* :func:`reference_step_function`: the whole step of one phase (all QPs of the cascade)
+  as one CasADi function calling DAQP through ``ca.conic``, for evaluation from Python.
+
+The exact lexicographic formulation is written down in ``docs/abi.md``; the constants
+below are the ones it quotes.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+
+import casadi as ca
+
+# -- formulation constants (docs/abi.md, "The QP cascade") ----------------------------
+#: weight of qdot' W_q qdot in every priority level's QP (relative to row weights ~ 1)
+EPS = 1e-6
+#: a higher level's row keeps its found slack up to this absolute tolerance (y units / s)
+FIX_TOL = 1e-9
+#: DAQP primal feasibility tolerance (absolute, in the units of A qdot)
+PRIMAL_TOL = 1e-9
+#: a pinned equality row is "dependent" when its residual after projection on the rows
+#: pinned before it has squared norm <= DEP_TOL * its squared norm (relative 1e-5)
+DEP_TOL = 1e-10
+#: DAQP's zero tolerance on pivots of its LDL' factors (its default)
+ZERO_TOL = 1e-11
+#: a band row whose |slack| is at most this counts as met: it stays an inequality for the
+#: levels below (else it keeps its value as an equality). Far above the solver's accuracy
+#: (~1e-9), so that rounding never flips the decision, and far below RELAX_TOL.
+MET_TOL = 1e-7
+#: widening of inherited inequalities when DAQP declines a stage the first time
+RETRY_TOL = 1e-7
+#: a level whose largest |slack| exceeds this (y units / s) is reported as relaxed
+RELAX_TOL = 1e-5
+#: any bound with |value| >= BIG is "no bound" (ca.inf is accepted too)
+BIG = 1e20
+
+
+def iteration_cap(n_vars: int, n_cons: int) -> int:
+    """DAQP iteration limit of one QP: generous for an active-set method, but finite."""
+    return 50 + 4 * (n_vars + n_cons)
+
+
+class ControllerError(Exception):
+    """The symbolic problem is malformed (shapes, indices, names)."""
+
+
+@dataclass(frozen=True)
+class Rows:
+    """One constraint of the spec: ``m`` rows ``lb <= A qdot <= ub`` at priority ``level``."""
+
+    name: str
+    level: int  # 1..L, 1 highest
+    kind: str  # 'equality' | 'band'
+    A: ca.SX  # (m, n)
+    lb: ca.SX  # (m, 1); -inf / <= -BIG: no lower bound
+    ub: ca.SX  # (m, 1); +inf / >= BIG: no upper bound
+    weight: float | ca.SX = 1.0  # scalar or (m, 1), > 0
+    # Levenberg-Marquardt damping of the level: its QP costs sum w s^2 + mu |qdot|_Wq^2
+    # with mu = max(EPS, damping^2) over the level's active constraints
+    damping: float = 0.0
+
+
+@dataclass(frozen=True)
+class Phase:
+    name: str
+    active: tuple[int, ...]  # indices into SymbolicProblem.constraints
+    transitions: tuple[tuple[int, int], ...] = ()  # (target phase, condition index)
+
+
+@dataclass(frozen=True)
+class SymbolicProblem:
+    name: str
+    q: ca.SX  # (n, 1)
+    p: ca.SX  # (np, 1)
+    tau: ca.SX  # scalar, time since the current phase started
+    joint_names: tuple[str, ...]
+    param_names: tuple[str, ...]
+    param_defaults: tuple[float, ...]
+    param_groups: tuple[tuple[str, str, int, int], ...]  # (name, meaning, start, length)
+    output_names: tuple[str, ...]
+    y: ca.SX  # (ny, 1)
+    constraints: tuple[Rows, ...]
+    qdot_lo: ca.SX  # (n, 1), functions of q (and p)
+    qdot_hi: ca.SX  # (n, 1)
+    joint_weights: tuple[float, ...]  # (n,) W_q diagonal
+    phases: tuple[Phase, ...]
+    conditions: ca.SX  # (nc, 1), functions of q, p, tau
+    constraint_meta: tuple[dict, ...] = ()
+    spec_source: str = ""
+    extra_manifest: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Synthesis:
+    """Everything the emitter needs: CasADi functions and static tables.
+
+    Row ``r`` (0..NR-1) is row ``row_in_constraint[r]`` of constraint
+    ``row_constraint[r]``; rows are in constraint order.  ``levels`` are the distinct
+    priority levels in order (``level_of_row[r]`` indexes into it).
+    """
+
+    problem: SymbolicProblem
+    data: ca.Function  # (q, p, tau) -> (At (n x NR), lb, ub, w (NR), lo, hi (n), y, cond)
+    bounds: ca.Function  # (q, p) -> (lo, hi): repaired hard bounds, for the safe qdot
+    outputs: ca.Function  # (q, p) -> (y, dy_dq (ny x n))
+    levels: tuple[int, ...]
+    row_constraint: tuple[int, ...]
+    row_in_constraint: tuple[int, ...]
+    level_of_row: tuple[int, ...]
+    phase_rows: tuple[tuple[tuple[int, ...], ...], ...]  # [phase][level index] -> rows
+
+    @property
+    def nq(self) -> int:
+        return self.problem.q.numel()
+
+    @property
+    def np_(self) -> int:
+        return self.problem.p.numel()
+
+    @property
+    def ny(self) -> int:
+        return self.problem.y.numel()
+
+    @property
+    def nr(self) -> int:
+        return len(self.row_constraint)
+
+    @property
+    def nc(self) -> int:
+        return self.problem.conditions.numel()
+
+    def level_eps(self, phase: int, level: int) -> float:
+        """mu of a level in a phase: max(EPS, damping^2) over its active constraints."""
+        dampings = [self.problem.constraints[self.row_constraint[r]].damping
+                    for r in self.phase_rows[phase][level]]
+        return max([EPS] + [d * d for d in dampings])
+
+    @property
+    def max_level_rows(self) -> int:
+        return max((len(r) for ph in self.phase_rows for r in ph), default=0)
+
+
+_NAME = re.compile(r"[a-z_][a-z0-9_]*\Z")
+
+
+def repaired_bounds(lo: ca.SX, hi: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """Hard qdot bounds with ``lo > hi`` resolved (docs/abi.md, "Hard bounds").
+
+    A joint outside its position range can ask for ``K_lim (q_min - q) > qdot_max``: the
+    two bounds cross.  Both then collapse to the one nearer zero, which for the standard
+    bounds is the velocity limit in the direction back into the range (and 0 if the two
+    bounds have opposite signs, which standard bounds never produce).
+    """
+    bad = lo > hi
+    v = ca.if_else(ca.fabs(lo) <= ca.fabs(hi), lo, hi)
+    v = ca.if_else(ca.logic_and(lo > 0, hi < 0), 0, v)
+    return ca.if_else(bad, v, lo), ca.if_else(bad, v, hi)
+
+
+def _col(x, m: int, what: str) -> ca.SX:
+    x = ca.SX(x)
+    if x.numel() == 1 and m != 1:
+        x = ca.repmat(x, m, 1)
+    if x.shape != (m, 1):
+        raise ControllerError(f"{what}: expected shape ({m}, 1), got {x.shape}")
+    return x
+
+
+def validate(problem: SymbolicProblem) -> None:
+    """Raise :class:`ControllerError` with a precise message for any malformed field."""
+    pr = problem
+    if not _NAME.match(pr.name):
+        raise ControllerError(f"name {pr.name!r} is not a C identifier of [a-z_][a-z0-9_]*")
+    n = pr.q.numel()
+    if pr.q.shape != (n, 1) or n == 0:
+        raise ControllerError(f"q must be a non-empty column, got {pr.q.shape}")
+    if len(pr.joint_names) != n or len(pr.joint_weights) != n:
+        raise ControllerError("joint_names and joint_weights need one entry per joint")
+    if any(not w > 0 for w in pr.joint_weights):
+        raise ControllerError("joint_weights must be > 0")
+    if len(pr.param_names) != pr.p.numel() or len(pr.param_defaults) != pr.p.numel():
+        raise ControllerError("param_names and param_defaults need one entry per parameter")
+    if len(pr.output_names) != pr.y.numel():
+        raise ControllerError("output_names needs one entry per output")
+    if pr.tau.numel() != 1:
+        raise ControllerError("tau must be a scalar symbol")
+    for c in pr.constraints:
+        m = c.A.shape[0]
+        if c.A.shape[1] != n:
+            raise ControllerError(f"constraint {c.name!r}: A has {c.A.shape[1]} columns, not {n}")
+        if c.level < 1:
+            raise ControllerError(f"constraint {c.name!r}: level must be >= 1 (0 is the bounds)")
+        _col(c.lb, m, f"constraint {c.name!r} lb")
+        _col(c.ub, m, f"constraint {c.name!r} ub")
+        w = c.weight
+        if isinstance(w, (int, float)) and not w > 0:
+            raise ControllerError(f"constraint {c.name!r}: weight must be > 0")
+        _col(w, m, f"constraint {c.name!r} weight")
+    if not pr.phases:
+        raise ControllerError("at least one phase is needed")
+    nc = pr.conditions.numel()
+    for i, ph in enumerate(pr.phases):
+        for a in ph.active:
+            if not 0 <= a < len(pr.constraints):
+                raise ControllerError(f"phase {ph.name!r}: constraint index {a} out of range")
+        for tgt, cond in ph.transitions:
+            if not 0 <= tgt < len(pr.phases) or not 0 <= cond < nc:
+                raise ControllerError(f"phase {i} {ph.name!r}: bad transition ({tgt}, {cond})")
+    for what, v in (("qdot_lo", pr.qdot_lo), ("qdot_hi", pr.qdot_hi)):
+        if ca.SX(v).shape != (n, 1):
+            raise ControllerError(f"{what} must be ({n}, 1)")
+
+
+def synthesize(problem: SymbolicProblem) -> Synthesis:
+    """Build the per-step CasADi functions and the row/phase tables."""
+    validate(problem)
+    pr = problem
+    n = pr.q.numel()
+    q, p, tau = pr.q, pr.p, pr.tau
+    levels = tuple(sorted({c.level for c in pr.constraints}))
+    row_c, row_i, row_l = [], [], []
+    a_blocks, lb_blocks, ub_blocks, w_blocks = [], [], [], []
+    for ci, c in enumerate(pr.constraints):
+        m = c.A.shape[0]
+        row_c += [ci] * m
+        row_i += list(range(m))
+        row_l += [levels.index(c.level)] * m
+        a_blocks.append(ca.SX(c.A))
+        lb_blocks.append(_col(c.lb, m, "lb"))
+        ub_blocks.append(_col(c.ub, m, "ub"))
+        w_blocks.append(_col(c.weight, m, "weight"))
+    nr = len(row_c)
+    if nr:
+        a_all = ca.vertcat(*a_blocks)
+        lb_all, ub_all, w_all = (ca.vertcat(*b) for b in (lb_blocks, ub_blocks, w_blocks))
+    else:
+        a_all, lb_all, ub_all, w_all = ca.SX(0, n), ca.SX(0, 1), ca.SX(0, 1), ca.SX(0, 1)
+    lo, hi = repaired_bounds(ca.SX(pr.qdot_lo), ca.SX(pr.qdot_hi))
+    cond = ca.SX(pr.conditions) if pr.conditions.numel() else ca.SX(0, 1)
+    y = ca.SX(pr.y)
+    name = pr.name
+    data = ca.Function(
+        f"{name}_data",
+        [q, p, tau],
+        [ca.densify(a_all.T), ca.densify(lb_all), ca.densify(ub_all), ca.densify(w_all),
+         ca.densify(lo), ca.densify(hi), ca.densify(y), ca.densify(cond)],
+        ["q", "p", "tau"],
+        ["At", "lb", "ub", "w", "lo", "hi", "y", "cond"],
+    )
+    bounds = ca.Function(f"{name}_bounds", [q, p], [ca.densify(lo), ca.densify(hi)],
+                         ["q", "p"], ["lo", "hi"])
+    outputs = ca.Function(f"{name}_outputs_cg", [q, p],
+                          [ca.densify(y), ca.densify(ca.jacobian(y, q))],
+                          ["q", "p"], ["y", "dy_dq"])
+    phase_rows = []
+    for ph in pr.phases:
+        act = set(ph.active)
+        phase_rows.append(tuple(
+            tuple(r for r in range(nr) if row_l[r] == li and row_c[r] in act)
+            for li in range(len(levels))))
+    return Synthesis(pr, data, bounds, outputs, levels, tuple(row_c), tuple(row_i),
+                     tuple(row_l), tuple(phase_rows))
+
+
+def _finite_or_inf(x: ca.MX) -> ca.MX:
+    """Map the |b| >= BIG convention onto +-inf, as the C code does."""
+    return ca.if_else(x >= BIG, ca.inf, ca.if_else(x <= -BIG, -ca.inf, x))
+
+
+def reference_step_function(syn: Synthesis, phase: int) -> ca.Function:
+    """The whole step of ``phase`` as one CasADi function (DAQP through ``ca.conic``).
+
+    ``(q, p, tau) -> (qdot (n), slack (NR; 0 for inactive rows))``: the cascade of
+    docs/abi.md written with CasADi's own DAQP interface, which factors H and scales rows
+    itself, and keeps the pinned rows as constraints instead of eliminating them. It is
+    a second implementation for tests on problems whose pinned rows are independent; with
+    dependent pinned equalities DAQP may fail here (``error_on_fail`` is off) where the
+    generated C, which eliminates them, does not.
+    """
+    pr = syn.problem
+    n = syn.nq
+    wq = ca.DM(pr.joint_weights)
+    qm = ca.MX.sym("q", n)
+    pm = ca.MX.sym("p", syn.np_)
+    tm = ca.MX.sym("tau")
+    at, lb, ub, w, lo, hi, _y, _c = syn.data(qm, pm, tm)
+    lb, ub = _finite_or_inf(lb), _finite_or_inf(ub)
+    opts = {"error_on_fail": False, "daqp": {"primal_tol": PRIMAL_TOL}}
+    slack = ca.MX.zeros(syn.nr, 1)
+    fix_lo = ca.MX.zeros(syn.nr, 1)
+    fix_hi = ca.MX.zeros(syn.nr, 1)
+    fixed_rows: list[int] = []
+    stages = [(li, rows) for li, rows in enumerate(syn.phase_rows[phase]) if rows] + [(-1, None)]
+    qdot = None
+    for k, (li, rows) in enumerate(stages):
+        own = list(rows) if rows else []
+        mk = len(own)
+        nv = n + mk
+        ng = len(fixed_rows) + mk
+        mu = syn.level_eps(phase, li) if rows else 1.0
+        hdiag = [2 * mu * wq]
+        if mk:
+            hdiag.append(2 * w[own])
+        h = ca.diag(ca.vertcat(*hdiag))
+        a_parts, lba, uba = [], [], []
+        if fixed_rows:
+            a_parts.append(ca.horzcat(at[:, fixed_rows].T, ca.MX.zeros(len(fixed_rows), mk)))
+            lba.append(fix_lo[fixed_rows])
+            uba.append(fix_hi[fixed_rows])
+        if mk:
+            a_parts.append(ca.horzcat(at[:, own].T, ca.MX.eye(mk)))
+            lba.append(lb[own])
+            uba.append(ub[own])
+        lbx = ca.vertcat(lo - FIX_TOL, -ca.inf * ca.DM.ones(mk))
+        ubx = ca.vertcat(hi + FIX_TOL, ca.inf * ca.DM.ones(mk))
+        solver = ca.conic(f"{pr.name}_ref_{phase}_{k}", "daqp",
+                          {"h": ca.Sparsity.dense(nv, nv), "a": ca.Sparsity.dense(ng, nv)}, opts)
+        sol = solver(h=h, g=ca.MX.zeros(nv), a=ca.vertcat(*a_parts) if ng else ca.MX(0, nv),
+                     lba=ca.vertcat(*lba) if ng else ca.MX(0, 1),
+                     uba=ca.vertcat(*uba) if ng else ca.MX(0, 1), lbx=lbx, ubx=ubx)
+        qdot = sol["x"][:n]
+        if mk:
+            v = ca.mtimes(at[:, own].T, qdot)
+            s_own = ca.fmin(ca.fmax(v, lb[own]), ub[own]) - v
+            met = ca.logic_and(lb[own] != ub[own], ca.fabs(s_own) <= MET_TOL)
+            slack[own] = ca.if_else(met, 0, s_own)
+            fix_lo[own] = ca.if_else(met, ca.fmin(lb[own], v) - FIX_TOL, v)
+            fix_hi[own] = ca.if_else(met, ca.fmax(ub[own], v) + FIX_TOL, v)
+            fixed_rows += own
+    qdot = ca.fmin(ca.fmax(qdot, lo), hi)
+    return ca.Function(f"{pr.name}_ref_step_{phase}", [qm, pm, tm], [qdot, slack],
+                       ["q", "p", "tau"], ["qdot", "slack"])

@@ -1,0 +1,239 @@
+"""CasADi functions + tables -> C source, C header and manifest text (no I/O).
+
+``<name>.c`` is one translation unit: CasADi's generated body (QP data, hard bounds,
+outputs), the static tables of the problem, then the hand-written cascade of
+``codegen/cascade.c.in`` instantiated for the problem's prefix.  CasADi's part is
+compiled with a few warnings switched off by ``#pragma GCC diagnostic`` around it (it
+has unused parameters); the project's own code passes ``-Wall -Wextra -Werror``.
+
+Output is a pure function of the problem: no dates, no paths, floats printed with
+``repr`` (shortest round-trip form).
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+import casadi as ca
+import yaml
+
+from . import controller as ctl
+from .resources import codegen_dir
+
+#: status codes of the generated code: (suffix, value, meaning); the header's enum
+#: (codegen/controller.h.in) is the same list.
+STATUS_CODES: tuple[tuple[str, int, str], ...] = (
+    ("OK", 0, "solved; every level satisfied to tolerance"),
+    ("RELAXED", 1, "solved; a level could not be satisfied and was relaxed (least squares); "
+     "last_level() says which (the highest-priority one)"),
+    ("REJECTED_INPUT", 2, "NaN/Inf in t, q or p (or NULL q): safe qdot, state unchanged"),
+    ("TIME_BACKWARDS", 3, "t earlier than the previous step: safe qdot, state unchanged"),
+    ("SOLVER_ITERLIMIT", 4, "DAQP hit its iteration cap in QP last_level(): solution of the "
+     "last QP that succeeded (clipped), or the safe qdot"),
+    ("SOLVER_FAILED", 5, "DAQP failed otherwise in QP last_level(): as SOLVER_ITERLIMIT"),
+    ("NONFINITE_DATA", 6, "the model gave NaN/Inf (or a weight <= 0) for finite input: safe qdot"),
+    ("NOT_INITIALIZED", 7, "work is NULL or init was not called: qdot = 0"),
+)
+
+_CASADI_WARNINGS_OFF = (
+    "#if defined(__GNUC__)\n"
+    "#pragma GCC diagnostic push\n"
+    '#pragma GCC diagnostic ignored "-Wunused-parameter"\n'
+    '#pragma GCC diagnostic ignored "-Wunused-variable"\n'
+    '#pragma GCC diagnostic ignored "-Wunused-function"\n'
+    '#pragma GCC diagnostic ignored "-Wunused-but-set-variable"\n'
+    '#pragma GCC diagnostic ignored "-Wsign-compare"\n'
+    '#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"\n'
+    "#endif\n"
+)
+_CASADI_WARNINGS_ON = "#if defined(__GNUC__)\n#pragma GCC diagnostic pop\n#endif\n"
+
+
+@dataclass(frozen=True)
+class EmittedSources:
+    """The three text artefacts of one controller."""
+
+    name: str
+    c_source: str
+    header: str
+    manifest: str
+
+
+def _template(name: str) -> str:
+    return (codegen_dir() / name).read_text()
+
+
+def _fill(text: str, values: dict[str, str]) -> str:
+    def sub(m: re.Match) -> str:
+        key = m.group(1)
+        if key not in values:
+            raise KeyError(f"template placeholder @{key}@ has no value")
+        return values[key]
+
+    out = re.sub(r"@([A-Za-z_]+)@", sub, text)
+    return out
+
+
+def _num(x: float) -> str:
+    x = float(x)
+    if x != x or x in (float("inf"), float("-inf")):
+        raise ValueError(f"non-finite constant {x} in generated tables")
+    s = repr(x)
+    return s if ("." in s or "e" in s) else s + ".0"
+
+
+def _array(values, fmt=str, per_line: int = 8) -> str:
+    vals = [fmt(v) for v in values]
+    if not vals:
+        return "{0}"
+    lines = [", ".join(vals[i:i + per_line]) for i in range(0, len(vals), per_line)]
+    return "{\n    " + ",\n    ".join(lines) + "\n}"
+
+
+def _work_sizes(funcs) -> dict[str, int]:
+    return {
+        "SZ_ARG": max(max(f.sz_arg() for f in funcs), 3),
+        "SZ_RES": max(max(f.sz_res() for f in funcs), 8),
+        "SZ_IW": max(max(f.sz_iw() for f in funcs), 1),
+        "SZ_W": max(max(f.sz_w() for f in funcs), 1),
+    }
+
+
+def _tables(syn: ctl.Synthesis, P: str, U: str) -> str:
+    pr = syn.problem
+    nph, nl = len(pr.phases), len(syn.levels)
+    nl1 = max(nl, 1)
+    maxk = max(syn.max_level_rows, 1)
+    maxt = max((len(ph.transitions) for ph in pr.phases), default=0) or 1
+    nrows = [[len(syn.phase_rows[ph][k]) if k < nl else 0 for k in range(nl1)]
+             for ph in range(nph)]
+    rows = [[list(syn.phase_rows[ph][k]) + [0] * (maxk - len(syn.phase_rows[ph][k]))
+             if k < nl else [0] * maxk for k in range(nl1)] for ph in range(nph)]
+    trans = [[list(t) for t in ph.transitions] + [[0, 0]] * (maxt - len(ph.transitions))
+             for ph in pr.phases]
+    out = []
+    defaults = list(pr.param_defaults) or [0.0]
+    out.append(f"static const double {P}p_default[{max(len(pr.param_defaults), 1)}] = "
+               f"{_array(defaults, _num)};")
+    out.append(f"static const double {P}wq[{U}_NQ] = {_array(pr.joint_weights, _num)};")
+    out.append(f"static const int {P}nrows[{nph}][{nl1}] = "
+               "{" + ", ".join("{" + ", ".join(map(str, r)) + "}" for r in nrows) + "};")
+    out.append(f"static const int {P}rows[{nph}][{nl1}][{maxk}] = {{\n" + ",\n".join(
+        "  {" + ", ".join("{" + ", ".join(map(str, lv)) + "}" for lv in ph) + "}"
+        for ph in rows) + "\n};")
+    eps = [[syn.level_eps(ph, k) if k < nl else ctl.EPS for k in range(nl1)]
+           for ph in range(nph)]
+    out.append(f"static const double {P}level_eps[{nph}][{nl1}] = "
+               "{" + ", ".join(_array(r, _num) for r in eps) + "};")
+    out.append(f"static const int {P}ntrans[{nph}] = "
+               "{" + ", ".join(str(len(ph.transitions)) for ph in pr.phases) + "};")
+    out.append(f"static const int {P}trans[{nph}][{maxt}][2] = {{\n" + ",\n".join(
+        "  {" + ", ".join("{%d, %d}" % (a, b) for a, b in ph) + "}" for ph in trans) + "\n};")
+    return "\n".join(out) + "\n"
+
+
+def emit(syn: ctl.Synthesis) -> EmittedSources:
+    """Generate ``<name>.c``, ``<name>.h`` and the manifest text for a synthesis."""
+    pr = syn.problem
+    name = pr.name
+    P, U = name + "_", name.upper()
+    funcs = (syn.data, syn.bounds, syn.outputs)
+    cg = ca.CodeGenerator(f"{name}.c", {"prefix": f"{name}_cg_", "with_header": False})
+    for f in funcs:
+        cg.add(f)
+    body = cg.dump()
+    nl = len(syn.levels)
+    nr = syn.nr
+    nv_max = syn.nq + syn.max_level_rows
+    sizes = _work_sizes(funcs)
+    consts = {
+        "NR": nr, "NR1": max(nr, 1), "NL1": max(nl, 1), "NC": syn.nc, "NC1": max(syn.nc, 1),
+        "NY1": max(syn.ny, 1), "NVMAX": nv_max, **sizes,
+        "ITER_CAP": ctl.iteration_cap(nv_max, syn.nq + nr),
+    }
+    defines = "".join(f"#define {U}_{k} {v}\n" for k, v in consts.items())
+    defines += (f"#define {U}_EPS {_num(ctl.EPS)}\n#define {U}_FIX_TOL {_num(ctl.FIX_TOL)}\n"
+                f"#define {U}_PRIMAL_TOL {_num(ctl.PRIMAL_TOL)}\n"
+                f"#define {U}_RELAX_TOL {_num(ctl.RELAX_TOL)}\n"
+                f"#define {U}_MET_TOL {_num(ctl.MET_TOL)}\n"
+                f"#define {U}_RETRY_TOL {_num(ctl.RETRY_TOL)}\n"
+                f"#define {U}_DEP_TOL {_num(ctl.DEP_TOL)}\n#define {U}_ZERO_TOL {_num(ctl.ZERO_TOL)}\n"
+                f"#define {U}_BIG {_num(ctl.BIG)}\n")
+    values = {"name": name, "P": P, "U": U, "spec": pr.spec_source or "(no spec)",
+              "nq": str(syn.nq), "np": str(syn.np_), "ny": str(syn.ny),
+              "nphases": str(len(pr.phases)), "nlevels": str(nl)}
+    header = _fill(_template("controller.h.in"), values)
+    cascade = _fill(_template("cascade.c.in"), values)
+    c_source = (
+        f"/* {name}.c: generated by itasc-dsl from {values['spec']}. Do not edit.\n"
+        f" * Generated-code ABI and the QP formulation: docs/abi.md of itasc-dsl.\n"
+        f" * The CasADi part below was generated by CasADi {ca.__version__}. */\n\n"
+        f'#include "{name}.h"\n\n'
+        "/* ---- CasADi: QP data, hard bounds and outputs of one step ---- */\n"
+        + _CASADI_WARNINGS_OFF + body + _CASADI_WARNINGS_ON
+        + "\n/* ---- problem constants and tables ---- */\n" + defines
+        + _tables(syn, P, U) + "\n" + cascade
+    )
+    return EmittedSources(name, c_source, header, manifest_text(syn))
+
+
+def manifest_dict(syn: ctl.Synthesis) -> dict:
+    """The manifest as a plain dict with a stable key order (docs/abi.md, "Manifest")."""
+    pr = syn.problem
+    meta = list(pr.constraint_meta) or [{} for _ in pr.constraints]
+    extra = dict(pr.extra_manifest)
+    cond_text = list(extra.pop("condition_text", []) or [])
+    params = []
+    for gname, meaning, start, length in pr.param_groups:
+        params.append({"name": gname, "meaning": meaning, "start": int(start),
+                       "length": int(length),
+                       "defaults": [float(v) for v in pr.param_defaults[start:start + length]]})
+    constraints = []
+    for i, c in enumerate(pr.constraints):
+        m = meta[i] if i < len(meta) else {}
+        constraints.append({
+            "name": m.get("name", c.name), "level": int(m.get("level", c.level)),
+            "kind": m.get("kind", c.kind), "rows": int(c.A.shape[0]),
+            "outputs": list(m.get("outputs", [])),
+        })
+    phases = []
+    for ph in pr.phases:
+        phases.append({
+            "name": ph.name,
+            "active": [pr.constraints[a].name for a in ph.active],
+            "transitions": [
+                {"target": pr.phases[t].name, "target_index": int(t), "condition": int(c),
+                 **({"text": cond_text[c]} if c < len(cond_text) else {})}
+                for t, c in ph.transitions],
+        })
+    versions = {"compiler": str(extra.pop("compiler_version", extra.pop("compiler", "unknown"))),
+                "casadi": ca.__version__, "daqp": "bundled with casadi " + ca.__version__}
+    nv_max = syn.nq + syn.max_level_rows
+    d = {
+        "name": pr.name,
+        "spec": pr.spec_source,
+        "NQ": syn.nq, "NP": syn.np_, "NY": syn.ny,
+        "joints": list(pr.joint_names),
+        "parameters": params,
+        "parameter_names": list(pr.param_names),
+        "parameter_defaults": [float(v) for v in pr.param_defaults],
+        "outputs": list(pr.output_names),
+        "levels": [int(v) for v in syn.levels],
+        "constraints": constraints,
+        "phases": phases,
+        "status_codes": {s.lower(): {"value": v, "meaning": m} for s, v, m in STATUS_CODES},
+        "solver": {"eps": ctl.EPS, "fix_tol": ctl.FIX_TOL, "primal_tol": ctl.PRIMAL_TOL,
+                   "relax_tol": ctl.RELAX_TOL, "iteration_cap":
+                   ctl.iteration_cap(nv_max, syn.nq + syn.nr),
+                   "joint_weights": [float(v) for v in pr.joint_weights]},
+        "versions": versions,
+    }
+    if extra:
+        d["extra"] = extra
+    return d
+
+
+def manifest_text(syn: ctl.Synthesis) -> str:
+    return yaml.safe_dump(manifest_dict(syn), sort_keys=False, default_flow_style=False,
+                          width=100, allow_unicode=True)

@@ -1,0 +1,154 @@
+"""Load a built controller (``lib<name>.so`` + ``<name>.yaml``) and step it from Python.
+
+    ctl = load_controller(DIR)
+    r = ctl.step(q, t, p=None)     # StepResult(qdot (NQ), y (NY), status, phase)
+    y, dy_dq = ctl.outputs(q, t)   # dy_dq: (NY, NQ)
+"""
+
+from __future__ import annotations
+
+import ctypes
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+
+class RuntimeLoadError(Exception):
+    """The directory does not hold a loadable controller (manifest or library missing)."""
+
+
+@dataclass(frozen=True)
+class StepResult:
+    qdot: np.ndarray  # (NQ,) joint velocities, always finite
+    y: np.ndarray  # (NY,) outputs at q (not updated on rejected input)
+    status: int  # status code, see Controller.status_names / the manifest
+    phase: int  # phase index after the step (a transition takes effect next step)
+
+    @property
+    def ok(self) -> bool:
+        return self.status in (0, 1)
+
+
+_DP = ctypes.POINTER(ctypes.c_double)
+
+
+def _vec(x, n: int, what: str) -> np.ndarray:
+    a = np.ascontiguousarray(np.asarray(x, dtype=np.float64).reshape(-1))
+    if a.size != n:
+        raise ValueError(f"{what} must have {n} entries, got {a.size}")
+    return a
+
+
+class Controller:
+    """A generated controller loaded with ctypes; owns one workspace."""
+
+    def __init__(self, directory, name: str | None = None):
+        directory = Path(directory)
+        manifests = sorted(directory.glob("*.yaml")) if name is None else [
+            directory / f"{name}.yaml"]
+        if not manifests or not manifests[0].is_file():
+            raise RuntimeLoadError(f"no controller manifest (<name>.yaml) in {directory}")
+        if len(manifests) > 1:
+            raise RuntimeLoadError(
+                f"several manifests in {directory}: {[m.name for m in manifests]}; pass name=")
+        with open(manifests[0], encoding="utf-8") as f:
+            self.manifest: dict = yaml.safe_load(f)
+        self.name: str = self.manifest["name"]
+        lib = directory / f"lib{self.name}.so"
+        if not lib.is_file():
+            raise RuntimeLoadError(f"library {lib} not found (build it first)")
+        self._lib = ctypes.CDLL(str(lib.resolve()))
+        self.nq, self.np, self.ny = (int(self.manifest[k]) for k in ("NQ", "NP", "NY"))
+        self.joint_names = list(self.manifest["joints"])
+        self.output_names = list(self.manifest["outputs"])
+        self.status_names = {v["value"]: k for k, v in self.manifest["status_codes"].items()}
+        n = self.name
+        L = self._lib
+        self._work_size = getattr(L, f"{n}_work_size")
+        self._work_size.restype = ctypes.c_size_t
+        self._init = getattr(L, f"{n}_init")
+        self._init.argtypes = [ctypes.c_void_p]
+        self._step = getattr(L, f"{n}_step")
+        self._step.argtypes = [ctypes.c_void_p, ctypes.c_double, _DP, _DP, _DP, _DP]
+        self._outputs = getattr(L, f"{n}_outputs")
+        self._outputs.argtypes = [ctypes.c_void_p, ctypes.c_double, _DP, _DP, _DP, _DP]
+        self._phase = getattr(L, f"{n}_phase")
+        self._phase.argtypes = [ctypes.c_void_p]
+        self._last_level = getattr(L, f"{n}_last_level")
+        self._last_level.argtypes = [ctypes.c_void_p]
+        self._level_slack = getattr(L, f"{n}_level_slack")
+        self._level_slack.argtypes = [ctypes.c_void_p, ctypes.c_int]
+        self._level_slack.restype = ctypes.c_double
+        self._iterations = getattr(L, f"{n}_iterations")
+        self._iterations.argtypes = [ctypes.c_void_p]
+        self._exitflag = getattr(L, f"{n}_solver_exitflag")
+        self._exitflag.argtypes = [ctypes.c_void_p]
+        size = int(self._work_size())
+        # an array of doubles: the workspace must be aligned for double
+        self._work = (ctypes.c_double * ((size + 7) // 8))()
+        self._qdot = np.zeros(self.nq)
+        self._y = np.zeros(max(self.ny, 1))
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to phase 0; the next step's t starts the phase clock."""
+        self._init(self._work)
+
+    @staticmethod
+    def _ptr(a: np.ndarray | None):
+        return None if a is None else a.ctypes.data_as(_DP)
+
+    def _p(self, p):
+        if p is None:
+            return None
+        return _vec(p, self.np, "p")
+
+    def step(self, q, t: float, p=None) -> StepResult:
+        qv = _vec(q, self.nq, "q")
+        pv = self._p(p)
+        qdot = np.zeros(self.nq)
+        y = np.full(max(self.ny, 1), np.nan)
+        status = self._step(self._work, float(t), self._ptr(qv), self._ptr(pv),
+                            self._ptr(qdot), self._ptr(y))
+        return StepResult(qdot, y[: self.ny], int(status), int(self._phase(self._work)))
+
+    def outputs(self, q, t: float = 0.0, p=None) -> tuple[np.ndarray, np.ndarray]:
+        """Outputs ``y`` (NY,) and their Jacobian ``dy_dq`` (NY, NQ) at ``q``."""
+        qv = _vec(q, self.nq, "q")
+        pv = self._p(p)
+        y = np.zeros(max(self.ny, 1))
+        jac = np.zeros(max(self.ny * self.nq, 1))  # column-major NY x NQ
+        status = self._outputs(self._work, float(t), self._ptr(qv), self._ptr(pv),
+                               self._ptr(y), self._ptr(jac))
+        if status != 0:
+            raise ValueError(f"outputs rejected the input: status {status} "
+                             f"({self.status_names.get(status, 'unknown')})")
+        return y[: self.ny], jac[: self.ny * self.nq].reshape((self.ny, self.nq), order="F")
+
+    @property
+    def phase(self) -> int:
+        return int(self._phase(self._work))
+
+    @property
+    def last_level(self) -> int:
+        return int(self._last_level(self._work))
+
+    def level_slack(self, level: int) -> float:
+        """Largest |slack| of priority level ``level`` (1-based) at the last step."""
+        return float(self._level_slack(self._work, int(level)))
+
+    @property
+    def solver_exitflag(self) -> int:
+        """DAQP's exit flag of the last QP solved (1 optimal, -1 infeasible, -4 cap, ...)."""
+        return int(self._exitflag(self._work))
+
+    @property
+    def iterations(self) -> int:
+        return int(self._iterations(self._work))
+
+
+def load_controller(directory, name: str | None = None) -> Controller:
+    """Load the controller built in ``directory`` (its manifest names the library)."""
+    return Controller(directory, name)
