@@ -79,6 +79,11 @@ _C_KEYWORDS = frozenset(
 )
 
 
+def show(x: float) -> str:
+    """A number for a message: 6 significant digits (SI units)."""
+    return f"{x:.6g}"
+
+
 def unit(text: str) -> tuple[float, Dims]:
     """Scale to SI and dimensions of a unit as the grammar lexes it."""
     if text == "1/s":
@@ -199,6 +204,9 @@ class _Checker:
         self.pos_limits: dict[str, tuple[float, float, Span]] = {}
         self.vel_limits: dict[str, tuple[float, Span]] = {}
         self.limit_gain = 10.0
+        self._local_names = {i.name.name: _KIND_WORDS[k] for i in spec.items
+                             for k, cls in (("constraint", ast.Constraint), ("phase", ast.Phase))
+                             if isinstance(i, cls)}
 
     # -- driver
 
@@ -211,12 +219,15 @@ class _Checker:
             ast.Robot: self._robot, ast.Object: self._object, ast.Frame: self._frame,
             ast.Chain: self._chain, ast.Index: self._index, ast.Synergy: self._synergy,
         }
-        # Scene-building statements first (in source order), so constraints and outputs
-        # may refer to things declared further down.
-        for item in items:
-            handler = handlers.get(type(item))
-            if handler is not None and self._owns(item.name, item):
-                self._guarded(handler, item)
+        # Scene-building statements first, so that constraints and outputs may refer to
+        # things declared further down: values, then robots (their joints, groups,
+        # links and sites), then what is built on them; source order within each stage.
+        stages = ((ast.Flag, ast.Const, ast.Param), (ast.Robot,), (ast.Object,),
+                  (ast.Frame,), (ast.Chain, ast.Index, ast.Synergy))
+        for stage in stages:
+            for item in items:
+                if isinstance(item, stage) and self._owns(item.name, item):
+                    self._guarded(handlers[type(item)], item)
         for item in items:
             if isinstance(item, ast.Output) and self._owns(item.name, item):
                 self._guarded(self._output, item)
@@ -331,7 +342,8 @@ class _Checker:
                                                                              candidates),
                               name.span)
         if decl.kind not in kinds:
-            raise WrongType(f"`{name.name}` is {_KIND_WORDS[decl.kind]}, not {what}",
+            article = "an" if what[0] in "aeiou" else "a"
+            raise WrongType(f"`{name.name}` is {_KIND_WORDS[decl.kind]}, not {article} {what}",
                             name.span, [Note("defined here", decl.span)])
         if decl.value is None and name.name in self.broken:
             return None
@@ -457,6 +469,10 @@ class _Checker:
                 raise UnitMismatch(f"square root of {dims_name(args[0].dims)}", args[0].span)
             dims = tuple(x // 2 for x in args[0].dims)  # type: ignore[assignment]
         elif fn == "atan2":
+            if not (_compatible(args[0].dims, args[1].dims)
+                    or _compatible(args[1].dims, args[0].dims)):
+                raise UnitMismatch(f"`atan2` of {dims_name(args[0].dims)} and "
+                                   f"{dims_name(args[1].dims)}", e.span)
             dims = ANGLE
         else:
             dims = args[0].dims
@@ -505,7 +521,7 @@ class _Checker:
     def positive(self, value: float, span: Span, what: str, allow_zero: bool = False) -> float:
         if value < 0 or (value == 0 and not allow_zero):
             raise BadValue(f"{what} must be {'non-negative' if allow_zero else 'positive'}, "
-                           f"got {ir._fmt(value)}", span)
+                           f"got {show(value)}", span)
         return value
 
     def orientation(self, o: ast.Orientation | None) -> tuple[float, float, float, float]:
@@ -541,14 +557,23 @@ class _Checker:
     def _const(self, item: ast.Const) -> None:
         text = self.overrides.get(item.name.name)
         if text is not None:
-            try:
-                number = float(text)
-            except ValueError:
-                raise BadValue(f"--set {item.name.name}={text}: not a number",
-                               item.span) from None
+            # The value is an expression of the language, units included (`5 deg`).
+            from .parser import parse_text
+
             old = self.eval(item.value)
-            self.decls[item.name.name].value = Value((ir.Num(number),), old.dims, False,
-                                                     item.value.span)
+            try:
+                parsed = parse_text(f"const {item.name.name} = {text}", "--set")
+                stmt = parsed.items[0]
+                assert isinstance(stmt, ast.Const) and len(parsed.items) == 1
+                new = self.eval(stmt.value)
+            except (SpecErrors, ItascError, AssertionError, IndexError):
+                raise BadValue(f"--set {item.name.name}={text}: not a value (write e.g. "
+                               f"`--set {item.name.name}=2.5` or `=10deg`)", item.span) from None
+            if not (_compatible(new.dims, old.dims) or _compatible(old.dims, new.dims)):
+                raise UnitMismatch(f"--set {item.name.name}={text}: {dims_name(new.dims)} "
+                                   f"where the spec has {dims_name(old.dims)}", item.span)
+            self.decls[item.name.name].value = Value(new.items, old.dims if new.dims == PLAIN
+                                                     else new.dims, new.vector, item.value.span)
             return
         self.decls[item.name.name].value = self.eval(item.value)
 
@@ -577,17 +602,19 @@ class _Checker:
             raise ModelProblem(f"cannot load robot model `{item.path.value}`: "
                                f"{type(e).__name__}: {e}", item.path.span) from None
         self.robot_models[name] = model
+        clashes: dict[str, list[str]] = {}
         for joint in model.joints:
             if joint.name in self.joint_owner:
-                other = self.joint_owner[joint.name]
-                self._error(DuplicateDefinition(
-                    f"joint `{joint.name}` of robot `{name}` has the same name as a joint "
-                    f"of robot `{other}`; joint names must be unique in a scene",
-                    item.name.span, [Note(f"robot `{other}` is here",
-                                          self.decls[other].span)]))
+                clashes.setdefault(self.joint_owner[joint.name], []).append(joint.name)
                 continue
             self.joint_owner[joint.name] = name
             self.joint_spans[joint.name] = item.name.span
+        for other, names in clashes.items():
+            listed = ", ".join(f"`{n}`" for n in names[:4]) + (", ..." if len(names) > 4 else "")
+            self._error(DuplicateDefinition(
+                f"robot `{name}` has {len(names)} joint name{'s' if len(names) > 1 else ''} "
+                f"of robot `{other}` ({listed}); joint names must be unique in a scene",
+                item.name.span, [Note(f"robot `{other}` is here", self.decls[other].span)]))
         groups: dict[str, tuple[str, ...]] = {}
         base_pos, base_quat = (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0)
         for stmt in item.body:
@@ -692,7 +719,7 @@ class _Checker:
                                 item.span)
             value = ir.Frame(item.name.name, "world", "world", None, None, pos, quat, item.span)
         else:
-            decl = self._lookup(item.on, ("object", "robot"), "object or robot")
+            decl = self._lookup(item.on, ("object", "robot"), "object or a robot")
             if decl is None:
                 self.broken.add(item.name.name)
                 return
@@ -705,7 +732,7 @@ class _Checker:
             else:
                 if item.part is None or item.part_name is None:
                     raise WrongType(f"a frame on robot `{on}` names a part: `on {on} site "
-                                    "NAME` or `on {on} link NAME`", item.on.span)
+                                    f"NAME` or `on {on} link NAME`", item.on.span)
                 model = self.robot_models.get(on)
                 if model is not None:
                     names = model.site_names if item.part == "site" else model.link_names
@@ -918,6 +945,9 @@ class _Checker:
                 names.append(name)
             return tuple(names)
         decl = self.decls.get(first.name)
+        if decl is None and first.name in self._local_names:
+            raise WrongType(f"`{first.name}` is {self._local_names[first.name]}, not an "
+                            "output", ref.span)
         if decl is None:
             if first.name in self.broken:
                 return None
@@ -973,8 +1003,8 @@ class _Checker:
                 if isinstance(stmt, ast.PositionLimit):
                     lo, hi = self.vector(stmt.value, 2, dims, "a position limit [lower, upper]")
                     if not lo < hi:
-                        raise BadValue(f"the lower limit ({ir._fmt(lo)}) must be below the "
-                                       f"upper limit ({ir._fmt(hi)})", stmt.value.span)
+                        raise BadValue(f"the lower limit ({show(lo)}) must be below the "
+                                       f"upper limit ({show(hi)})", stmt.value.span)
                     for j in joints:
                         self.pos_limits[j] = (lo, hi, stmt.span)
                 else:
@@ -1005,8 +1035,8 @@ class _Checker:
                 q0 = min(max(0.0, lo), hi)
             elif not lo - 1e-12 <= q0 <= hi + 1e-12:
                 self._error(BadValue(
-                    f"initial value {ir._fmt(q0)} of joint `{joint}` is outside its limits "
-                    f"[{ir._fmt(lo)}, {ir._fmt(hi)}] (SI units)", q0_span))
+                    f"initial value {show(q0)} of joint `{joint}` is outside its limits "
+                    f"[{show(lo)}, {show(hi)}] (SI units: m, rad)", q0_span))
             quantity = "length" if model.kind == "prismatic" else "angle"
             joints.append(ir.Joint(joint, robot, quantity, lo, hi, vmax, q0,
                                    self.weights.get(joint, 1.0), span))
@@ -1015,7 +1045,7 @@ class _Checker:
     # -- constraints
 
     def _constraint(self, item: ast.Constraint) -> ir.Constraint | None:
-        opts = self._options(item.options, ("gain", "priority", "weight", "if"),
+        opts = self._options(item.options, ("gain", "priority", "weight", "damping", "if"),
                              "a constraint")
         synergy = None
         first = item.ref.parts[0].name
@@ -1050,8 +1080,8 @@ class _Checker:
                 raise DimensionMismatch("a band is `[lower, upper]`", item.band.span)
             lo, hi = v.items
             if isinstance(lo, ir.Num) and isinstance(hi, ir.Num) and not lo.value < hi.value:
-                raise BadValue(f"the band's lower bound ({ir._fmt(lo.value)}) must be below "
-                               f"its upper bound ({ir._fmt(hi.value)})", item.band.span)
+                raise BadValue(f"the band's lower bound ({show(lo.value)}) must be below "
+                               f"its upper bound ({show(hi.value)})", item.band.span)
             lower, upper = (lo,) * len(outputs), (hi,) * len(outputs)
         gain: ir.Expr = ir.Num(1.0)
         if "gain" in opts:
@@ -1064,12 +1094,17 @@ class _Checker:
                                  runtime=True)
             if isinstance(weight, ir.Num):
                 self.positive(weight.value, opts["weight"].value.span, "a weight")
+        damping = 0.0
+        if "damping" in opts:
+            damping = self.positive(self.number(opts["damping"].value, PLAIN,  # type: ignore
+                                                "a damping"),
+                                    opts["damping"].value.span, "a damping")
         level = 1
         if "priority" in opts:
             p = self.number(opts["priority"].value, PLAIN, "a priority")  # type: ignore
             if p != int(p) or p < 1:
                 raise BadValue(f"a priority is a whole number from 1 (highest), got "
-                               f"{ir._fmt(p)}", opts["priority"].value.span)
+                               f"{show(p)}", opts["priority"].value.span)
             level = int(p)
         enabled, guard = True, None
         if "if" in opts:
@@ -1079,7 +1114,7 @@ class _Checker:
             guard = ident.name
             enabled = bool(fdecl.value) if fdecl is not None else True
         return ir.Constraint(item.name.name, level, item.kind, outputs, target, lower, upper,
-                             gain, weight, enabled, guard,
+                             gain, weight, damping, enabled, guard,
                              synergy.name if synergy is not None else None, item.span)
 
     def _trajectory(self, t: ast.Target, size: int, dims: Dims) -> ir.Trajectory:
@@ -1155,8 +1190,9 @@ class _Checker:
                         if target == phase.name.name:
                             raise BadValue(f"phase `{target}` cannot go to itself",
                                            stmt.target.span)
-                        cond = self._condition(stmt.condition)
+                        # the edge counts for reachability even if its condition is wrong
                         edges[phase.name.name].append(target)
+                        cond = self._condition(stmt.condition)
                         transitions.append(ir.Transition(target, cond, stmt.span))
                 except ItascError as e:
                     self._error(e)
@@ -1187,7 +1223,7 @@ class _Checker:
         if isinstance(c, ast.CondNot):
             return ir.Condition("not", (self._condition(c.operand),), span=c.span)
         if isinstance(c, ast.CondElapsed):
-            t = self.number(c.value, TIME, "a time")
+            t = self.number(c.value, TIME, "the time compared with `elapsed`")
             return ir.Condition("elapsed", cmp=c.op, value=t, span=c.span)
         outputs = self.resolve(c.ref)
         if outputs is None:
@@ -1282,8 +1318,8 @@ def _index_kinds() -> tuple[str, ...]:
 
 
 def _rest(c: ir.Constraint) -> tuple:
-    return (c.kind, c.outputs, c.target, c.lower, c.upper, c.gain, c.weight, c.enabled, c.guard,
-            c.synergy, c.span)
+    return (c.kind, c.outputs, c.target, c.lower, c.upper, c.gain, c.weight, c.damping,
+            c.enabled, c.guard, c.synergy, c.span)
 
 
 def _rpy_quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:

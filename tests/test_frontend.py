@@ -155,7 +155,7 @@ def test_unreachable_phase_and_unknown_references():
 
 
 def test_every_error_is_located_in_the_spec():
-    errs = errors_of(ROBOT + "frame f on robot site x\nindex i: manipulabillity of f\n")
+    errs = errors_of(ROBOT + "frame f on nobody site x\nindex i: manipulabillity of f\n")
     assert errs and all(int(e.split(":")[0]) >= 1 and int(e.split(":")[1]) >= 1
                         for e in errs)
     assert any("did you mean `manipulability`" in e for e in errs)

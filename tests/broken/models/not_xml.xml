@@ -1,0 +1,3 @@
+this is not XML at all {
+  joint: arm_j1
+}
