@@ -25,12 +25,20 @@ from .resources import codegen_dir
 #: (codegen/controller.h.in) is the same list.
 STATUS_CODES: tuple[tuple[str, int, str], ...] = (
     ("OK", 0, "solved; every level satisfied to tolerance"),
-    ("RELAXED", 1, "solved; a level could not be satisfied and was relaxed (least squares); "
-     "last_level() says which (the highest-priority one)"),
+    (
+        "RELAXED",
+        1,
+        "solved; a level could not be satisfied and was relaxed (least squares); "
+        "last_level() says which (the highest-priority one)",
+    ),
     ("REJECTED_INPUT", 2, "NaN/Inf in t, q or p (or NULL q): safe qdot, state unchanged"),
     ("TIME_BACKWARDS", 3, "t earlier than the previous step: safe qdot, state unchanged"),
-    ("SOLVER_ITERLIMIT", 4, "DAQP hit its iteration cap in QP last_level(): solution of the "
-     "last QP that succeeded (clipped), or the safe qdot"),
+    (
+        "SOLVER_ITERLIMIT",
+        4,
+        "DAQP hit its iteration cap in QP last_level(): solution of the "
+        "last QP that succeeded (clipped), or the safe qdot",
+    ),
     ("SOLVER_FAILED", 5, "DAQP failed otherwise in QP last_level(): as SOLVER_ITERLIMIT"),
     ("NONFINITE_DATA", 6, "the model gave NaN/Inf (or a weight <= 0) for finite input: safe qdot"),
     ("NOT_INITIALIZED", 7, "work is NULL or init was not called: qdot = 0"),
@@ -87,7 +95,7 @@ def _array(values, fmt=str, per_line: int = 8) -> str:
     vals = [fmt(v) for v in values]
     if not vals:
         return "{0}"
-    lines = [", ".join(vals[i:i + per_line]) for i in range(0, len(vals), per_line)]
+    lines = [", ".join(vals[i : i + per_line]) for i in range(0, len(vals), per_line)]
     return "{\n    " + ",\n    ".join(lines) + "\n}"
 
 
@@ -106,30 +114,52 @@ def _tables(syn: ctl.Synthesis, P: str, U: str) -> str:
     nl1 = max(nl, 1)
     maxk = max(syn.max_level_rows, 1)
     maxt = max((len(ph.transitions) for ph in pr.phases), default=0) or 1
-    nrows = [[len(syn.phase_rows[ph][k]) if k < nl else 0 for k in range(nl1)]
-             for ph in range(nph)]
-    rows = [[list(syn.phase_rows[ph][k]) + [0] * (maxk - len(syn.phase_rows[ph][k]))
-             if k < nl else [0] * maxk for k in range(nl1)] for ph in range(nph)]
-    trans = [[list(t) for t in ph.transitions] + [[0, 0]] * (maxt - len(ph.transitions))
-             for ph in pr.phases]
+    nrows = [[len(syn.phase_rows[ph][k]) if k < nl else 0 for k in range(nl1)] for ph in range(nph)]
+    rows = [
+        [
+            list(syn.phase_rows[ph][k]) + [0] * (maxk - len(syn.phase_rows[ph][k]))
+            if k < nl
+            else [0] * maxk
+            for k in range(nl1)
+        ]
+        for ph in range(nph)
+    ]
+    trans = [
+        [list(t) for t in ph.transitions] + [[0, 0]] * (maxt - len(ph.transitions))
+        for ph in pr.phases
+    ]
     out = []
     defaults = list(pr.param_defaults) or [0.0]
-    out.append(f"static const double {P}p_default[{max(len(pr.param_defaults), 1)}] = "
-               f"{_array(defaults, _num)};")
+    out.append(
+        f"static const double {P}p_default[{max(len(pr.param_defaults), 1)}] = "
+        f"{_array(defaults, _num)};"
+    )
     out.append(f"static const double {P}wq[{U}_NQ] = {_array(pr.joint_weights, _num)};")
-    out.append(f"static const int {P}nrows[{nph}][{nl1}] = "
-               "{" + ", ".join("{" + ", ".join(map(str, r)) + "}" for r in nrows) + "};")
-    out.append(f"static const int {P}rows[{nph}][{nl1}][{maxk}] = {{\n" + ",\n".join(
-        "  {" + ", ".join("{" + ", ".join(map(str, lv)) + "}" for lv in ph) + "}"
-        for ph in rows) + "\n};")
-    eps = [[syn.level_eps(ph, k) if k < nl else ctl.EPS for k in range(nl1)]
-           for ph in range(nph)]
-    out.append(f"static const double {P}level_eps[{nph}][{nl1}] = "
-               "{" + ", ".join(_array(r, _num) for r in eps) + "};")
-    out.append(f"static const int {P}ntrans[{nph}] = "
-               "{" + ", ".join(str(len(ph.transitions)) for ph in pr.phases) + "};")
-    out.append(f"static const int {P}trans[{nph}][{maxt}][2] = {{\n" + ",\n".join(
-        "  {" + ", ".join("{%d, %d}" % (a, b) for a, b in ph) + "}" for ph in trans) + "\n};")
+    out.append(
+        f"static const int {P}nrows[{nph}][{nl1}] = "
+        "{" + ", ".join("{" + ", ".join(map(str, r)) + "}" for r in nrows) + "};"
+    )
+    out.append(
+        f"static const int {P}rows[{nph}][{nl1}][{maxk}] = {{\n"
+        + ",\n".join(
+            "  {" + ", ".join("{" + ", ".join(map(str, lv)) + "}" for lv in ph) + "}" for ph in rows
+        )
+        + "\n};"
+    )
+    eps = [[syn.level_eps(ph, k) if k < nl else ctl.EPS for k in range(nl1)] for ph in range(nph)]
+    out.append(
+        f"static const double {P}level_eps[{nph}][{nl1}] = "
+        "{" + ", ".join(_array(r, _num) for r in eps) + "};"
+    )
+    out.append(
+        f"static const int {P}ntrans[{nph}] = "
+        "{" + ", ".join(str(len(ph.transitions)) for ph in pr.phases) + "};"
+    )
+    out.append(
+        f"static const int {P}trans[{nph}][{maxt}][2] = {{\n"
+        + ",\n".join("  {" + ", ".join(f"{{{a}, {b}}}" for a, b in ph) + "}" for ph in trans)
+        + "\n};"
+    )
     return "\n".join(out) + "\n"
 
 
@@ -148,21 +178,37 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
     nv_max = syn.nq + syn.max_level_rows
     sizes = _work_sizes(funcs)
     consts = {
-        "NR": nr, "NR1": max(nr, 1), "NL1": max(nl, 1), "NC": syn.nc, "NC1": max(syn.nc, 1),
-        "NY1": max(syn.ny, 1), "NVMAX": nv_max, **sizes,
+        "NR": nr,
+        "NR1": max(nr, 1),
+        "NL1": max(nl, 1),
+        "NC": syn.nc,
+        "NC1": max(syn.nc, 1),
+        "NY1": max(syn.ny, 1),
+        "NVMAX": nv_max,
+        **sizes,
         "ITER_CAP": ctl.iteration_cap(nv_max, syn.nq + nr),
     }
     defines = "".join(f"#define {U}_{k} {v}\n" for k, v in consts.items())
-    defines += (f"#define {U}_EPS {_num(ctl.EPS)}\n#define {U}_FIX_TOL {_num(ctl.FIX_TOL)}\n"
-                f"#define {U}_PRIMAL_TOL {_num(ctl.PRIMAL_TOL)}\n"
-                f"#define {U}_RELAX_TOL {_num(ctl.RELAX_TOL)}\n"
-                f"#define {U}_MET_TOL {_num(ctl.MET_TOL)}\n"
-                f"#define {U}_RETRY_TOL {_num(ctl.RETRY_TOL)}\n"
-                f"#define {U}_DEP_TOL {_num(ctl.DEP_TOL)}\n#define {U}_ZERO_TOL {_num(ctl.ZERO_TOL)}\n"
-                f"#define {U}_BIG {_num(ctl.BIG)}\n")
-    values = {"name": name, "P": P, "U": U, "spec": pr.spec_source or "(no spec)",
-              "nq": str(syn.nq), "np": str(syn.np_), "ny": str(syn.ny),
-              "nphases": str(len(pr.phases)), "nlevels": str(nl)}
+    defines += (
+        f"#define {U}_EPS {_num(ctl.EPS)}\n#define {U}_FIX_TOL {_num(ctl.FIX_TOL)}\n"
+        f"#define {U}_PRIMAL_TOL {_num(ctl.PRIMAL_TOL)}\n"
+        f"#define {U}_RELAX_TOL {_num(ctl.RELAX_TOL)}\n"
+        f"#define {U}_MET_TOL {_num(ctl.MET_TOL)}\n"
+        f"#define {U}_RETRY_TOL {_num(ctl.RETRY_TOL)}\n"
+        f"#define {U}_DEP_TOL {_num(ctl.DEP_TOL)}\n#define {U}_ZERO_TOL {_num(ctl.ZERO_TOL)}\n"
+        f"#define {U}_BIG {_num(ctl.BIG)}\n"
+    )
+    values = {
+        "name": name,
+        "P": P,
+        "U": U,
+        "spec": pr.spec_source or "(no spec)",
+        "nq": str(syn.nq),
+        "np": str(syn.np_),
+        "ny": str(syn.ny),
+        "nphases": str(len(pr.phases)),
+        "nlevels": str(nl),
+    }
     header = _fill(_template("controller.h.in"), values)
     cascade = _fill(_template("cascade.c.in"), values)
     c_source = (
@@ -171,9 +217,14 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
         f" * The CasADi part below was generated by CasADi {ca.__version__}. */\n\n"
         f'#include "{name}.h"\n\n'
         "/* ---- CasADi: QP data, hard bounds and outputs of one step ---- */\n"
-        + _CASADI_WARNINGS_OFF + body + _CASADI_WARNINGS_ON
-        + "\n/* ---- problem constants and tables ---- */\n" + defines
-        + _tables(syn, P, U) + "\n" + cascade
+        + _CASADI_WARNINGS_OFF
+        + body
+        + _CASADI_WARNINGS_ON
+        + "\n/* ---- problem constants and tables ---- */\n"
+        + defines
+        + _tables(syn, P, U)
+        + "\n"
+        + cascade
     )
     return EmittedSources(name, c_source, header, manifest_text(syn))
 
@@ -186,34 +237,56 @@ def manifest_dict(syn: ctl.Synthesis) -> dict:
     cond_text = list(extra.pop("condition_text", []) or [])
     params = []
     for gname, meaning, start, length in pr.param_groups:
-        params.append({"name": gname, "meaning": meaning, "start": int(start),
-                       "length": int(length),
-                       "defaults": [float(v) for v in pr.param_defaults[start:start + length]]})
+        params.append(
+            {
+                "name": gname,
+                "meaning": meaning,
+                "start": int(start),
+                "length": int(length),
+                "defaults": [float(v) for v in pr.param_defaults[start : start + length]],
+            }
+        )
     constraints = []
     for i, c in enumerate(pr.constraints):
         m = meta[i] if i < len(meta) else {}
-        constraints.append({
-            "name": m.get("name", c.name), "level": int(m.get("level", c.level)),
-            "kind": m.get("kind", c.kind), "rows": int(c.A.shape[0]),
-            "outputs": list(m.get("outputs", [])),
-        })
+        constraints.append(
+            {
+                "name": m.get("name", c.name),
+                "level": int(m.get("level", c.level)),
+                "kind": m.get("kind", c.kind),
+                "rows": int(c.A.shape[0]),
+                "outputs": list(m.get("outputs", [])),
+            }
+        )
     phases = []
     for ph in pr.phases:
-        phases.append({
-            "name": ph.name,
-            "active": [pr.constraints[a].name for a in ph.active],
-            "transitions": [
-                {"target": pr.phases[t].name, "target_index": int(t), "condition": int(c),
-                 **({"text": cond_text[c]} if c < len(cond_text) else {})}
-                for t, c in ph.transitions],
-        })
-    versions = {"compiler": str(extra.pop("compiler_version", extra.pop("compiler", "unknown"))),
-                "casadi": ca.__version__, "daqp": "bundled with casadi " + ca.__version__}
+        phases.append(
+            {
+                "name": ph.name,
+                "active": [pr.constraints[a].name for a in ph.active],
+                "transitions": [
+                    {
+                        "target": pr.phases[t].name,
+                        "target_index": int(t),
+                        "condition": int(c),
+                        **({"text": cond_text[c]} if c < len(cond_text) else {}),
+                    }
+                    for t, c in ph.transitions
+                ],
+            }
+        )
+    versions = {
+        "compiler": str(extra.pop("compiler_version", extra.pop("compiler", "unknown"))),
+        "casadi": ca.__version__,
+        "daqp": "bundled with casadi " + ca.__version__,
+    }
     nv_max = syn.nq + syn.max_level_rows
     d = {
         "name": pr.name,
         "spec": pr.spec_source,
-        "NQ": syn.nq, "NP": syn.np_, "NY": syn.ny,
+        "NQ": syn.nq,
+        "NP": syn.np_,
+        "NY": syn.ny,
         "joints": list(pr.joint_names),
         "parameters": params,
         "parameter_names": list(pr.param_names),
@@ -223,10 +296,14 @@ def manifest_dict(syn: ctl.Synthesis) -> dict:
         "constraints": constraints,
         "phases": phases,
         "status_codes": {s.lower(): {"value": v, "meaning": m} for s, v, m in STATUS_CODES},
-        "solver": {"eps": ctl.EPS, "fix_tol": ctl.FIX_TOL, "primal_tol": ctl.PRIMAL_TOL,
-                   "relax_tol": ctl.RELAX_TOL, "iteration_cap":
-                   ctl.iteration_cap(nv_max, syn.nq + syn.nr),
-                   "joint_weights": [float(v) for v in pr.joint_weights]},
+        "solver": {
+            "eps": ctl.EPS,
+            "fix_tol": ctl.FIX_TOL,
+            "primal_tol": ctl.PRIMAL_TOL,
+            "relax_tol": ctl.RELAX_TOL,
+            "iteration_cap": ctl.iteration_cap(nv_max, syn.nq + syn.nr),
+            "joint_weights": [float(v) for v in pr.joint_weights],
+        },
         "versions": versions,
     }
     if extra:
@@ -235,5 +312,6 @@ def manifest_dict(syn: ctl.Synthesis) -> dict:
 
 
 def manifest_text(syn: ctl.Synthesis) -> str:
-    return yaml.safe_dump(manifest_dict(syn), sort_keys=False, default_flow_style=False,
-                          width=100, allow_unicode=True)
+    return yaml.safe_dump(
+        manifest_dict(syn), sort_keys=False, default_flow_style=False, width=100, allow_unicode=True
+    )

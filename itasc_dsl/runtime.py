@@ -76,6 +76,8 @@ class Controller:
         self._outputs.argtypes = [ctypes.c_void_p, ctypes.c_double, _DP, _DP, _DP, _DP]
         self._phase = getattr(L, f"{n}_phase")
         self._phase.argtypes = [ctypes.c_void_p]
+        self._set_phase = getattr(L, f"{n}_set_phase")
+        self._set_phase.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_double]
         self._last_level = getattr(L, f"{n}_last_level")
         self._last_level.argtypes = [ctypes.c_void_p]
         self._level_slack = getattr(L, f"{n}_level_slack")
@@ -91,6 +93,16 @@ class Controller:
         self._qdot = np.zeros(self.nq)
         self._y = np.zeros(max(self.ny, 1))
         self.reset()
+
+    def set_phase(self, phase: int | str, t: float = 0.0) -> None:
+        """Enter a phase (index or name) as if its transition fired at time ``t``."""
+        if isinstance(phase, str):
+            names = [ph["name"] for ph in self.manifest["phases"]]
+            if phase not in names:
+                raise ValueError(f"no phase {phase!r}; phases: {', '.join(names)}")
+            phase = names.index(phase)
+        if self._set_phase(self._work, int(phase), float(t)) != 0:
+            raise ValueError(f"cannot enter phase {phase} at t = {t}")
 
     def reset(self) -> None:
         """Back to phase 0; the next step's t starts the phase clock."""

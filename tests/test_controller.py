@@ -20,47 +20,70 @@ def joint_limits(q, qmin, qmax, vmax, klim):
     hi = ca.fmin(vmax, klim * (qmax - q))
     return lo, hi
 
+
 def planar_arm(name="arm3", k=2.0, vmax=1.0):
-    q = ca.SX.sym("q", 3); p = ca.SX.sym("p", 3); tau = ca.SX.sym("tau")
-    l = (0.5, 0.4, 0.3)
-    a1 = q[0]; a2 = q[0] + q[1]; a3 = a2 + q[2]
-    x = l[0]*ca.cos(a1) + l[1]*ca.cos(a2) + l[2]*ca.cos(a3)
-    yy = l[0]*ca.sin(a1) + l[1]*ca.sin(a2) + l[2]*ca.sin(a3)
+    q = ca.SX.sym("q", 3)
+    p = ca.SX.sym("p", 3)
+    tau = ca.SX.sym("tau")
+    lengths = (0.5, 0.4, 0.3)
+    a1 = q[0]
+    a2 = q[0] + q[1]
+    a3 = a2 + q[2]
+    x = lengths[0] * ca.cos(a1) + lengths[1] * ca.cos(a2) + lengths[2] * ca.cos(a3)
+    yy = lengths[0] * ca.sin(a1) + lengths[1] * ca.sin(a2) + lengths[2] * ca.sin(a3)
     y = ca.vertcat(x, yy, q)
     xd, ymin, ymax = p[0], p[1], p[2]
-    A = lambda e: ca.jacobian(e, q)
-    reach = Rows("reach", 1, "equality", A(x), k*(xd - x), k*(xd - x), 1.0)
-    band = Rows("height", 1, "band", A(yy), k*(ymin - yy), k*(ymax - yy), 1.0)
+
+    def A(e):
+        return ca.jacobian(e, q)
+
+    reach = Rows("reach", 1, "equality", A(x), k * (xd - x), k * (xd - x), 1.0)
+    band = Rows("height", 1, "band", A(yy), k * (ymin - yy), k * (ymax - yy), 1.0)
     qd = ca.DM([0.3, 0.6, -0.4])
-    posture = Rows("posture", 2, "equality", ca.SX.eye(3), 1.0*(qd - q), 1.0*(qd - q), 1.0)
+    posture = Rows("posture", 2, "equality", ca.SX.eye(3), 1.0 * (qd - q), 1.0 * (qd - q), 1.0)
     lo, hi = joint_limits(q, -2.0, 2.0, vmax, 5.0)
     cond = ca.vertcat(tau >= 1.0)
     return SymbolicProblem(
-        name=name, q=q, p=p, tau=tau, joint_names=("j1", "j2", "j3"),
-        param_names=("xd", "ymin", "ymax"), param_defaults=(0.6, 0.2, 0.5),
+        name=name,
+        q=q,
+        p=p,
+        tau=tau,
+        joint_names=("j1", "j2", "j3"),
+        param_names=("xd", "ymin", "ymax"),
+        param_defaults=(0.6, 0.2, 0.5),
         param_groups=(("target", "target x", 0, 1), ("band", "height band: min max", 1, 2)),
-        output_names=("tip.x", "tip.y", "q.j1", "q.j2", "q.j3"), y=y,
-        constraints=(reach, band, posture), qdot_lo=lo, qdot_hi=hi,
+        output_names=("tip.x", "tip.y", "q.j1", "q.j2", "q.j3"),
+        y=y,
+        constraints=(reach, band, posture),
+        qdot_lo=lo,
+        qdot_hi=hi,
         joint_weights=(1.0, 1.0, 1.0),
         phases=(Phase("approach", (0, 1, 2), ((1, 0),)), Phase("hold", (0, 2), ())),
         conditions=cond,
-        constraint_meta=tuple({"name": c.name, "level": c.level, "kind": c.kind, "outputs": o}
-                              for c, o in ((reach, ["tip.x"]), (band, ["tip.y"]),
-                                           (posture, ["q.j1", "q.j2", "q.j3"]))),
-        spec_source="arm3.itasc", extra_manifest={"compiler_version": "test",
-                                                  "condition_text": ["tau >= 1.0"]})
+        constraint_meta=tuple(
+            {"name": c.name, "level": c.level, "kind": c.kind, "outputs": o}
+            for c, o in ((reach, ["tip.x"]), (band, ["tip.y"]), (posture, ["q.j1", "q.j2", "q.j3"]))
+        ),
+        spec_source="arm3.itasc",
+        extra_manifest={"compiler_version": "test", "condition_text": ["tau >= 1.0"]},
+    )
+
 
 def random_problem(name="rand15", n=15, seed=0, levels=((1, 6, 3), (2, 4, 3), (3, 4, 0))):
     """levels: (level, n_equality_rows, n_band_rows), rows in constraints of <= 3 rows."""
     rng = np.random.default_rng(seed)
-    q = ca.SX.sym("q", n); p = ca.SX.sym("p", 0); tau = ca.SX.sym("tau")
-    cons = []; meta = []
+    q = ca.SX.sym("q", n)
+    p = ca.SX.sym("p", 0)
+    tau = ca.SX.sym("tau")
+    cons = []
+    meta = []
     for lvl, neq, nband in levels:
         for kind, cnt in (("equality", neq), ("band", nband)):
             done = 0
             while done < cnt:
                 m = min(3, cnt - done)
-                C = rng.normal(size=(m, n)); D = rng.normal(size=(m, n)) * 0.3
+                C = rng.normal(size=(m, n))
+                D = rng.normal(size=(m, n)) * 0.3
                 e = ca.mtimes(ca.DM(C), q) + ca.mtimes(ca.DM(D), ca.sin(q))
                 A = ca.jacobian(e, q)
                 tgt = ca.DM(rng.normal(size=m))
@@ -69,7 +92,8 @@ def random_problem(name="rand15", n=15, seed=0, levels=((1, 6, 3), (2, 4, 3), (3
                     lb = ub = b
                 else:
                     width = ca.DM(rng.uniform(0.2, 1.0, size=m))
-                    lb = 1.5 * (tgt - width - e); ub = 1.5 * (tgt + width - e)
+                    lb = 1.5 * (tgt - width - e)
+                    ub = 1.5 * (tgt + width - e)
                 w = ca.DM(rng.uniform(0.5, 2.0, size=m))
                 nm = f"c{len(cons)}"
                 cons.append(Rows(nm, lvl, kind, A, lb, ub, w))
@@ -80,23 +104,40 @@ def random_problem(name="rand15", n=15, seed=0, levels=((1, 6, 3), (2, 4, 3), (3
     allc = tuple(range(len(cons)))
     half = tuple(i for i in allc if i % 2 == 0 or cons[i].level == 1)
     return SymbolicProblem(
-        name=name, q=q, p=p, tau=tau, joint_names=tuple(f"j{i}" for i in range(n)),
-        param_names=(), param_defaults=(), param_groups=(), output_names=tuple(f"q.j{i}" for i in range(n)),
-        y=q, constraints=tuple(cons), qdot_lo=lo, qdot_hi=hi,
+        name=name,
+        q=q,
+        p=p,
+        tau=tau,
+        joint_names=tuple(f"j{i}" for i in range(n)),
+        param_names=(),
+        param_defaults=(),
+        param_groups=(),
+        output_names=tuple(f"q.j{i}" for i in range(n)),
+        y=q,
+        constraints=tuple(cons),
+        qdot_lo=lo,
+        qdot_hi=hi,
         joint_weights=tuple(rng.uniform(0.5, 2.0, size=n)),
         phases=(Phase("all", allc, ((1, 0),)), Phase("half", half, ())),
-        conditions=ca.vertcat(tau >= 0.5), constraint_meta=tuple(meta),
-        spec_source="rand.itasc", extra_manifest={"compiler_version": "test"})
+        conditions=ca.vertcat(tau >= 0.5),
+        constraint_meta=tuple(meta),
+        spec_source="rand.itasc",
+        extra_manifest={"compiler_version": "test"},
+    )
 
 
 def arm_level1(name="arm1", k=1.0, vmax=2.0):
     """The arm with level-1 rows only (reach x, height band) and loose velocity limits."""
     base = planar_arm(name, k=k, vmax=vmax)
     cons = base.constraints[:2]
-    return SymbolicProblem(**{**base.__dict__, "constraints": cons,
-                              "constraint_meta": base.constraint_meta[:2],
-                              "phases": (Phase("approach", (0, 1), ((1, 0),)),
-                                         Phase("hold", (0,), ()))})
+    return SymbolicProblem(
+        **{
+            **base.__dict__,
+            "constraints": cons,
+            "constraint_meta": base.constraint_meta[:2],
+            "phases": (Phase("approach", (0, 1), ((1, 0),)), Phase("hold", (0,), ())),
+        }
+    )
 
 
 @pytest.fixture(scope="module")
@@ -155,7 +196,8 @@ def test_multilevel_agrees_with_oracle(built):
 def test_random_three_levels_agree_with_oracle(built):
     """15 joints, 3 levels, each level over-determined (large slacks, many joints at their
     velocity bounds). This is the ill-conditioned extreme; the well-posed fixtures above
-    and the specs in test_specs_controller.py agree to 1e-8. qdot itself is only determined to about solver accuracy / EPS there:
+    and the specs in test_specs_controller.py agree to 1e-8. qdot itself is only
+    determined to about solver accuracy / EPS there:
     directions that no row fixes are set by the EPS |qdot|^2 term alone, so the two
     solvers' 1e-11 differences grow by up to 1/EPS = 1e6; the median agrees to 1e-8."""
     prob, ctl = built["rand15"]
@@ -170,8 +212,10 @@ def test_random_three_levels_agree_with_oracle(built):
         assert r.status in (0, 1), r.status
         o = qp_oracle.solve(prob, q, pdef, 0.0, 0)
         qerr.append(np.max(np.abs(r.qdot - o.qdot)))
-        at, lb, ub, w = (np.array(v).ravel() if k else np.array(v)
-                         for k, v in enumerate(syn.data(q, pdef, 0.0)[:4]))
+        at, lb, ub, w = (
+            np.array(v).ravel() if k else np.array(v)
+            for k, v in enumerate(syn.data(q, pdef, 0.0)[:4])
+        )
         v = at.T @ r.qdot
         s_c = np.clip(v, lb, ub) - v
         for level, rows in o.rows.items():
@@ -266,8 +310,12 @@ def test_bad_inputs(built):
     q = np.array([0.3, 0.4, -0.2])
     ctl.reset()
     assert ctl.step(q, 0.0).status in (0, 1)
-    for bad_q, t, p in (([np.nan, 0, 0], 0.1, None), ([np.inf, 0, 0], 0.1, None),
-                        (q, np.nan, None), (q, 0.1, [np.nan, 0.2, 0.5])):
+    for bad_q, t, p in (
+        ([np.nan, 0, 0], 0.1, None),
+        ([np.inf, 0, 0], 0.1, None),
+        (q, np.nan, None),
+        (q, 0.1, [np.nan, 0.2, 0.5]),
+    ):
         r = ctl.step(bad_q, t, p)
         assert r.status == 2 and np.all(np.isfinite(r.qdot))
     r = ctl.step(q, -1.0)

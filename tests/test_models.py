@@ -50,7 +50,7 @@ def hinge_names(m):
 
 
 def set_q(m, d, names, values):
-    for n, v in zip(names, values):
+    for n, v in zip(names, values, strict=True):
         d.qpos[m.joint(n).qposadr[0]] = v
 
 
@@ -105,7 +105,9 @@ def test_actuators(mj_scene):
     for name in JOINTS:
         a = mj_scene.actuator(name)
         assert mj_scene.actuator_trnid[a.id, 0] == mj_scene.joint(name).id
-        assert np.allclose(mj_scene.actuator_ctrlrange[a.id], mj_scene.jnt_range[mj_scene.joint(name).id])
+        assert np.allclose(
+            mj_scene.actuator_ctrlrange[a.id], mj_scene.jnt_range[mj_scene.joint(name).id]
+        )
         assert mj_scene.actuator_gainprm[a.id, 0] > 0  # kp
 
 
@@ -166,7 +168,12 @@ def test_sites_fixed_to_palm(mj_robot):
     mujoco.mj_kinematics(mj_robot, d)
     ref = {s: mj_pose(mj_robot, d, "site", s) for s in SITES}
     for _ in range(10):
-        set_q(mj_robot, d, HAND, [rng.uniform(*mj_robot.jnt_range[mj_robot.joint(n).id]) for n in HAND])
+        set_q(
+            mj_robot,
+            d,
+            HAND,
+            [rng.uniform(*mj_robot.jnt_range[mj_robot.joint(n).id]) for n in HAND],
+        )
         mujoco.mj_kinematics(mj_robot, d)
         for s in SITES:
             p, R = mj_pose(mj_robot, d, "site", s)
@@ -194,7 +201,7 @@ def test_site_orientation_and_pinch_geometry(mj_robot):
         local = R.T @ (bp - p)
         tips[f] = (local, mj_robot.geom_size[g.id][0])
     # thumb at -x, fingers 1 and 2 at +x; inner surfaces 2 * 0.033 apart
-    (l1, r1), (l2, r2), (l3, r3) = tips["f1"], tips["f2"], tips["f3"]
+    (l1, r1), (l2, _r2), (l3, r3) = tips["f1"], tips["f2"], tips["f3"]
     assert l1[0] > 0 and l2[0] > 0 and l3[0] < 0
     assert (l1[0] - r1) - (l3[0] + r3) == pytest.approx(0.066, abs=1e-9)
     assert l1[0] == pytest.approx(-l3[0]) and l1[1] == pytest.approx(-l2[1])
@@ -230,12 +237,12 @@ def test_hold_initial_pose(mj_scene):
     m = mj_scene
     d = initial_data(m)
     targets = np.r_[Q_ARM0, Q_HAND0]
-    for n, v in zip(ARM + HAND, targets):
+    for n, v in zip(ARM + HAND, targets, strict=True):
         d.ctrl[m.actuator(n).id] = v
     steps = int(round(1.0 / m.opt.timestep))
     for _ in range(steps):
         mujoco.mj_step(m, d)
-    for n, v in zip(ARM + HAND, targets):
+    for n, v in zip(ARM + HAND, targets, strict=True):
         assert abs(d.qpos[m.joint(n).qposadr[0]] - v) < 0.05, n
     # the glass still stands where it was
     gp = d.body("glass").xpos

@@ -81,6 +81,14 @@ chains:
   motions: []
   quantities: [length, angle, length, angle, angle, angle]
   at: '33:1'
+- name: place
+  chain_type: cartesian
+  source: world
+  target: pinch
+  coordinates: [x, y, z, roll, pitch, yaw]
+  motions: []
+  quantities: [length, length, length, angle, angle, angle]
+  at: '34:1'
 indices:
 - name: i_z
   kind: manipulability
@@ -90,7 +98,7 @@ indices:
   joints: [arm_j1, arm_j2, arm_j3, arm_j4, arm_j5, arm_j6, arm_j7]
   weights: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
   damping: 0.001
-  at: '36:1'
+  at: '37:1'
 synergies:
 - name: pinch_synergy
   group: hand
@@ -105,7 +113,7 @@ synergies:
   - [0.0]
   - [0.0]
   offset: [-1.5707963267948966, 0.0, -1.5707963267948966, 0.0, -1.5707963267948966, 0.0, 0.0, 0.0]
-  at: '39:1'
+  at: '40:1'
 outputs:
 - {name: grasp.h, kind: feature, source: grasp, coordinate: 0, quantity: length, at: '33:1'}
 - {name: grasp.theta, kind: feature, source: grasp, coordinate: 1, quantity: angle, at: '33:1'}
@@ -113,15 +121,21 @@ outputs:
 - {name: grasp.alpha, kind: feature, source: grasp, coordinate: 3, quantity: angle, at: '33:1'}
 - {name: grasp.beta, kind: feature, source: grasp, coordinate: 4, quantity: angle, at: '33:1'}
 - {name: grasp.gamma, kind: feature, source: grasp, coordinate: 5, quantity: angle, at: '33:1'}
-- {name: i_z, kind: index, source: i_z, coordinate: 0, quantity: plain, at: '36:1'}
-- {name: q.f1_rot, kind: joint, source: f1_rot, coordinate: 0, quantity: angle, at: '49:18'}
-- {name: q.f1_base, kind: joint, source: f1_base, coordinate: 0, quantity: angle, at: '49:18'}
-- {name: q.f1_distal, kind: joint, source: f1_distal, coordinate: 0, quantity: angle, at: '49:18'}
-- {name: q.f2_rot, kind: joint, source: f2_rot, coordinate: 0, quantity: angle, at: '49:18'}
-- {name: q.f2_base, kind: joint, source: f2_base, coordinate: 0, quantity: angle, at: '49:18'}
-- {name: q.f2_distal, kind: joint, source: f2_distal, coordinate: 0, quantity: angle, at: '49:18'}
-- {name: q.f3_base, kind: joint, source: f3_base, coordinate: 0, quantity: angle, at: '49:18'}
-- {name: q.f3_distal, kind: joint, source: f3_distal, coordinate: 0, quantity: angle, at: '49:18'}
+- {name: place.x, kind: feature, source: place, coordinate: 0, quantity: length, at: '34:1'}
+- {name: place.y, kind: feature, source: place, coordinate: 1, quantity: length, at: '34:1'}
+- {name: place.z, kind: feature, source: place, coordinate: 2, quantity: length, at: '34:1'}
+- {name: place.roll, kind: feature, source: place, coordinate: 3, quantity: angle, at: '34:1'}
+- {name: place.pitch, kind: feature, source: place, coordinate: 4, quantity: angle, at: '34:1'}
+- {name: place.yaw, kind: feature, source: place, coordinate: 5, quantity: angle, at: '34:1'}
+- {name: i_z, kind: index, source: i_z, coordinate: 0, quantity: plain, at: '37:1'}
+- {name: q.f1_rot, kind: joint, source: f1_rot, coordinate: 0, quantity: angle, at: '50:18'}
+- {name: q.f1_base, kind: joint, source: f1_base, coordinate: 0, quantity: angle, at: '50:18'}
+- {name: q.f1_distal, kind: joint, source: f1_distal, coordinate: 0, quantity: angle, at: '50:18'}
+- {name: q.f2_rot, kind: joint, source: f2_rot, coordinate: 0, quantity: angle, at: '50:18'}
+- {name: q.f2_base, kind: joint, source: f2_base, coordinate: 0, quantity: angle, at: '50:18'}
+- {name: q.f2_distal, kind: joint, source: f2_distal, coordinate: 0, quantity: angle, at: '50:18'}
+- {name: q.f3_base, kind: joint, source: f3_base, coordinate: 0, quantity: angle, at: '50:18'}
+- {name: q.f3_distal, kind: joint, source: f3_distal, coordinate: 0, quantity: angle, at: '50:18'}
 aliases: []
 constraints:
 - name: reach
@@ -133,26 +147,7 @@ constraints:
     start: [0.0]
     end: [0.0]
     duration: 0.0
-    at: '44:30'
-  lower: null
-  upper: null
-  gain: 1.0
-  weight: 1.0
-  damping: 0.0
-  enabled: true
-  guard: null
-  synergy: null
-  at: '44:1'
-- name: face
-  level: 1
-  kind: equality
-  outputs: [grasp.alpha]
-  target:
-    profile: constant
-    start: [0.0]
-    end: [0.0]
-    duration: 0.0
-    at: '45:33'
+    at: '45:30'
   lower: null
   upper: null
   gain: 1.0
@@ -162,10 +157,10 @@ constraints:
   guard: null
   synergy: null
   at: '45:1'
-- name: level
+- name: face
   level: 1
   kind: equality
-  outputs: [grasp.beta]
+  outputs: [grasp.alpha]
   target:
     profile: constant
     start: [0.0]
@@ -181,10 +176,10 @@ constraints:
   guard: null
   synergy: null
   at: '46:1'
-- name: roll
+- name: level
   level: 1
   kind: equality
-  outputs: [grasp.gamma]
+  outputs: [grasp.beta]
   target:
     profile: constant
     start: [0.0]
@@ -200,6 +195,25 @@ constraints:
   guard: null
   synergy: null
   at: '47:1'
+- name: roll
+  level: 1
+  kind: equality
+  outputs: [grasp.gamma]
+  target:
+    profile: constant
+    start: [0.0]
+    end: [0.0]
+    duration: 0.0
+    at: '48:33'
+  lower: null
+  upper: null
+  gain: 1.0
+  weight: 1.0
+  damping: 0.0
+  enabled: true
+  guard: null
+  synergy: null
+  at: '48:1'
 - name: height
   level: 1
   kind: band
@@ -213,7 +227,7 @@ constraints:
   enabled: true
   guard: null
   synergy: null
-  at: '48:1'
+  at: '49:1'
 - name: open
   level: 1
   kind: equality
@@ -223,26 +237,7 @@ constraints:
     start: [-1.5707963267948966, 0.0, -1.5707963267948966, 0.0, -1.5707963267948966, 0.0, 0.0, 0.0]
     end: [-1.5707963267948966, 0.0, -1.5707963267948966, 0.0, -1.5707963267948966, 0.0, 0.0, 0.0]
     duration: 0.0
-    at: '49:35'
-  lower: null
-  upper: null
-  gain: 5.0
-  weight: 1.0
-  damping: 0.0
-  enabled: true
-  guard: null
-  synergy: pinch_synergy
-  at: '49:1'
-- name: close
-  level: 1
-  kind: equality
-  outputs: [q.f1_base, q.f1_distal, q.f2_base, q.f2_distal, q.f3_base, q.f3_distal, q.f1_rot, q.f2_rot]
-  target:
-    profile: ramp
-    start: [-1.5707963267948966, 0.0, -1.5707963267948966, 0.0, -1.5707963267948966, 0.0, 0.0, 0.0]
-    end: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
-    duration: 10.0
-    at: '50:36'
+    at: '50:35'
   lower: null
   upper: null
   gain: 5.0
@@ -252,6 +247,44 @@ constraints:
   guard: null
   synergy: pinch_synergy
   at: '50:1'
+- name: close
+  level: 1
+  kind: equality
+  outputs: [q.f1_base, q.f1_distal, q.f2_base, q.f2_distal, q.f3_base, q.f3_distal, q.f1_rot, q.f2_rot]
+  target:
+    profile: ramp
+    start: [-1.5707963267948966, 0.0, -1.5707963267948966, 0.0, -1.5707963267948966, 0.0, 0.0, 0.0]
+    end: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    duration: 10.0
+    at: '51:36'
+  lower: null
+  upper: null
+  gain: 5.0
+  weight: 1.0
+  damping: 0.0
+  enabled: true
+  guard: null
+  synergy: pinch_synergy
+  at: '51:1'
+- name: grip
+  level: 1
+  kind: equality
+  outputs: [q.f1_base, q.f1_distal, q.f2_base, q.f2_distal, q.f3_base, q.f3_distal, q.f1_rot, q.f2_rot]
+  target:
+    profile: constant
+    start: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    end: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    duration: 0.0
+    at: '52:35'
+  lower: null
+  upper: null
+  gain: 5.0
+  weight: 1.0
+  damping: 0.0
+  enabled: true
+  guard: null
+  synergy: pinch_synergy
+  at: '52:1'
 - name: manip
   level: 2
   kind: equality
@@ -261,16 +294,73 @@ constraints:
     start: [0.0]
     end: [0.0]
     duration: 0.0
-    at: '53:26'
+    at: '55:26'
   lower: null
   upper: null
-  gain: 0.5
+  gain: 0.2
   weight: 1.0
   damping: 1.0
   enabled: true
   guard: manipulability
   synergy: null
-  at: '53:1'
+  at: '55:1'
+- name: raise
+  level: 1
+  kind: equality
+  outputs: [place.z]
+  target:
+    profile: smooth
+    start: [0.25]
+    end: [0.35]
+    duration: 4.0
+    at: '56:30'
+  lower: null
+  upper: null
+  gain: 1.0
+  weight: 1.0
+  damping: 0.0
+  enabled: true
+  guard: null
+  synergy: null
+  at: '56:1'
+- name: stay_x
+  level: 1
+  kind: equality
+  outputs: [place.x]
+  target:
+    profile: constant
+    start: [0.55]
+    end: [0.55]
+    duration: 0.0
+    at: '57:31'
+  lower: null
+  upper: null
+  gain: 1.0
+  weight: 1.0
+  damping: 0.0
+  enabled: true
+  guard: null
+  synergy: null
+  at: '57:1'
+- name: stay_y
+  level: 1
+  kind: equality
+  outputs: [place.y]
+  target:
+    profile: constant
+    start: [0.2]
+    end: [0.2]
+    duration: 0.0
+    at: '58:31'
+  lower: null
+  upper: null
+  gain: 1.0
+  weight: 1.0
+  damping: 0.0
+  enabled: true
+  guard: null
+  synergy: null
+  at: '58:1'
 levels: 2
 limit_gain: 10.0
 phases:
@@ -278,19 +368,26 @@ phases:
   active: [reach, face, level, roll, height, open, manip]
   transitions:
   - target: close
-    condition: {when: (grasp.r < 0.001 and elapsed > 8), at: '57:21'}
-    at: '57:5'
-  at: '55:1'
+    condition: {when: (grasp.r < 0.001 and elapsed > 8), at: '62:21'}
+    at: '62:5'
+  at: '60:1'
 - name: close
   active: [reach, face, level, roll, height, close, manip]
   transitions:
   - target: hold
-    condition: {when: elapsed > 10, at: '62:20'}
-    at: '62:5'
-  at: '60:1'
-- name: hold
-  active: [reach, face, level, roll, height, close]
-  transitions: []
+    condition: {when: elapsed > 10, at: '67:20'}
+    at: '67:5'
   at: '65:1'
+- name: hold
+  active: [reach, face, level, roll, height, grip]
+  transitions:
+  - target: lift
+    condition: {when: elapsed > 1, at: '72:20'}
+    at: '72:5'
+  at: '70:1'
+- name: lift
+  active: [face, level, roll, grip, raise, stay_x, stay_y]
+  transitions: []
+  at: '78:1'
 scene: models/pinch_scene.xml
 at: '5:1'

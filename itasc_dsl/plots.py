@@ -1,0 +1,304 @@
+"""Figures of simulation runs (matplotlib, Agg) and MuJoCo offscreen renders.
+
+Paper-like figures (Borghesan et al., Sec. V-D), from one or two traces (``trace.csv``):
+
+- ``fig6_r_h.png``: ``grasp.r`` and ``grasp.h`` against time, band limits dashed
+  (red solid = without manipulability, blue dash-dot = with, as in the paper);
+- ``fig8_fingers.png``: the finger joints during closing (the three base joints and the
+  other five);
+- ``iz.png``: the index ``i_z`` (and ``m_z = 1/sqrt(i_z)``) against time;
+- ``fig7_final_poses.png``: offscreen renders of the final poses, side by side.
+
+Single-run figures (written by ``sim.run_spec``): ``outputs.png``, ``joints.png``,
+``final_pose.png``.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .sim import Trace, load_state, load_trace  # noqa: E402
+
+BASE = ["f1_base", "f2_base", "f3_base"]
+OTHER = ["f1_distal", "f2_distal", "f3_distal", "f1_rot", "f2_rot"]
+
+# paper Fig. 6: red solid = without, blue dash-dot = with the manipulability index
+STYLE = {
+    "without": dict(color="tab:red", linestyle="-", linewidth=1.6),
+    "with": dict(color="tab:blue", linestyle="-.", linewidth=1.8),
+}
+PHASE_COLORS = ["#f2f2f2", "#e3ecf7", "#eaf5e3", "#f7efe3", "#efe3f7"]
+
+
+def _trace(x) -> Trace:
+    return x if isinstance(x, Trace) else load_trace(x)
+
+
+def _shade_phases(ax, tr: Trace, label: bool = True) -> None:
+    """Light background per phase, phase names on top."""
+    names = list(dict.fromkeys(tr.phase.tolist()))
+    for k, name in enumerate(names):
+        idx = np.nonzero(tr.phase == name)[0]
+        t0, t1 = tr.t[idx[0]], tr.t[idx[-1]]
+        ax.axvspan(t0, t1, color=PHASE_COLORS[k % len(PHASE_COLORS)], zorder=0)
+        if label:
+            ax.text(0.5 * (t0 + t1), 1.0, name, transform=ax.get_xaxis_transform(),
+                    ha="center", va="bottom", fontsize=8, color="0.35")
+
+
+def _runs(runs: dict) -> list[tuple[str, Trace, dict]]:
+    """``{"with": trace, "without": trace}`` -> [(key, Trace, style)], 'without' first."""
+    out = []
+    for key in ("without", "with"):
+        if key in runs and runs[key] is not None:
+            out.append((key, _trace(runs[key]), STYLE[key]))
+    return out
+
+
+def _label(key: str) -> str:
+    return {"with": "with manipulability (run A)",
+            "without": "without manipulability (run B)"}[key]
+
+
+# ---- comparison figures ---------------------------------------------------------------
+
+
+def fig6_r_h(runs: dict, path, band=(-0.1, 0.1), t_max: float | None = None) -> Path:
+    """Paper Fig. 6: (a) r(t), (b) h(t) with the band limits dashed."""
+    rs = _runs(runs)
+    fig, (a, b) = plt.subplots(2, 1, figsize=(7.5, 6.5), sharex=True)
+    for key, tr, st in rs:
+        a.plot(tr.t, 1000 * tr["grasp.r"], label=_label(key), **st)
+        b.plot(tr.t, tr["grasp.h"], label=_label(key), **st)
+    for lim in band:
+        b.axhline(lim, color="k", linestyle="--", linewidth=1.0)
+    b.text(0.99, band[1], " band upper limit", transform=b.get_yaxis_transform(),
+           ha="right", va="bottom", fontsize=8)
+    b.text(0.99, band[0], " band lower limit", transform=b.get_yaxis_transform(),
+           ha="right", va="top", fontsize=8)
+    if rs:
+        _shade_phases(a, rs[0][1])
+        _shade_phases(b, rs[0][1], label=False)
+    a.set_ylabel("r  [mm]")
+    a.set_title("(a) distance r of the pinch point from the glass axis", fontsize=10, pad=14)
+    b.set_ylabel("h  [m]")
+    b.set_xlabel("time [s]")
+    b.set_title("(b) height h of the pinch point along the glass axis", fontsize=10)
+    lo = min(band[0], *(np.nanmin(tr["grasp.h"]) for _, tr, _ in rs)) if rs else band[0]
+    hi = max(band[1], *(np.nanmax(tr["grasp.h"]) for _, tr, _ in rs)) if rs else band[1]
+    b.set_ylim(lo - 0.03, hi + 0.03)
+    for ax in (a, b):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="upper right")
+        if t_max:
+            ax.set_xlim(0, t_max)
+    fig.suptitle("Fig. 6 - approach: outputs r and h (MuJoCo, physics on)", fontsize=11)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def fig_iz(runs: dict, path) -> Path:
+    """i_z = 1/m_z^2 and m_z against time."""
+    rs = _runs(runs)
+    fig, (a, b) = plt.subplots(2, 1, figsize=(7.5, 5.5), sharex=True)
+    for key, tr, st in rs:
+        iz = tr["i_z"]
+        a.plot(tr.t, iz, label=_label(key), **st)
+        b.plot(tr.t, 1.0 / np.sqrt(np.maximum(iz, 1e-12)), label=_label(key), **st)
+    if rs:
+        _shade_phases(a, rs[0][1])
+        _shade_phases(b, rs[0][1], label=False)
+    a.set_ylabel(r"$i_z = 1/m_z^2$")
+    a.set_title(r"manipulability index $i_z$ along the glass axis (driven to 0 in run A)",
+                fontsize=10, pad=14)
+    b.set_ylabel(r"$m_z = 1/\sqrt{i_z}$")
+    b.set_xlabel("time [s]")
+    for ax in (a, b):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def fig8_fingers(runs: dict, path, ramp_s: float = 10.0, phase: str = "close") -> Path:
+    """Paper Fig. 8: finger joints against the time since ``phase`` started."""
+    rs = _runs(runs)
+    fig, (a, b) = plt.subplots(2, 1, figsize=(7.5, 6.5), sharex=True)
+    colors = {"f1_base": "tab:green", "f2_base": "tab:orange", "f3_base": "tab:purple"}
+    t_end = ramp_s + 3.0
+    for key, tr, st in rs:
+        t0 = tr.phase_start(phase)
+        if t0 is None:
+            continue
+        m = (tr.t >= t0 - 1.0) & (tr.t <= t0 + t_end)
+        tt = tr.t[m] - t0
+        for j in BASE:
+            a.plot(tt, tr[f"q.{j}"][m], color=colors[j], linestyle=st["linestyle"],
+                   linewidth=st["linewidth"], label=f"{j} ({key})")
+        for j in OTHER:
+            b.plot(tt, 1000 * tr[f"q.{j}"][m], linestyle=st["linestyle"], linewidth=1.2,
+                   label=f"{j} ({key})")
+    tr_ = np.linspace(-1.0, t_end, 300)
+    ref = -np.pi / 2 + np.pi / 2 * np.clip(tr_ / ramp_s, 0, 1)
+    a.plot(tr_, ref, color="k", linestyle=":", linewidth=1.2,
+           label=r"ramp $-\pi/2 + (\pi/2)\,s_1(t)$")
+    a.axvline(0, color="0.5", linewidth=0.8)
+    a.axvline(ramp_s, color="0.5", linewidth=0.8)
+    b.axvline(0, color="0.5", linewidth=0.8)
+    b.axvline(ramp_s, color="0.5", linewidth=0.8)
+    a.set_ylabel("base joint angle [rad]")
+    a.set_yticks([-np.pi / 2, -np.pi / 4, 0])
+    a.set_yticklabels([r"$-\pi/2$", r"$-\pi/4$", "0"])
+    a.set_title(f"(a) base joints while $s_1$ ramps 0 -> 1 in {ramp_s:g} s "
+                "(solid = run B, dash-dot = run A)", fontsize=10)
+    b.set_ylabel("angle [mrad]")
+    b.set_xlabel(f"time since the start of phase `{phase}` [s]")
+    b.set_title("(b) the other five hand joints (distal, rotation): target 0", fontsize=10)
+    a.legend(fontsize=7, ncol=2, loc="lower right")
+    b.legend(fontsize=6, ncol=3, loc="best")
+    for ax in (a, b):
+        ax.grid(alpha=0.3)
+    fig.suptitle("Fig. 8 - hand closing", fontsize=11)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def fig7_final_poses(states: dict, path, cameras=("overview", "side"),
+                     size=(480, 640)) -> Path:
+    """Paper Fig. 7: offscreen renders of the final poses, runs side by side."""
+    keys = [k for k in ("with", "without") if states.get(k)]
+    cams = list(cameras)
+    fig, axes = plt.subplots(len(cams), len(keys), figsize=(4.2 * len(keys), 3.3 * len(cams)),
+                             squeeze=False)
+    for c, cam in enumerate(cams):
+        for k, key in enumerate(keys):
+            st = states[key] if isinstance(states[key], dict) else load_state(states[key])
+            img = render_state(st, camera=cam, size=size)
+            ax = axes[c][k]
+            ax.imshow(img)
+            ax.set_xticks([])
+            ax.set_yticks([])
+            if c == 0:
+                ax.set_title(("(a) " if key == "with" else "(b) ") + _label(key), fontsize=9)
+            if k == 0:
+                ax.set_ylabel(f"camera `{cam}`", fontsize=9)
+    fig.suptitle("Fig. 7 - final poses (MuJoCo offscreen render)", fontsize=11)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+# ---- renders ---------------------------------------------------------------------------
+
+
+def render_state(state: dict, camera: str = "overview", size=(480, 640)) -> np.ndarray:
+    """Render the scene of a run's ``run.json`` at its final ``qpos``."""
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        os.environ.setdefault("MUJOCO_GL", "egl")
+    import mujoco
+
+    model = mujoco.MjModel.from_xml_path(state["scene"])
+    data = mujoco.MjData(model)
+    data.qpos[:] = state["final_qpos"]
+    mujoco.mj_forward(model, data)
+    h, w = size
+    h = min(h, model.vis.global_.offheight)
+    w = min(w, model.vis.global_.offwidth)
+    with mujoco.Renderer(model, h, w) as r:
+        r.update_scene(data, camera=camera)
+        return r.render().copy()
+
+
+# ---- single run ------------------------------------------------------------------------
+
+
+def single_run_figures(trace_path, state_path, out_dir) -> dict[str, Path]:
+    """The figures of one run: outputs, joints, final pose render."""
+    tr = load_trace(trace_path)
+    out_dir = Path(out_dir)
+    figs = {"outputs": outputs_figure(tr, out_dir / "outputs.png"),
+            "joints": joints_figure(tr, out_dir / "joints.png")}
+    try:
+        state = load_state(state_path)
+        fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
+        for ax, cam in zip(axes, ("overview", "side"), strict=True):
+            ax.imshow(render_state(state, camera=cam))
+            ax.set_title(f"final pose, camera `{cam}`", fontsize=9)
+            ax.set_xticks([])
+            ax.set_yticks([])
+        fig.tight_layout()
+        figs["final_pose"] = _save(fig, out_dir / "final_pose.png")
+    except Exception as e:  # noqa: BLE001 - no GL here: the trace and plots still count
+        print(f"itascc run: no render of the final pose ({type(e).__name__}: {e})")
+    return figs
+
+
+def outputs_figure(tr: Trace, path) -> Path:
+    """Every output that is not a joint against time, one panel each."""
+    first_q = next(i for i, c in enumerate(tr.columns) if c.startswith("q."))
+    names = tr.columns[2:first_q]
+    fig, axes = plt.subplots(len(names), 1, figsize=(7.5, 1.6 * len(names) + 0.8), sharex=True,
+                             squeeze=False)
+    for ax, n in zip(axes[:, 0], names, strict=True):
+        ax.plot(tr.t, tr[n], color="tab:blue", linewidth=1.2)
+        _shade_phases(ax, tr, label=ax is axes[0, 0])
+        ax.set_ylabel(n + (" [m]" if n in ("grasp.h", "grasp.r") else
+                           " [rad]" if n.startswith("grasp.") else ""), fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[-1, 0].set_xlabel("time [s]")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def joints_figure(tr: Trace, path) -> Path:
+    joints = [c[2:] for c in tr.columns if c.startswith("q.")]
+    arm = [j for j in joints if j not in BASE + OTHER]
+    hand = [j for j in joints if j in BASE + OTHER]
+    fig, (a, b) = plt.subplots(2, 1, figsize=(7.5, 6), sharex=True)
+    for j in arm:
+        a.plot(tr.t, tr[f"q.{j}"], label=j, linewidth=1.2)
+    for j in hand:
+        b.plot(tr.t, tr[f"q.{j}"], label=j, linewidth=1.2)
+    for ax, title in ((a, "arm joints (measured)"), (b, "hand joints (measured)")):
+        _shade_phases(ax, tr, label=ax is a)
+        ax.set_ylabel("angle [rad]")
+        ax.set_title(title, fontsize=10, pad=12 if ax is a else 4)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, ncol=4)
+    b.set_xlabel("time [s]")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def _save(fig, path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def comparison_figures(with_dir, without_dir, out_dir, band=(-0.1, 0.1),
+                       ramp_s: float = 10.0) -> dict[str, Path]:
+    """All comparison figures from two run folders (each with trace.csv and run.json)."""
+    with_dir, without_dir, out_dir = Path(with_dir), Path(without_dir), Path(out_dir)
+    runs = {"with": load_trace(with_dir / "trace.csv"),
+            "without": load_trace(without_dir / "trace.csv")}
+    figs = {
+        "fig6": fig6_r_h(runs, out_dir / "fig6_r_h.png", band=band),
+        "iz": fig_iz(runs, out_dir / "iz.png"),
+        "fig8": fig8_fingers(runs, out_dir / "fig8_fingers.png", ramp_s=ramp_s),
+    }
+    try:
+        figs["fig7"] = fig7_final_poses({"with": with_dir / "run.json",
+                                         "without": without_dir / "run.json"},
+                                        out_dir / "fig7_final_poses.png")
+    except Exception as e:  # noqa: BLE001
+        print(f"demo: no Fig. 7 render ({type(e).__name__}: {e})")
+    return figs

@@ -1,0 +1,505 @@
+"""Run a compiled controller against a MuJoCo scene: physics on, trace, figures, renders.
+
+    from itasc_dsl.sim import run_spec
+    res = run_spec("specs/pinch_grasp.itasc", "out/run")      # compile, simulate, plot
+    res.trace_path, res.figures, res.summary
+
+The closed loop (one control tick every ``1/rate_hz`` s of simulated time):
+
+1. measure: the robot joint positions are read from MuJoCo ``qpos`` (by joint name, in the
+   manifest's joint order); the pose of every object whose pose is a runtime parameter
+   (``<object>.pose``: x y z qw qx qy qz) is read from the MuJoCo body of the same name
+   (its frame, in world coordinates). This is *perfect sensing* of the object pose: no
+   noise, no delay, the true simulated pose.
+2. control: ``ctl.step(q_measured, t, p)`` gives ``qdot``.
+3. actuate: ``qdot`` is integrated into a commanded position ``q_cmd += qdot / rate_hz``
+   (``q_cmd`` starts at the spec's initial configuration and is clipped to the actuator's
+   ``ctrlrange``), written to the position actuator of each joint (actuator name = joint
+   name) with a velocity feed-forward: ``ctrl = q_cmd + kv/kp qdot``, so the servo force
+   is ``kp (q_cmd - q) + kv (qdot - qdot_measured)``. The scene's servos have no ``kv``
+   (damping ratios 0.01-0.2: the loop rings and goes unstable); ``kv`` is then added to
+   the loaded model for a damping ratio ``servo_damping`` (default 1, critical), see
+   ``_servo_gains``. The integration of ``qdot`` in ``q_cmd`` is the integral action that
+   rejects the servos' gravity sag (~0.02 rad on the shoulder).
+4. physics: MuJoCo steps the scene at its own timestep (``n_sub`` steps per control tick;
+   if the control period is shorter than the model's timestep, the timestep is reduced to
+   the control period), gravity on.
+
+Initial state: the robot joints at the spec's initial configuration (``mj_forward``), the
+servos commanded there, then ``settle`` seconds of physics (not traced) so that the glass
+rests on the table and the arm takes its gravity sag; the control clock then starts at 0.
+
+The trace (``trace.csv``, architecture.md): one row per control step with ``t``,
+``phase`` (the name of the phase active during the step), every output by its spec name
+(an output named like a joint column, ``q.<joint>``, is that joint's position and appears
+once, as the joint column), ``q.<joint>`` (measured) and ``qdot.<joint>`` (the
+controller's command) per joint,
+``status`` (the status code's name) and ``<body>.x``, ``<body>.y``, ``<body>.z`` for every
+body with a free joint in the scene.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import sys
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
+    # headless: offscreen rendering through EGL (must be set before mujoco is imported)
+    os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco  # noqa: E402
+
+# time the last phase runs before the default duration ends
+HOLD_TIME_S = 6.0  # the last phase (lift: a 4 s move, then holding) runs this long
+# default duration if the last phase is never reached (a stalled controller)
+MAX_DURATION_S = 40.0
+
+
+@dataclass
+class RunResult:
+    """What :func:`run_spec` wrote and measured."""
+
+    out_dir: Path
+    build_dir: Path
+    trace_path: Path
+    state_path: Path  # run.json: scene, final qpos, summary (used for renders)
+    figures: dict[str, Path] = field(default_factory=dict)
+    summary: dict = field(default_factory=dict)
+
+    def __str__(self) -> str:
+        s = self.summary
+        return (f"{s.get('steps', 0)} steps, {s.get('duration_s', 0):.2f} s simulated in "
+                f"{s.get('wall_s', 0):.1f} s ({s.get('speed', 0):.1f}x real time); "
+                f"final phase {s.get('final_phase')}; trace {self.trace_path}")
+
+
+# ---- the run ---------------------------------------------------------------------------
+
+
+def run_spec(spec, out_dir, *, scene=None, duration=None, rate_hz: float = 1000.0,
+             overrides: dict[str, str] | None = None, progress: bool = True,
+             view: bool = False, build_dir=None, figures: bool = True,
+             settle: float = 0.3, decimate: int = 1, servo_damping: float = 1.0,
+             ) -> RunResult:
+    """Compile ``spec``, load the controller and run it against a MuJoCo scene.
+
+    spec:      path of the .itasc file.
+    out_dir:   folder for ``trace.csv``, ``run.json`` and the figures (created).
+    scene:     MJCF scene; default the spec's ``scene`` statement (relative to the spec).
+    duration:  simulated seconds; default: until the last phase has run ``HOLD_TIME_S``
+               (3 s), at most ``MAX_DURATION_S`` (40 s) if it is never reached.
+    rate_hz:   control rate (Hz); MuJoCo substeps at the model's timestep.
+    overrides: flag/constant overrides, as ``itascc --set`` (e.g. {"manipulability": "off"}).
+    progress:  a text progress bar on stderr.
+    view:      open ``mujoco.viewer`` (passive, real time) if a display exists.
+    build_dir: where to compile (default ``out_dir/build``).
+    figures:   write the single-run figures (outputs, joints, final pose render).
+    settle:    seconds of physics before the control clock starts (not traced).
+    decimate:  write every n-th control step to the CSV (default 1 = every step, the
+               contract).
+    servo_damping: damping ratio given to position servos that have no ``kv`` (see
+               ``_servo_gains``); 0 keeps the scene's servos as they are.
+
+    Returns a :class:`RunResult` (paths and summary numbers). Raises ``SpecErrors`` if the
+    spec has errors (the CLI prints them).
+    """
+    from .build import compile_problem
+    from .lower import lower
+    from .pipeline import check_file
+    from .runtime import load_controller
+
+    spec = Path(spec)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    build_dir = Path(build_dir) if build_dir is not None else out_dir / "build"
+    program, _warnings = check_file(spec, overrides)
+    if scene is None:
+        if not program.scene:
+            raise ValueError(f"{spec} has no `scene` statement; pass scene=")
+        scene = spec.parent / program.scene
+    scene = Path(scene)
+    t0 = time.perf_counter()
+    if progress:
+        print(f"itascc run: compiling {spec} -> {build_dir}", file=sys.stderr)
+    compile_problem(lower(program), build_dir)
+    compile_s = time.perf_counter() - t0
+    ctl = load_controller(build_dir)
+    param_bodies = {o.parameter: o.name for o in program.objects if o.parameter}
+    res = simulate(ctl, scene, out_dir, duration=duration, rate_hz=rate_hz,
+                   progress=progress, view=view, settle=settle, decimate=decimate,
+                   param_bodies=param_bodies, servo_damping=servo_damping)
+    res.build_dir = build_dir
+    res.summary["compile_s"] = compile_s
+    res.summary["spec"] = str(spec)
+    res.summary["overrides"] = dict(overrides or {})
+    _write_state(res)
+    if figures:
+        from . import plots
+
+        res.figures = plots.single_run_figures(res.trace_path, res.state_path, out_dir)
+    return res
+
+
+def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
+             progress: bool = True, view: bool = False, settle: float = 0.3,
+             decimate: int = 1, param_bodies: dict[str, str] | None = None,
+             servo_damping: float = 1.0) -> RunResult:
+    """Run a loaded controller ``ctl`` in ``scene``; write ``out_dir/trace.csv``.
+
+    ``param_bodies`` maps a pose parameter's name (``glass.pose``) to the MuJoCo body that
+    gives it; by default a parameter ``<obj>.pose`` of 7 entries is read from body ``<obj>``.
+    """
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    model = mujoco.MjModel.from_xml_path(str(scene))
+    data = mujoco.MjData(model)
+    man = ctl.manifest
+    joints = list(ctl.joint_names)
+    nq = len(joints)
+
+    # --- control period and substeps
+    ctrl_dt = 1.0 / float(rate_hz)
+    if ctrl_dt < model.opt.timestep * (1 - 1e-9):
+        model.opt.timestep = ctrl_dt
+    n_sub = max(1, int(round(ctrl_dt / model.opt.timestep)))
+    ctrl_dt = n_sub * model.opt.timestep  # what is actually run
+
+    # --- joints and actuators by name
+    qadr = np.zeros(nq, dtype=int)
+    act = np.zeros(nq, dtype=int)
+    jids = []
+    for i, name in enumerate(joints):
+        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        jids.append(jid)
+        if jid < 0:
+            raise ValueError(f"scene {scene} has no joint `{name}` (controller joint)")
+        qadr[i] = model.jnt_qposadr[jid]
+        aid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
+        if aid < 0:
+            raise ValueError(f"scene {scene} has no actuator `{name}` for joint `{name}`")
+        if model.actuator_trnid[aid, 0] != jid:
+            raise ValueError(f"actuator `{name}` does not drive joint `{name}`")
+        act[i] = aid
+    lo = model.actuator_ctrlrange[act, 0].copy()
+    hi = model.actuator_ctrlrange[act, 1].copy()
+    limited = model.actuator_ctrllimited[act].astype(bool)
+    lo[~limited] = -np.inf
+    hi[~limited] = np.inf
+
+    # --- free bodies (traced) and pose parameters (sensed)
+    free = []  # (body name, qpos address)
+    for j in range(model.njnt):
+        if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE:
+            b = model.jnt_bodyid[j]
+            free.append((mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b), b))
+    p_default = np.array(man.get("parameter_defaults") or [], dtype=float)
+    sensed = []  # (start, body id)
+    for par in man.get("parameters") or []:
+        name = par["name"]
+        body = (param_bodies or {}).get(name)
+        if body is None and name.endswith(".pose") and int(par["length"]) == 7:
+            body = name[: -len(".pose")]
+        bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, body) if body else -1
+        if int(par["length"]) == 7 and bid >= 0:
+            sensed.append((int(par["start"]), bid))
+        else:
+            print(f"itascc run: warning: parameter `{name}` is not sensed in the scene; "
+                  "using its default", file=sys.stderr)
+
+    def read_p(p):
+        mujoco.mj_kinematics(model, data)
+        for start, bid in sensed:
+            p[start: start + 3] = data.xpos[bid]
+            p[start + 3: start + 7] = data.xquat[bid]
+        return p
+
+    # --- initial state
+    q0 = np.array(man["extra"]["initial_configuration"], dtype=float)
+    mujoco.mj_resetData(model, data)
+    data.qpos[qadr] = q0
+    data.ctrl[act] = np.clip(q0, lo, hi)
+    mujoco.mj_forward(model, data)
+    kp, kv, added_kv = _servo_gains(model, data, act, qadr, servo_damping)
+    ff = kv / kp  # velocity feed-forward through the position input (see _servo_gains)
+    dofs = np.array([model.jnt_dofadr[j] for j in jids], dtype=int)
+    for _ in range(int(round(settle / model.opt.timestep))):
+        _bias_compensation(model, data, dofs)
+        mujoco.mj_step(model, data)
+
+    # --- duration
+    phases = [ph["name"] for ph in man["phases"]]
+    last = len(phases) - 1
+    fixed = duration is not None
+    t_end = float(duration) if fixed else MAX_DURATION_S
+    n_max = int(math.floor(t_end / ctrl_dt + 1e-9)) + 1
+
+    # --- trace buffers
+    ny = len(ctl.output_names)
+    T = np.zeros(n_max)
+    PH = np.zeros(n_max, dtype=int)
+    ST = np.zeros(n_max, dtype=int)
+    Y = np.zeros((n_max, ny))
+    Q = np.zeros((n_max, nq))
+    QD = np.zeros((n_max, nq))
+    FB = np.zeros((n_max, 3 * len(free)))
+
+    viewer = _open_viewer(model, data) if view else None
+    bar = _Progress(t_end, enabled=progress)
+    ctl.reset()
+    q_cmd = q0.copy()
+    p = p_default.copy()
+    wall0 = time.perf_counter()
+    ctl_time = 0.0
+    last_start = None
+    k = 0
+    for k in range(n_max):
+        t = k * ctrl_dt
+        q = data.qpos[qadr].copy()
+        read_p(p)
+        phase_now = ctl.phase
+        c0 = time.perf_counter()
+        r = ctl.step(q, t, p if p.size else None)
+        ctl_time += time.perf_counter() - c0
+        T[k], PH[k], ST[k] = t, phase_now, r.status
+        Y[k], Q[k], QD[k] = r.y, q, r.qdot
+        for i, (_name, b) in enumerate(free):
+            FB[k, 3 * i: 3 * i + 3] = data.xpos[b]
+        if phase_now == last and last_start is None:
+            last_start = t
+            if not fixed:
+                t_end = min(MAX_DURATION_S, t + HOLD_TIME_S)
+                bar.total = t_end
+        if t >= t_end - 1e-9:
+            break
+        q_cmd = np.clip(q_cmd + r.qdot * ctrl_dt, lo, hi)
+        data.ctrl[act] = np.clip(q_cmd + ff * r.qdot, lo, hi)
+        for _ in range(n_sub):
+            _bias_compensation(model, data, dofs)
+            mujoco.mj_step(model, data)
+        if viewer is not None:
+            if not viewer.is_running():
+                viewer = None
+            else:
+                viewer.sync()
+                lag = t - (time.perf_counter() - wall0)
+                if lag > 0:
+                    time.sleep(lag)
+        bar.update(t, phases[phase_now])
+    n = k + 1
+    wall = time.perf_counter() - wall0
+    bar.done(T[n - 1], wall)
+    if viewer is not None:
+        viewer.close()
+    mujoco.mj_forward(model, data)
+
+    # --- write the trace
+    trace_path = out_dir / "trace.csv"
+    status_names = ctl.status_names
+    # an output named like a joint column (`q.f1_base`, the joint itself as an output)
+    # is that joint's position: written once, as the joint column
+    jcols = {f"q.{j}" for j in joints}
+    yk = [i for i, name in enumerate(ctl.output_names) if name not in jcols]
+    header = (["t", "phase"] + [ctl.output_names[i] for i in yk] + [f"q.{j}" for j in joints]
+              + [f"qdot.{j}" for j in joints] + ["status"]
+              + [f"{b}.{c}" for b, _ in free for c in "xyz"])
+    with open(trace_path, "w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f)
+        w.writerow(header)
+        for i in range(0, n, max(1, int(decimate))):
+            w.writerow([f"{T[i]:.6f}", phases[PH[i]]]
+                       + [repr(float(v)) for v in Y[i, yk]] + [repr(float(v)) for v in Q[i]]
+                       + [repr(float(v)) for v in QD[i]] + [status_names.get(ST[i], ST[i])]
+                       + [repr(float(v)) for v in FB[i]])
+
+    # --- summary numbers
+    jl = man["extra"]["joint_limits"]
+    jlo = np.array([next(x["lower"] for x in jl if x["joint"] == j) for j in joints])
+    jhi = np.array([next(x["upper"] for x in jl if x["joint"] == j) for j in joints])
+    over = np.maximum(Q[:n] - jhi, jlo - Q[:n])  # > 0: outside
+    phase_start = {}
+    for i in range(n):
+        phase_start.setdefault(phases[PH[i]], float(T[i]))
+    summary = {
+        "scene": str(Path(scene).resolve()),
+        "steps": n,
+        "duration_s": float(T[n - 1]),
+        "control_rate_hz": 1.0 / ctrl_dt,
+        "physics_timestep_s": float(model.opt.timestep),
+        "substeps": n_sub,
+        "wall_s": wall,
+        "speed": float(T[n - 1]) / wall if wall > 0 else float("inf"),
+        "controller_step_us": 1e6 * ctl_time / n,
+        "final_phase": phases[PH[n - 1]],
+        "phase_start_s": phase_start,
+        "status_counts": {status_names.get(int(s), str(s)): int(c)
+                          for s, c in sorted(Counter(ST[:n].tolist()).items())},
+        "joint_limit_violations": int(np.sum(over > 0)),
+        "joint_limit_max_excess_rad": float(max(0.0, over.max())),
+        "final_outputs": {name: float(Y[n - 1, i]) for i, name in enumerate(ctl.output_names)},
+        "final_q": {j: float(Q[n - 1, i]) for i, j in enumerate(joints)},
+        "final_free_bodies": {b: [float(v) for v in data.xpos[bid]] for b, bid in free},
+        "final_qpos": [float(v) for v in data.qpos],
+        "free_bodies": [b for b, _ in free],
+        "servo_kp": {j: float(v) for j, v in zip(joints, kp, strict=True)},
+        "servo_kv": {j: float(v) for j, v in zip(joints, kv, strict=True)},
+        "servo_kv_added": bool(added_kv),
+        "servo_damping_ratio": float(servo_damping),
+    }
+    out = RunResult(out_dir=out_dir, build_dir=Path(), trace_path=trace_path,
+                    state_path=out_dir / "run.json", summary=summary)
+    _write_state(out)
+    return out
+
+
+def _bias_compensation(model, data, dofs: np.ndarray) -> None:
+    """Gravity and Coriolis compensation of the robot joints, as the LWR's own joint
+    controller does: the joint torques add the bias forces of the current state
+    (``qfrc_bias``, from the last forward pass, one physics step old), so the position
+    servos only track the motion instead of sagging by a configuration-dependent amount.
+    Free objects (the glass) keep their weight; contact forces are not compensated."""
+    data.qfrc_applied[dofs] = data.qfrc_bias[dofs]
+
+
+def _servo_gains(model, data, act, qadr, zeta: float):
+    """Position servo gains ``kp``, ``kv`` of the actuators ``act``; adds damping if absent.
+
+    A MuJoCo ``<position>`` actuator applies ``kp (ctrl - q) - kv qdot`` (``gainprm[0]`` =
+    kp, ``biasprm[2]`` = -kv). Without ``kv`` (the scene's actuators) the servo is damped by
+    the joint damping alone: damping ratios 0.01-0.2 for this arm, and the closed loop
+    with the task controller rings and goes unstable. So, when every actuator has
+    ``kv = 0``, ``kv`` is set here (in the loaded model only, not in the file) to give the
+    damping ratio ``zeta`` with the joint's own inertia at the initial configuration:
+    ``kv = 2 zeta sqrt(kp M_jj) - damping_j`` (at least 0). The velocity feed-forward
+    ``ctrl = q_cmd + kv/kp qdot_cmd`` then makes the force
+    ``kp (q_cmd - q) + kv (qdot_cmd - qdot)``, a PD servo tracking (q_cmd, qdot_cmd).
+    ``zeta <= 0`` leaves the model as it is. Returns (kp, kv, added).
+    """
+    kp = model.actuator_gainprm[act, 0].copy()
+    kv = -model.actuator_biasprm[act, 2].copy()
+    if zeta <= 0 or np.any(kv > 0):
+        return kp, np.maximum(kv, 0.0), False
+    M = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, M)
+    dof = model.jnt_dofadr[model.actuator_trnid[act, 0]]
+    kv = np.maximum(0.0, 2.0 * zeta * np.sqrt(kp * np.diag(M)[dof]) - model.dof_damping[dof])
+    model.actuator_biasprm[act, 2] = -kv
+    return kp, kv, True
+
+
+def _write_state(res: RunResult) -> None:
+    with open(res.state_path, "w", encoding="utf-8") as f:
+        json.dump(res.summary, f, indent=1)
+
+
+def _open_viewer(model, data):
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        print("itascc run: --view: no display (DISPLAY/WAYLAND_DISPLAY unset); "
+              "running headless", file=sys.stderr)
+        return None
+    try:
+        import mujoco.viewer
+
+        return mujoco.viewer.launch_passive(model, data)
+    except Exception as e:  # noqa: BLE001 - a viewer problem must not stop the run
+        print(f"itascc run: --view: cannot open the viewer ({e}); running headless",
+              file=sys.stderr)
+        return None
+
+
+class _Progress:
+    """``[#####-----]  42%  t 10.5/25.0 s  wall 3.2 s  phase close`` on stderr."""
+
+    def __init__(self, total: float, enabled: bool = True, width: int = 30):
+        self.total, self.enabled, self.width = total, enabled, width
+        self.tty = sys.stderr.isatty()
+        self.t0 = time.perf_counter()
+        self.next = 0.0
+        self.last_pct = -1
+
+    def update(self, t: float, phase: str) -> None:
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        pct = int(100 * min(1.0, t / self.total)) if self.total > 0 else 100
+        if self.tty:
+            if now < self.next:
+                return
+            self.next = now + 0.1
+        elif pct // 10 == self.last_pct // 10:
+            return
+        self.last_pct = pct
+        self._show(t, pct, now - self.t0, phase)
+
+    def _show(self, t, pct, wall, phase, end=""):
+        fill = int(self.width * pct / 100)
+        line = (f"[{'#' * fill}{'-' * (self.width - fill)}] {pct:3d}%  "
+                f"t {t:6.2f}/{self.total:.2f} s  wall {wall:5.1f} s  phase {phase}")
+        if self.tty:
+            sys.stderr.write("\r" + line + "\033[K" + end)
+        else:
+            sys.stderr.write(line + "\n")
+        sys.stderr.flush()
+
+    def done(self, t: float, wall: float) -> None:
+        if not self.enabled:
+            return
+        self.total = t if t > 0 else self.total
+        self._show(t, 100, wall, "done", end="\n" if self.tty else "")
+        sys.stderr.write(f"itascc run: {t:.2f} s simulated in {wall:.1f} s "
+                         f"({t / wall if wall else 0:.1f}x real time)\n")
+
+
+# ---- reading traces --------------------------------------------------------------------
+
+
+@dataclass
+class Trace:
+    """A trace CSV loaded as columns: ``tr["grasp.r"]`` (float array), ``tr.phase``,
+    ``tr.status`` (lists of str)."""
+
+    columns: list[str]
+    data: dict[str, np.ndarray]
+    phase: np.ndarray
+    status: np.ndarray
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.data[name]
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.data["t"]
+
+    def phase_start(self, name: str) -> float | None:
+        idx = np.nonzero(self.phase == name)[0]
+        return float(self.t[idx[0]]) if idx.size else None
+
+
+def load_trace(path) -> Trace:
+    with open(path, newline="", encoding="utf-8") as f:
+        rows = list(csv.reader(f))
+    header, body = rows[0], rows[1:]
+    cols = list(zip(*body, strict=True)) if body else [[] for _ in header]
+    data = {}
+    phase = status = np.array([], dtype=object)
+    for name, col in zip(header, cols, strict=True):
+        if name == "phase":
+            phase = np.array(col, dtype=object)
+        elif name == "status":
+            status = np.array(col, dtype=object)
+        else:
+            data[name] = np.array(col, dtype=float)
+    return Trace(header, data, phase, status)
+
+
+def load_state(path) -> dict:
+    with open(path, encoding="utf-8") as f:
+        return json.load(f)
