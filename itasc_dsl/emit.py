@@ -151,6 +151,8 @@ def _tables(syn: ctl.Synthesis, P: str, U: str) -> str:
         f"static const double {P}level_eps[{nph}][{nl1}] = "
         "{" + ", ".join(_array(r, _num) for r in eps) + "};"
     )
+    out.append(f"static const int {P}row_constraint[{max(syn.nr, 1)}] = "
+               f"{_array(list(syn.row_constraint) or [0])};")
     out.append(
         f"static const int {P}ntrans[{nph}] = "
         "{" + ", ".join(str(len(ph.transitions)) for ph in pr.phases) + "};"

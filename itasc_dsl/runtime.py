@@ -80,6 +80,8 @@ class Controller:
         self._set_phase.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_double]
         self._last_level = getattr(L, f"{n}_last_level")
         self._last_level.argtypes = [ctypes.c_void_p]
+        self._last_constraint = getattr(L, f"{n}_last_constraint")
+        self._last_constraint.argtypes = [ctypes.c_void_p]
         self._level_slack = getattr(L, f"{n}_level_slack")
         self._level_slack.argtypes = [ctypes.c_void_p, ctypes.c_int]
         self._level_slack.restype = ctypes.c_double
@@ -142,6 +144,12 @@ class Controller:
     @property
     def phase(self) -> int:
         return int(self._phase(self._work))
+
+    @property
+    def last_constraint(self) -> str | None:
+        """Name of the constraint a RELAXED status is about (its worst row), else None."""
+        i = int(self._last_constraint(self._work))
+        return self.manifest["constraints"][i]["name"] if i >= 0 else None
 
     @property
     def last_level(self) -> int:

@@ -276,6 +276,7 @@ def test_conflict_keeps_higher_level(built):
     assert np.max(np.abs(o.slack[2])) > 1e-2  # level 2 relaxed
     assert ctl.level_slack(1) < 1e-5 and ctl.level_slack(2) > 1e-2
     assert r.status == 1 and ctl.last_level == 2
+    assert ctl.last_constraint == "posture"  # which constraint, by its manifest name
     assert np.max(np.abs(r.qdot - o.qdot)) < 1e-8
 
 

@@ -1,0 +1,618 @@
+/* ---- problem constants and tables ---- */
+#define PINCH_GRASP_NR 33
+#define PINCH_GRASP_NR1 33
+#define PINCH_GRASP_NL1 2
+#define PINCH_GRASP_NC 3
+#define PINCH_GRASP_NC1 3
+#define PINCH_GRASP_NY1 21
+#define PINCH_GRASP_NVMAX 29
+#define PINCH_GRASP_SZ_ARG 3
+#define PINCH_GRASP_SZ_RES 8
+#define PINCH_GRASP_SZ_IW 1
+#define PINCH_GRASP_SZ_W 670
+#define PINCH_GRASP_ITER_CAP 358
+#define PINCH_GRASP_EPS 1e-06
+#define PINCH_GRASP_FIX_TOL 1e-09
+#define PINCH_GRASP_PRIMAL_TOL 1e-09
+#define PINCH_GRASP_RELAX_TOL 1e-05
+#define PINCH_GRASP_MET_TOL 1e-07
+#define PINCH_GRASP_RETRY_TOL 1e-07
+#define PINCH_GRASP_DEP_TOL 1e-10
+#define PINCH_GRASP_ZERO_TOL 1e-11
+#define PINCH_GRASP_BIG 1e+20
+static const double pinch_grasp_p_default[7] = {
+    0.55, 0.2, 0.15, 1.0, 0.0, 0.0, 0.0
+};
+static const double pinch_grasp_wq[PINCH_GRASP_NQ] = {
+    1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0,
+    1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0
+};
+static const int pinch_grasp_nrows[4][2] = {{13, 1}, {13, 1}, {13, 0}, {14, 0}};
+static const int pinch_grasp_rows[4][2][14] = {
+  {{0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 0}, {29, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0}},
+  {{0, 1, 2, 3, 4, 13, 14, 15, 16, 17, 18, 19, 20, 0}, {29, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0}},
+  {{0, 1, 2, 3, 4, 21, 22, 23, 24, 25, 26, 27, 28, 0}, {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0}},
+  {{1, 2, 3, 21, 22, 23, 24, 25, 26, 27, 28, 30, 31, 32}, {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0}}
+};
+static const double pinch_grasp_level_eps[4][2] = {{
+    1e-06, 1.0
+}, {
+    1e-06, 1.0
+}, {
+    1e-06, 1e-06
+}, {
+    1e-06, 1e-06
+}};
+static const int pinch_grasp_row_constraint[33] = {
+    0, 1, 2, 3, 4, 5, 5, 5,
+    5, 5, 5, 5, 5, 6, 6, 6,
+    6, 6, 6, 6, 6, 7, 7, 7,
+    7, 7, 7, 7, 7, 8, 9, 10,
+    11
+};
+static const int pinch_grasp_ntrans[4] = {1, 1, 1, 0};
+static const int pinch_grasp_trans[4][1][2] = {
+  {{1, 0}},
+  {{2, 1}},
+  {{3, 2}},
+  {{0, 0}}
+};
+
+/* ---- itasc-dsl runtime: phase machine and lexicographic QP cascade ----------------
+ * Hand-written (codegen/cascade.c.in), instantiated for pinch_grasp.  The formulation is
+ * docs/abi.md, "The QP cascade".  Every QP is handed to DAQP as a least-distance
+ * problem (min 0.5 |z|^2, H = I) after a diagonal change of variables, so DAQP needs
+ * no factorisation and no memory of its own: its workspace points into the caller's
+ * work buffer, set up again at every solve (the buffer may be moved between calls). */
+
+#include <math.h>
+#include <string.h>
+#include <daqp/api.h>
+#include <daqp/daqp.h>
+
+#define PINCH_GRASP_MAGIC 0x17A5C0DEu
+
+struct pinch_grasp_work_s {
+    unsigned magic;
+    int phase;
+    int started;           /* 0 until the first accepted step */
+    int solved_any;        /* a QP of this step has been solved */
+    int last_level;
+    int last_constraint;   /* constraint (manifest order) of the worst row of last_level */
+    int iterations;
+    int exitflag;          /* DAQP exit flag of the last QP solved */
+    double t_phase_start;
+    double t_last;
+    double level_slack[PINCH_GRASP_NL1];
+    /* QP data of the current step, from pinch_grasp_data */
+    double at[PINCH_GRASP_NQ * PINCH_GRASP_NR1]; /* A transposed: row r of A at at[r*NQ] */
+    double lb[PINCH_GRASP_NR1], ub[PINCH_GRASP_NR1], w[PINCH_GRASP_NR1];
+    double lo[PINCH_GRASP_NQ], hi[PINCH_GRASP_NQ];
+    double y[PINCH_GRASP_NY1], cond[PINCH_GRASP_NC1];
+    double slack[PINCH_GRASP_NR1];     /* found slack of each active row */
+    double vrow[PINCH_GRASP_NR1];      /* A qdot of each row at its level's solution */
+    int pin_ineq[PINCH_GRASP_NR1];     /* row met by its level: an inequality in the levels below */
+    double qdot_ok[PINCH_GRASP_NQ];    /* solution of the last QP that succeeded */
+    /* null-space elimination of the pinned equalities, in u = sqrt(Wq) qdot */
+    double sw[PINCH_GRASP_NQ];         /* sqrt of the joint weights */
+    double Q[PINCH_GRASP_NQ * PINCH_GRASP_NQ]; /* orthonormal; columns 0..rE-1 span the pinned rows */
+    double up[PINCH_GRASP_NQ], u[PINCH_GRASP_NQ];
+    double margin;             /* widening of the hard bounds and of the met rows above */
+    double ha[PINCH_GRASP_NQ], hb[PINCH_GRASP_NQ], hv[PINCH_GRASP_NQ];
+    int rE;
+    /* one QP, in the scaled variables zeta */
+    double M[PINCH_GRASP_NVMAX * (PINCH_GRASP_NQ + PINCH_GRASP_NR1)];
+    double dupper[PINCH_GRASP_NQ + PINCH_GRASP_NR1], dlower[PINCH_GRASP_NQ + PINCH_GRASP_NR1];
+    int sense[PINCH_GRASP_NQ + PINCH_GRASP_NR1];
+    double zeta[PINCH_GRASP_NVMAX], xold[PINCH_GRASP_NVMAX];
+    double x[PINCH_GRASP_NQ];
+    double lam[PINCH_GRASP_NVMAX + 1], lam_star[PINCH_GRASP_NVMAX + 1];
+    double D[PINCH_GRASP_NVMAX + 1], xldl[PINCH_GRASP_NVMAX + 1], zldl[PINCH_GRASP_NVMAX + 1];
+    int WS[PINCH_GRASP_NVMAX + 1];
+    double L[(PINCH_GRASP_NVMAX + 1) * (PINCH_GRASP_NVMAX + 2) / 2];
+    DAQPSettings settings;
+    DAQPProblem qp;
+    DAQPWorkspace daqp;
+    /* CasADi evaluation scratch */
+    casadi_int cg_iw[PINCH_GRASP_SZ_IW];
+    casadi_real cg_w[PINCH_GRASP_SZ_W];
+};
+
+typedef struct pinch_grasp_work_s pinch_grasp_work_t;
+
+size_t pinch_grasp_work_size(void) { return sizeof(pinch_grasp_work_t); }
+
+int pinch_grasp_init(void *work) {
+    pinch_grasp_work_t *w = (pinch_grasp_work_t *)work;
+    if (!w) return PINCH_GRASP_NOT_INITIALIZED;
+    memset(w, 0, sizeof(*w));
+    daqp_default_settings(&w->settings);
+    w->settings.primal_tol = PINCH_GRASP_PRIMAL_TOL;
+    w->settings.iter_limit = PINCH_GRASP_ITER_CAP;
+    w->settings.zero_tol = PINCH_GRASP_ZERO_TOL;
+    w->magic = PINCH_GRASP_MAGIC;
+    return PINCH_GRASP_OK;
+}
+
+static pinch_grasp_work_t *pinch_grasp_checked(const void *work) {
+    pinch_grasp_work_t *w = (pinch_grasp_work_t *)work;
+    return (w && w->magic == PINCH_GRASP_MAGIC) ? w : 0;
+}
+
+int pinch_grasp_phase(const void *work) {
+    const pinch_grasp_work_t *w = pinch_grasp_checked(work);
+    return w ? w->phase : -1;
+}
+
+double pinch_grasp_phase_start(const void *work) {
+    const pinch_grasp_work_t *w = pinch_grasp_checked(work);
+    return w ? w->t_phase_start : 0.0;
+}
+
+int pinch_grasp_set_phase(void *work, int phase, double t) {
+    pinch_grasp_work_t *w = pinch_grasp_checked(work);
+    if (!w) return PINCH_GRASP_NOT_INITIALIZED;
+    if (phase < 0 || phase >= PINCH_GRASP_NPHASES || !isfinite(t)) return PINCH_GRASP_REJECTED_INPUT;
+    w->phase = phase;
+    w->t_phase_start = t;
+    w->t_last = t;
+    w->started = 1;
+    return PINCH_GRASP_OK;
+}
+
+int pinch_grasp_last_constraint(const void *work) {
+    const pinch_grasp_work_t *w = pinch_grasp_checked(work);
+    return w ? w->last_constraint : -1;
+}
+
+int pinch_grasp_last_level(const void *work) {
+    const pinch_grasp_work_t *w = pinch_grasp_checked(work);
+    return w ? w->last_level : 0;
+}
+
+double pinch_grasp_level_slack(const void *work, int level) {
+    const pinch_grasp_work_t *w = pinch_grasp_checked(work);
+    if (!w || level < 1 || level > PINCH_GRASP_NLEVELS) return 0.0;
+    return w->level_slack[level - 1];
+}
+
+int pinch_grasp_solver_exitflag(const void *work) {
+    const pinch_grasp_work_t *w = pinch_grasp_checked(work);
+    return w ? w->exitflag : 0;
+}
+
+int pinch_grasp_iterations(const void *work) {
+    const pinch_grasp_work_t *w = pinch_grasp_checked(work);
+    return w ? w->iterations : 0;
+}
+
+const char *pinch_grasp_status_name(int status) {
+    switch (status) {
+    case PINCH_GRASP_OK: return "ok";
+    case PINCH_GRASP_RELAXED: return "relaxed";
+    case PINCH_GRASP_REJECTED_INPUT: return "rejected_input";
+    case PINCH_GRASP_TIME_BACKWARDS: return "time_backwards";
+    case PINCH_GRASP_SOLVER_ITERLIMIT: return "solver_iterlimit";
+    case PINCH_GRASP_SOLVER_FAILED: return "solver_failed";
+    case PINCH_GRASP_NONFINITE_DATA: return "nonfinite_data";
+    case PINCH_GRASP_NOT_INITIALIZED: return "not_initialized";
+    default: return "unknown";
+    }
+}
+
+static int pinch_grasp_all_finite(const double *v, int n) {
+    int i;
+    for (i = 0; i < n; ++i)
+        if (!isfinite(v[i])) return 0;
+    return 1;
+}
+
+static double pinch_grasp_bound(double b) {
+    /* |b| >= BIG (or +-inf) means "no bound"; DAQP's own infinity is 1e30 */
+    if (b >= PINCH_GRASP_BIG) return DAQP_INF;
+    if (b <= -PINCH_GRASP_BIG) return -DAQP_INF;
+    return b;
+}
+
+static double pinch_grasp_clip(double v, double lo, double hi) {
+    if (isfinite(lo) && v < lo) v = lo;
+    if (isfinite(hi) && v > hi) v = hi;
+    return v;
+}
+
+/* Safe qdot: 0 clipped to the hard bounds at q (p's defaults if p is not usable);
+ * 0 for every joint whose bounds are not finite, and everywhere if q is not. */
+static void pinch_grasp_safe_qdot(pinch_grasp_work_t *w, const double *q, const double *p, double *qdot) {
+    int i;
+    const casadi_real *arg[PINCH_GRASP_SZ_ARG];
+    casadi_real *res[PINCH_GRASP_SZ_RES];
+    for (i = 0; i < PINCH_GRASP_NQ; ++i) qdot[i] = 0.0;
+    if (!q || !pinch_grasp_all_finite(q, PINCH_GRASP_NQ)) return;
+    if (!p || !pinch_grasp_all_finite(p, PINCH_GRASP_NP)) p = pinch_grasp_p_default;
+    arg[0] = q;
+    arg[1] = p;
+    res[0] = w->lo;
+    res[1] = w->hi;
+    if (pinch_grasp_bounds(arg, res, w->cg_iw, w->cg_w, 0)) return;
+    for (i = 0; i < PINCH_GRASP_NQ; ++i)
+        if (isfinite(w->lo[i]) && isfinite(w->hi[i]) && w->lo[i] <= w->hi[i])
+            qdot[i] = pinch_grasp_clip(0.0, w->lo[i], w->hi[i]);
+}
+
+/* The cascade works in scaled joint velocities u = sqrt(Wq) qdot, so that the final
+ * stage's cost qdot' Wq qdot is |u|^2.  Rows pinned as equalities by the levels solved so
+ * far are eliminated: u = up + N z, where the columns rE..NQ-1 of the orthonormal Q span
+ * their null space N and up (in the span of the columns 0..rE-1) satisfies them.  Each
+ * stage is then a least-distance problem in z (and the level's slacks), with the hard
+ * bounds, the rows pinned as inequalities and the level's own rows as general
+ * constraints.  Eliminating the equalities (instead of handing DAQP thin bands or
+ * dependent equality rows) keeps every QP non-degenerate in them. */
+
+/* Pin row a (in u-space) as an equality: if it is independent of the rows pinned so far,
+ * a Householder reflection of the null-space columns turns the first of them into the
+ * normalised projection of a, which then joins the pinned span.  A dependent row holds
+ * through the others and is skipped. */
+static void pinch_grasp_pin_equality(pinch_grasp_work_t *w, const double *a) {
+    const int nn = PINCH_GRASP_NQ - w->rE;
+    double *b = w->hb, *v = w->hv;
+    double nb = 0.0, na = 0.0, vv, sg;
+    int i, c;
+    if (nn <= 0) return;
+    for (i = 0; i < PINCH_GRASP_NQ; ++i) na += a[i] * a[i];
+    for (c = 0; c < nn; ++c) {
+        double t = 0.0;
+        for (i = 0; i < PINCH_GRASP_NQ; ++i) t += w->Q[i * PINCH_GRASP_NQ + w->rE + c] * a[i];
+        b[c] = t;
+        nb += t * t;
+    }
+    if (!(nb > PINCH_GRASP_DEP_TOL * PINCH_GRASP_DEP_TOL * na) || !(nb > 0.0)) return;
+    nb = sqrt(nb);
+    sg = b[0] >= 0.0 ? 1.0 : -1.0;
+    for (c = 0; c < nn; ++c) v[c] = b[c];
+    v[0] += sg * nb;
+    vv = 0.0;
+    for (c = 0; c < nn; ++c) vv += v[c] * v[c];
+    if (vv > 0.0) {
+        for (i = 0; i < PINCH_GRASP_NQ; ++i) {
+            double *row = w->Q + i * PINCH_GRASP_NQ + w->rE, t = 0.0;
+            for (c = 0; c < nn; ++c) t += row[c] * v[c];
+            t *= 2.0 / vv;
+            for (c = 0; c < nn; ++c) row[c] -= t * v[c];
+        }
+    }
+    ++w->rE;
+}
+
+/* up = projection of u onto the pinned span (u satisfies every pinned equality) */
+static void pinch_grasp_project(pinch_grasp_work_t *w, const double *u) {
+    int i, c;
+    for (i = 0; i < PINCH_GRASP_NQ; ++i) w->up[i] = 0.0;
+    for (c = 0; c < w->rE; ++c) {
+        double t = 0.0;
+        for (i = 0; i < PINCH_GRASP_NQ; ++i) t += w->Q[i * PINCH_GRASP_NQ + c] * u[i];
+        for (i = 0; i < PINCH_GRASP_NQ; ++i) w->up[i] += t * w->Q[i * PINCH_GRASP_NQ + c];
+    }
+}
+
+/* Append a general constraint lo <= g' u + (slack) <= hi, u = up + N z, to the QP in the
+ * scaled variables zeta = [z / sz, s_i / ss]; `a` is the row in u-space.  A row without a
+ * component in the free directions is dropped (it is fixed by the pinned rows). */
+static int pinch_grasp_add_row(pinch_grasp_work_t *w, int ng, int nv, const double *a, double lo, double hi,
+                      int slack_col, double ss, double sz, int equality) {
+    const int nn = PINCH_GRASP_NQ - w->rE;
+    double *row = w->M + (size_t)ng * nv;
+    double off = 0.0, nr = 0.0, na = 0.0, nz = 0.0;
+    int i, c;
+    for (i = 0; i < PINCH_GRASP_NQ; ++i) {
+        off += a[i] * w->up[i];
+        na += a[i] * a[i];
+    }
+    for (c = 0; c < nn; ++c) {
+        double t = 0.0;
+        for (i = 0; i < PINCH_GRASP_NQ; ++i) t += a[i] * w->Q[i * PINCH_GRASP_NQ + w->rE + c];
+        row[c] = t;
+        nz += t * t;
+    }
+    /* A row (nearly) inside the pinned span is fixed by the pinned rows: its free part is
+     * rounding noise, which normalising would blow up into a spurious constraint. */
+    if (!(nz > PINCH_GRASP_DEP_TOL * PINCH_GRASP_DEP_TOL * na))
+        for (c = 0; c < nn; ++c) row[c] = 0.0;
+    for (c = 0; c < nn; ++c) row[c] *= sz;
+    for (c = nn; c < nv; ++c) row[c] = 0.0;
+    if (slack_col >= 0) row[nn + slack_col] = ss;
+    for (c = 0; c < nv; ++c) nr += row[c] * row[c];
+    if (!(nr > 0.0)) return ng;
+    nr = 1.0 / sqrt(nr); /* unit-norm rows: DAQP's tolerances are then relative */
+    for (c = 0; c < nv; ++c) row[c] *= nr;
+    lo = lo <= -DAQP_INF ? -DAQP_INF : (lo - off) * nr;
+    hi = hi >= DAQP_INF ? DAQP_INF : (hi - off) * nr;
+    w->dlower[ng] = lo;
+    w->dupper[ng] = hi;
+    w->sense[ng] = equality ? (ACTIVE + IMMUTABLE) : 0;
+    return ng + 1;
+}
+
+/* One QP of the cascade.  stage < NLEVELS: priority level `stage` of the current phase,
+ * cost sum w s^2 + EPS |u|^2 with rows lb <= A qdot + s <= ub; stage == NLEVELS: the
+ * final stage, cost |u|^2.  On success w->x holds qdot and w->slack the level's slacks.
+ * Returns the DAQP exit flag (> 0 success). */
+static int pinch_grasp_solve_stage(pinch_grasp_work_t *w, int stage, int *iters) {
+    const int ph = w->phase;
+    const int mk = stage < PINCH_GRASP_NLEVELS ? pinch_grasp_nrows[ph][stage] : 0;
+    const int nn = PINCH_GRASP_NQ - w->rE;
+    const int nv = nn + mk;
+    const double sz = stage < PINCH_GRASP_NLEVELS ? 1.0 / sqrt(pinch_grasp_level_eps[ph][stage]) : 1.0;
+    int ng = 0, i, j, k, r, flag;
+    double *a = w->ha;
+    DAQPWorkspace *d = &w->daqp;
+
+    if (nv == 0) { /* everything is pinned: u = up */
+        for (j = 0; j < PINCH_GRASP_NQ; ++j) w->x[j] = w->up[j] / w->sw[j];
+        return EXIT_OPTIMAL;
+    }
+    /* hard bounds on qdot_j = u_j / sw_j */
+    for (j = 0; j < PINCH_GRASP_NQ; ++j) {
+        for (i = 0; i < PINCH_GRASP_NQ; ++i) a[i] = (i == j) ? 1.0 / w->sw[j] : 0.0;
+        ng = pinch_grasp_add_row(w, ng, nv, a, pinch_grasp_bound(w->lo[j]) - w->margin,
+                        pinch_grasp_bound(w->hi[j]) + w->margin, -1, 0.0, sz, 0);
+    }
+    /* rows of the levels above that were met: inequalities at their own bounds, widened
+     * to hold the last solution with a margin (a row met only to FIX_TOL would otherwise
+     * sit exactly on its bound, where DAQP may call the QP infeasible) */
+    for (k = 0; k < stage && k < PINCH_GRASP_NLEVELS; ++k) {
+        for (i = 0; i < pinch_grasp_nrows[ph][k]; ++i) {
+            double l, h, v;
+            r = pinch_grasp_rows[ph][k][i];
+            if (!w->pin_ineq[r]) continue;
+            for (j = 0, v = 0.0; j < PINCH_GRASP_NQ; ++j) {
+                a[j] = w->at[(size_t)r * PINCH_GRASP_NQ + j] / w->sw[j];
+                v += a[j] * w->u[j];
+            }
+            l = pinch_grasp_bound(w->lb[r]) - w->margin;
+            h = pinch_grasp_bound(w->ub[r]) + w->margin;
+            if (l > -DAQP_INF && v - w->margin < l) l = v - w->margin;
+            if (h < DAQP_INF && v + w->margin > h) h = v + w->margin;
+            ng = pinch_grasp_add_row(w, ng, nv, a, l, h, -1, 0.0, sz, 0);
+        }
+    }
+    /* this level's rows, each with its slack s_i = ss_i * zeta_i, ss_i = 1 / sqrt(w_i) */
+    for (i = 0; i < mk; ++i) {
+        r = pinch_grasp_rows[ph][stage][i];
+        for (j = 0; j < PINCH_GRASP_NQ; ++j) a[j] = w->at[(size_t)r * PINCH_GRASP_NQ + j] / w->sw[j];
+        ng = pinch_grasp_add_row(w, ng, nv, a, pinch_grasp_bound(w->lb[r]), pinch_grasp_bound(w->ub[r]), i,
+                        1.0 / sqrt(w->w[r]), sz, w->lb[r] == w->ub[r]);
+    }
+    w->qp.n = nv;
+    w->qp.m = ng;
+    w->qp.ms = 0;
+    w->qp.H = 0;
+    w->qp.f = 0;
+    w->qp.A = w->M;
+    w->qp.bupper = w->dupper;
+    w->qp.blower = w->dlower;
+    w->qp.sense = w->sense;
+    memset(d, 0, sizeof(*d));
+    d->qp = &w->qp;
+    d->n = nv;
+    d->m = ng;
+    d->ms = 0;
+    d->M = w->M;
+    d->dupper = w->dupper;
+    d->dlower = w->dlower;
+    d->sense = w->sense;
+    d->x = w->zeta;
+    d->u = w->zeta; /* H = I, f = 0: x = u */
+    d->xold = w->xold;
+    d->lam = w->lam;
+    d->lam_star = w->lam_star;
+    d->L = w->L;
+    d->D = w->D;
+    d->xldl = w->xldl;
+    d->zldl = w->zldl;
+    d->WS = w->WS;
+    d->settings = &w->settings;
+    d->bnb = 0;
+    for (j = 0; j < nv; ++j) w->zeta[j] = 0.0;
+    reset_daqp_workspace(d);
+    flag = activate_constraints(d);
+    if (flag < 0) return flag;
+    flag = daqp_ldp(d);
+    *iters += d->iterations;
+    if (flag < 0) return flag;
+    ldp2qp_solution(d);
+    if (!pinch_grasp_all_finite(w->zeta, nv)) return EXIT_INFEASIBLE;
+    /* u = up + N z, z = sz zeta */
+    for (j = 0; j < PINCH_GRASP_NQ; ++j) {
+        double t = w->up[j];
+        for (i = 0; i < nn; ++i) t += w->Q[j * PINCH_GRASP_NQ + w->rE + i] * w->zeta[i] * sz;
+        w->u[j] = t;
+        w->x[j] = t / w->sw[j];
+    }
+    /* Slacks from the qdot found, s = clip(v, lb, ub) - v with v = A qdot (consistent
+     * with qdot to rounding, where DAQP's own s is only as accurate as the solve). */
+    for (i = 0; i < mk; ++i) {
+        double v = 0.0, c;
+        r = pinch_grasp_rows[ph][stage][i];
+        for (j = 0; j < PINCH_GRASP_NQ; ++j) v += w->at[(size_t)r * PINCH_GRASP_NQ + j] * w->x[j];
+        c = v;
+        if (c < w->lb[r]) c = w->lb[r];
+        if (c > w->ub[r]) c = w->ub[r];
+        w->slack[r] = c - v;
+        w->vrow[r] = v;
+    }
+    return flag;
+}
+
+/* After level `stage` is solved: equality rows and the band rows it could not meet keep
+ * the value they reached (pinned equalities, eliminated from the stages below); the band
+ * rows it met stay inequalities at their own bounds. */
+static void pinch_grasp_pin_level(pinch_grasp_work_t *w, int stage) {
+    const int ph = w->phase;
+    int i, j, r;
+    for (i = 0; i < pinch_grasp_nrows[ph][stage]; ++i) {
+        r = pinch_grasp_rows[ph][stage][i];
+        w->pin_ineq[r] = 0;
+        if (w->lb[r] != w->ub[r] && fabs(w->slack[r]) <= PINCH_GRASP_MET_TOL) {
+            w->slack[r] = 0.0;
+            w->pin_ineq[r] = 1;
+            continue;
+        }
+        for (j = 0; j < PINCH_GRASP_NQ; ++j) w->ha[j] = w->at[(size_t)r * PINCH_GRASP_NQ + j] / w->sw[j];
+        pinch_grasp_pin_equality(w, w->ha);
+    }
+    pinch_grasp_project(w, w->u);
+}
+
+static int pinch_grasp_fail(pinch_grasp_work_t *w, const double *q, const double *p, double *qdot, int status) {
+    pinch_grasp_safe_qdot(w, q, p, qdot);
+    return status;
+}
+
+int pinch_grasp_step(void *work, double t, const double *q, const double *p, double *qdot, double *y) {
+    pinch_grasp_work_t *w = pinch_grasp_checked(work);
+    const casadi_real *arg[PINCH_GRASP_SZ_ARG];
+    casadi_real *res[PINCH_GRASP_SZ_RES];
+    const double *pp = p ? p : pinch_grasp_p_default;
+    double tau;
+    int k, i, flag, status = PINCH_GRASP_OK, solved = 0, relaxed_level = 0;
+
+    if (!qdot) return PINCH_GRASP_REJECTED_INPUT;
+    if (!w) {
+        for (i = 0; i < PINCH_GRASP_NQ; ++i) qdot[i] = 0.0;
+        return PINCH_GRASP_NOT_INITIALIZED;
+    }
+    w->iterations = 0;
+    w->last_level = 0;
+    w->last_constraint = -1;
+    if (!q || !isfinite(t) || !pinch_grasp_all_finite(q, PINCH_GRASP_NQ) || !pinch_grasp_all_finite(pp, PINCH_GRASP_NP))
+        return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_REJECTED_INPUT);
+    if (w->started && t < w->t_last) return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_TIME_BACKWARDS);
+    if (!w->started) {
+        w->started = 1;
+        w->t_phase_start = t;
+    }
+    w->t_last = t;
+    tau = t - w->t_phase_start;
+
+    arg[0] = q;
+    arg[1] = pp;
+    arg[2] = &tau;
+    res[0] = w->at;
+    res[1] = w->lb;
+    res[2] = w->ub;
+    res[3] = w->w;
+    res[4] = w->lo;
+    res[5] = w->hi;
+    res[6] = w->y;
+    res[7] = w->cond;
+    if (pinch_grasp_data(arg, res, w->cg_iw, w->cg_w, 0)) return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_NONFINITE_DATA);
+    for (i = 0; i < PINCH_GRASP_NR; ++i)
+        if (isnan(w->lb[i]) || isnan(w->ub[i]) || !isfinite(w->w[i]) || !(w->w[i] > 0.0))
+            return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_NONFINITE_DATA);
+    if (!pinch_grasp_all_finite(w->at, PINCH_GRASP_NQ * PINCH_GRASP_NR) || !pinch_grasp_all_finite(w->lo, PINCH_GRASP_NQ) ||
+        !pinch_grasp_all_finite(w->hi, PINCH_GRASP_NQ) || !pinch_grasp_all_finite(w->y, PINCH_GRASP_NY) ||
+        !pinch_grasp_all_finite(w->cond, PINCH_GRASP_NC))
+        return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_NONFINITE_DATA);
+
+    for (k = 0; k < PINCH_GRASP_NLEVELS; ++k) w->level_slack[k] = 0.0;
+    w->solved_any = 0;
+    /* start of the cascade: nothing pinned but joints whose bounds coincide */
+    w->rE = 0;
+    for (i = 0; i < PINCH_GRASP_NQ * PINCH_GRASP_NQ; ++i) w->Q[i] = 0.0;
+    for (i = 0; i < PINCH_GRASP_NQ; ++i) {
+        w->Q[i * PINCH_GRASP_NQ + i] = 1.0;
+        w->sw[i] = sqrt(pinch_grasp_wq[i]);
+        w->u[i] = 0.0;
+    }
+    for (i = 0; i < PINCH_GRASP_NQ; ++i) {
+        if (w->lo[i] == w->hi[i]) {
+            int j;
+            for (j = 0; j < PINCH_GRASP_NQ; ++j) w->ha[j] = (i == j) ? 1.0 : 0.0;
+            w->u[i] = w->lo[i] * w->sw[i];
+            pinch_grasp_pin_equality(w, w->ha);
+        }
+    }
+    pinch_grasp_project(w, w->u);
+    for (k = 0; k <= PINCH_GRASP_NLEVELS; ++k) {
+        if (k < PINCH_GRASP_NLEVELS && pinch_grasp_nrows[w->phase][k] == 0) continue;
+        w->margin = PINCH_GRASP_FIX_TOL;
+        flag = pinch_grasp_solve_stage(w, k, &w->iterations);
+        if (flag < 0 && flag != EXIT_ITERLIMIT) {
+            /* DAQP can call a degenerate QP infeasible although the last solution is
+             * feasible by construction: once more with the inequalities it inherits
+             * widened by RETRY_TOL (the final clip restores the hard bounds) */
+            w->margin = PINCH_GRASP_RETRY_TOL;
+            flag = pinch_grasp_solve_stage(w, k, &w->iterations);
+        }
+        w->exitflag = flag;
+        if (flag < 0 && k == PINCH_GRASP_NLEVELS && solved) {
+            /* The final stage only polishes: it moves qdot by O(EPS) within the set the
+             * levels fixed, whose last solution is kept when DAQP declines it. */
+            break;
+        }
+        if (flag < 0) {
+            status = flag == EXIT_ITERLIMIT ? PINCH_GRASP_SOLVER_ITERLIMIT : PINCH_GRASP_SOLVER_FAILED;
+            w->last_level = k + 1;
+            w->last_constraint = -1;
+            break;
+        }
+        for (i = 0; i < PINCH_GRASP_NQ; ++i) w->qdot_ok[i] = w->x[i];
+        solved = 1;
+        w->solved_any = 1;
+        if (k < PINCH_GRASP_NLEVELS) {
+            double smax = 0.0;
+            int worst = -1;
+            pinch_grasp_pin_level(w, k);
+            for (i = 0; i < pinch_grasp_nrows[w->phase][k]; ++i) {
+                const int r = pinch_grasp_rows[w->phase][k][i];
+                const double s = fabs(w->slack[r]);
+                if (s > smax) {
+                    smax = s;
+                    worst = r;
+                }
+            }
+            w->level_slack[k] = smax;
+            if (smax > PINCH_GRASP_RELAX_TOL && !relaxed_level) {
+                relaxed_level = k + 1;
+                w->last_constraint = pinch_grasp_row_constraint[worst];
+            }
+        }
+    }
+    if (status == PINCH_GRASP_OK && relaxed_level) {
+        status = PINCH_GRASP_RELAXED;
+        w->last_level = relaxed_level;
+    }
+    if (solved) {
+        for (i = 0; i < PINCH_GRASP_NQ; ++i) qdot[i] = pinch_grasp_clip(w->qdot_ok[i], w->lo[i], w->hi[i]);
+    } else {
+        pinch_grasp_safe_qdot(w, q, p, qdot);
+    }
+    if (y)
+        for (i = 0; i < PINCH_GRASP_NY; ++i) y[i] = w->y[i];
+
+    /* transitions of the current phase, in order; the new phase applies from the next step */
+    for (i = 0; i < pinch_grasp_ntrans[w->phase]; ++i) {
+        if (w->cond[pinch_grasp_trans[w->phase][i][1]] > 0.5) {
+            w->phase = pinch_grasp_trans[w->phase][i][0];
+            w->t_phase_start = t;
+            break;
+        }
+    }
+    return status;
+}
+
+int pinch_grasp_outputs(void *work, double t, const double *q, const double *p, double *y, double *dy_dq) {
+    pinch_grasp_work_t *w = pinch_grasp_checked(work);
+    const casadi_real *arg[PINCH_GRASP_SZ_ARG];
+    casadi_real *res[PINCH_GRASP_SZ_RES];
+    const double *pp = p ? p : pinch_grasp_p_default;
+    if (!w) return PINCH_GRASP_NOT_INITIALIZED;
+    if (!q || !isfinite(t) || !pinch_grasp_all_finite(q, PINCH_GRASP_NQ) || !pinch_grasp_all_finite(pp, PINCH_GRASP_NP))
+        return PINCH_GRASP_REJECTED_INPUT;
+    arg[0] = q;
+    arg[1] = pp;
+    res[0] = y;
+    res[1] = dy_dq;
+    if (pinch_grasp_outputs_cg(arg, res, w->cg_iw, w->cg_w, 0)) return PINCH_GRASP_NONFINITE_DATA;
+    return PINCH_GRASP_OK;
+}
