@@ -124,32 +124,39 @@ def solve(program: ir.TaskProgram, phase: str | None = None,
     x = np.array([j.initial for j in program.joints], dtype=float) if q0 is None else q0
     fixed: list[tuple[ca.SX, float, float]] = []
     results, statuses = [], []
+    opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+            "ipopt.tol": 1e-12, "ipopt.constr_viol_tol": 1e-10, "ipopt.max_iter": 500}
+
+    def run(name: str, f: ca.SX, rows: list[tuple[ca.SX, float, float]], x0: np.ndarray):
+        g = ca.vertcat(*[gk for gk, _, _ in rows]) if rows else ca.SX(0, 1)
+        solver = ca.nlpsol(name, "ipopt", {"x": q, "f": f, "g": g}, opts)
+        sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=[lo for _, lo, _ in rows],
+                     ubg=[hi for _, _, hi in rows])
+        return np.array(sol["x"]).ravel(), float(sol["f"]), solver.stats()["return_status"]
+
     for level in sorted(by_level):
         rows = by_level[level]
-        f = sum((w * ca.sumsqr(v) for _, v, w in rows), ca.SX(0))
-        g = ca.vertcat(*[gk for gk, _, _ in fixed]) if fixed else ca.SX(0, 1)
-        lbg = [lo for _, lo, _ in fixed]
-        ubg = [hi for _, _, hi in fixed]
-        nlp = {"x": q, "f": f, "g": g}
-        opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
-                "ipopt.tol": 1e-10, "ipopt.max_iter": 3000}
-        solver = ca.nlpsol(f"level{level}", "ipopt", nlp, opts)
-        sol = solver(x0=x, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-        statuses.append(solver.stats()["return_status"])
-        x = np.array(sol["x"]).ravel()
-        fval = float(sol["f"])
+        f_ls = sum((w * ca.sumsqr(v) for _, v, w in rows), ca.SX(0))
+        f_of = ca.Function("f", [q], [f_ls])
+        # First as constraints (Newton on the rows themselves: residuals to 1e-10), staying
+        # near the last solution; only if that is infeasible, as least squares.
+        x_try, _, status = run(f"level{level}_exact", 1e-6 * ca.sumsqr(q - x),
+                               fixed + exact[level], x)
+        f_try = float(f_of(x_try))
+        if status in ("Solve_Succeeded", "Solved_To_Acceptable_Level") and \
+                f_try <= FEASIBLE_TOL:
+            x, fval = x_try, f_try
+            fixed.extend(exact[level])
+        else:
+            x, fval, status = run(f"level{level}", f_ls, fixed, x)
+            fixed.append((f_ls, -ca.inf, fval + FEASIBLE_TOL))
+        statuses.append(status)
         viol_fn = ca.Function("v", [q], [ca.vertcat(*[ca.mmax(ca.fabs(v)) for _, v, _ in rows])])
         viols = np.array(viol_fn(x)).ravel()
         results.append(LevelResult(level, fval, tuple(n for n, _, _ in rows),
                                    tuple((n, float(vv)) for (n, _, _), vv in zip(rows, viols,
                                                                                   strict=True)),
                                    fval <= FEASIBLE_TOL))
-        if fval <= FEASIBLE_TOL:
-            # Met: keep its rows exactly (a sum-of-squares bound at 0 has no gradient there,
-            # which IPOPT's constraint qualification dislikes).
-            fixed.extend(exact[level])
-        else:
-            fixed.append((f, -ca.inf, fval + FEASIBLE_TOL))
     y_fn = ca.Function("y", [q], [y])
     yv = np.array(y_fn(x)).ravel()
     return Solution(ph.name, tuple(float(v) for v in x), problem.joint_names,
