@@ -261,14 +261,25 @@ class Constant:
 
 @dataclass(frozen=True)
 class Ramp:
+    """``ramp a to b over T``; with ``relative`` (``ramp by d over T``) ``start`` is None
+    and ``end`` the change from the value the output had when the phase started."""
+
     profile: str  # "ramp" (linear) | "smooth" (quintic, zero velocity and acceleration at ends)
-    start: Expr
+    start: Expr | None
     end: Expr
     duration: Expr
     span: Span
+    relative: bool = False
 
 
-Target = Union[Constant, Ramp]
+@dataclass(frozen=True)
+class Hold:
+    """``-> hold``: keep the value the output had when the phase started."""
+
+    span: Span
+
+
+Target = Union[Constant, Ramp, Hold]
 
 
 @dataclass(frozen=True)

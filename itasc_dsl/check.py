@@ -1121,6 +1121,15 @@ class _Checker:
         if isinstance(t, ast.Constant):
             v = self.sized(t.value, size, dims, "a target", runtime=True)
             return ir.Trajectory("constant", v, v, 0.0, t.span)
+        if isinstance(t, ast.Hold):
+            zero = (ir.Num(0.0),) * size
+            return ir.Trajectory("constant", zero, zero, 0.0, t.span, relative=True)
+        if t.relative or t.start is None:
+            change = self.sized(t.end, size, dims, "a ramp's change", runtime=True)
+            duration = self.positive(self.number(t.duration, TIME, "a ramp's duration"),
+                                     t.duration.span, "a ramp's duration")
+            return ir.Trajectory(t.profile, (ir.Num(0.0),) * size, change, duration, t.span,
+                                 relative=True)
         start = self.sized(t.start, size, dims, "a ramp's start", runtime=True)
         end = self.sized(t.end, size, dims, "a ramp's end", runtime=True)
         duration = self.positive(self.number(t.duration, TIME, "a ramp's duration"),
@@ -1135,14 +1144,16 @@ class _Checker:
         def joints(values: tuple[ir.Expr, ...]) -> tuple[ir.Expr, ...]:
             out = []
             for row, off in zip(synergy.matrix, synergy.offset, strict=True):
-                acc: ir.Expr = ir.Num(off)
+                # a relative target changes the joints by S delta_s: no offset
+                acc: ir.Expr = ir.Num(0.0 if s.relative else off)
                 for coef, sv in zip(row, values, strict=True):
                     if coef != 0.0:
                         acc = _fold("+", (acc, _fold("*", (ir.Num(coef), sv))))
                 out.append(acc)
             return tuple(out)
 
-        return ir.Trajectory(s.profile, joints(s.start), joints(s.end), s.duration, s.span)
+        return ir.Trajectory(s.profile, joints(s.start), joints(s.end), s.duration, s.span,
+                             s.relative)
 
     def _levels(self, constraints: list[ir.Constraint]) -> list[ir.Constraint]:
         # Priorities order the levels; only their order counts, so 1, 5, 9 become 1, 2, 3.

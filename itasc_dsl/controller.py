@@ -99,6 +99,9 @@ class SymbolicProblem:
     constraint_meta: tuple[dict, ...] = ()
     spec_source: str = ""
     extra_manifest: dict = field(default_factory=dict)
+    # (ny, 1) outputs at the start of the current phase, for relative targets (`hold`,
+    # `ramp by`); None: no row depends on it
+    y0: ca.SX | None = None
 
 
 @dataclass(frozen=True)
@@ -111,7 +114,9 @@ class Synthesis:
     """
 
     problem: SymbolicProblem
-    data: ca.Function  # (q, p, tau) -> (At (n x NR), lb, ub, w (NR), lo, hi (n), y, cond)
+    # (q, p, tau[, y0]) -> (At (n x NR), lb, ub, w (NR), lo, hi (n), y, cond); y0 (the
+    # outputs at the phase start) only when a relative target uses it (uses_y0)
+    data: ca.Function
     bounds: ca.Function  # (q, p) -> (lo, hi): repaired hard bounds, for the safe qdot
     outputs: ca.Function  # (q, p) -> (y, dy_dq (ny x n))
     levels: tuple[int, ...]
@@ -119,6 +124,7 @@ class Synthesis:
     row_in_constraint: tuple[int, ...]
     level_of_row: tuple[int, ...]
     phase_rows: tuple[tuple[tuple[int, ...], ...], ...]  # [phase][level index] -> rows
+    uses_y0: bool = False
 
     @property
     def nq(self) -> int:
@@ -250,12 +256,17 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
     cond = ca.SX(pr.conditions) if pr.conditions.numel() else ca.SX(0, 1)
     y = ca.SX(pr.y)
     name = pr.name
+    uses_y0 = pr.y0 is not None and pr.y0.numel() > 0 and bool(
+        ca.depends_on(ca.vertcat(lb_all, ub_all, cond), pr.y0))
+    ins, in_names = [q, p, tau], ["q", "p", "tau"]
+    if uses_y0:
+        ins, in_names = ins + [pr.y0], in_names + ["y0"]
     data = ca.Function(
         f"{name}_data",
-        [q, p, tau],
+        ins,
         [ca.densify(a_all.T), ca.densify(lb_all), ca.densify(ub_all), ca.densify(w_all),
          ca.densify(lo), ca.densify(hi), ca.densify(y), ca.densify(cond)],
-        ["q", "p", "tau"],
+        in_names,
         ["At", "lb", "ub", "w", "lo", "hi", "y", "cond"],
     )
     bounds = ca.Function(f"{name}_bounds", [q, p], [ca.densify(lo), ca.densify(hi)],
@@ -270,7 +281,7 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
             tuple(r for r in range(nr) if row_l[r] == li and row_c[r] in act)
             for li in range(len(levels))))
     return Synthesis(pr, data, bounds, outputs, levels, tuple(row_c), tuple(row_i),
-                     tuple(row_l), tuple(phase_rows))
+                     tuple(row_l), tuple(phase_rows), uses_y0)
 
 
 def _finite_or_inf(x: ca.MX) -> ca.MX:
@@ -294,7 +305,9 @@ def reference_step_function(syn: Synthesis, phase: int) -> ca.Function:
     qm = ca.MX.sym("q", n)
     pm = ca.MX.sym("p", syn.np_)
     tm = ca.MX.sym("tau")
-    at, lb, ub, w, lo, hi, _y, _c = syn.data(qm, pm, tm)
+    ym = ca.MX.sym("y0", syn.ny)
+    extra = [ym] if syn.uses_y0 else []
+    at, lb, ub, w, lo, hi, _y, _c = syn.data(qm, pm, tm, *extra)
     lb, ub = _finite_or_inf(lb), _finite_or_inf(ub)
     opts = {"error_on_fail": False, "daqp": {"primal_tol": PRIMAL_TOL}}
     slack = ca.MX.zeros(syn.nr, 1)
@@ -339,5 +352,5 @@ def reference_step_function(syn: Synthesis, phase: int) -> ca.Function:
             fix_hi[own] = ca.if_else(met, ca.fmax(ub[own], v) + FIX_TOL, v)
             fixed_rows += own
     qdot = ca.fmin(ca.fmax(qdot, lo), hi)
-    return ca.Function(f"{pr.name}_ref_step_{phase}", [qm, pm, tm], [qdot, slack],
-                       ["q", "p", "tau"], ["qdot", "slack"])
+    return ca.Function(f"{pr.name}_ref_step_{phase}", [qm, pm, tm, *extra], [qdot, slack],
+                       ["q", "p", "tau"] + (["y0"] if extra else []), ["qdot", "slack"])

@@ -189,6 +189,7 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
         "NVMAX": nv_max,
         **sizes,
         "ITER_CAP": ctl.iteration_cap(nv_max, syn.nq + nr),
+        "USES_Y0": int(syn.uses_y0),
     }
     defines = "".join(f"#define {U}_{k} {v}\n" for k, v in consts.items())
     defines += (

@@ -200,6 +200,10 @@ def _option_value(o: ast.Option) -> str:
 def _target(t: ast.Target) -> str:
     if isinstance(t, ast.Constant):
         return expr(t.value)
+    if isinstance(t, ast.Hold):
+        return "hold"
+    if t.relative or t.start is None:
+        return f"{t.profile} by {expr(t.end)} over {expr(t.duration)}"
     return f"{t.profile} {expr(t.start)} to {expr(t.end)} over {expr(t.duration)}"
 
 

@@ -178,6 +178,9 @@ class Trajectory:
     end: tuple[Expr, ...]  # per output (== start for constants)
     duration: float  # seconds (0 for constants)
     span: Span
+    # start and end are offsets from the value each output had when the phase started
+    # (`hold`, `ramp by`), not absolute values
+    relative: bool = False
 
 
 @dataclass(frozen=True)

@@ -45,6 +45,8 @@ class _Lowering:
         self.q = ca.SX.sym("q", program.nq)
         self.p = ca.SX.sym("p", program.np)
         self.tau = ca.SX.sym("tau")
+        # outputs at the start of the current phase (relative targets: `hold`, `ramp by`)
+        self.y0 = ca.SX.sym("y0", program.ny)
         self.param_at: dict[str, int] = {}
         start = 0
         for prm in program.parameters:
@@ -113,7 +115,7 @@ class _Lowering:
             "flags": {name: value for name, value in pr.flags},
         }
         return SymbolicProblem(
-            name=pr.name, q=self.q, p=self.p, tau=self.tau,
+            name=pr.name, q=self.q, p=self.p, tau=self.tau, y0=self.y0,
             joint_names=tuple(j.name for j in pr.joints),
             param_names=tuple(param_names),
             param_defaults=tuple(v for prm in pr.parameters for v in prm.default),
@@ -191,9 +193,12 @@ class _Lowering:
                "tan": ca.tan, "sqrt": ca.sqrt, "abs": ca.fabs, "atan2": ca.atan2}
         return ops[e.op](*args)
 
-    def _trajectory(self, t: ir.Trajectory, k: int) -> tuple[ca.SX, ca.SX]:
-        """Desired value and its exact time derivative at tau, for output k of the target."""
+    def _trajectory(self, t: ir.Trajectory, k: int, y0: ca.SX) -> tuple[ca.SX, ca.SX]:
+        """Desired value and its exact time derivative at tau, for output k of the target;
+        y0 is that output's value at the start of the phase (for relative targets)."""
         a, b = self.value(t.start[k]), self.value(t.end[k])
+        if t.relative:
+            a, b = y0 + a, y0 + b
         if t.profile == "constant":
             return a, ca.SX(0)
         u = ca.fmin(ca.fmax(self.tau / t.duration, 0), 1)
@@ -214,7 +219,7 @@ class _Lowering:
             assert c.target is not None
             bounds = []
             for k, name in enumerate(c.outputs):
-                yd, ydot = self._trajectory(c.target, k)
+                yd, ydot = self._trajectory(c.target, k, self.y0[idx[k]])
                 err = yd - y[k]
                 if self.program.outputs[self.out_at[name]].wraps:
                     err = ca.atan2(ca.sin(err), ca.cos(err))  # wrap to (-pi, pi]

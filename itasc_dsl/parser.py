@@ -111,7 +111,12 @@ def _keywords() -> frozenset[str]:
     """The grammar's words (`constraint`, `gain`, ...): never names, even where LALR's
     contextual lexer would take them for one."""
     return frozenset(t.pattern.value for t in _lark().terminals
-                     if t.pattern.type == "str" and t.pattern.value.isalpha())
+                     if t.pattern.type == "str" and t.pattern.value.isalpha()) - _SOFT_KEYWORDS
+
+
+# Words that are keywords only right after `->` or `ramp`/`smooth`, where a name cannot
+# mean anything else useful; elsewhere they stay free for names (a phase called `hold`).
+_SOFT_KEYWORDS = frozenset({"hold", "by"})
 
 
 def _fail(error: Exception) -> None:
@@ -352,6 +357,17 @@ class _Builder:
     def r_smooth(self, n: Any, s: Span) -> ast.Ramp:
         a, b, d = self.kids(n)
         return ast.Ramp("smooth", a, b, d, s)
+
+    def r_ramp_by(self, n: Any, s: Span) -> ast.Ramp:
+        b, d = self.kids(n)
+        return ast.Ramp("ramp", None, b, d, s, relative=True)
+
+    def r_smooth_by(self, n: Any, s: Span) -> ast.Ramp:
+        b, d = self.kids(n)
+        return ast.Ramp("smooth", None, b, d, s, relative=True)
+
+    def r_hold(self, n: Any, s: Span) -> ast.Hold:
+        return ast.Hold(s)
 
     def _constraint_option(self, key: str, n: Any, s: Span) -> ast.Option:
         first = n.meta

@@ -55,10 +55,16 @@ def _bounds_fixed(lo, hi):
     return lo, hi
 
 
-def _numeric(problem, q, p, tau):
-    """Evaluate every constraint's A, lb, ub, w and the hard bounds at (q, p, tau)."""
+def _numeric(problem, q, p, tau, y0=None):
+    """Evaluate every constraint's A, lb, ub, w and the hard bounds at (q, p, tau), with
+    y0 the outputs at the phase start (default: the outputs at q, a phase just begun)."""
     args = [problem.q, problem.p, problem.tau]
     vals = [np.asarray(q, float), np.asarray(p, float), float(tau)]
+    if getattr(problem, "y0", None) is not None:
+        if y0 is None:
+            y0 = ca.Function("y", args[:2], [problem.y])(*vals[:2])
+        args.append(problem.y0)
+        vals.append(np.asarray(y0, float).reshape(-1))
 
     def ev(e):
         return np.array(ca.Function("e", args, [ca.densify(ca.SX(e))])(*vals))
@@ -135,9 +141,9 @@ def _stage(n, wq, mu, x0, N, lo, hi, pinned_ineq, rows):
     return x0 + N @ x[:r], x[r:]
 
 
-def solve(problem, q, p, tau, phase: int) -> OracleResult:
+def solve(problem, q, p, tau, phase: int, y0=None) -> OracleResult:
     n = problem.q.numel()
-    cons, lo, hi = _numeric(problem, q, p, tau)
+    cons, lo, hi = _numeric(problem, q, p, tau, y0)
     lo, hi = _bounds_fixed(lo, hi)
     wq = np.asarray(problem.joint_weights, float)
     active = sorted(problem.phases[phase].active)

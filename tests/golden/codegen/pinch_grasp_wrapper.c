@@ -6,11 +6,12 @@
 #define PINCH_GRASP_NC1 3
 #define PINCH_GRASP_NY1 21
 #define PINCH_GRASP_NVMAX 29
-#define PINCH_GRASP_SZ_ARG 3
+#define PINCH_GRASP_SZ_ARG 4
 #define PINCH_GRASP_SZ_RES 8
 #define PINCH_GRASP_SZ_IW 1
 #define PINCH_GRASP_SZ_W 670
 #define PINCH_GRASP_ITER_CAP 358
+#define PINCH_GRASP_USES_Y0 1
 #define PINCH_GRASP_EPS 1e-06
 #define PINCH_GRASP_FIX_TOL 1e-09
 #define PINCH_GRASP_PRIMAL_TOL 1e-09
@@ -89,6 +90,8 @@ struct pinch_grasp_work_s {
     double lb[PINCH_GRASP_NR1], ub[PINCH_GRASP_NR1], w[PINCH_GRASP_NR1];
     double lo[PINCH_GRASP_NQ], hi[PINCH_GRASP_NQ];
     double y[PINCH_GRASP_NY1], cond[PINCH_GRASP_NC1];
+    double y0[PINCH_GRASP_NY1];    /* outputs when the current phase started (relative targets) */
+    int y0_valid;
     double slack[PINCH_GRASP_NR1];     /* found slack of each active row */
     double vrow[PINCH_GRASP_NR1];      /* A qdot of each row at its level's solution */
     int pin_ineq[PINCH_GRASP_NR1];     /* row met by its level: an inequality in the levels below */
@@ -157,6 +160,7 @@ int pinch_grasp_set_phase(void *work, int phase, double t) {
     w->t_phase_start = t;
     w->t_last = t;
     w->started = 1;
+    w->y0_valid = 0; /* the outputs at the first step of the phase */
     return PINCH_GRASP_OK;
 }
 
@@ -494,6 +498,18 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
     w->t_last = t;
     tau = t - w->t_phase_start;
 
+#if PINCH_GRASP_USES_Y0
+    if (!w->y0_valid) { /* first step of the program or after set_phase: y0 = y(q) */
+        arg[0] = q;
+        arg[1] = pp;
+        res[0] = w->y0;
+        res[1] = 0;
+        if (pinch_grasp_outputs_cg(arg, res, w->cg_iw, w->cg_w, 0) || !pinch_grasp_all_finite(w->y0, PINCH_GRASP_NY))
+            return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_NONFINITE_DATA);
+        w->y0_valid = 1;
+    }
+    arg[3] = w->y0;
+#endif
     arg[0] = q;
     arg[1] = pp;
     arg[2] = &tau;
@@ -593,8 +609,11 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
     /* transitions of the current phase, in order; the new phase applies from the next step */
     for (i = 0; i < pinch_grasp_ntrans[w->phase]; ++i) {
         if (w->cond[pinch_grasp_trans[w->phase][i][1]] > 0.5) {
+            int j;
             w->phase = pinch_grasp_trans[w->phase][i][0];
             w->t_phase_start = t;
+            for (j = 0; j < PINCH_GRASP_NY; ++j) w->y0[j] = w->y[j];
+            w->y0_valid = 1;
             break;
         }
     }

@@ -138,6 +138,7 @@ constraints:
     end: [0.15]
     duration: 0.0
     at: '35:31'
+    relative: false
   lower: null
   upper: null
   gain: 1.5
@@ -157,6 +158,7 @@ constraints:
     end: [0.03]
     duration: 4.0
     at: '36:33'
+    relative: false
   lower: null
   upper: null
   gain: 1.5
@@ -176,6 +178,7 @@ constraints:
     end: [0.0]
     duration: 0.0
     at: '37:32'
+    relative: false
   lower: null
   upper: null
   gain: 1.5
@@ -195,6 +198,7 @@ constraints:
     end: [0.0]
     duration: 0.0
     at: '38:32'
+    relative: false
   lower: null
   upper: null
   gain: 1.5
@@ -214,6 +218,7 @@ constraints:
     end: [-1.5707963267948966, 0.0, -1.5707963267948966, 0.0, -1.5707963267948966, 0.0, 0.0, 0.0]
     duration: 0.0
     at: '39:27'
+    relative: false
   lower: null
   upper: null
   gain: 5.0
@@ -233,6 +238,7 @@ constraints:
     end: [0.0, 0.6, 0.0, 0.6, 0.0, 0.6, 0.0, 0.0]
     duration: 5.0
     at: '40:28'
+    relative: false
   lower: null
   upper: null
   gain: 5.0

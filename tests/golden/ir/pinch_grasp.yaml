@@ -148,6 +148,7 @@ constraints:
     end: [0.0]
     duration: 0.0
     at: '45:30'
+    relative: false
   lower: null
   upper: null
   gain: 1.0
@@ -167,6 +168,7 @@ constraints:
     end: [0.0]
     duration: 0.0
     at: '46:33'
+    relative: false
   lower: null
   upper: null
   gain: 1.0
@@ -186,6 +188,7 @@ constraints:
     end: [0.0]
     duration: 0.0
     at: '47:33'
+    relative: false
   lower: null
   upper: null
   gain: 1.0
@@ -205,6 +208,7 @@ constraints:
     end: [0.0]
     duration: 0.0
     at: '48:33'
+    relative: false
   lower: null
   upper: null
   gain: 1.0
@@ -238,6 +242,7 @@ constraints:
     end: [-1.5707963267948966, 0.0, -1.5707963267948966, 0.0, -1.5707963267948966, 0.0, 0.0, 0.0]
     duration: 0.0
     at: '50:35'
+    relative: false
   lower: null
   upper: null
   gain: 5.0
@@ -257,6 +262,7 @@ constraints:
     end: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     duration: 10.0
     at: '51:36'
+    relative: false
   lower: null
   upper: null
   gain: 5.0
@@ -276,6 +282,7 @@ constraints:
     end: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     duration: 0.0
     at: '52:35'
+    relative: false
   lower: null
   upper: null
   gain: 5.0
@@ -295,6 +302,7 @@ constraints:
     end: [0.0]
     duration: 0.0
     at: '55:26'
+    relative: false
   lower: null
   upper: null
   gain: 0.2
@@ -310,10 +318,11 @@ constraints:
   outputs: [place.z]
   target:
     profile: smooth
-    start: [0.25]
-    end: [0.35]
+    start: [0.0]
+    end: [0.1]
     duration: 4.0
     at: '56:30'
+    relative: true
   lower: null
   upper: null
   gain: 1.0
@@ -329,10 +338,11 @@ constraints:
   outputs: [place.x]
   target:
     profile: constant
-    start: [0.55]
-    end: [0.55]
+    start: [0.0]
+    end: [0.0]
     duration: 0.0
     at: '57:31'
+    relative: true
   lower: null
   upper: null
   gain: 1.0
@@ -348,10 +358,11 @@ constraints:
   outputs: [place.y]
   target:
     profile: constant
-    start: [0.2]
-    end: [0.2]
+    start: [0.0]
+    end: [0.0]
     duration: 0.0
     at: '58:31'
+    relative: true
   lower: null
   upper: null
   gain: 1.0

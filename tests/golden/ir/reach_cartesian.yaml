@@ -105,6 +105,7 @@ constraints:
     end: [0.0]
     duration: 4.0
     at: '27:33'
+    relative: false
   lower: null
   upper: null
   gain: k_pos
@@ -124,6 +125,7 @@ constraints:
     end: [0.0]
     duration: 0.0
     at: '28:29'
+    relative: false
   lower: null
   upper: null
   gain: k_pos
@@ -157,6 +159,7 @@ constraints:
     end: [0.0]
     duration: 0.0
     at: '33:34'
+    relative: false
   lower: null
   upper: null
   gain: 1.0
@@ -176,6 +179,7 @@ constraints:
     end: [0.0]
     duration: 0.0
     at: '34:35'
+    relative: false
   lower: null
   upper: null
   gain: 1.0
@@ -195,6 +199,7 @@ constraints:
     end: [0.0]
     duration: 0.0
     at: '35:31'
+    relative: false
   lower: null
   upper: null
   gain: 1.0
@@ -214,6 +219,7 @@ constraints:
     end: [-1.5707963267948966, 0.0, -1.5707963267948966, 0.0, -1.5707963267948966, 0.0, 0.0, 0.0]
     duration: 0.0
     at: '38:31'
+    relative: false
   lower: null
   upper: null
   gain: 5.0
