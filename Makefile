@@ -6,7 +6,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: demo test golden lint fmt bench clean setup
+.PHONY: demo test golden lint fmt bench fuzz sanitize montecarlo robustness clean setup
 
 setup: $(STAMP)
 
@@ -32,6 +32,14 @@ lint: $(STAMP)
 
 fmt: $(STAMP)
 	for f in specs/*.itasc; do $(BIN)/itascc fmt --in-place $$f; done
+
+# Benchmarks (issue 6): benchmarks/results.md and results.json. Not part of `make test`.
+bench: $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[bench]'
+	$(BIN)/python benchmarks/run.py
+
+# The long robustness runs (docs/robustness.md): fuzz, sanitizers, Monte Carlo.
+include robustness.mk
 
 clean:
 	rm -rf out build .pytest_cache
