@@ -26,8 +26,9 @@ The closed loop (one control tick every ``1/rate_hz`` s of simulated time):
    the control period), gravity on.
 
 Initial state: the robot joints at the spec's initial configuration (``mj_forward``), the
-servos commanded there, then ``settle`` seconds of physics (not traced) so that the glass
-rests on the table and the arm takes its gravity sag; the control clock then starts at 0.
+servos commanded there, then ``settle`` seconds of physics (not traced) so that the free
+objects (the glass, the ball) come to rest and the arm settles; the control clock then
+starts at 0.
 
 The trace (``trace.csv``, architecture.md): one row per control step with ``t``,
 ``phase`` (the name of the phase active during the step), every output by its spec name
@@ -36,6 +37,11 @@ once, as the joint column), ``q.<joint>`` (measured) and ``qdot.<joint>`` (the
 controller's command) per joint,
 ``status`` (the status code's name) and ``<body>.x``, ``<body>.y``, ``<body>.z`` for every
 body with a free joint in the scene.
+
+``run.json`` holds the summary numbers and what renders and checks need beyond the trace:
+the scene, the final ``qpos``, the full ``qpos`` at the first step of every phase
+(``phase_start_qpos``), the contacts of the free bodies at the end (``final_contacts``,
+geom names and normal force) and the quantity of every output (``output_quantities``).
 """
 
 from __future__ import annotations
@@ -75,6 +81,11 @@ class RunResult:
     figures: dict[str, Path] = field(default_factory=dict)
     summary: dict = field(default_factory=dict)
 
+    @property
+    def trace(self) -> Path:
+        """The trace CSV (same as ``trace_path``)."""
+        return self.trace_path
+
     def __str__(self) -> str:
         s = self.summary
         return (f"{s.get('steps', 0)} steps, {s.get('duration_s', 0):.2f} s simulated in "
@@ -96,7 +107,7 @@ def run_spec(spec, out_dir, *, scene=None, duration=None, rate_hz: float = 1000.
     out_dir:   folder for ``trace.csv``, ``run.json`` and the figures (created).
     scene:     MJCF scene; default the spec's ``scene`` statement (relative to the spec).
     duration:  simulated seconds; default: until the last phase has run ``HOLD_TIME_S``
-               (3 s), at most ``MAX_DURATION_S`` (40 s) if it is never reached.
+               (6 s), at most ``MAX_DURATION_S`` (40 s) if it is never reached.
     rate_hz:   control rate (Hz); MuJoCo substeps at the model's timestep.
     overrides: flag/constant overrides, as ``itascc --set`` (e.g. {"manipulability": "off"}).
     progress:  a text progress bar on stderr.
@@ -141,6 +152,7 @@ def run_spec(spec, out_dir, *, scene=None, duration=None, rate_hz: float = 1000.
     res.summary["compile_s"] = compile_s
     res.summary["spec"] = str(spec)
     res.summary["overrides"] = dict(overrides or {})
+    res.summary["output_quantities"] = {o.name: o.quantity for o in program.outputs}
     _write_state(res)
     if figures:
         from . import plots
@@ -260,6 +272,7 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
     wall0 = time.perf_counter()
     ctl_time = 0.0
     last_start = None
+    phase_qpos: dict[str, list[float]] = {}
     k = 0
     for k in range(n_max):
         t = k * ctrl_dt
@@ -270,6 +283,8 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
         r = ctl.step(q, t, p if p.size else None)
         ctl_time += time.perf_counter() - c0
         T[k], PH[k], ST[k] = t, phase_now, r.status
+        if phases[phase_now] not in phase_qpos:
+            phase_qpos[phases[phase_now]] = [float(v) for v in data.qpos]
         Y[k], Q[k], QD[k] = r.y, q, r.qdot
         for i, (_name, b) in enumerate(free):
             FB[k, 3 * i: 3 * i + 3] = data.xpos[b]
@@ -348,6 +363,8 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
         "final_q": {j: float(Q[n - 1, i]) for i, j in enumerate(joints)},
         "final_free_bodies": {b: [float(v) for v in data.xpos[bid]] for b, bid in free},
         "final_qpos": [float(v) for v in data.qpos],
+        "phase_start_qpos": phase_qpos,
+        "final_contacts": _free_body_contacts(model, data, {b for _, b in free}),
         "free_bodies": [b for b, _ in free],
         "servo_kp": {j: float(v) for j, v in zip(joints, kp, strict=True)},
         "servo_kv": {j: float(v) for j, v in zip(joints, kv, strict=True)},
@@ -357,6 +374,23 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
     out = RunResult(out_dir=out_dir, build_dir=Path(), trace_path=trace_path,
                     state_path=out_dir / "run.json", summary=summary)
     _write_state(out)
+    return out
+
+
+def _free_body_contacts(model, data, bodies: set[int]) -> list[dict]:
+    """The contacts of the free bodies in ``data`` (after a forward pass): geom names,
+    penetration (m, > 0 inside) and normal force (N)."""
+    out = []
+    f = np.zeros(6)
+    for i in range(data.ncon):
+        c = data.contact[i]
+        b1, b2 = model.geom_bodyid[c.geom1], model.geom_bodyid[c.geom2]
+        if b1 not in bodies and b2 not in bodies:
+            continue
+        mujoco.mj_contactForce(model, data, i, f)
+        out.append({"geom1": mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, c.geom1),
+                    "geom2": mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, c.geom2),
+                    "penetration_m": float(-c.dist), "normal_force_n": float(f[0])})
     return out
 
 
