@@ -11,6 +11,12 @@ Paper-like figures (Borghesan et al., Sec. V-D), from one or two traces (``trace
 
 Single-run figures (written by ``sim.run_spec``): ``outputs.png``, ``joints.png``,
 ``final_pose.png``.
+
+Figures of the envelope grasp (``specs/envelope_grasp.itasc``, docs/envelope.md), from one
+trace and its ``run.json``: ``approach.png`` (the spherical chain's distance and
+direction against their first-order references), ``fingers.png`` (the hand joints against
+the synergy's targets), ``lift.png`` (the object and the hand in the world, the object in
+the hand) and ``snapshots.png`` (renders at the start of chosen phases and at the end).
 """
 
 from __future__ import annotations
@@ -41,13 +47,18 @@ def _trace(x) -> Trace:
     return x if isinstance(x, Trace) else load_trace(x)
 
 
-def _shade_phases(ax, tr: Trace, label: bool = True) -> None:
-    """Light background per phase, phase names on top."""
+def _shade_phases(ax, tr: Trace, label: bool = True, t_min: float | None = None) -> None:
+    """Light background per phase, phase names on top (only of the phases that end after
+    ``t_min``, for a plot that starts there)."""
     names = list(dict.fromkeys(tr.phase.tolist()))
     for k, name in enumerate(names):
         idx = np.nonzero(tr.phase == name)[0]
         t0, t1 = tr.t[idx[0]], tr.t[idx[-1]]
         ax.axvspan(t0, t1, color=PHASE_COLORS[k % len(PHASE_COLORS)], zorder=0)
+        if t_min is not None:
+            if t1 <= t_min:
+                continue
+            t0 = max(t0, t_min)
         if label:
             ax.text(0.5 * (t0 + t1), 1.0, name, transform=ax.get_xaxis_transform(),
                     ha="center", va="bottom", fontsize=8, color="0.35")
@@ -222,7 +233,11 @@ def single_run_figures(trace_path, state_path, out_dir) -> dict[str, Path]:
     """The figures of one run: outputs, joints, final pose render."""
     tr = load_trace(trace_path)
     out_dir = Path(out_dir)
-    figs = {"outputs": outputs_figure(tr, out_dir / "outputs.png"),
+    try:
+        quantities = load_state(state_path).get("output_quantities")
+    except OSError:
+        quantities = None
+    figs = {"outputs": outputs_figure(tr, out_dir / "outputs.png", quantities),
             "joints": joints_figure(tr, out_dir / "joints.png")}
     try:
         state = load_state(state_path)
@@ -239,8 +254,13 @@ def single_run_figures(trace_path, state_path, out_dir) -> dict[str, Path]:
     return figs
 
 
-def outputs_figure(tr: Trace, path) -> Path:
-    """Every output that is not a joint against time, one panel each."""
+UNITS = {"length": " [m]", "angle": " [rad]", "plain": ""}
+
+
+def outputs_figure(tr: Trace, path, quantities: dict[str, str] | None = None) -> Path:
+    """Every output that is not a joint against time, one panel each. ``quantities``
+    (output name -> "length" | "angle" | "plain", from ``run.json``) labels the units;
+    without it only the pinch grasp's ``grasp.*`` outputs get units."""
     first_q = next(i for i, c in enumerate(tr.columns) if c.startswith("q."))
     names = tr.columns[2:first_q]
     fig, axes = plt.subplots(len(names), 1, figsize=(7.5, 1.6 * len(names) + 0.8), sharex=True,
@@ -248,8 +268,12 @@ def outputs_figure(tr: Trace, path) -> Path:
     for ax, n in zip(axes[:, 0], names, strict=True):
         ax.plot(tr.t, tr[n], color="tab:blue", linewidth=1.2)
         _shade_phases(ax, tr, label=ax is axes[0, 0])
-        ax.set_ylabel(n + (" [m]" if n in ("grasp.h", "grasp.r") else
-                           " [rad]" if n.startswith("grasp.") else ""), fontsize=8)
+        if quantities and n in quantities:
+            unit = UNITS.get(quantities[n], "")
+        else:
+            unit = (" [m]" if n in ("grasp.h", "grasp.r") else
+                    " [rad]" if n.startswith("grasp.") else "")
+        ax.set_ylabel(n + unit, fontsize=8)
         ax.grid(alpha=0.3)
     axes[-1, 0].set_xlabel("time [s]")
     fig.tight_layout()
@@ -302,3 +326,149 @@ def comparison_figures(with_dir, without_dir, out_dir, band=(-0.1, 0.1),
     except Exception as e:  # noqa: BLE001
         print(f"demo: no Fig. 7 render ({type(e).__name__}: {e})")
     return figs
+
+
+# ---- the envelope grasp (docs/envelope.md) --------------------------------------------
+
+
+def _quintic(u):
+    u = np.clip(u, 0.0, 1.0)
+    return u**3 * (10 - 15 * u + 6 * u**2)
+
+
+def envelope_approach(tr: Trace, path, *, distance: str, gain: float,
+                      directions: list[tuple[str, float, float]], phase: str) -> Path:
+    """(a) the spherical chain's distance ``distance`` (mm, log scale) over the whole run
+    with its first-order reference ``rho(0) exp(-gain t)``; (b) the errors of the
+    direction outputs ``directions`` = [(output, target rad, gain 1/s)] in deg during
+    ``phase``, each with its reference."""
+    fig, (a, b) = plt.subplots(2, 1, figsize=(7.5, 6.0))
+    rho = tr[distance]
+    a.semilogy(tr.t, 1000 * np.maximum(rho, 1e-7), color="tab:blue", linewidth=1.6,
+               label=f"{distance} (MuJoCo)")
+    tt = np.linspace(0, tr.t[-1], 400)
+    a.semilogy(tt, 1000 * rho[0] * np.exp(-gain * tt), color="k", linestyle=":",
+               linewidth=1.2, label=rf"$\rho(0)\,e^{{-{gain:g} t}}$")
+    _shade_phases(a, tr)
+    a.set_ylim(1e-2, 1000 * rho[0] * 2)
+    a.set_ylabel("distance [mm]")
+    a.set_xlabel("time [s]")
+    a.set_title("(a) distance of the envelope point from the object centre", fontsize=10,
+                pad=14)
+    idx = np.nonzero(tr.phase == phase)[0]
+    m = slice(idx[0], idx[-1] + 1) if idx.size else slice(0, len(tr.t))
+    t = tr.t[m]
+    for (out, target, k), color in zip(directions, ("tab:orange", "tab:green", "tab:red"),
+                                       strict=False):
+        e = np.degrees(np.arctan2(np.sin(tr[out][m] - target), np.cos(tr[out][m] - target)))
+        b.plot(t, e, color=color, linewidth=1.6, label=f"{out} - {np.degrees(target):g} deg")
+        b.plot(t, e[0] * np.exp(-k * (t - t[0])), color=color, linestyle=":", linewidth=1.2,
+               label=f"first order at {k:g} 1/s")
+    b.axhline(0, color="0.5", linewidth=0.8)
+    b.set_ylabel("direction error [deg]")
+    b.set_xlabel("time [s]")
+    b.set_title(f"(b) approach direction during `{phase}`", fontsize=10)
+    for ax in (a, b):
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8, loc="upper right")
+    fig.suptitle("Envelope grasp: the approach (spherical chain)", fontsize=11)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def envelope_fingers(tr: Trace, path, *, joints: list[str], start, end, ramp_s: float,
+                     phase: str) -> Path:
+    """The hand joints ``joints`` against their synergy targets (dotted): the linear ramp
+    from ``start`` to ``end`` (rad, one per joint) over ``ramp_s`` from the start of
+    ``phase``, then ``end``; (a) base joints, (b) the others."""
+    t0 = tr.phase_start(phase)
+    t0 = 0.0 if t0 is None else t0
+    m = tr.t >= t0 - 1.0
+    tt = tr.t[m] - t0
+    u = np.clip(tt / ramp_s, 0.0, 1.0)
+    fig, (a, b) = plt.subplots(2, 1, figsize=(7.5, 6.0), sharex=True)
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for k, j in enumerate(joints):
+        ax = a if j.endswith("_base") else b
+        c = colors[k % len(colors)]
+        ref = np.where(tt < 0, start[k], start[k] + (end[k] - start[k]) * u)
+        ax.plot(tt, np.degrees(tr[f"q.{j}"][m]), color=c, linewidth=1.6, label=j)
+        ax.plot(tt, np.degrees(ref), color=c, linestyle=":", linewidth=1.2)
+    for ax in (a, b):
+        ax.axvline(0, color="0.5", linewidth=0.8)
+        ax.axvline(ramp_s, color="0.5", linewidth=0.8)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, ncol=3, loc="best")
+        ax.set_ylabel("angle [deg]")
+    a.set_title(f"(a) base joints: measured (solid), synergy target (dotted); the ramp "
+                f"takes {ramp_s:g} s", fontsize=10)
+    b.set_title("(b) distal joints and finger rotations", fontsize=10)
+    b.set_xlabel(f"time since the start of phase `{phase}` [s]")
+    fig.suptitle("Envelope grasp: the synergy closes the hand", fontsize=11)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def envelope_lift(tr: Trace, path, *, body: str, height: str, lift_by: float, lift_s: float,
+                  phase: str, holds: list[str], distance: str, since: str) -> Path:
+    """(a) the height of the object ``body`` and of the hand (``height``, the cartesian
+    chain's z) with the reference ``z0 + lift_by * quintic(tau / lift_s)`` from the start
+    of ``phase``; (b) from the start of ``since``: the distance object centre - envelope
+    point (``distance``) and the deviations of ``holds`` from their values at the start
+    of ``phase`` (mm)."""
+    t_lift = tr.phase_start(phase)
+    t_since = tr.phase_start(since)
+    t_since = 0.0 if t_since is None else t_since
+    fig, (a, b) = plt.subplots(2, 1, figsize=(7.5, 6.0), sharex=True)
+    a.plot(tr.t, tr[f"{body}.z"], color="tab:orange", linewidth=1.8,
+           label=f"{body} centre z (MuJoCo body)")
+    a.plot(tr.t, tr[height], color="tab:blue", linewidth=1.2, linestyle="--",
+           label=f"{height} (envelope point)")
+    if t_lift is not None:
+        i0 = int(np.nonzero(tr.phase == phase)[0][0])
+        tt = tr.t[i0:]
+        a.plot(tt, tr[height][i0 - 1] + lift_by * _quintic((tt - t_lift) / lift_s),
+               color="k", linestyle=":", linewidth=1.2, label=f"target: smooth by "
+               f"{100 * lift_by:g} cm over {lift_s:g} s")
+    _shade_phases(a, tr, t_min=t_since - 0.5)
+    a.set_ylabel("height [m]")
+    a.set_title("(a) object and hand in the world (cartesian chain)", fontsize=10, pad=14)
+    m = tr.t >= t_since
+    b.plot(tr.t[m], 1000 * tr[distance][m], color="tab:purple", linewidth=1.6,
+           label=f"{distance}: object centre to envelope point")
+    if t_lift is not None:
+        i0 = int(np.nonzero(tr.phase == phase)[0][0])
+        for h, c in zip(holds, ("tab:green", "tab:red", "tab:brown"), strict=False):
+            b.plot(tr.t[i0:], 1000 * (tr[h][i0:] - tr[h][i0 - 1]), color=c, linewidth=1.2,
+                   label=f"{h} - its value at the start of `{phase}` (hold)")
+    _shade_phases(b, tr, label=False)
+    b.set_xlim(left=t_since - 0.5)
+    a.set_xlim(left=t_since - 0.5)
+    b.set_ylabel("[mm]")
+    b.set_xlabel("time [s]")
+    b.set_title("(b) the object in the hand; the held coordinates", fontsize=10)
+    for ax in (a, b):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="best")
+    fig.suptitle("Envelope grasp: the lift", fontsize=11)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def snapshots(state: dict, path, phases: list[str], camera: str = "side",
+              size=(300, 360)) -> Path:
+    """Renders of the scene at the start of each of ``phases`` (``phase_start_qpos`` of
+    ``run.json``) and at the end of the run, side by side."""
+    starts = state.get("phase_start_qpos") or {}
+    frames = [(f"start of `{p}` ({state['phase_start_s'][p]:.1f} s)", starts[p])
+              for p in phases if p in starts]
+    frames.append((f"end ({state['duration_s']:.1f} s)", state["final_qpos"]))
+    fig, axes = plt.subplots(1, len(frames), figsize=(2.6 * len(frames), 2.6 * size[0]
+                                                       / size[1] + 0.4), squeeze=False)
+    for ax, (title, qpos) in zip(axes[0], frames, strict=True):
+        ax.imshow(render_state(dict(state, final_qpos=qpos), camera=camera, size=size))
+        ax.set_title(title, fontsize=8)
+        ax.set_xticks([])
+        ax.set_yticks([])
+    fig.tight_layout()
+    return _save(fig, path)

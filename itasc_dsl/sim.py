@@ -41,7 +41,8 @@ body with a free joint in the scene.
 ``run.json`` holds the summary numbers and what renders and checks need beyond the trace:
 the scene, the final ``qpos``, the full ``qpos`` at the first step of every phase
 (``phase_start_qpos``), the contacts of the free bodies at the end (``final_contacts``,
-geom names and normal force) and the quantity of every output (``output_quantities``).
+geom names and normal force), the servo forces at the end (``final_actuator_force``, N m
+or N) and the quantity of every output (``output_quantities``).
 """
 
 from __future__ import annotations
@@ -365,6 +366,8 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
         "final_qpos": [float(v) for v in data.qpos],
         "phase_start_qpos": phase_qpos,
         "final_contacts": _free_body_contacts(model, data, {b for _, b in free}),
+        "final_actuator_force": {j: float(data.actuator_force[a])
+                                 for j, a in zip(joints, act, strict=True)},
         "free_bodies": [b for b, _ in free],
         "servo_kp": {j: float(v) for j, v in zip(joints, kp, strict=True)},
         "servo_kv": {j: float(v) for j, v in zip(joints, kv, strict=True)},
