@@ -96,6 +96,23 @@ def _parser() -> argparse.ArgumentParser:
     spec_arg(c)
     c.add_argument("--phase", metavar="NAME", help="phase to solve (default: the last one)")
 
+    c = command("analyze", "rank, degrees of freedom, redundant and conflicting "
+                "constraints, and singularities, per phase and level, at a configuration",
+                _analyze)
+    spec_arg(c)
+    c.add_argument("--q", metavar="VALUES", default="initial",
+                   help="the configuration: `initial` (the default), `solved` (where "
+                        "`itascc solve` converges for --phase, or the last phase), N "
+                        "comma-separated joint values in joint order (SI: rad, m; or with a "
+                        "unit: 30deg, 5mm), or JOINT=VALUE items changing the initial "
+                        "configuration (e.g. `arm_j2=40deg,arm_j4=-1.2`)")
+    c.add_argument("--phase", metavar="NAME", action="append",
+                   help="analyse this phase only (may be repeated; default: every phase)")
+    c.add_argument("--tau", metavar="S", type=float, default=0.0,
+                   help="time into each phase at which targets are evaluated (default 0)")
+    c.add_argument("--format", choices=("text", "yaml", "json"), default="text",
+                   help="text (tables, default) or machine-readable yaml/json")
+
     c = command("run", "run the controller against the MuJoCo scene (physics on); writes "
                 "trace.csv and figures", _run)
     spec_arg(c)
@@ -237,6 +254,52 @@ def _solve(args: argparse.Namespace) -> int:
     sol = solve(program, args.phase)  # type: ignore[arg-type]
     print(report(sol))
     return 0 if sol.feasible else 1
+
+
+def _analyze(args: argparse.Namespace) -> int:
+    import math
+
+    from .analyze import BadConfiguration, analyze, parse_configuration, render_text, to_plain
+    from .diagnostics import did_you_mean
+
+    source, program, warnings = _checked(args)
+    if warnings:
+        _print_diagnostics(warnings, source)
+    phases = [p.name for p in program.phases]  # type: ignore[attr-defined]
+    for name in args.phase or ():
+        if name not in phases:
+            raise _CommandError(f"--phase: no phase `{name}`" + did_you_mean(name, phases))
+    if not math.isfinite(args.tau) or args.tau < 0:
+        raise _CommandError(f"--tau must be a time >= 0 s, got {args.tau}")
+    text = args.q.strip()
+    origin = None
+    if text == "solved":
+        from .solve import solve
+
+        target = args.phase[-1] if args.phase else None
+        sol = solve(program, target)  # type: ignore[arg-type]
+        q = list(sol.q)
+        origin = f"the configuration `itascc solve` finds for phase `{sol.phase}`"
+    elif text == "initial":
+        q = None
+    else:
+        try:
+            q = list(parse_configuration(text, program))  # type: ignore[arg-type]
+        except BadConfiguration as e:
+            raise _CommandError(str(e)) from None
+        origin = "the given configuration"
+    result = analyze(program, q, args.tau, args.phase, origin)  # type: ignore[arg-type]
+    if args.format == "text":
+        sys.stdout.write(render_text(result))
+    elif args.format == "json":
+        import json
+
+        sys.stdout.write(json.dumps(to_plain(result), indent=2) + "\n")
+    else:
+        from .yamlout import dump_yaml
+
+        sys.stdout.write(dump_yaml(to_plain(result)))
+    return 0
 
 
 def _run(args: argparse.Namespace) -> int:

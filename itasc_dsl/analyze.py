@@ -1,0 +1,743 @@
+"""Static analysis of a spec at one configuration (``itascc analyze``).
+
+At a joint configuration ``q`` (default: the spec's initial one), a time ``tau`` into every
+phase and the default runtime parameters, this evaluates the symbolic problem's rows
+``lb <= A qdot <= ub`` (docs/formulation.md) and tells, per phase and priority level:
+
+- the **rank** of the level's rows, the rank they **add** to the levels above, and the
+  **degrees of freedom left** for the levels below;
+- which constraints are **redundant** (their rows depend on rows before them and ask for
+  nothing new) or **conflict** (dependent rows whose desired velocities cannot all hold);
+- the **smallest singular value** of the level's rows in the null space of the levels
+  above (how close the level is to losing rank: joint velocities grow like 1/sigma);
+- **chains near a singular point** (cylindrical r ~ 0, spherical poles and centre, the
+  gimbal lock of the orientation angles) and **indices near a kinematic singularity**
+  (small sigma_min of the index's twist Jacobian).
+
+Definitions (also in docs/analyze.md). Rows are scaled to unit norm before any rank
+decision, so that metres and radians weigh alike: a row ``a`` becomes ``a / |a|`` and its
+bounds ``lb / |a|``, ``ub / |a|`` (a joint velocity). A set of rows has rank r when r of
+its singular values exceed ``RANK_TOL``. A band row is *binding* when ``qdot = 0`` does
+not satisfy it with a margin (the output is on or outside its band); a free band takes no
+degree of freedom, so ``adds`` and ``dof left`` count binding rows only (``rank`` counts
+every row of the level). Rows are then taken in the cascade's order (levels, then
+constraints, then rows): a row whose unit vector raises the rank of the rows before it is
+independent; a dependent row is ``a_i = sum_j c_j a_j`` over the independent rows before
+it, which allow ``a_i qdot`` anywhere in ``sum_j c_j [lb_j, ub_j]``: if that interval
+misses ``[lb_i, ub_i]`` by more than ``CONFLICT_TOL`` the row *conflicts*, if it lies
+inside the row is *redundant*. The joint velocity bounds are not part of these counts (a
+joint at a position limit is listed instead).
+
+The analysis is a function returning an immutable :class:`Analysis`; ``render_text`` and
+``to_plain`` (for YAML and JSON) present it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from . import ir
+from .controller import BIG, SymbolicProblem
+
+#: singular values of unit-norm rows at or below this count as zero (rank decisions)
+RANK_TOL = 1e-6
+#: a dependent row conflicts when its desired velocity misses what the rows it depends on
+#: allow by more than this (after scaling to a unit row: a joint velocity, rad/s or m/s)
+CONFLICT_TOL = 1e-6
+#: a level whose smallest singular value (in the null space above) is below this is
+#: ill-conditioned: a unit error rate needs joint velocities of about 1/sigma
+ILL_CONDITIONED = 1e-2
+#: a row with a norm below this does not depend on q at this configuration
+ZERO_ROW = 1e-9
+#: a chain whose distance to its singular axis or point is below this (m) is near it
+NEAR_DISTANCE = 0.01
+#: a chain whose middle orientation angle is within this of +-pi/2 is near its gimbal lock
+NEAR_LOCK = math.radians(5.0)
+#: an index whose twist Jacobian's smallest singular value is below this is near a
+#: kinematic singularity (m/rad for the linear rows, rad/rad for the angular ones)
+NEAR_SINGULAR_INDEX = 1e-2
+#: a band row is free when qdot = 0 satisfies it with at least this margin (unit rows)
+FREE_MARGIN = 1e-9
+
+
+class BadConfiguration(ValueError):
+    """A ``--q`` that does not name a configuration of the spec; the message says why."""
+
+
+# ---- the report -----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Dependency:
+    """Rows of one constraint that depend on rows before them (in the cascade's order)."""
+
+    constraint: str
+    level: int
+    kind: str  # "conflict" | "redundant" | "zero" (rows that do not depend on q here)
+    rows: int  # how many of its rows
+    of: int  # its number of rows
+    on: tuple[tuple[str, int], ...]  # (constraint, level) whose rows they combine
+    gap: float  # largest miss of a conflicting row, in its output's units per second
+    unit: str  # of gap: "m/s", "rad/s" or "1/s"
+
+
+@dataclass(frozen=True)
+class LevelAnalysis:
+    level: int
+    constraints: tuple[str, ...]  # active at this level, in spec order
+    free_bands: tuple[str, ...]  # band constraints none of whose rows is binding
+    rows: int
+    rank: int  # of all the level's rows alone
+    adds: int  # rank its binding rows add to the binding rows of the levels above
+    dof_left: int  # n - rank of the binding rows of this level and every level above
+    sigma: tuple[float, ...]  # singular values of the binding unit rows, projected onto
+    # the null space of the binding rows above; descending
+    dependencies: tuple[Dependency, ...]
+
+    @property
+    def sigma_min(self) -> float:
+        """Smallest singular value the level uses (nan if it has no binding rows)."""
+        used = [s for s in self.sigma if s > RANK_TOL]
+        return min(used) if used else math.nan
+
+
+@dataclass(frozen=True)
+class ChainSingularity:
+    """A chain near one of its singular points, and which coordinates are lost there."""
+
+    chain: str
+    where: str  # "axis" | "pole" | "centre" | "gimbal lock"
+    coordinate: str  # what measures the distance: "grasp.r", "sph.rho sin(polar)", ...
+    distance: float  # m, or rad from +-pi/2 for the gimbal lock
+    undefined: tuple[str, ...]  # outputs undefined at the singular point
+    row_norm: float  # largest |dy/dq| of those outputs here (grows like 1/distance)
+    kink: str = ""  # the output with no gradient at the singular point itself (r on the axis)
+
+
+@dataclass(frozen=True)
+class IndexCondition:
+    """Singular values of an index's (weighted) twist Jacobian: J W^-1/2 (6, k)."""
+
+    index: str
+    value: float
+    sigma_min: float
+    sigma_max: float
+    weakest: tuple[float, ...]  # (6,) unit twist [v; w] in the index's `in` frame that
+    # needs the largest joint velocity (left singular vector of sigma_min)
+    alignment: float  # |weakest . direction|: 1 when the index's direction is the weak one
+
+    @property
+    def near_singular(self) -> bool:
+        return self.sigma_min < NEAR_SINGULAR_INDEX
+
+
+@dataclass(frozen=True)
+class PhaseAnalysis:
+    name: str
+    levels: tuple[LevelAnalysis, ...]
+    chains: tuple[ChainSingularity, ...]  # those whose undefined outputs the phase uses
+    indices: tuple[IndexCondition, ...]  # near-singular indices the phase uses
+    outputs: tuple[str, ...] = ()  # every output its active constraints name
+
+    @property
+    def conflicts(self) -> tuple[Dependency, ...]:
+        return tuple(d for lv in self.levels for d in lv.dependencies
+                     if d.kind == "conflict")
+
+    @property
+    def redundant(self) -> tuple[Dependency, ...]:
+        return tuple(d for lv in self.levels for d in lv.dependencies
+                     if d.kind == "redundant")
+
+
+@dataclass(frozen=True)
+class Analysis:
+    spec: str
+    joint_names: tuple[str, ...]
+    q: tuple[float, ...]  # SI
+    q_origin: str  # "the initial configuration", "the given configuration", ...
+    tau: float
+    phases: tuple[PhaseAnalysis, ...]
+    chains: tuple[ChainSingularity, ...]  # every chain near a singular point
+    indices: tuple[IndexCondition, ...]  # every index
+    joints_at_limits: tuple[tuple[str, str], ...]  # (joint, "lower" | "upper" | "outside")
+    tolerances: dict = field(default_factory=dict)
+
+    @property
+    def nq(self) -> int:
+        return len(self.q)
+
+
+# ---- configurations -------------------------------------------------------------------------
+
+_UNITS = {"rad": (1.0, "angle"), "deg": (math.pi / 180.0, "angle"), "m": (1.0, "length"),
+          "cm": (0.01, "length"), "mm": (0.001, "length")}
+
+
+def parse_configuration(text: str, program: ir.TaskProgram) -> np.ndarray:
+    """``--q`` text -> q (n,) in SI units.
+
+    Forms: ``initial`` (the spec's initial configuration); n comma-separated values in
+    joint order (rad or m, or with a unit: ``30deg``, ``5 mm``); ``JOINT=VALUE`` items that
+    change single joints of the initial configuration (``arm_j2=40deg,arm_j4=-1.2``), also
+    after ``initial`` or after the n values.
+    """
+    from .diagnostics import did_you_mean
+
+    joints = program.joints
+    names = [j.name for j in joints]
+    q = np.array([j.initial for j in joints], dtype=float)
+    items = [s.strip() for s in text.split(",")]
+    if not text.strip() or any(not s for s in items):
+        raise BadConfiguration(f"--q: empty value in `{text}`; give `initial`, "
+                               f"{len(joints)} comma-separated values, or JOINT=VALUE items")
+    positional = [s for s in items if "=" not in s and s != "initial"]
+    for s in positional:
+        number = _split_unit(s)[0]
+        try:
+            ok = math.isfinite(float(number))
+        except ValueError:
+            raise BadConfiguration(f"--q: `{s}` is not a number (nor `initial`, `solved` or "
+                                   "JOINT=VALUE)") from None
+        if not ok:
+            raise BadConfiguration(f"--q: `{s}` is not a finite number")
+    if positional and len(positional) != len(joints):
+        shown = ", ".join(names[:3]) + (", ..." if len(names) > 3 else "")
+        raise BadConfiguration(f"--q: expected {len(joints)} joint values ({shown}) in "
+                               f"joint order, got {len(positional)}")
+    if positional and any(s == "initial" for s in items):
+        raise BadConfiguration("--q: `initial` and a full list of values exclude each other")
+    k = 0
+    for item in items:
+        if item == "initial":
+            continue
+        if "=" in item:
+            name, _, value = (s.strip() for s in item.partition("="))
+            if name not in names:
+                raise BadConfiguration(f"--q: no joint `{name}`" + did_you_mean(name, names))
+            at = names.index(name)
+        else:
+            at, value = k, item
+            k += 1
+        q[at] = _joint_value(value, joints[at])
+    return q
+
+
+def _split_unit(text: str) -> tuple[str, str | None]:
+    """``"30 deg"`` -> ``("30", "deg")``; no (known) unit: ``(text, None)``."""
+    body = text.strip()
+    for unit in sorted(_UNITS, key=len, reverse=True):
+        head = body[: -len(unit)].rstrip()
+        if body.endswith(unit) and head and head[-1] in "0123456789.":
+            return head, unit
+    return body, None
+
+
+def _joint_value(text: str, joint: ir.Joint) -> float:
+    number, unit = _split_unit(text)
+    scale = 1.0
+    if unit is not None:
+        factor, quantity = _UNITS[unit]
+        if quantity != joint.quantity:
+            kind = "an angle" if joint.quantity == "angle" else "a length"
+            raise BadConfiguration(f"--q: joint `{joint.name}` is {kind}, not `{unit}` "
+                                   f"(`{text}`)")
+        scale = factor
+    try:
+        v = float(number)
+    except ValueError:
+        raise BadConfiguration(f"--q: `{text}` is not a number (joint `{joint.name}`)") from None
+    if not math.isfinite(v):
+        raise BadConfiguration(f"--q: `{text}` is not a finite number (joint `{joint.name}`)")
+    return v * scale
+
+
+# ---- the analysis ---------------------------------------------------------------------------
+
+
+def analyze(program: ir.TaskProgram, q: Sequence[float] | None = None, tau: float = 0.0,
+            phases: Sequence[str] | None = None, q_origin: str | None = None,
+            problem: SymbolicProblem | None = None) -> Analysis:
+    """Analyse ``program`` at ``q`` (n,) SI (default: its initial configuration), ``tau``
+    seconds into each phase (default every phase), at the default parameters. ``y0`` (the
+    outputs at the phase start, for ``hold`` and ``by`` targets) is y(q)."""
+    from .lower import _Lowering  # the lowering's frames give the indices' Jacobians
+
+    lowering = _Lowering(program)
+    if problem is None:
+        problem = lowering.run()
+    else:
+        lowering.run()
+    n = program.nq
+    qv = (np.array([j.initial for j in program.joints], float) if q is None
+          else np.asarray(q, float).reshape(-1))
+    if qv.size != n:
+        raise BadConfiguration(f"q must have {n} entries, got {qv.size}")
+    ev = _Evaluator(problem, qv, tau)
+    names = [ph.name for ph in program.phases]
+    chosen = names if phases is None else list(phases)
+    for name in chosen:
+        if name not in names:
+            raise BadConfiguration(f"no phase `{name}`")
+    chains = _chain_singularities(program, ev)
+    indices = _index_conditions(program, lowering, qv, ev.p)
+    near_indices = tuple(c for c in indices if c.near_singular)
+    quantity = {o.name: o.quantity for o in program.outputs}
+    by_name = {c.name: c for c in program.constraints}
+    results = []
+    for ph_ir, ph in zip(program.phases, problem.phases, strict=True):
+        if ph_ir.name not in chosen:
+            continue
+        levels = _phase_levels(problem, ph.active, ev, n, quantity)
+        used = {o for ci in ph.active for o in by_name[problem.constraints[ci].name].outputs}
+        results.append(PhaseAnalysis(
+            ph_ir.name, levels,
+            tuple(c for c in chains if (set(c.undefined) | {c.kink}) & used),
+            tuple(c for c in near_indices if c.index in used),
+            tuple(o.name for o in program.outputs if o.name in used)))
+    at_limits = []
+    for j, v in zip(program.joints, qv, strict=True):
+        span = max(j.upper - j.lower, 1e-12) if math.isfinite(j.upper - j.lower) else 1.0
+        if v < j.lower or v > j.upper:
+            at_limits.append((j.name, "outside"))
+        elif v - j.lower <= 1e-6 * span:
+            at_limits.append((j.name, "lower"))
+        elif j.upper - v <= 1e-6 * span:
+            at_limits.append((j.name, "upper"))
+    return Analysis(
+        spec=program.source, joint_names=tuple(j.name for j in program.joints),
+        q=tuple(float(v) for v in qv),
+        q_origin=q_origin or ("the initial configuration" if q is None
+                              else "the given configuration"),
+        tau=float(tau), phases=tuple(results), chains=chains, indices=indices,
+        joints_at_limits=tuple(at_limits),
+        tolerances={"rank": RANK_TOL, "conflict": CONFLICT_TOL,
+                    "ill_conditioned": ILL_CONDITIONED, "near_distance_m": NEAR_DISTANCE,
+                    "near_lock_rad": NEAR_LOCK, "near_singular_index": NEAR_SINGULAR_INDEX})
+
+
+class _Evaluator:
+    """Every constraint's A (m, n), lb, ub (m,), and y, dy/dq, at one (q, p, tau, y0)."""
+
+    def __init__(self, problem: SymbolicProblem, q: np.ndarray, tau: float) -> None:
+        pr = problem
+        self.p = np.array(pr.param_defaults, float)
+        args, vals = [pr.q, pr.p, pr.tau], [q, self.p, float(tau)]
+        y = ca.densify(ca.SX(pr.y))
+        if pr.y0 is not None and pr.y0.numel():
+            args.append(pr.y0)
+            vals.append(np.array(ca.Function("y", [pr.q, pr.p], [y])(q, self.p)).ravel())
+        outs = [y, ca.densify(ca.jacobian(y, pr.q)) if y.numel() else ca.SX(0, pr.q.numel())]
+        for c in pr.constraints:
+            m = c.A.shape[0]
+            outs += [ca.densify(ca.SX(c.A)), ca.densify(_column(c.lb, m)),
+                     ca.densify(_column(c.ub, m))]
+        outs += [ca.densify(ca.SX(pr.qdot_lo)), ca.densify(ca.SX(pr.qdot_hi))]
+        res = [np.array(v) for v in ca.Function("analyze", args, outs)(*vals)]
+        self.y = res[0].reshape(-1)
+        self.dy_dq = res[1].reshape(self.y.size, -1)
+        self.rows = []
+        for k, c in enumerate(pr.constraints):
+            m = c.A.shape[0]
+            A, lb, ub = res[2 + 3 * k: 5 + 3 * k]
+            lb, ub = lb.reshape(-1), ub.reshape(-1)
+            lb = np.where(lb <= -BIG, -np.inf, lb)
+            ub = np.where(ub >= BIG, np.inf, ub)
+            self.rows.append((A.reshape(m, -1), lb, ub))
+        self.lo, self.hi = res[-2].reshape(-1), res[-1].reshape(-1)
+        self.output_at = {name: k for k, name in enumerate(pr.output_names)}
+
+
+def _column(x, m: int) -> ca.SX:
+    x = ca.SX(x)
+    return ca.repmat(x, m, 1) if x.numel() == 1 and m != 1 else x
+
+
+def _rank(M: np.ndarray) -> int:
+    if M.size == 0:
+        return 0
+    return int(np.sum(np.linalg.svd(M, compute_uv=False) > RANK_TOL))
+
+
+def _unit(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    norms = np.linalg.norm(A, axis=1)
+    safe = np.where(norms > ZERO_ROW, norms, 1.0)
+    return A / safe[:, None], norms
+
+
+def _phase_levels(problem: SymbolicProblem, active: Sequence[int], ev: _Evaluator, n: int,
+                  quantity: dict[str, str]) -> tuple[LevelAnalysis, ...]:
+    """Rank, DOF and dependencies of each level of one phase (see the module docstring)."""
+    levels = sorted({problem.constraints[ci].level for ci in active})
+    unit_of = {"length": "m/s", "angle": "rad/s"}
+    binding_above = np.zeros((0, n))
+    basis: list[list] = []  # [unit row, lb, ub, owners]: the independent rows so far
+    out = []
+    for level in levels:
+        members = [ci for ci in sorted(active) if problem.constraints[ci].level == level]
+        all_rows, binding = [], []
+        findings: dict[tuple[int, str], dict] = {}
+        free_bands = []
+        for ci in members:
+            c = problem.constraints[ci]
+            A, lb, ub = ev.rows[ci]
+            U, norms = _unit(A)
+            outputs = problem.constraint_meta[ci]["outputs"] if problem.constraint_meta \
+                else []
+            any_binding = False
+            for i in range(A.shape[0]):
+                row_unit = unit_of.get(quantity.get(outputs[i], "plain"), "1/s") \
+                    if i < len(outputs) else "1/s"
+                scale = norms[i] if norms[i] > ZERO_ROW else 1.0
+                lo_i, hi_i = lb[i] / scale, ub[i] / scale
+                all_rows.append(U[i])
+                if norms[i] <= ZERO_ROW:
+                    if not lb[i] <= 0.0 <= ub[i]:
+                        _note(findings, ci, "conflict", (), max(lb[i], -ub[i]), row_unit,
+                              A.shape[0])
+                    else:
+                        _note(findings, ci, "zero", (), 0.0, row_unit, A.shape[0])
+                    continue
+                free = c.kind == "band" and lo_i < -FREE_MARGIN and hi_i > FREE_MARGIN
+                if not free:
+                    binding.append(U[i])
+                    any_binding = True
+                dependent, on, gap, inside = _dependency(basis, U[i], lo_i, hi_i, ci)
+                if not dependent:
+                    basis.append([U[i], lo_i, hi_i, {ci}])
+                elif gap > CONFLICT_TOL:
+                    _note(findings, ci, "conflict", on, gap * scale, row_unit, A.shape[0])
+                elif inside:
+                    _note(findings, ci, "redundant", on, 0.0, row_unit, A.shape[0])
+            if c.kind == "band" and not any_binding:
+                free_bands.append(c.name)
+        B = np.array(binding).reshape(-1, n)
+        stacked = np.vstack([binding_above, B])
+        rank_above, rank_now = _rank(binding_above), _rank(stacked)
+        sigma: tuple[float, ...] = ()
+        if B.shape[0]:
+            N = _null_space(binding_above, n)
+            sigma = tuple(float(s) for s in np.linalg.svd(B @ N, compute_uv=False)) \
+                if N.shape[1] else tuple(0.0 for _ in range(min(B.shape)))
+        deps = []
+        for (ci, kind), f in findings.items():
+            on = tuple((problem.constraints[j].name, problem.constraints[j].level)
+                       for j in sorted(f["on"]))
+            deps.append(Dependency(problem.constraints[ci].name, level, kind, f["rows"],
+                                   f["of"], on, f["gap"], f["unit"]))
+        deps.sort(key=lambda d: ({"conflict": 0, "redundant": 1, "zero": 2}[d.kind],
+                                 members.index(next(ci for ci in members
+                                                    if problem.constraints[ci].name
+                                                    == d.constraint))))
+        out.append(LevelAnalysis(
+            level, tuple(problem.constraints[ci].name for ci in members), tuple(free_bands),
+            len(all_rows), _rank(np.array(all_rows).reshape(-1, n)), rank_now - rank_above,
+            n - rank_now, sigma, tuple(deps)))
+        binding_above = stacked
+    return tuple(out)
+
+
+def _note(findings: dict, ci: int, kind: str, on: Sequence[int], gap: float, unit: str,
+          of: int) -> None:
+    f = findings.setdefault((ci, kind), {"rows": 0, "of": of, "on": set(), "gap": 0.0,
+                                         "unit": unit})
+    f["rows"] += 1
+    f["on"].update(on)
+    if gap > f["gap"]:
+        f["gap"], f["unit"] = float(gap), unit
+
+
+def _dependency(basis: list[list], a: np.ndarray, lo: float, hi: float, ci: int,
+                ) -> tuple[bool, tuple[int, ...], float, bool]:
+    """Whether unit row a depends on the basis rows ([unit row, lo, hi, owners]); then the
+    constraints it combines, how far its band [lo, hi] misses what they allow, and whether
+    that lies inside [lo, hi]. A dependent row that is a multiple of one basis row and
+    narrows it (an equality inside a band) narrows that row's interval for the rows after
+    it."""
+    if not basis:
+        return False, (), 0.0, False
+    B = np.array([b[0] for b in basis])
+    if _rank(np.vstack([B, a])) > _rank(B):
+        return False, (), 0.0, False
+    c = np.linalg.lstsq(B.T, a, rcond=None)[0]
+    low = high = 0.0
+    on: list[int] = []
+    used = []
+    for j, (cj, (_row, lj, uj, owners)) in enumerate(zip(c, basis, strict=True)):
+        if abs(cj) <= 1e-9:
+            continue
+        used.append(j)
+        on.extend(sorted(owners))
+        a_, b_ = cj * lj, cj * uj
+        low += min(a_, b_)
+        high += max(a_, b_)
+    gap = max(0.0, lo - high, low - hi)
+    inside = lo - CONFLICT_TOL <= low and high <= hi + CONFLICT_TOL
+    if len(used) == 1 and gap <= CONFLICT_TOL and not inside:
+        j, cj = used[0], c[used[0]]
+        nlo, nhi = sorted((lo / cj, hi / cj))
+        basis[j][1] = max(basis[j][1], nlo)
+        basis[j][2] = min(basis[j][2], nhi)
+        basis[j][3].add(ci)  # the narrowed row now speaks for this constraint too
+    return True, tuple(dict.fromkeys(on)), gap, inside
+
+
+def _null_space(A: np.ndarray, n: int) -> np.ndarray:
+    """Orthonormal (n, n - rank) basis of {x : A x = 0}, rank at RANK_TOL."""
+    if A.shape[0] == 0:
+        return np.eye(n)
+    U, _ = _unit(A)
+    _u, s, vt = np.linalg.svd(U)
+    rank = int(np.sum(s > RANK_TOL))
+    return vt[rank:].T
+
+
+# ---- chains and indices ---------------------------------------------------------------------
+
+
+def _chain_kind(chain: ir.Chain) -> str:
+    from .features import CHAIN_TYPES, UnsupportedChain, custom_chain
+
+    if chain.chain_type != "custom":
+        return chain.chain_type
+    try:
+        transforms = custom_chain(chain.motions).transforms
+    except UnsupportedChain:
+        return "custom"
+    for name, ct in CHAIN_TYPES.items():
+        if ct.transforms == transforms:
+            return name
+    return "custom"
+
+
+def _chain_singularities(program: ir.TaskProgram, ev: _Evaluator,
+                         ) -> tuple[ChainSingularity, ...]:
+    found = []
+    for chain in program.chains:
+        names = [f"{chain.name}.{c}" for c in chain.coordinates]
+        if any(n not in ev.output_at for n in names):
+            continue
+        y = [ev.y[ev.output_at[n]] for n in names]
+        kind = _chain_kind(chain)
+        checks: list[tuple[str, str, float, tuple[int, ...], str]] = []
+        if kind == "cylindrical":
+            checks.append(("axis", names[2], abs(y[2]), (1, 3, 4, 5), names[2]))
+        elif kind == "spherical":
+            checks.append(("centre", names[2], abs(y[2]), (0, 1, 3, 4, 5), names[2]))
+            checks.append(("pole", f"{names[2]} sin({chain.coordinates[1]})",
+                           abs(y[2] * math.sin(y[1])), (0, 3, 4, 5), names[1]))
+        lock = abs(math.pi / 2 - abs(y[4]))
+        if lock < NEAR_LOCK:
+            checks.append(("gimbal lock", f"pi/2 - |{names[4]}|", lock, (3, 5), ""))
+        for where, coordinate, distance, lost, kink in checks:
+            if where != "gimbal lock" and distance >= NEAR_DISTANCE:
+                continue
+            if where == "pole" and any(c.chain == chain.name and c.where == "centre"
+                                       for c in found):
+                continue
+            undefined = tuple(names[k] for k in lost)
+            norm = max(float(np.linalg.norm(ev.dy_dq[ev.output_at[u]])) for u in undefined)
+            found.append(ChainSingularity(chain.name, where, coordinate, float(distance),
+                                          undefined, norm, kink))
+    return tuple(found)
+
+
+def _index_conditions(program: ir.TaskProgram, lowering, q: np.ndarray, p: np.ndarray,
+                      ) -> tuple[IndexCondition, ...]:
+    from .kinematics import twist_jacobian
+
+    joint_at = {j.name: k for k, j in enumerate(program.joints)}
+    out = []
+    for index in program.indices:
+        J = twist_jacobian(lowering.frames[index.of_frame], lowering.q,
+                           lowering.frames[index.in_frame])
+        cols = [joint_at[j] for j in index.joints]
+        Jn = np.array(ca.Function("J", [lowering.q, lowering.p],
+                                  [ca.densify(J[:, cols])])(q, p))
+        Jw = Jn / np.sqrt(np.asarray(index.weights, float))[None, :]
+        u, s, _vt = np.linalg.svd(Jw)
+        r = min(6, len(cols))  # the rank the Jacobian has away from singularities
+        weakest = u[:, r - 1]
+        full = s[:r]
+        x = np.asarray(index.direction, float)
+        damp = index.damping ** 2
+        value = float(x @ np.linalg.solve(Jw @ Jw.T + damp * np.eye(6), x))
+        out.append(IndexCondition(index.name, value, float(full.min()), float(full.max()),
+                                  tuple(float(v) for v in weakest),
+                                  float(abs(weakest @ x))))
+    return tuple(out)
+
+
+# ---- presentation ---------------------------------------------------------------------------
+
+
+def _g(x: float, digits: int = 2) -> str:
+    if isinstance(x, float) and math.isnan(x):
+        return "-"
+    return f"{x:.{digits}g}" if abs(x) < 1e4 else f"{x:.{max(digits - 1, 0)}e}"
+
+
+def _names(on: Sequence[tuple[str, int]], level: int) -> str:
+    return ", ".join(f"`{n}`" + ("" if lv == level else f" (level {lv})") for n, lv in on)
+
+
+def describe(d: Dependency) -> str:
+    """One line about a dependency, for people."""
+    rows = "its row" if d.of == 1 else (f"all {d.of} of its rows" if d.rows == d.of
+                                        else f"{d.rows} of its {d.of} rows")
+    if d.kind == "zero":
+        return (f"`{d.constraint}`: {rows} do{'es' if d.of == 1 else ''} not depend on the "
+                "joints here (zero Jacobian row); it has no effect")
+    above = any(lv < d.level for _, lv in d.on)
+    if d.kind == "redundant":
+        return (f"redundant: `{d.constraint}`: {rows} depend{'s' if d.of == 1 else ''} on "
+                f"{_names(d.on, d.level)} and ask{'s' if d.of == 1 else ''} for nothing they "
+                "do not already give")
+    if not d.on:
+        return (f"conflict: `{d.constraint}`: {rows} do{'es' if d.of == 1 else ''} not "
+                f"depend on the joints here but ask{'s' if d.of == 1 else ''} for "
+                f"{_g(d.gap, 3)} {d.unit}: level {d.level} cannot be met")
+    verdict = (f"level {d.level} is relaxed (RELAXED) to keep the levels above"
+               if above and all(lv < d.level or n == d.constraint for n, lv in d.on)
+               else f"level {d.level} is met in least squares (RELAXED)")
+    return (f"conflict: `{d.constraint}`: {rows} depend{'s' if d.of == 1 else ''} on "
+            f"{_names(d.on, d.level)} but ask{'s' if d.of == 1 else ''} for a velocity "
+            f"{_g(d.gap, 3)} {d.unit} away from what they allow; {verdict}")
+
+
+def _where(c: ChainSingularity) -> str:
+    if c.where == "gimbal lock":
+        return f"{_g(math.degrees(c.distance), 3)} deg from its gimbal lock ({c.coordinate})"
+    return f"{_g(c.distance, 3)} m from its {c.where} ({c.coordinate})"
+
+
+def _chain_line(c: ChainSingularity) -> str:
+    lost = ", ".join(f"`{u}`" for u in c.undefined)
+    kink = f", and `{c.kink}` has no gradient on it" if c.kink else ""
+    return (f"chain `{c.chain}` is {_where(c)}: {lost} are undefined there{kink}; their rows "
+            f"reach |dy/dq| = {_g(c.row_norm, 3)} here (growing like 1/distance)")
+
+
+def _index_line(c: IndexCondition) -> str:
+    twist = "[" + ", ".join(f"{v:.2f}" for v in c.weakest) + "]"
+    near = ("near a kinematic singularity" if c.near_singular
+            else "regular")
+    return (f"index `{c.index}` = {_g(c.value, 4)}: {near}, its Jacobian's singular values "
+            f"{_g(c.sigma_min, 3)} .. {_g(c.sigma_max, 3)}; the twist hardest to produce is "
+            f"{twist} ({c.alignment:.2f} along the index's direction)")
+
+
+def render_text(a: Analysis) -> str:
+    """The report: what the configuration itself is near, a table per phase, a summary."""
+    lines = [f"{a.spec}: {a.nq} joints at {a.q_origin}, tau = {_g(a.tau, 4)} s into each "
+             "phase, default parameters",
+             f"rank: singular values of the rows scaled to unit norm above {RANK_TOL:g}; "
+             "adds and dof left count binding rows (a band the output is inside is free)"]
+    about = [_chain_line(c) for c in a.chains] + [_index_line(c) for c in a.indices]
+    if a.joints_at_limits:
+        about.append("joints at a position limit (they move one way only; the counts "
+                     "ignore this): " + ", ".join(f"`{j}` ({w})" for j, w in a.joints_at_limits))
+    if about:
+        lines.append("")
+        lines.append("configuration")
+        lines += [f"  - {n}" for n in about]
+    for ph in a.phases:
+        lines.append("")
+        lines.append(f"phase `{ph.name}`")
+        header = ("level", "rows", "rank", "adds", "dof left", "sigma_min", "constraints")
+        table = []
+        for lv in ph.levels:
+            names = ", ".join(n + (" (free band)" if n in lv.free_bands else "")
+                              for n in lv.constraints)
+            table.append((str(lv.level), str(lv.rows), str(lv.rank), str(lv.adds),
+                          str(lv.dof_left), _g(lv.sigma_min), names))
+        widths = [max(len(r[k]) for r in [header, *table]) for k in range(6)]
+        for r in [header, *table]:
+            cells = [r[0].ljust(widths[0])] + [r[k].rjust(widths[k]) for k in range(1, 6)]
+            lines.append("  " + "  ".join(cells) + "  " + r[6])
+        notes = []
+        for lv in ph.levels:
+            notes += [describe(d) for d in lv.dependencies]
+            if lv.sigma_min < ILL_CONDITIONED:
+                notes.append(f"ill-conditioned: level {lv.level} has sigma_min "
+                             f"{_g(lv.sigma_min, 3)} in the null space of the levels above: "
+                             f"a unit error rate needs joint velocities of ~"
+                             f"{_g(1 / lv.sigma_min, 3)}")
+        for c in ph.chains:
+            uses = ", ".join(f"`{u}`" for u in (*c.undefined, c.kink) if u in ph.outputs)
+            notes.append(f"near a singular point: uses {uses} of chain `{c.chain}`, "
+                         f"{_where(c)}")
+        for c in ph.indices:
+            notes.append(f"near a kinematic singularity: uses index `{c.index}` (sigma_min "
+                         f"{_g(c.sigma_min, 3)})")
+        lines += [f"  - {n}" for n in notes] or ["  - no redundant or conflicting rows, "
+                                                  "nothing near a singularity"]
+    lines.append("")
+    lines.append("summary: " + summary(a))
+    return "\n".join(lines) + "\n"
+
+
+def summary(a: Analysis) -> str:
+    """One line: how many of each finding over the analysed phases."""
+    def count(k: int, what: str, plural: str | None = None) -> str:
+        return f"{k} {what if k == 1 else (plural or what + 's')}"
+
+    deps = [d for ph in a.phases for lv in ph.levels for d in lv.dependencies]
+    conflicts = sum(1 for d in deps if d.kind == "conflict")
+    redundant = sum(1 for d in deps if d.kind == "redundant")
+    zero = sum(1 for d in deps if d.kind == "zero")
+    ill = sum(1 for ph in a.phases for lv in ph.levels if lv.sigma_min < ILL_CONDITIONED)
+    where = [ph.name for ph in a.phases if ph.conflicts]
+    near_indices = sum(1 for c in a.indices if c.near_singular)
+    return (f"{count(len(a.phases), 'phase')}: {count(conflicts, 'conflict')}"
+            + (f" (in {', '.join(f'`{w}`' for w in where)})" if where else "")
+            + f", {count(redundant, 'redundant constraint')}"
+            + (f", {count(zero, 'constraint')} without effect here" if zero else "")
+            + f", {count(ill, 'ill-conditioned level')}; "
+            f"{count(len(a.chains), 'chain')} near a singular point, "
+            f"{count(near_indices, 'index', 'indices')} near a kinematic singularity")
+
+
+def to_plain(a: Analysis) -> dict:
+    """The report as plain data (YAML, JSON): stable keys, SI units."""
+    def dep(d: Dependency) -> dict:
+        return {"constraint": d.constraint, "kind": d.kind, "rows": d.rows, "of": d.of,
+                "on": [{"constraint": n, "level": lv} for n, lv in d.on],
+                "gap": d.gap, "unit": d.unit}
+
+    def nan(x: float) -> float | None:
+        return None if math.isnan(x) else x
+
+    return {
+        "spec": a.spec,
+        "q": dict(zip(a.joint_names, a.q, strict=True)),
+        "q_origin": a.q_origin,
+        "tau": a.tau,
+        "tolerances": dict(a.tolerances),
+        "joints_at_limits": [{"joint": j, "where": w} for j, w in a.joints_at_limits],
+        "phases": [{
+            "name": ph.name,
+            "levels": [{
+                "level": lv.level, "constraints": list(lv.constraints),
+                "free_bands": list(lv.free_bands), "rows": lv.rows, "rank": lv.rank,
+                "adds": lv.adds, "dof_left": lv.dof_left, "sigma_min": nan(lv.sigma_min),
+                "sigma": list(lv.sigma), "dependencies": [dep(d) for d in lv.dependencies],
+            } for lv in ph.levels],
+            "chains_near_singularity": [c.chain for c in ph.chains],
+            "indices_near_singularity": [c.index for c in ph.indices],
+        } for ph in a.phases],
+        "chains": [{"chain": c.chain, "where": c.where, "coordinate": c.coordinate,
+                    "distance": c.distance, "undefined": list(c.undefined),
+                    "no_gradient": c.kink or None, "row_norm": c.row_norm}
+                   for c in a.chains],
+        "indices": [{"index": c.index, "value": c.value, "sigma_min": c.sigma_min,
+                     "sigma_max": c.sigma_max, "weakest_twist": list(c.weakest),
+                     "alignment": c.alignment, "near_singular": c.near_singular}
+                    for c in a.indices],
+        "summary": summary(a),
+    }
