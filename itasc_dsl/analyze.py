@@ -620,7 +620,8 @@ def _chain_line(c: ChainSingularity) -> str:
     lost = ", ".join(f"`{u}`" for u in c.undefined)
     kink = f", and `{c.kink}` has no gradient on it" if c.kink else ""
     return (f"chain `{c.chain}` is {_where(c)}: {lost} are undefined there{kink}; their rows "
-            f"reach |dy/dq| = {_g(c.row_norm, 3)} here (growing like 1/distance)")
+            f"reach |dy/dq| = {_g(c.row_norm, 3)} here (a motion past it turns them like "
+            "1/distance)")
 
 
 def _index_line(c: IndexCondition) -> str:
