@@ -279,6 +279,13 @@ def analyze(program: ir.TaskProgram, q: Sequence[float] | None = None, tau: floa
     if qv.size != n:
         raise BadConfiguration(f"q must have {n} entries, got {qv.size}")
     ev = _Evaluator(problem, qv, tau)
+    # the position part of the hard bounds, K_lim (q_min - q) <= qdot <= K_lim (q_max - q):
+    # a joint row it excludes conflicts with the limits (the velocity limits only delay)
+    k = program.limit_gain
+    ev.pos_lo = np.array([k * (j.lower - v) if math.isfinite(j.lower) else -np.inf
+                          for j, v in zip(program.joints, qv, strict=True)])
+    ev.pos_hi = np.array([k * (j.upper - v) if math.isfinite(j.upper) else np.inf
+                          for j, v in zip(program.joints, qv, strict=True)])
     names = [ph.name for ph in program.phases]
     chosen = names if phases is None else list(phases)
     for name in chosen:
@@ -350,6 +357,7 @@ class _Evaluator:
             ub = np.where(ub >= BIG, np.inf, ub)
             self.rows.append((A.reshape(m, -1), lb, ub))
         self.lo, self.hi = res[-2].reshape(-1), res[-1].reshape(-1)
+        self.pos_lo, self.pos_hi = self.lo, self.hi  # set by analyze from the limits
         self.output_at = {name: k for k, name in enumerate(pr.output_names)}
 
 
@@ -400,6 +408,7 @@ def _phase_levels(problem: SymbolicProblem, active: Sequence[int], ev: _Evaluato
                     if not lb[i] <= 0.0 <= ub[i]:
                         _note(findings, ci, "conflict", (), max(lb[i], -ub[i]), row_unit,
                               A.shape[0])
+                        any_binding = True  # asks for a motion: not a free band
                     else:
                         _note(findings, ci, "zero", (), 0.0, row_unit, A.shape[0])
                     continue
@@ -407,6 +416,10 @@ def _phase_levels(problem: SymbolicProblem, active: Sequence[int], ev: _Evaluato
                 if not free:
                     binding.append(U[i])
                     any_binding = True
+                joint_gap, j = _against_bounds(U[i], lo_i, hi_i, ev.pos_lo, ev.pos_hi)
+                if joint_gap > CONFLICT_TOL:  # a joint row the position limits exclude
+                    _note(findings, ci, "conflict", (-1 - j,), joint_gap * scale, row_unit,
+                          A.shape[0])
                 dependent, on, gap, inside = _dependency(basis, U[i], lo_i, hi_i, ci)
                 if not dependent:
                     basis.append([U[i], lo_i, hi_i, {ci}])
@@ -426,8 +439,9 @@ def _phase_levels(problem: SymbolicProblem, active: Sequence[int], ev: _Evaluato
                 if N.shape[1] else tuple(0.0 for _ in range(min(B.shape)))
         deps = []
         for (ci, kind), f in findings.items():
-            on = tuple((problem.constraints[j].name, problem.constraints[j].level)
-                       for j in sorted(f["on"]))
+            on = tuple((problem.constraints[j].name, problem.constraints[j].level) if j >= 0
+                       else (problem.joint_names[-1 - j], 0)  # level 0: the hard bounds
+                       for j in sorted(f["on"], key=lambda j: (j >= 0, abs(j))))
             deps.append(Dependency(problem.constraints[ci].name, level, kind, f["rows"],
                                    f["of"], on, f["gap"], f["unit"]))
         deps.sort(key=lambda d: ({"conflict": 0, "redundant": 1, "zero": 2}[d.kind],
@@ -440,6 +454,18 @@ def _phase_levels(problem: SymbolicProblem, active: Sequence[int], ev: _Evaluato
             n - rank_now, sigma, tuple(deps)))
         binding_above = stacked
     return tuple(out)
+
+
+def _against_bounds(u: np.ndarray, lo: float, hi: float, qlo: np.ndarray, qhi: np.ndarray,
+                    ) -> tuple[float, int]:
+    """For a unit row along one joint (+-e_j): how far its band [lo, hi] misses what the
+    bounds [qlo_j, qhi_j] allow, and j; (0, -1) for any other row."""
+    big = np.flatnonzero(np.abs(u) > 1e-12)
+    if big.size != 1:
+        return 0.0, -1
+    j = int(big[0])
+    low, high = sorted((u[j] * qlo[j], u[j] * qhi[j]))
+    return max(0.0, lo - high, low - hi), j
 
 
 def _note(findings: dict, ci: int, kind: str, on: Sequence[int], gap: float, unit: str,
@@ -583,7 +609,8 @@ def _g(x: float, digits: int = 2) -> str:
 
 
 def _names(on: Sequence[tuple[str, int]], level: int) -> str:
-    return ", ".join(f"`{n}`" + ("" if lv == level else f" (level {lv})") for n, lv in on)
+    return ", ".join(f"the limits of joint `{n}` (level 0)" if lv == 0 else
+                     f"`{n}`" + ("" if lv == level else f" (level {lv})") for n, lv in on)
 
 
 def describe(d: Dependency) -> str:

@@ -420,3 +420,20 @@ def test_cli_set_and_spec_errors(tmp_path):
     bad.write_text("task t\nconst a = 1 m + 1 s\n")
     run = itascc("analyze", str(bad))
     assert run.code == 1 and "error: cannot add" in run.err
+
+
+def test_joint_band_against_the_limits_block(tmp_path):
+    """At the limit the `limits` block sets, a band beyond it asks for K (0 - q) against a
+    hard bound of 0: a conflict with level 0; inside the range it is not one yet."""
+    program = _spec(tmp_path, ("limits {\n    position arm_j4 in [-115, -10] deg\n}\n"
+                               "constraint straight: q.arm_j4 in [0, 20] deg gain 2 1/s\n"))
+    named = {j.name: j.initial for j in program.joints}
+    (ph,) = analyze(program).phases  # arm_j4 at -90 deg: 2 (0 + 90 deg) < 2.234 rad/s
+    assert ph.levels[0].dependencies == ()
+    named["arm_j4"] = math.radians(-10.0)
+    a = analyze(program, [named[j.name] for j in program.joints])
+    assert a.joints_at_limits == (("arm_j4", "upper"),)
+    (dep,) = a.phases[0].levels[0].dependencies
+    assert (dep.constraint, dep.kind, dep.on) == ("straight", "conflict", (("arm_j4", 0),))
+    assert dep.gap == pytest.approx(2 * math.radians(10.0), rel=1e-9)
+    assert "depends on the limits of joint `arm_j4` (level 0)" in render_text(a)
