@@ -17,6 +17,11 @@ from .resources import grammar_dir
 from .source import Source, Span
 
 MAX_SPEC_BYTES = 1_000_000  # a task spec is a page or two; anything this large is a mistake
+# Nesting of operators, vectors and `not` inside one statement. Lark's LALR parser is
+# iterative, but the AST builder, the checker and `fmt` recurse on the tree (a few Python
+# frames per level): without a limit, `1 + 1 + ... + 1` with 2,000 terms or 2,000 `not`s
+# escaped as RecursionError (tests/fuzz_regressions/). A real spec nests a handful.
+MAX_NESTING = 100
 
 
 def read_source(path: str | Path, display: str | None = None) -> Source:
@@ -78,6 +83,7 @@ def parse(source: Source) -> ast.Spec:
         _fail(SyntaxProblem("expression nested too deeply", Span(1, 1, 1, 2, source.name)))
     comments = list(_COMMENTS)
     _COMMENTS.clear()
+    _check_nesting(tree, source.name)
     try:
         return _Builder(source.name, comments, _keywords()).build(tree)
     except SyntaxProblem as e:
@@ -117,6 +123,25 @@ def _keywords() -> frozenset[str]:
 # Words that are keywords only right after `->` or `ramp`/`smooth`, where a name cannot
 # mean anything else useful; elsewhere they stay free for names (a phase called `hold`).
 _SOFT_KEYWORDS = frozenset({"hold", "by"})
+
+
+def _check_nesting(tree: Any, file: str) -> None:
+    """Reject a tree deeper than MAX_NESTING below its statement, without recursing."""
+    import lark
+
+    stack = [(child, 0) for child in reversed(tree.children)]
+    while stack:
+        node, depth = stack.pop()
+        if not isinstance(node, lark.Tree):
+            continue
+        if depth > MAX_NESTING:
+            m = node.meta
+            line, col = getattr(m, "line", 1), getattr(m, "column", 1)
+            _fail(SyntaxProblem(
+                f"nested too deeply: more than {MAX_NESTING} levels of operators, vectors "
+                "or `not` in one statement; split it with `const`",
+                Span(line, col, line, col + 1, file)))
+        stack.extend((c, depth + 1) for c in reversed(node.children))
 
 
 def _fail(error: Exception) -> None:
