@@ -347,7 +347,7 @@ class _Evaluator:
         outs += [ca.densify(ca.SX(pr.qdot_lo)), ca.densify(ca.SX(pr.qdot_hi))]
         res = [np.array(v) for v in ca.Function("analyze", args, outs)(*vals)]
         self.y = res[0].reshape(-1)
-        self.dy_dq = res[1].reshape(self.y.size, -1)
+        self.dy_dq = res[1].reshape(self.y.size, pr.q.numel())
         self.rows = []
         for k, c in enumerate(pr.constraints):
             m = c.A.shape[0]
@@ -677,6 +677,10 @@ def render_text(a: Analysis) -> str:
     for ph in a.phases:
         lines.append("")
         lines.append(f"phase `{ph.name}`")
+        if not ph.levels:
+            lines.append("  - no active constraint: every joint is left to the final stage "
+                         "(smallest |qdot|)")
+            continue
         header = ("level", "rows", "rank", "adds", "dof left", "sigma_min", "constraints")
         table = []
         for lv in ph.levels:

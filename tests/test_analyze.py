@@ -437,3 +437,28 @@ def test_joint_band_against_the_limits_block(tmp_path):
     assert (dep.constraint, dep.kind, dep.on) == ("straight", "conflict", (("arm_j4", 0),))
     assert dep.gap == pytest.approx(2 * math.radians(10.0), rel=1e-9)
     assert "depends on the limits of joint `arm_j4` (level 0)" in render_text(a)
+
+
+@pytest.mark.parametrize("spec", sorted((ROOT / "tests" / "broken" / "warnings").glob("*.itasc")),
+                         ids=lambda p: p.stem)
+def test_cli_on_the_warnings_corpus(spec):
+    """Specs with warnings (and, without `initial`, the straight singular arm): a report,
+    never an internal error, in text and json."""
+    run = itascc("analyze", str(spec.relative_to(ROOT)))
+    assert run.code == 0, run.err
+    assert "\nsummary: " in run.out and "internal error" not in run.err
+    data = json.loads(itascc("analyze", str(spec.relative_to(ROOT)), "--format", "json").out)
+    assert data["summary"] in run.out
+
+
+def test_spec_without_constraints_or_with_an_empty_phase(tmp_path):
+    program = _spec(tmp_path, "")
+    a = analyze(program)
+    assert a.phases[0].levels == ()
+    assert "no active constraint" in render_text(a)
+    program = _spec(tmp_path, ("constraint a: q.arm_j1 -> 0 deg\n"
+                               "phase idle { next work when elapsed > 1 s }\n"
+                               "phase work { activate a }\n"), name="idle")
+    idle, work = analyze(program).phases
+    assert idle.levels == () and [lv.dof_left for lv in work.levels] == [14]
+    assert json.loads(json.dumps(to_plain(analyze(program))))["phases"][0]["levels"] == []
