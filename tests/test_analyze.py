@@ -462,3 +462,24 @@ def test_spec_without_constraints_or_with_an_empty_phase(tmp_path):
     idle, work = analyze(program).phases
     assert idle.levels == () and [lv.dof_left for lv in work.levels] == [14]
     assert json.loads(json.dumps(to_plain(analyze(program))))["phases"][0]["levels"] == []
+
+
+def test_where_the_approach_converges():
+    """At the position-level optimum of `approach` (IPOPT) the index's gradient is a
+    combination of the level-1 rows (Lagrange): `manip` depends on them and is relaxed,
+    and the pinch point sits 0.1 mm (solve's SINGULAR_OFFSET) from the glass axis."""
+    from itasc_dsl.solve import SINGULAR_OFFSET
+
+    run = itascc("analyze", "specs/pinch_grasp.itasc", "--q", "solved", "--phase",
+                 "approach", "--format", "json")
+    assert run.code == 0, run.err
+    data = json.loads(run.out)
+    assert data["q_origin"] == "the configuration `itascc solve` finds for phase `approach`"
+    one, two = data["phases"][0]["levels"]
+    assert (one["adds"], two["adds"], two["dof_left"]) == (13, 0, 2)
+    (dep,) = two["dependencies"]
+    assert dep["constraint"] == "manip" and dep["kind"] == "conflict"
+    assert {"reach", "level", "roll"} <= {d["constraint"] for d in dep["on"]}
+    (chain,) = data["chains"]
+    assert chain["chain"] == "grasp" and chain["where"] == "axis"
+    assert chain["distance"] == pytest.approx(SINGULAR_OFFSET, rel=1e-6)
