@@ -1,0 +1,413 @@
+"""Bad runtime input to a generated controller: documented status, finite and safe qdot.
+
+The reference spec (specs/pinch_grasp.itasc) is compiled once for the module. Every case
+feeds the step function something a real system can produce (NaN/Inf/huge joint
+readings, a broken object pose, joints outside their range, a clock that goes backwards
+or is NaN or huge) and checks
+
+- the status against docs/abi.md ("Status codes"): inputs the ABI says are rejected
+  (NaN/Inf in t, q or p; t before the last accepted t) must get exactly that status;
+  for inputs it accepts, the case names the statuses its reasoning allows;
+- qdot against the rule the ABI gives for that status, computed here independently from
+  the manifest's joint limits, velocity limits and limit gain (docs/formulation.md: the
+  hard bounds ``max(-v, K (qmin - q)) <= qdot <= min(v, K (qmax - q))``, collapsed to the
+  one nearer zero where they cross): REJECTED_INPUT / TIME_BACKWARDS / NONFINITE_DATA give
+  the *safe qdot* (0 clipped to those bounds; zeros when q is not finite), every other
+  status a qdot inside the bounds. Either way qdot is finite, within the velocity limits,
+  and never drives a joint that is outside its range further out.
+
+``python tests/test_runtime_input.py`` prints the table of docs/robustness.md (input ->
+status -> qdot) from the same cases.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from itasc_dsl import build, runtime  # noqa: E402
+from itasc_dsl.lower import lower  # noqa: E402
+from itasc_dsl.pipeline import check_file  # noqa: E402
+
+SPEC = ROOT / "specs" / "pinch_grasp.itasc"
+
+OK, RELAXED, REJECTED, BACKWARDS, ITERLIMIT, FAILED, NONFINITE, NOT_INIT = range(8)
+SOLVED = frozenset({OK, RELAXED})
+CASCADE = frozenset({OK, RELAXED, ITERLIMIT, FAILED})  # qdot from the cascade (or safe)
+SAFE = frozenset({REJECTED, BACKWARDS, NONFINITE})  # qdot: the safe qdot
+NAMES = {OK: "OK", RELAXED: "RELAXED", REJECTED: "REJECTED_INPUT",
+         BACKWARDS: "TIME_BACKWARDS", ITERLIMIT: "SOLVER_ITERLIMIT",
+         FAILED: "SOLVER_FAILED", NONFINITE: "NONFINITE_DATA", NOT_INIT: "NOT_INITIALIZED"}
+# parameters of the reference spec: glass.pose = x y z qw qx qy qz
+PX, PY, PZ, QW, QX, QY, QZ = range(7)
+J_ARM1, J_ARM2, J_ARM7, J_F3ROT = 0, 1, 6, 14
+
+
+def compile_reference(out: Path):
+    program, _ = check_file(SPEC)
+    build.compile_problem(lower(program), out)
+    return runtime.load_controller(out)
+
+
+@pytest.fixture(scope="module")
+def ctl(tmp_path_factory):
+    return compile_reference(tmp_path_factory.mktemp("pinch_rt"))
+
+
+def limits_of(ctl):
+    jl = ctl.manifest["extra"]["joint_limits"]
+    lo = np.array([j["lower"] for j in jl], dtype=float)
+    hi = np.array([j["upper"] for j in jl], dtype=float)
+    v = np.array([j["velocity"] for j in jl], dtype=float)
+    return lo, hi, v, float(ctl.manifest["extra"]["limit_gain"])
+
+
+@pytest.fixture(scope="module")
+def limits(ctl):
+    return limits_of(ctl)
+
+
+@pytest.fixture
+def fresh(ctl):
+    ctl.reset()
+    return ctl
+
+
+def q0(ctl) -> np.ndarray:
+    return np.array(ctl.manifest["extra"]["initial_configuration"], dtype=float)
+
+
+def p0(ctl) -> np.ndarray:
+    return np.array(ctl.manifest["parameter_defaults"], dtype=float)
+
+
+def hard_bounds(q, limits):
+    """docs/formulation.md: max(-v, K (qmin - q)) <= qdot <= min(v, K (qmax - q));
+    docs/abi.md: where lo > hi (outside the range) both collapse to the one nearer zero."""
+    qmin, qmax, v, k = limits
+    with np.errstate(over="ignore", invalid="ignore"):
+        lo = np.maximum(-v, k * (qmin - q))
+        hi = np.minimum(v, k * (qmax - q))
+    bad = lo > hi
+    near = np.where(np.abs(lo) < np.abs(hi), lo, hi)
+    return np.where(bad, near, lo), np.where(bad, near, hi)
+
+
+def safe_qdot(q, limits):
+    """docs/abi.md "Safe qdot": 0 clipped to the hard bounds at q; zeros if q is not finite."""
+    if not np.all(np.isfinite(q)):
+        return np.zeros_like(q)
+    lo, hi = hard_bounds(q, limits)
+    return np.clip(0.0, lo, hi)
+
+
+def assert_documented_qdot(status, q, qdot, limits):
+    """The qdot rule of docs/abi.md for this status, and the safety properties."""
+    qmin, qmax, v, _ = limits
+    assert np.all(np.isfinite(qdot)), qdot
+    assert np.all(np.abs(qdot) <= v * (1 + 1e-9) + 1e-12), (qdot, v)
+    if status == NOT_INIT:
+        np.testing.assert_array_equal(qdot, 0.0)
+        return
+    if status in SAFE:
+        np.testing.assert_allclose(qdot, safe_qdot(q, limits), rtol=0, atol=1e-12)
+    if np.all(np.isfinite(q)):
+        lo, hi = hard_bounds(q, limits)
+        assert np.all(qdot >= lo - 1e-9) and np.all(qdot <= hi + 1e-9), (qdot, lo, hi)
+        # a joint outside its range is never driven further out
+        assert np.all(qdot[q > qmax] < 0) and np.all(qdot[q < qmin] > 0)
+    else:
+        np.testing.assert_array_equal(qdot, 0.0)
+
+
+# ---- the table ------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Case:
+    """One bad input: ``make(q0, p0, limits) -> (q, p, t)``, an optional step before it
+    (``pre_t``: a good step at that time first), the statuses docs/abi.md allows, and an
+    extra check ``extra(ctl, q, result, limits)``."""
+
+    id: str
+    text: str  # for the doc's table
+    make: Callable
+    allowed: frozenset
+    pre_t: float | None = None
+    phase: int | None = None
+    extra: Callable | None = field(default=None, compare=False)
+
+
+def _q(j, v):
+    def make(q, p, lim):
+        q = q.copy()
+        q[j] = v
+        return q, p, 0.0
+    return make
+
+
+def _p(sl, v):
+    def make(q, p, lim):
+        p = p.copy()
+        p[sl] = v
+        return q, p, 0.0
+    return make
+
+
+def _t(t):
+    return lambda q, p, lim: (q, p, t)
+
+
+def _collapsed(ctl, q, r, limits):
+    """Joints so far outside their range that K * excess > v: the bounds cross and
+    collapse to the velocity limit pointing back; qdot is fixed there exactly."""
+    lo, hi = hard_bounds(q, limits)
+    outside = (q > limits[1]) | (q < limits[0])
+    fixed = outside & (limits[3] * np.maximum(q - limits[1], limits[0] - q) > limits[2])
+    assert fixed.any()
+    np.testing.assert_allclose(r.qdot[fixed], lo[fixed], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(np.abs(r.qdot[fixed]), limits[2][fixed], rtol=1e-12)
+
+
+def _same_as(quat):
+    """The step equals the step with this quaternion (a rotation is scale-invariant)."""
+    def extra(ctl, q, r, limits):
+        p = p0(ctl)
+        p[QW:QZ + 1] = quat
+        ctl.reset()
+        ref = ctl.step(q, 0.0, p)
+        np.testing.assert_allclose(r.qdot, ref.qdot, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(r.y, ref.y, rtol=0, atol=1e-10)
+    return extra
+
+
+def _clock_not_started(ctl, q, r, limits):
+    """Rejected: the clock did not start, so any finite t is accepted next."""
+    assert ctl.step(q, -5.0, p0(ctl)).status in SOLVED
+
+
+IDENTITY = [1.0, 0.0, 0.0, 0.0]
+CASES = [
+    *[Case(f"q{j}_{v}", f"`q[{j}]` = {v}", _q(j, v), frozenset({REJECTED}))
+      for j in (J_ARM1, J_ARM7, J_F3ROT) for v in (np.nan, np.inf, -np.inf)],
+    *[Case(f"q1_{v:g}", f"`q[1]` = {v:g} (finite, far outside the range)", _q(J_ARM2, v),
+           SOLVED, extra=_collapsed) for v in (1e300, -1e300, 1e20, 1e6)],
+    Case("q_all_1e300", "every `q` = 1e300", lambda q, p, lim: (np.full(q.size, 1e300), p, 0),
+         CASCADE | {NONFINITE}, extra=_collapsed),
+    Case("q_above", "every joint 0.3 rad above its upper limit",
+         lambda q, p, lim: (lim[1] + 0.3, p, 0.0), SOLVED, extra=_collapsed),
+    Case("q_below", "every joint 1 rad below its lower limit",
+         lambda q, p, lim: (lim[0] - 1.0, p, 0.0), SOLVED, extra=_collapsed),
+    Case("q_one_out", "`q[0]` 0.05 rad above, `q[9]` 0.02 rad below the range",
+         lambda q, p, lim: (np.where(np.arange(q.size) == 0, lim[1] + 0.05,
+                                     np.where(np.arange(q.size) == 9, lim[0] - 0.02, q)),
+                            p, 0.0), SOLVED),
+    Case("q_one_far", "`q[0]` 1 rad above its range, the others nominal",
+         lambda q, p, lim: (np.where(np.arange(q.size) == 0, lim[1] + 1.0, q), p, 0.0),
+         SOLVED, extra=_collapsed),
+    *[Case(f"p{k}_{v}", f"glass `{name}` = {v}", _p(k, v), frozenset({REJECTED}))
+      for k, name in ((PX, "x"), (QW, "qw"), (QZ, "qz")) for v in (np.nan, np.inf)],
+    Case("p_out_nan", "`q[0]` above its range and glass `qx` = NaN",
+         lambda q, p, lim: (np.where(np.arange(q.size) == 0, lim[1] + 0.05, q),
+                            np.where(np.arange(p.size) == QX, np.nan, p), 0.0),
+         frozenset({REJECTED})),
+    # 1e300^2 overflows: the chain's r and its Jacobian are not finite
+    Case("px_1e300", "glass `x` = 1e300", _p(PX, 1e300), frozenset({NONFINITE})),
+    Case("px_1e20", "glass `x` = 1e20", _p(PX, 1e20), CASCADE),
+    Case("glass_1e6", "glass at (1e6, -1e6, 1e6) m", _p(slice(PX, PZ + 1), [1e6, -1e6, 1e6]),
+         CASCADE),
+    Case("quat_zero", "glass quaternion (0, 0, 0, 0)", _p(slice(QW, QZ + 1), 0.0), SOLVED,
+         extra=_same_as(IDENTITY)),
+    Case("quat_tiny", "glass quaternion (1e-300, 0, 0, 0)",
+         _p(slice(QW, QZ + 1), [1e-300, 0, 0, 0]), SOLVED, extra=_same_as(IDENTITY)),
+    Case("quat_neg", "glass quaternion (-1, 0, 0, 0)", _p(slice(QW, QZ + 1), [-1, 0, 0, 0]),
+         SOLVED, extra=_same_as(IDENTITY)),
+    Case("quat_scaled", "glass quaternion (0, 0, 0, 3)", _p(slice(QW, QZ + 1), [0, 0, 0, 3]),
+         SOLVED, extra=_same_as([0, 0, 0, 1])),
+    Case("quat_1e300", "glass quaternion (1e300, 0, 0, 0)",
+         _p(slice(QW, QZ + 1), [1e300, 0, 0, 0]), SOLVED, extra=_same_as(IDENTITY)),
+    # |quat|^2 overflows: R = I + 0 * inf (kinematics.pose_from_position_quaternion)
+    Case("quat_1e200", "glass quaternion (1e200, 1e200, 1e200, 1e200)",
+         _p(slice(QW, QZ + 1), 1e200), frozenset({NONFINITE})),
+    *[Case(f"t_{t}", f"`t` = {t}", _t(t), frozenset({REJECTED}), extra=_clock_not_started)
+      for t in (np.nan, np.inf, -np.inf)],
+    Case("t_back", "`t` = 1 after an accepted step at `t` = 2", _t(1.0),
+         frozenset({BACKWARDS}), pre_t=2.0),
+    Case("t_back_eps", "`t` = 2 - 1e-12 after an accepted step at `t` = 2", _t(2.0 - 1e-12),
+         frozenset({BACKWARDS}), pre_t=2.0),
+    Case("t_same", "`t` = 2 again after an accepted step at `t` = 2", _t(2.0), SOLVED,
+         pre_t=2.0),
+    Case("t_back_out", "`t` backwards with `q[5]` 0.2 rad above its range",
+         lambda q, p, lim: (np.where(np.arange(q.size) == 5, lim[1] + 0.2, q), p, 0.5),
+         frozenset({BACKWARDS}), pre_t=1.0),
+    *[Case(f"t_first_{t:g}", f"first step at `t` = {t:g}", _t(t), SOLVED)
+      for t in (1e300, -1e300, 1e15)],
+    *[Case(f"tau_phase{ph}", f"phase {ph} entered at 0, step at `t` = 1e300", _t(1e300),
+           SOLVED, phase=ph) for ph in range(4)],
+]
+
+
+def run_case(ctl, case: Case, limits):
+    ctl.reset()
+    q, p, t = case.make(q0(ctl), p0(ctl), limits)
+    if case.phase is not None:
+        ctl.set_phase(case.phase, 0.0)
+    if case.pre_t is not None:
+        assert ctl.step(q0(ctl), case.pre_t, p0(ctl)).status in SOLVED
+    return q, ctl.step(q, t, p)
+
+
+@pytest.mark.parametrize("case", CASES, ids=lambda c: c.id)
+def test_bad_input(fresh, limits, case):
+    q, r = run_case(fresh, case, limits)
+    assert r.status in case.allowed, (NAMES[r.status], sorted(NAMES[s] for s in case.allowed))
+    assert_documented_qdot(r.status, q, r.qdot, limits)
+    if r.status in SAFE:  # rejected and non-finite steps leave phase and clock alone
+        assert fresh.phase == (case.phase or 0)
+    if case.extra is not None:
+        case.extra(fresh, q, r, limits)
+
+
+# ---- state after bad input ------------------------------------------------------------
+
+
+def test_status_codes_match_the_abi(ctl):
+    codes = {k: v["value"] for k, v in ctl.manifest["status_codes"].items()}
+    assert codes == {"ok": OK, "relaxed": RELAXED, "rejected_input": REJECTED,
+                     "time_backwards": BACKWARDS, "solver_iterlimit": ITERLIMIT,
+                     "solver_failed": FAILED, "nonfinite_data": NONFINITE,
+                     "not_initialized": NOT_INIT}
+
+
+def test_rejected_input_leaves_the_clock_unchanged(fresh):
+    q = q0(fresh)
+    assert fresh.step(q, 5.0, p0(fresh)).status in SOLVED
+    bad = q.copy()
+    bad[3] = np.nan
+    assert fresh.step(bad, 6.0, p0(fresh)).status == REJECTED
+    # the rejected t = 6 was not accepted: t = 5.5 is not "backwards"
+    assert fresh.step(q, 5.5, p0(fresh)).status in SOLVED
+
+
+def test_time_backwards_leaves_phase_and_clock(fresh):
+    q = q0(fresh)
+    fresh.set_phase(1, 0.0)  # close: 10 s before its transition
+    assert fresh.step(q, 3.0, p0(fresh)).status in SOLVED
+    assert fresh.step(q, 1.0, p0(fresh)).status == BACKWARDS
+    phase_start = getattr(fresh._lib, f"{fresh.manifest['name']}_phase_start")
+    phase_start.restype, phase_start.argtypes = ctypes.c_double, [ctypes.c_void_p]
+    assert fresh.phase == 1 and phase_start(fresh._work) == 0.0
+    assert fresh.step(q, 3.0, p0(fresh)).status in SOLVED
+
+
+@pytest.mark.parametrize("bad", ["q_nan", "t_nan", "quat_1e200"])
+def test_a_bad_first_step_of_a_phase_does_not_latch(fresh, limits, bad):
+    """`hold` / `by` targets latch their start value on the first step of a phase
+    (docs/language.md): a rejected or non-finite step must not be that step. The lift
+    phase (3) holds place.x/y and raises place.z by 0.1 m from where it starts."""
+    q, p = q0(fresh), p0(fresh)
+    fresh.set_phase(3, 0.0)
+    ref = fresh.step(q, 0.1, p)
+    assert ref.status in SOLVED
+    fresh.reset()
+    fresh.set_phase(3, 0.0)
+    qb, pb, tb = q.copy(), p.copy(), 0.05
+    if bad == "q_nan":
+        qb[1] = np.nan
+    elif bad == "t_nan":
+        tb = np.nan
+    else:
+        pb[QW:QZ + 1] = 1e200
+    assert fresh.step(qb, tb, pb).status in SAFE
+    r = fresh.step(q, 0.1, p)
+    np.testing.assert_allclose(r.qdot, ref.qdot, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(r.y, ref.y, rtol=0, atol=1e-12)
+
+
+def test_null_pointers(ctl, limits):
+    """q NULL: rejected, qdot zeros; work NULL: not initialized, zeros."""
+    ctl.reset()
+    qdot = np.full(ctl.nq, 7.0)
+    dp = ctypes.POINTER(ctypes.c_double)
+    st = ctl._step(ctl._work, 0.0, None, None, qdot.ctypes.data_as(dp), None)
+    assert st == REJECTED
+    np.testing.assert_array_equal(qdot, 0.0)
+    qdot[:] = 7.0
+    q = q0(ctl)
+    st = ctl._step(None, 0.0, q.ctypes.data_as(dp), None, qdot.ctypes.data_as(dp), None)
+    assert st == NOT_INIT
+    np.testing.assert_array_equal(qdot, 0.0)
+
+
+def test_default_p_when_null(fresh):
+    r_null = fresh.step(q0(fresh), 0.0, None)
+    fresh.reset()
+    r_def = fresh.step(q0(fresh), 0.0, p0(fresh))
+    assert r_null.status == r_def.status
+    np.testing.assert_array_equal(r_null.qdot, r_def.qdot)
+
+
+def test_random_garbage_never_gives_an_undocumented_qdot(fresh, limits):
+    """A stream of random steps mixing every kind of bad input."""
+    rng = np.random.default_rng(11)
+    qmin, qmax, v, k = limits
+    t = 0.0
+    seen = set()
+    for i in range(400):
+        q = rng.uniform(qmin - 0.5, qmax + 0.5)
+        p = p0(fresh) + rng.normal(0, 0.05, fresh.np)
+        kind = rng.integers(10)
+        if kind == 0:
+            q[rng.integers(fresh.nq)] = rng.choice([np.nan, np.inf, -np.inf, 1e300])
+        elif kind == 1:
+            p[rng.integers(fresh.np)] = rng.choice([np.nan, np.inf, 1e300, 0.0])
+        elif kind == 2:
+            p[3:7] = 0.0
+        t_step = t - 1.0 if kind == 3 else (np.nan if kind == 4 else t + rng.uniform(0, 0.1))
+        if kind not in (3, 4):
+            t = t_step
+        r = fresh.step(q, t_step, p)
+        seen.add(r.status)
+        assert r.status in range(7), (i, r.status)
+        assert_documented_qdot(r.status, q, r.qdot, limits)
+    assert {REJECTED, BACKWARDS} <= seen
+
+
+# ---- the doc's table --------------------------------------------------------------------
+
+
+def _describe_qdot(q, qdot, limits) -> str:
+    if not np.any(qdot):
+        return "0"
+    safe = safe_qdot(q, limits)
+    if np.allclose(qdot, safe, rtol=0, atol=1e-12):
+        return f"safe qdot: {np.count_nonzero(qdot)} joints driven back into range"
+    return f"cascade, inside the hard bounds (max abs {np.abs(qdot).max():.2f} rad/s)"
+
+
+def main() -> int:
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        ctl = compile_reference(Path(tmp))
+        lim = limits_of(ctl)
+        print("| input | status | qdot |")
+        print("| --- | --- | --- |")
+        for case in CASES:
+            q, r = run_case(ctl, case, lim)
+            print(f"| {case.text} | {NAMES[r.status]} | {_describe_qdot(q, r.qdot, lim)} |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
