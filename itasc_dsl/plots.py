@@ -226,6 +226,17 @@ def render_state(state: dict, camera: str = "overview", size=(480, 640)) -> np.n
         return r.render().copy()
 
 
+def scene_cameras(scene, preferred=("overview", "side")) -> list:
+    """The cameras to render a scene with: the ``preferred`` ones it has, else its first
+    two, else MuJoCo's free camera (-1)."""
+    import mujoco
+
+    model = mujoco.MjModel.from_xml_path(str(scene))
+    names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_CAMERA, i) for i in range(model.ncam)]
+    cams = [c for c in preferred if c in names]
+    return cams or names[:2] or [-1]
+
+
 # ---- single run ------------------------------------------------------------------------
 
 
@@ -241,10 +252,12 @@ def single_run_figures(trace_path, state_path, out_dir) -> dict[str, Path]:
             "joints": joints_figure(tr, out_dir / "joints.png")}
     try:
         state = load_state(state_path)
-        fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
-        for ax, cam in zip(axes, ("overview", "side"), strict=True):
+        cams = scene_cameras(state["scene"])
+        fig, axes = plt.subplots(1, len(cams), figsize=(4.5 * len(cams), 3.6), squeeze=False)
+        for ax, cam in zip(axes[0], cams, strict=True):
             ax.imshow(render_state(state, camera=cam))
-            ax.set_title(f"final pose, camera `{cam}`", fontsize=9)
+            ax.set_title(f"final pose, camera `{cam}`" if isinstance(cam, str) else
+                         "final pose, free camera", fontsize=9)
             ax.set_xticks([])
             ax.set_yticks([])
         fig.tight_layout()
