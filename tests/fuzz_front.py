@@ -8,10 +8,12 @@ byte edits of ``tests/mutate.py`` plus grammar-aware operators (insertion of ran
 well-formed statements, deep nesting of expressions and blocks, very long lines, many
 statements, unicode identifiers). Each goes through :func:`run_one` (the same oracle as
 ``tests/test_mutation.py``): the outcome must be success or ``SpecErrors`` whose
-diagnostics lie inside the text; any other exception escaping, or an input under 10 kB
-taking more than 1 s, is a *finding*. Findings are saved to ``tests/fuzz_regressions/``
-(``<kind>-<sha1>.itasc``, raw bytes, plus a first comment-free ``.txt`` note); every file
-there is replayed by ``tests/test_fuzz.py``.
+diagnostics lie inside the text; and every input that parses goes through ``fmt``, whose
+output must parse again and format to itself. Any other exception escaping, a broken
+round trip, or an input under 10 kB taking more than 1 s of CPU, is a *finding*.
+Findings are saved to ``tests/fuzz_regressions/`` (``<kind>-<sha1>.itasc``, raw bytes,
+plus a ``.txt`` note: the seed spec, then the problem); every file there is replayed by
+``tests/test_fuzz.py``.
 
 Deterministic for a given seed (mutations only; timing findings depend on the machine).
 """
@@ -23,6 +25,7 @@ import hashlib
 import random
 import sys
 import time
+import traceback
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -34,6 +37,10 @@ if str(ROOT) not in sys.path:
 
 from mutate import KEYWORDS, mutate  # noqa: E402
 from test_mutation import run_one  # noqa: E402
+
+from itasc_dsl.diagnostics import SpecErrors  # noqa: E402
+from itasc_dsl.fmt import format_spec  # noqa: E402
+from itasc_dsl.parser import parse, source_from_bytes  # noqa: E402
 
 REGRESSIONS = HERE / "fuzz_regressions"
 SLOW_S = 1.0  # an input under SMALL bytes taking longer than this is a finding
@@ -202,16 +209,43 @@ def check_input(path: Path, text: str) -> tuple[str | None, float, float]:
     then measures the neighbours as much as the front end."""
     t0, c0 = time.perf_counter(), time.process_time()
     problem = run_one(path, text)
+    if problem is None:
+        problem = fmt_round_trip(path, text)
     dt, dc = time.perf_counter() - t0, time.process_time() - c0
     if problem is None and dc > SLOW_S and len(text.encode("utf-8", "surrogatepass")) < SMALL:
         problem = f"slow: {dc:.2f} s CPU ({dt:.2f} s wall) for {len(text)} characters"
     return problem, dt, dc
 
 
+def fmt_round_trip(path: Path, text: str) -> str | None:
+    """`itascc fmt` on every input that parses: no exception, and its output parses again
+    and formats to itself (the property fmt's docstring promises)."""
+    name = str(path.relative_to(ROOT))
+    try:
+        source = source_from_bytes(text.encode("utf-8", "surrogatepass"), name, path)
+        spec = parse(source)
+    except SpecErrors:
+        return None
+    except Exception:  # noqa: BLE001 - run_one reports these
+        return None
+    try:
+        out = format_spec(spec, source)
+        again = source_from_bytes(out.encode("utf-8", "surrogatepass"), name, path)
+        out2 = format_spec(parse(again), again)
+    except SpecErrors as e:
+        return f"fmt output does not parse: {e.diagnostics[0].message}"
+    except Exception:  # noqa: BLE001 - what the fuzzer looks for
+        return "fmt: " + traceback.format_exc(limit=6)
+    if out2 != out:
+        return "fmt is not idempotent"
+    return None
+
+
 def save_finding(text: str, seed_path: Path, problem: str) -> Path:
     REGRESSIONS.mkdir(parents=True, exist_ok=True)
     data = text.encode("utf-8", "surrogatepass")
-    kind = "slow" if problem.startswith("slow") else "crash"
+    kind = ("slow" if problem.startswith("slow") else "fmt" if problem.startswith("fmt")
+            else "crash")
     name = f"{kind}-{hashlib.sha1(data).hexdigest()[:12]}"
     (REGRESSIONS / f"{name}.itasc").write_bytes(data)
     (REGRESSIONS / f"{name}.txt").write_text(
