@@ -7,7 +7,8 @@ stepped from Python, against an independent expectation: the oracle's lexicograp
 (tests/qp_oracle.py), least-squares arithmetic, and the arm's geometry from MuJoCo.
 
 - `together`: two equalities on c.z (0.5 m and 0.3 m) in one level: least squares meets
-  them half-way (c.z -> 0.4 m), status RELAXED at level 1.
+  them half-way (c.z -> 0.4 m), status RELAXED at level 1; level 2 (the wrist) is still
+  met in what level 1 leaves free.
 - `levels`: c.z -> 0.5 m at level 1, c.z -> 0.3 m at level 2: level 1 is kept exactly,
   level 2 relaxed, and last_constraint names `down` in the manifest.
 - `band`: a band on arm_j4 that the `limits` block excludes: the joint stops at its
@@ -124,7 +125,7 @@ constraint far_y: c.y -> 0 m priority 2
 constraint far_z: c.z -> 0.6 m priority 2
 constraint far_x_damped: c.x -> 3 m priority 2 damping 0.1
 phase together {{
-    activate fingers, high, low, side
+    activate fingers, high, low, side, wrist
     next levels when elapsed > 100 s
 }}
 phase levels {{
@@ -209,6 +210,9 @@ def test_equalities_that_cannot_hold_together(infeasible):
     assert r.y[iz] - 0.4 == pytest.approx((y[iz] - 0.4) * (1 - 2e-3) ** 2999, abs=1e-5)
     iy = ctl.output_names.index("c.y")
     assert r.y[iy] - 0.1 == pytest.approx((y[iy] - 0.1) * (1 - 2e-3) ** 2999, abs=1e-5)
+    # the level below still gets what level 1's least squares leaves: the wrist is met
+    assert ctl.level_slack(2) < RELAX_TOL
+    assert math.degrees(q[6]) == pytest.approx(10.0 * (1 - (1 - 2e-3) ** 3000), abs=1e-6)
 
 
 def test_conflicting_levels(infeasible):
