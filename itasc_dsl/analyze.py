@@ -268,24 +268,17 @@ def analyze(program: ir.TaskProgram, q: Sequence[float] | None = None, tau: floa
     outputs at the phase start, for ``hold`` and ``by`` targets) is y(q)."""
     from .lower import _Lowering  # the lowering's frames give the indices' Jacobians
 
-    lowering = _Lowering(program)
-    if problem is None:
-        problem = lowering.run()
-    else:
-        lowering.run()
+    lowering = None
+    if problem is None or program.indices:
+        lowering = _Lowering(program)
+        lowered = lowering.run()
+        problem = problem or lowered
     n = program.nq
     qv = (np.array([j.initial for j in program.joints], float) if q is None
           else np.asarray(q, float).reshape(-1))
     if qv.size != n:
         raise BadConfiguration(f"q must have {n} entries, got {qv.size}")
-    ev = _Evaluator(problem, qv, tau)
-    # the position part of the hard bounds, K_lim (q_min - q) <= qdot <= K_lim (q_max - q):
-    # a joint row it excludes conflicts with the limits (the velocity limits only delay)
-    k = program.limit_gain
-    ev.pos_lo = np.array([k * (j.lower - v) if math.isfinite(j.lower) else -np.inf
-                          for j, v in zip(program.joints, qv, strict=True)])
-    ev.pos_hi = np.array([k * (j.upper - v) if math.isfinite(j.upper) else np.inf
-                          for j, v in zip(program.joints, qv, strict=True)])
+    ev = _Evaluator(problem, program, qv, tau)
     names = [ph.name for ph in program.phases]
     chosen = names if phases is None else list(phases)
     for name in chosen:
@@ -329,9 +322,11 @@ def analyze(program: ir.TaskProgram, q: Sequence[float] | None = None, tau: floa
 
 
 class _Evaluator:
-    """Every constraint's A (m, n), lb, ub (m,), and y, dy/dq, at one (q, p, tau, y0)."""
+    """Every constraint's A (m, n), lb, ub (m,), y (ny,), dy/dq (ny, n) and the hard
+    bounds (n,), at one (q, p, tau, y0); p the defaults, y0 = y(q)."""
 
-    def __init__(self, problem: SymbolicProblem, q: np.ndarray, tau: float) -> None:
+    def __init__(self, problem: SymbolicProblem, program: ir.TaskProgram, q: np.ndarray,
+                 tau: float) -> None:
         pr = problem
         self.p = np.array(pr.param_defaults, float)
         args, vals = [pr.q, pr.p, pr.tau], [q, self.p, float(tau)]
@@ -357,7 +352,14 @@ class _Evaluator:
             ub = np.where(ub >= BIG, np.inf, ub)
             self.rows.append((A.reshape(m, -1), lb, ub))
         self.lo, self.hi = res[-2].reshape(-1), res[-1].reshape(-1)
-        self.pos_lo, self.pos_hi = self.lo, self.hi  # set by analyze from the limits
+        # the position part of the hard bounds, K_lim (q_min - q) <= qdot <= K_lim
+        # (q_max - q): a joint row it excludes conflicts with the limits (the velocity
+        # limits only make a level wait)
+        k = program.limit_gain
+        self.pos_lo = np.array([k * (j.lower - v) if math.isfinite(j.lower) else -np.inf
+                                for j, v in zip(program.joints, q, strict=True)])
+        self.pos_hi = np.array([k * (j.upper - v) if math.isfinite(j.upper) else np.inf
+                                for j, v in zip(program.joints, q, strict=True)])
         self.output_at = {name: k for k, name in enumerate(pr.output_names)}
 
 
