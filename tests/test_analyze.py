@@ -483,3 +483,20 @@ def test_where_the_approach_converges():
     (chain,) = data["chains"]
     assert chain["chain"] == "grasp" and chain["where"] == "axis"
     assert chain["distance"] == pytest.approx(SINGULAR_OFFSET, rel=1e-6)
+
+
+@pytest.mark.parametrize("stem, phase, constraint", [
+    ("equalities_same_level", "main", "low"),
+    ("equalities_two_levels", "main", "down"),
+    ("target_outside_band", "main", "wish"),
+    ("bands_disjoint", "one", "right"),
+    ("bands_disjoint", "two", "centre"),
+])
+def test_static_conflicts_are_conflicts_at_a_configuration(stem, phase, constraint):
+    """What `check` says from the constant targets, `analyze` finds in the rows at a
+    regular configuration (the arm bent; these specs have no `initial`)."""
+    program = check_file(ROOT / "tests" / "broken" / "warnings" / f"{stem}.itasc")[0]
+    q = parse_configuration("arm_j2=30deg,arm_j4=-90deg,arm_j6=60deg", program)
+    a = analyze(program, q, phases=[phase])
+    conflicts = {d.constraint for d in a.phases[0].conflicts}
+    assert conflicts == {constraint}, render_text(a)
