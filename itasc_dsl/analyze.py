@@ -98,6 +98,10 @@ class LevelAnalysis:
     sigma: tuple[float, ...]  # singular values of the binding unit rows, projected onto
     # the null space of the binding rows above; descending
     dependencies: tuple[Dependency, ...]
+    # the least-norm joint velocities that meet this level's binding rows (least squares)
+    # and keep the levels above: the largest |qdot_j| / velocity limit_j, and that joint
+    speed: float = 0.0
+    speed_joint: str = ""
 
     @property
     def sigma_min(self) -> float:
@@ -360,6 +364,7 @@ class _Evaluator:
                                 for j, v in zip(program.joints, q, strict=True)])
         self.pos_hi = np.array([k * (j.upper - v) if math.isfinite(j.upper) else np.inf
                                 for j, v in zip(program.joints, q, strict=True)])
+        self.vmax = np.array([j.velocity for j in program.joints], float)
         self.output_at = {name: k for k, name in enumerate(pr.output_names)}
 
 
@@ -386,11 +391,12 @@ def _phase_levels(problem: SymbolicProblem, active: Sequence[int], ev: _Evaluato
     levels = sorted({problem.constraints[ci].level for ci in active})
     unit_of = {"length": "m/s", "angle": "rad/s"}
     binding_above = np.zeros((0, n))
+    x = np.zeros(n)  # least-norm qdot meeting the binding rows of the levels so far
     basis: list[list] = []  # [unit row, lb, ub, owners]: the independent rows so far
     out = []
     for level in levels:
         members = [ci for ci in sorted(active) if problem.constraints[ci].level == level]
-        all_rows, binding = [], []
+        all_rows, binding, targets = [], [], []
         findings: dict[tuple[int, str], dict] = {}
         free_bands = []
         for ci in members:
@@ -417,6 +423,7 @@ def _phase_levels(problem: SymbolicProblem, active: Sequence[int], ev: _Evaluato
                 free = c.kind == "band" and lo_i < -FREE_MARGIN and hi_i > FREE_MARGIN
                 if not free:
                     binding.append(U[i])
+                    targets.append(min(max(0.0, lo_i), hi_i))  # the least motion it needs
                     any_binding = True
                 joint_gap, j = _against_bounds(U[i], lo_i, hi_i, ev.pos_lo, ev.pos_hi)
                 if joint_gap > CONFLICT_TOL:  # a joint row the position limits exclude
@@ -439,6 +446,11 @@ def _phase_levels(problem: SymbolicProblem, active: Sequence[int], ev: _Evaluato
             N = _null_space(binding_above, n)
             sigma = tuple(float(s) for s in np.linalg.svd(B @ N, compute_uv=False)) \
                 if N.shape[1] else tuple(0.0 for _ in range(min(B.shape)))
+            if N.shape[1]:
+                z = np.linalg.lstsq(B @ N, np.array(targets) - B @ x, rcond=None)[0]
+                x = x + N @ z
+        ratio = np.abs(x) / ev.vmax
+        worst = int(np.argmax(ratio))
         deps = []
         for (ci, kind), f in findings.items():
             on = tuple((problem.constraints[j].name, problem.constraints[j].level) if j >= 0
@@ -453,7 +465,8 @@ def _phase_levels(problem: SymbolicProblem, active: Sequence[int], ev: _Evaluato
         out.append(LevelAnalysis(
             level, tuple(problem.constraints[ci].name for ci in members), tuple(free_bands),
             len(all_rows), _rank(np.array(all_rows).reshape(-1, n)), rank_now - rank_above,
-            n - rank_now, sigma, tuple(deps)))
+            n - rank_now, sigma, tuple(deps), float(ratio[worst]),
+            problem.joint_names[worst]))
         binding_above = stacked
     return tuple(out)
 
@@ -695,8 +708,15 @@ def render_text(a: Analysis) -> str:
             cells = [r[0].ljust(widths[0])] + [r[k].rjust(widths[k]) for k in range(1, 6)]
             lines.append("  " + "  ".join(cells) + "  " + r[6])
         notes = []
+        before = 0.0
         for lv in ph.levels:
             notes += [describe(d) for d in lv.dependencies]
+            if lv.speed > 1.0 >= before:
+                notes.append(f"too fast: the least-norm joint velocities that meet level "
+                             f"{lv.level} (and keep the levels above) move `{lv.speed_joint}` "
+                             f"at {_g(lv.speed, 3)} times its velocity limit; expect the "
+                             "level to wait on the limits (RELAXED) until its errors shrink")
+            before = max(before, lv.speed)
             if lv.sigma_min < ILL_CONDITIONED:
                 notes.append(f"ill-conditioned: level {lv.level} has sigma_min "
                              f"{_g(lv.sigma_min, 3)} in the null space of the levels above: "
@@ -726,13 +746,16 @@ def summary(a: Analysis) -> str:
     redundant = sum(1 for d in deps if d.kind == "redundant")
     zero = sum(1 for d in deps if d.kind == "zero")
     ill = sum(1 for ph in a.phases for lv in ph.levels if lv.sigma_min < ILL_CONDITIONED)
+    fast = sum(1 for ph in a.phases if any(lv.speed > 1.0 for lv in ph.levels))
     where = [ph.name for ph in a.phases if ph.conflicts]
     near_indices = sum(1 for c in a.indices if c.near_singular)
     return (f"{count(len(a.phases), 'phase')}: {count(conflicts, 'conflict')}"
             + (f" (in {', '.join(f'`{w}`' for w in where)})" if where else "")
             + f", {count(redundant, 'redundant constraint')}"
             + (f", {count(zero, 'constraint')} without effect here" if zero else "")
-            + f", {count(ill, 'ill-conditioned level')}; "
+            + f", {count(ill, 'ill-conditioned level')}"
+            + (f", {count(fast, 'phase')} beyond a velocity limit" if fast else "")
+            + "; "
             f"{count(len(a.chains), 'chain')} near a singular point, "
             f"{count(near_indices, 'index', 'indices')} near a kinematic singularity")
 
@@ -761,6 +784,7 @@ def to_plain(a: Analysis) -> dict:
                 "free_bands": list(lv.free_bands), "rows": lv.rows, "rank": lv.rank,
                 "adds": lv.adds, "dof_left": lv.dof_left, "sigma_min": nan(lv.sigma_min),
                 "sigma": list(lv.sigma), "dependencies": [dep(d) for d in lv.dependencies],
+                "speed": lv.speed, "speed_joint": lv.speed_joint,
             } for lv in ph.levels],
             "chains_near_singularity": [c.chain for c in ph.chains],
             "indices_near_singularity": [c.index for c in ph.indices],

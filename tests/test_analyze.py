@@ -500,3 +500,22 @@ def test_static_conflicts_are_conflicts_at_a_configuration(stem, phase, constrai
     a = analyze(program, q, phases=[phase])
     conflicts = {d.constraint for d in a.phases[0].conflicts}
     assert conflicts == {constraint}, render_text(a)
+
+
+def test_too_fast_is_the_velocity_a_joint_target_needs(tmp_path):
+    """A joint row is its own least-norm solution: K (target - q) against the model's
+    velocity limit (arm_j1: 1.9199 rad/s); the oracle relaxes the level by the excess."""
+    program = _spec(tmp_path, "constraint swing: q.arm_j1 -> 90 deg gain 5 1/s\n")
+    problem = lower(program)
+    q = np.array([j.initial for j in program.joints])
+    (lv,) = analyze(program, q, problem=problem).phases[0].levels
+    need = 5 * math.radians(90.0)
+    assert lv.speed_joint == "arm_j1" and lv.speed == pytest.approx(need / 1.9199, rel=1e-9)
+    assert "too fast: the least-norm joint velocities that meet level 1" in render_text(
+        analyze(program, q))
+    o = qp_oracle.solve(problem, q, np.array(problem.param_defaults), 0.0, 0)
+    assert abs(o.slack[1][0]) == pytest.approx(need - 1.9199, rel=1e-6)
+    named = {j.name: j.initial for j in program.joints}
+    named["arm_j1"] = math.radians(80.0)  # 10 deg to go: 0.87 rad/s, within the limit
+    (lv,) = analyze(program, [named[j.name] for j in program.joints]).phases[0].levels
+    assert lv.speed == pytest.approx(5 * math.radians(10.0) / 1.9199, rel=1e-9) and lv.speed < 1

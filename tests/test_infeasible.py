@@ -29,6 +29,7 @@ import qp_oracle
 from cli_helpers import ROOT, itascc
 
 from itasc_dsl import build, runtime
+from itasc_dsl.analyze import analyze
 from itasc_dsl.check import check
 from itasc_dsl.lower import lower
 from itasc_dsl.parser import parse, source_from_bytes
@@ -305,6 +306,11 @@ def test_target_out_of_reach(infeasible, phase):
     assert np.linalg.norm(tip - nearest) < 1e-3
     y = dict(zip(ctl.output_names, r.y, strict=True))
     assert np.allclose([y["c.x"], y["c.y"], y["c.z"]], tip, atol=1e-9)  # same kinematics
+    # `itascc analyze` at the stretched pose: the rows are regular and do not conflict,
+    # but meeting them would take joint velocities far beyond the limits
+    (ph,) = analyze(program, q, phases=[phase]).phases
+    assert not ph.conflicts and ph.levels[1].rank == 3
+    assert ph.levels[1].speed > 10
 
 
 @pytest.mark.xfail(strict=True, reason="known: with an unreachable target and no level "
