@@ -261,18 +261,21 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
     ins, in_names = [q, p, tau], ["q", "p", "tau"]
     if uses_y0:
         ins, in_names = ins + [pr.y0], in_names + ["y0"]
+    # ca.cse merges the structurally identical subexpressions that building the rows
+    # separately leaves (the same kinematics in several chains, the index and its
+    # gradient): the same values with fewer operations, and less C for gcc to compile.
     data = ca.Function(
         f"{name}_data",
         ins,
-        [ca.densify(a_all.T), ca.densify(lb_all), ca.densify(ub_all), ca.densify(w_all),
-         ca.densify(lo), ca.densify(hi), ca.densify(y), ca.densify(cond)],
+        ca.cse([ca.densify(a_all.T), ca.densify(lb_all), ca.densify(ub_all), ca.densify(w_all),
+                ca.densify(lo), ca.densify(hi), ca.densify(y), ca.densify(cond)]),
         in_names,
         ["At", "lb", "ub", "w", "lo", "hi", "y", "cond"],
     )
-    bounds = ca.Function(f"{name}_bounds", [q, p], [ca.densify(lo), ca.densify(hi)],
+    bounds = ca.Function(f"{name}_bounds", [q, p], ca.cse([ca.densify(lo), ca.densify(hi)]),
                          ["q", "p"], ["lo", "hi"])
     outputs = ca.Function(f"{name}_outputs_cg", [q, p],
-                          [ca.densify(y), ca.densify(ca.jacobian(y, q))],
+                          ca.cse([ca.densify(y), ca.densify(ca.jacobian(y, q))]),
                           ["q", "p"], ["y", "dy_dq"])
     phase_rows = []
     for ph in pr.phases:

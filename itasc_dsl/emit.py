@@ -57,6 +57,36 @@ _CASADI_WARNINGS_OFF = (
 )
 _CASADI_WARNINGS_ON = "#if defined(__GNUC__)\n#pragma GCC diagnostic pop\n#endif\n"
 
+# Optimisation levels inside the translation unit (GCC only; other compilers use their
+# command line's).  CasADi's part is long straight-line code whose compile time is
+# mostly gcc's register allocation: -O1 runs the QP data function within ~5 % of -O2 and
+# compiles in well under half the time.  The outputs function (dy/dq: as long as the
+# data function, and not part of `step` but for its first call of a program with
+# relative targets) is compiled at -O0.  The cascade is small and made of loops over
+# the joints, which -O3 vectorises.  No level reassociates floating-point sums (no
+# -ffast-math), so each computes the same numbers; docs/benchmarks.md has the timings.
+_OPT_CASADI = (
+    "#if defined(__GNUC__) && !defined(__clang__)\n"
+    "#pragma GCC push_options\n"
+    '#pragma GCC optimize ("O1")\n'
+    "#endif\n"
+)
+_OPT_OUTPUTS = (
+    "#if defined(__GNUC__) && !defined(__clang__)\n"
+    "#pragma GCC pop_options\n"
+    "#pragma GCC push_options\n"
+    '#pragma GCC optimize ("O0")\n'
+    "#endif\n"
+)
+_OPT_CASCADE = (
+    "#if defined(__GNUC__) && !defined(__clang__)\n"
+    "#pragma GCC pop_options\n"
+    "#pragma GCC push_options\n"
+    '#pragma GCC optimize ("O3")\n'
+    "#endif\n"
+)
+_OPT_END = "#if defined(__GNUC__) && !defined(__clang__)\n#pragma GCC pop_options\n#endif\n"
+
 
 @dataclass(frozen=True)
 class EmittedSources:
@@ -175,6 +205,13 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
     for f in funcs:
         cg.add(f)
     body = cg.dump()
+    # CasADi numbers the functions in the order added: casadi_f2 is the outputs function
+    # and everything after its definition belongs to it (its ABI wrappers)
+    marker = "\nstatic int casadi_f2("
+    if body.count(marker) != 1:
+        raise AssertionError("CasADi code layout changed: outputs function not found")
+    cut = body.index(marker) + 1
+    body = body[:cut] + _OPT_OUTPUTS + body[cut:]
     nl = len(syn.levels)
     nr = syn.nr
     nv_max = syn.nq + syn.max_level_rows
@@ -221,13 +258,16 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
         f'#include "{name}.h"\n\n'
         "/* ---- CasADi: QP data, hard bounds and outputs of one step ---- */\n"
         + _CASADI_WARNINGS_OFF
+        + _OPT_CASADI
         + body
+        + _OPT_CASCADE
         + _CASADI_WARNINGS_ON
         + "\n/* ---- problem constants and tables ---- */\n"
         + defines
         + _tables(syn, P, U)
         + "\n"
         + cascade
+        + _OPT_END
     )
     return EmittedSources(name, c_source, header, manifest_text(syn))
 

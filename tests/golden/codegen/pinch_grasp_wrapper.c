@@ -9,7 +9,7 @@
 #define PINCH_GRASP_SZ_ARG 4
 #define PINCH_GRASP_SZ_RES 8
 #define PINCH_GRASP_SZ_IW 1
-#define PINCH_GRASP_SZ_W 670
+#define PINCH_GRASP_SZ_W 549
 #define PINCH_GRASP_ITER_CAP 358
 #define PINCH_GRASP_USES_Y0 1
 #define PINCH_GRASP_EPS 1e-06
@@ -102,6 +102,7 @@ struct pinch_grasp_work_s {
     double up[PINCH_GRASP_NQ], u[PINCH_GRASP_NQ];
     double margin;             /* widening of the hard bounds and of the met rows above */
     double ha[PINCH_GRASP_NQ], hb[PINCH_GRASP_NQ], hv[PINCH_GRASP_NQ];
+    int hidx[PINCH_GRASP_NQ];          /* nonzeros of a Householder vector */
     int rE;
     /* one QP, in the scaled variables zeta */
     double M[PINCH_GRASP_NVMAX * (PINCH_GRASP_NQ + PINCH_GRASP_NR1)];
@@ -260,23 +261,40 @@ static void pinch_grasp_pin_equality(pinch_grasp_work_t *w, const double *a) {
     const int nn = PINCH_GRASP_NQ - w->rE;
     double *b = w->hb, *v = w->hv;
     double nb = 0.0, na = 0.0, vv, sg;
-    int i, c;
+    int i, c, k, nz;
     if (nn <= 0) return;
-    for (i = 0; i < PINCH_GRASP_NQ; ++i) na += a[i] * a[i];
-    for (c = 0; c < nn; ++c) {
-        double t = 0.0;
-        for (i = 0; i < PINCH_GRASP_NQ; ++i) t += w->Q[i * PINCH_GRASP_NQ + w->rE + c] * a[i];
-        b[c] = t;
-        nb += t * t;
+    /* b = N' a, accumulated row by row of Q (contiguous) and skipping the zeros of a
+     * (unit rows of the hard bounds, rows of joints a feature does not depend on) */
+    for (c = 0; c < nn; ++c) b[c] = 0.0;
+    for (i = 0; i < PINCH_GRASP_NQ; ++i) {
+        const double ai = a[i];
+        const double *qi = w->Q + i * PINCH_GRASP_NQ + w->rE;
+        if (ai == 0.0) continue;
+        na += ai * ai;
+        for (c = 0; c < nn; ++c) b[c] += qi[c] * ai;
     }
+    for (c = 0; c < nn; ++c) nb += b[c] * b[c];
     if (!(nb > PINCH_GRASP_DEP_TOL * PINCH_GRASP_DEP_TOL * na) || !(nb > 0.0)) return;
     nb = sqrt(nb);
     sg = b[0] >= 0.0 ? 1.0 : -1.0;
     for (c = 0; c < nn; ++c) v[c] = b[c];
     v[0] += sg * nb;
     vv = 0.0;
-    for (c = 0; c < nn; ++c) vv += v[c] * v[c];
-    if (vv > 0.0) {
+    nz = 0;
+    for (c = 0; c < nn; ++c) {
+        vv += v[c] * v[c];
+        if (v[c] != 0.0) w->hidx[nz++] = c;
+    }
+    if (vv > 0.0 && 2 * nz < nn) {
+        /* sparse v (a joint row, or a row on joints no reflection has mixed yet): the
+         * same reflection, touching only v's nonzeros */
+        for (i = 0; i < PINCH_GRASP_NQ; ++i) {
+            double *row = w->Q + i * PINCH_GRASP_NQ + w->rE, t = 0.0;
+            for (k = 0; k < nz; ++k) t += row[w->hidx[k]] * v[w->hidx[k]];
+            t *= 2.0 / vv;
+            for (k = 0; k < nz; ++k) row[w->hidx[k]] -= t * v[w->hidx[k]];
+        }
+    } else if (vv > 0.0) {
         for (i = 0; i < PINCH_GRASP_NQ; ++i) {
             double *row = w->Q + i * PINCH_GRASP_NQ + w->rE, t = 0.0;
             for (c = 0; c < nn; ++c) t += row[c] * v[c];
@@ -289,12 +307,20 @@ static void pinch_grasp_pin_equality(pinch_grasp_work_t *w, const double *a) {
 
 /* up = projection of u onto the pinned span (u satisfies every pinned equality) */
 static void pinch_grasp_project(pinch_grasp_work_t *w, const double *u) {
+    double *t = w->hb; /* t = Q_E' u, then up = Q_E t; both passes along rows of Q */
     int i, c;
-    for (i = 0; i < PINCH_GRASP_NQ; ++i) w->up[i] = 0.0;
-    for (c = 0; c < w->rE; ++c) {
-        double t = 0.0;
-        for (i = 0; i < PINCH_GRASP_NQ; ++i) t += w->Q[i * PINCH_GRASP_NQ + c] * u[i];
-        for (i = 0; i < PINCH_GRASP_NQ; ++i) w->up[i] += t * w->Q[i * PINCH_GRASP_NQ + c];
+    for (c = 0; c < w->rE; ++c) t[c] = 0.0;
+    for (i = 0; i < PINCH_GRASP_NQ; ++i) {
+        const double *qi = w->Q + i * PINCH_GRASP_NQ;
+        const double ui = u[i];
+        if (ui == 0.0) continue;
+        for (c = 0; c < w->rE; ++c) t[c] += qi[c] * ui;
+    }
+    for (i = 0; i < PINCH_GRASP_NQ; ++i) {
+        const double *qi = w->Q + i * PINCH_GRASP_NQ;
+        double v = 0.0;
+        for (c = 0; c < w->rE; ++c) v += t[c] * qi[c];
+        w->up[i] = v;
     }
 }
 
@@ -307,27 +333,35 @@ static int pinch_grasp_add_row(pinch_grasp_work_t *w, int ng, int nv, const doub
     double *row = w->M + (size_t)ng * nv;
     double off = 0.0, nr = 0.0, na = 0.0, nz = 0.0;
     int i, c;
+    /* row = N' a, accumulated row by row of Q (contiguous), skipping the zeros of a */
+    for (c = 0; c < nn; ++c) row[c] = 0.0;
     for (i = 0; i < PINCH_GRASP_NQ; ++i) {
-        off += a[i] * w->up[i];
-        na += a[i] * a[i];
+        const double ai = a[i];
+        const double *qi = w->Q + i * PINCH_GRASP_NQ + w->rE;
+        if (ai == 0.0) continue;
+        off += ai * w->up[i];
+        na += ai * ai;
+        for (c = 0; c < nn; ++c) row[c] += ai * qi[c];
     }
-    for (c = 0; c < nn; ++c) {
-        double t = 0.0;
-        for (i = 0; i < PINCH_GRASP_NQ; ++i) t += a[i] * w->Q[i * PINCH_GRASP_NQ + w->rE + c];
-        row[c] = t;
-        nz += t * t;
-    }
+    for (c = 0; c < nn; ++c) nz += row[c] * row[c];
     /* A row (nearly) inside the pinned span is fixed by the pinned rows: its free part is
      * rounding noise, which normalising would blow up into a spurious constraint. */
     if (!(nz > PINCH_GRASP_DEP_TOL * PINCH_GRASP_DEP_TOL * na))
         for (c = 0; c < nn; ++c) row[c] = 0.0;
-    for (c = 0; c < nn; ++c) row[c] *= sz;
+    for (c = 0; c < nn; ++c) {
+        const double t = row[c] * sz;
+        row[c] = t;
+        nr += t * t;
+    }
     for (c = nn; c < nv; ++c) row[c] = 0.0;
-    if (slack_col >= 0) row[nn + slack_col] = ss;
-    for (c = 0; c < nv; ++c) nr += row[c] * row[c];
+    if (slack_col >= 0) { /* the zeros before it add nothing to nr */
+        row[nn + slack_col] = ss;
+        nr += ss * ss;
+    }
     if (!(nr > 0.0)) return ng;
     nr = 1.0 / sqrt(nr); /* unit-norm rows: DAQP's tolerances are then relative */
-    for (c = 0; c < nv; ++c) row[c] *= nr;
+    for (c = 0; c < nn; ++c) row[c] *= nr;
+    if (slack_col >= 0) row[nn + slack_col] *= nr;
     lo = lo <= -DAQP_INF ? -DAQP_INF : (lo - off) * nr;
     hi = hi >= DAQP_INF ? DAQP_INF : (hi - off) * nr;
     w->dlower[ng] = lo;
@@ -635,3 +669,6 @@ int pinch_grasp_outputs(void *work, double t, const double *q, const double *p, 
     if (pinch_grasp_outputs_cg(arg, res, w->cg_iw, w->cg_w, 0)) return PINCH_GRASP_NONFINITE_DATA;
     return PINCH_GRASP_OK;
 }
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC pop_options
+#endif
