@@ -446,8 +446,10 @@ def _phase_levels(problem: SymbolicProblem, active: Sequence[int], ev: _Evaluato
             N = _null_space(binding_above, n)
             sigma = tuple(float(s) for s in np.linalg.svd(B @ N, compute_uv=False)) \
                 if N.shape[1] else tuple(0.0 for _ in range(min(B.shape)))
-            if N.shape[1]:
-                z = np.linalg.lstsq(B @ N, np.array(targets) - B @ x, rcond=None)[0]
+            if N.shape[1] and max(sigma) > RANK_TOL:
+                # directions the level does not add (singular values <= RANK_TOL) stay put
+                z = np.linalg.lstsq(B @ N, np.array(targets) - B @ x,
+                                    rcond=RANK_TOL / max(sigma))[0]
                 x = x + N @ z
         ratio = np.abs(x) / ev.vmax
         worst = int(np.argmax(ratio))
