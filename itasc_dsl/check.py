@@ -1397,7 +1397,7 @@ def _coordinate_ranges(chain: ir.Chain) -> dict[int, tuple[float, float, str]]:
             return {}
     else:
         transforms = CHAIN_TYPES[chain.chain_type].transforms
-    # every chain type ends in three rotations whose middle one is extracted by asin
+    # every chain type ends in three rotations; the middle one is atan2(sin, cos >= 0)
     ranges = {4: (-math.pi / 2, math.pi / 2, "the middle angle of the orientation")}
     if transforms == CHAIN_TYPES["cylindrical"].transforms:
         ranges[2] = (0.0, math.inf, "a distance from the axis")
