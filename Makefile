@@ -25,7 +25,7 @@ test: $(STAMP)
 
 # Regenerate golden files on purpose; read `git diff tests/golden` before committing.
 golden: $(STAMP)
-	$(BIN)/python -m pytest -q --update-golden tests/test_golden.py tests/test_golden_codegen.py
+	$(BIN)/python -m pytest -q --update-golden tests/test_golden.py tests/test_golden_codegen.py tests/test_infeasible.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check itasc_dsl tests
