@@ -98,6 +98,7 @@ struct pinch_grasp_work_s {
     double qdot_ok[PINCH_GRASP_NQ];    /* solution of the last QP that succeeded */
     /* null-space elimination of the pinned equalities, in u = sqrt(Wq) qdot */
     double sw[PINCH_GRASP_NQ];         /* sqrt of the joint weights */
+    double isw[PINCH_GRASP_NQ];        /* and their inverses (multiplying beats dividing) */
     double Q[PINCH_GRASP_NQ * PINCH_GRASP_NQ]; /* orthonormal; columns 0..rE-1 span the pinned rows */
     double up[PINCH_GRASP_NQ], u[PINCH_GRASP_NQ];
     double margin;             /* widening of the hard bounds and of the met rows above */
@@ -325,23 +326,32 @@ static void pinch_grasp_project(pinch_grasp_work_t *w, const double *u) {
 }
 
 /* Append a general constraint lo <= g' u + (slack) <= hi, u = up + N z, to the QP in the
- * scaled variables zeta = [z / sz, s_i / ss]; `a` is the row in u-space.  A row without a
- * component in the free directions is dropped (it is fixed by the pinned rows). */
-static int pinch_grasp_add_row(pinch_grasp_work_t *w, int ng, int nv, const double *a, double lo, double hi,
-                      int slack_col, double ss, double sz, int equality) {
+ * scaled variables zeta = [z / sz, s_i / ss]; `a` is the row in u-space (unit >= 0: the
+ * row is a[unit] e_unit, a hard bound).  A row without a component in the free
+ * directions is dropped (it is fixed by the pinned rows). */
+static int pinch_grasp_add_row(pinch_grasp_work_t *w, int ng, int nv, const double *a, int unit, double lo,
+                      double hi, int slack_col, double ss, double sz, int equality) {
     const int nn = PINCH_GRASP_NQ - w->rE;
     double *row = w->M + (size_t)ng * nv;
     double off = 0.0, nr = 0.0, na = 0.0, nz = 0.0;
     int i, c;
-    /* row = N' a, accumulated row by row of Q (contiguous), skipping the zeros of a */
-    for (c = 0; c < nn; ++c) row[c] = 0.0;
-    for (i = 0; i < PINCH_GRASP_NQ; ++i) {
-        const double ai = a[i];
-        const double *qi = w->Q + i * PINCH_GRASP_NQ + w->rE;
-        if (ai == 0.0) continue;
-        off += ai * w->up[i];
-        na += ai * ai;
-        for (c = 0; c < nn; ++c) row[c] += ai * qi[c];
+    if (unit >= 0) { /* the same sums with their only nonzero term */
+        const double aj = a[unit];
+        const double *qj = w->Q + unit * PINCH_GRASP_NQ + w->rE;
+        off = aj * w->up[unit];
+        na = aj * aj;
+        for (c = 0; c < nn; ++c) row[c] = aj * qj[c];
+    } else {
+        /* row = N' a, accumulated along rows of Q (contiguous), skipping the zeros of a */
+        for (c = 0; c < nn; ++c) row[c] = 0.0;
+        for (i = 0; i < PINCH_GRASP_NQ; ++i) {
+            const double ai = a[i];
+            const double *qi = w->Q + i * PINCH_GRASP_NQ + w->rE;
+            if (ai == 0.0) continue;
+            off += ai * w->up[i];
+            na += ai * ai;
+            for (c = 0; c < nn; ++c) row[c] += ai * qi[c];
+        }
     }
     for (c = 0; c < nn; ++c) nz += row[c] * row[c];
     /* A row (nearly) inside the pinned span is fixed by the pinned rows: its free part is
@@ -385,13 +395,13 @@ static int pinch_grasp_solve_stage(pinch_grasp_work_t *w, int stage, int *iters)
     DAQPWorkspace *d = &w->daqp;
 
     if (nv == 0) { /* everything is pinned: u = up */
-        for (j = 0; j < PINCH_GRASP_NQ; ++j) w->x[j] = w->up[j] / w->sw[j];
+        for (j = 0; j < PINCH_GRASP_NQ; ++j) w->x[j] = w->up[j] * w->isw[j];
         return EXIT_OPTIMAL;
     }
-    /* hard bounds on qdot_j = u_j / sw_j */
+    /* hard bounds on qdot_j = u_j / sw_j: the rows e_j / sw_j */
     for (j = 0; j < PINCH_GRASP_NQ; ++j) {
-        for (i = 0; i < PINCH_GRASP_NQ; ++i) a[i] = (i == j) ? 1.0 / w->sw[j] : 0.0;
-        ng = pinch_grasp_add_row(w, ng, nv, a, pinch_grasp_bound(w->lo[j]) - w->margin,
+        a[j] = w->isw[j];
+        ng = pinch_grasp_add_row(w, ng, nv, a, j, pinch_grasp_bound(w->lo[j]) - w->margin,
                         pinch_grasp_bound(w->hi[j]) + w->margin, -1, 0.0, sz, 0);
     }
     /* rows of the levels above that were met: inequalities at their own bounds, widened
@@ -403,21 +413,21 @@ static int pinch_grasp_solve_stage(pinch_grasp_work_t *w, int stage, int *iters)
             r = pinch_grasp_rows[ph][k][i];
             if (!w->pin_ineq[r]) continue;
             for (j = 0, v = 0.0; j < PINCH_GRASP_NQ; ++j) {
-                a[j] = w->at[(size_t)r * PINCH_GRASP_NQ + j] / w->sw[j];
+                a[j] = w->at[(size_t)r * PINCH_GRASP_NQ + j] * w->isw[j];
                 v += a[j] * w->u[j];
             }
             l = pinch_grasp_bound(w->lb[r]) - w->margin;
             h = pinch_grasp_bound(w->ub[r]) + w->margin;
             if (l > -DAQP_INF && v - w->margin < l) l = v - w->margin;
             if (h < DAQP_INF && v + w->margin > h) h = v + w->margin;
-            ng = pinch_grasp_add_row(w, ng, nv, a, l, h, -1, 0.0, sz, 0);
+            ng = pinch_grasp_add_row(w, ng, nv, a, -1, l, h, -1, 0.0, sz, 0);
         }
     }
     /* this level's rows, each with its slack s_i = ss_i * zeta_i, ss_i = 1 / sqrt(w_i) */
     for (i = 0; i < mk; ++i) {
         r = pinch_grasp_rows[ph][stage][i];
-        for (j = 0; j < PINCH_GRASP_NQ; ++j) a[j] = w->at[(size_t)r * PINCH_GRASP_NQ + j] / w->sw[j];
-        ng = pinch_grasp_add_row(w, ng, nv, a, pinch_grasp_bound(w->lb[r]), pinch_grasp_bound(w->ub[r]), i,
+        for (j = 0; j < PINCH_GRASP_NQ; ++j) a[j] = w->at[(size_t)r * PINCH_GRASP_NQ + j] * w->isw[j];
+        ng = pinch_grasp_add_row(w, ng, nv, a, -1, pinch_grasp_bound(w->lb[r]), pinch_grasp_bound(w->ub[r]), i,
                         1.0 / sqrt(w->w[r]), sz, w->lb[r] == w->ub[r]);
     }
     w->qp.n = nv;
@@ -464,7 +474,7 @@ static int pinch_grasp_solve_stage(pinch_grasp_work_t *w, int stage, int *iters)
         double t = w->up[j];
         for (i = 0; i < nn; ++i) t += w->Q[j * PINCH_GRASP_NQ + w->rE + i] * w->zeta[i] * sz;
         w->u[j] = t;
-        w->x[j] = t / w->sw[j];
+        w->x[j] = t * w->isw[j];
     }
     /* Slacks from the qdot found, s = clip(v, lb, ub) - v with v = A qdot (consistent
      * with qdot to rounding, where DAQP's own s is only as accurate as the solve). */
@@ -495,7 +505,7 @@ static void pinch_grasp_pin_level(pinch_grasp_work_t *w, int stage) {
             w->pin_ineq[r] = 1;
             continue;
         }
-        for (j = 0; j < PINCH_GRASP_NQ; ++j) w->ha[j] = w->at[(size_t)r * PINCH_GRASP_NQ + j] / w->sw[j];
+        for (j = 0; j < PINCH_GRASP_NQ; ++j) w->ha[j] = w->at[(size_t)r * PINCH_GRASP_NQ + j] * w->isw[j];
         pinch_grasp_pin_equality(w, w->ha);
     }
     pinch_grasp_project(w, w->u);
@@ -572,6 +582,7 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
     for (i = 0; i < PINCH_GRASP_NQ; ++i) {
         w->Q[i * PINCH_GRASP_NQ + i] = 1.0;
         w->sw[i] = sqrt(pinch_grasp_wq[i]);
+        w->isw[i] = 1.0 / w->sw[i];
         w->u[i] = 0.0;
     }
     for (i = 0; i < PINCH_GRASP_NQ; ++i) {
