@@ -5,7 +5,8 @@ For each spec in specs/, the controller's C file is built together with a small 
 ``-fsanitize=address,undefined -fno-omit-frame-pointer -g`` (and
 ``-fno-sanitize-recover=all``, ``UBSAN_OPTIONS=halt_on_error=1``: any report is fatal).
 The driver runs random steps: q uniform in the joint range widened by 0.5 rad on each
-side (so often outside the limits), t increasing by random amounts, and now and then a
+side (so often outside the limits) or, one step in five, within 5 mrad of the spec's
+initial configuration, t increasing by random amounts, and now and then a
 NaN/Inf/huge value in q, p or t, a zero quaternion in p, t going backwards, a random
 phase entered with ``set_phase``, a call to ``outputs``, the workspace moved with
 memcpy, re-``init``. It exits non-zero if a qdot is not finite or above its joint's
@@ -69,6 +70,7 @@ DRIVER = r"""
 static const double qmin[@U@_NQ] = { @qmin@ };
 static const double qmax[@U@_NQ] = { @qmax@ };
 static const double vmax[@U@_NQ] = { @vmax@ };
+static const double qinit[@U@_NQ] = { @qinit@ };
 static const double pdef[@U@_NP > 0 ? @U@_NP : 1] = { @pdef@ };
 
 static uint64_t rs = 88172645463325252ull;
@@ -103,6 +105,8 @@ int main(int argc, char **argv) {
             double lo = isfinite(qmin[i]) ? qmin[i] : -3.0, hi = isfinite(qmax[i]) ? qmax[i] : 3.0;
             q[i] = lo - 0.5 + (hi - lo + 1.0) * uni();
         }
+        if (kind >= 12 && kind < 20)  /* near the spec's initial configuration */
+            for (i = 0; i < @U@_NQ; ++i) q[i] = qinit[i] + 0.01 * (uni() - 0.5);
         for (i = 0; i < @U@_NP; ++i) p[i] = pdef[i] + 0.05 * (uni() - 0.5);
         t += 0.001 + 0.05 * uni();
         tt = t;
@@ -182,6 +186,7 @@ def generate(spec: Path, folder: Path) -> tuple[Path, Path, str]:
             .replace("@qmin@", _fmt(j["lower"] for j in jl))
             .replace("@qmax@", _fmt(j["upper"] for j in jl))
             .replace("@vmax@", _fmt(j["velocity"] for j in jl))
+            .replace("@qinit@", _fmt(man["extra"]["initial_configuration"]))
             .replace("@pdef@", _fmt(man.get("parameter_defaults") or [])))
     driver = folder / "driver.c"
     driver.write_text(text, encoding="utf-8")
