@@ -162,34 +162,50 @@ def _violations(tr, ctl) -> dict:
     return out
 
 
-def plot(results: list[dict], path: Path) -> Path:
+def plot(results: list[dict], path: Path, extra: list[dict] | None = None,
+         box: tuple[float, float] | None = None) -> Path:
+    """Left: success by glass position (``extra``: a second run, drawn with hollow markers;
+    ``box``: the half-widths of the main run's box). Right: how high the glass was lifted
+    and how far the pinch point ended from its axis, against the distance from nominal."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    ok = [r for r in results if r["success"]]
-    bad = [r for r in results if not r["success"]]
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5))
     ax = axes[0]
-    ax.scatter([r["x"] for r in ok], [r["y"] for r in ok], c="tab:green", marker="o",
-               label=f"success ({len(ok)})")
-    ax.scatter([r["x"] for r in bad], [r["y"] for r in bad], c="tab:red", marker="x",
-               label=f"failure ({len(bad)})")
+    for runs, hollow, tag in ((results, False, ""), (extra or [], True, " (wide box)")):
+        ok = [r for r in runs if r["success"]]
+        bad = [r for r in runs if not r["success"]]
+        if ok:
+            ax.scatter([r["x"] for r in ok], [r["y"] for r in ok], s=22,
+                       facecolors="none" if hollow else "tab:green", edgecolors="tab:green",
+                       label=f"success{tag} ({len(ok)})")
+        if bad:
+            ax.scatter([r["x"] for r in bad], [r["y"] for r in bad], c="tab:red", s=30,
+                       marker="+" if hollow else "x", label=f"failure{tag} ({len(bad)})")
+    if box is not None:
+        dx, dy = box
+        ax.add_patch(plt.Rectangle((NOMINAL[0] - dx, NOMINAL[1] - dy), 2 * dx, 2 * dy,
+                                   fill=False, ls="--", color="0.4"))
     ax.plot([NOMINAL[0]], [NOMINAL[1]], "k*", ms=12, label="nominal")
+    ax.plot([0], [0], "ks", ms=8, label="arm base (world origin)")
     ax.set_xlabel("glass x [m]")
     ax.set_ylabel("glass y [m]")
     ax.set_aspect("equal")
-    ax.legend(fontsize=8)
-    ax.set_title("grasp success vs glass position")
+    ax.legend(fontsize=7, loc="best")
+    ax.set_title("grasp and lift success vs glass position")
     ax = axes[1]
-    d = [math.hypot(r["x"] - NOMINAL[0], r["y"] - NOMINAL[1]) for r in results]
-    yaws = [r["yaw_deg"] for r in results]
-    ax.scatter(d, yaws, c=["tab:green" if r["success"] else "tab:red" for r in results],
-               marker="o")
+    every = results + (extra or [])
+    d = [math.hypot(r["x"] - NOMINAL[0], r["y"] - NOMINAL[1]) for r in every]
+    lift = [100 * (r["lift_max_m"] or 0.0) for r in every]
+    ax.scatter(d, lift, s=14, c=["tab:green" if r["success"] else "tab:red" for r in every])
+    ax.axhline(100 * LIFT_M, ls="--", color="0.4", lw=1)
+    ax.text(0.0, 100 * LIFT_M + 0.15, "success threshold (8 cm)", fontsize=8, color="0.3")
+    ax.set_ylim(-0.4, 10.8)
     ax.set_xlabel("distance of the glass from the nominal position [m]")
-    ax.set_ylabel("glass yaw [deg]")
-    ax.set_title("green: success, red: failure")
+    ax.set_ylabel("highest lift of the glass [cm] (0: lift not reached)")
+    ax.set_title("lift per run (target 10 cm)")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
@@ -234,7 +250,20 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(ROOT / "out" / "montecarlo"))
     ap.add_argument("--doc", action="store_true",
                     help="also write the figure to docs/montecarlo_success.png")
+    ap.add_argument("--replot", nargs="+", metavar="RESULTS_JSON",
+                    help="only redraw the figure from saved results.json files (the first "
+                         "is the main run, a second is drawn hollow) into --out")
     args = ap.parse_args(argv)
+    if args.replot:
+        loaded = [json.loads(Path(f).read_text(encoding="utf-8")) for f in args.replot]
+        main_run = loaded[0]
+        fig = plot(main_run["runs"], Path(args.out) / "success.png",
+                   extra=[r for d in loaded[1:] for r in d["runs"]],
+                   box=(main_run["summary"]["dx"], main_run["summary"]["dy"]))
+        if args.doc:
+            shutil.copy(fig, ROOT / "docs" / "montecarlo_success.png")
+        print(fig)
+        return 0
     from itasc_dsl.build import compile_problem
     from itasc_dsl.lower import lower
     from itasc_dsl.pipeline import check_file
@@ -279,7 +308,7 @@ def main(argv=None) -> int:
             f.write(",".join(str(r[k]) for k in keys) + ","
                     + ";".join(f"{k}={v}" for k, v in sorted(r["status_counts"].items()))
                     + "\n")
-    fig = plot(results, out / "success.png")
+    fig = plot(results, out / "success.png", box=(args.dx, args.dy))
     if args.doc:
         shutil.copy(fig, ROOT / "docs" / "montecarlo_success.png")
     print(json.dumps(summary, indent=1))
