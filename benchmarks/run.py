@@ -90,7 +90,8 @@ def compile_timed(spec: Path, out_dir: Path, overrides: dict[str, str] | None = 
     t5 = time.perf_counter()
     r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     return {
-        "name": problem.name, "dir": str(out_dir), "nq": syn.nq, "nr": syn.nr,
+        "name": problem.name, "dir": str(Path(out_dir).relative_to(ROOT)), "nq": syn.nq,
+        "nr": syn.nr,
         "levels": len(syn.levels),
         "front_end_s": t1 - t0, "lower_s": t2 - t1, "synthesize_s": t3 - t2,
         "symbolic_s": t3 - t1, "emit_s": t4 - t3, "gcc_s": t5 - t4, "total_s": t5 - t0,
@@ -487,12 +488,14 @@ def section_common(steps_c: int, steps_py: int, warmup: int, rounds: int = 5) ->
         makers[f"mink {MINK_VERSION} solve_ik daqp (update + solve_ik)"] = c.mink
     samples: dict[str, list[np.ndarray]] = {k: [] for k in makers}
     c_samples = []
+    c_status = np.zeros(8, dtype=int)
     mink_only: list[float] = []
     n_c, n_py = max(steps_c // rounds, 1), max(steps_py // rounds, 1)
     for rnd in range(rounds):
         log(f"common problem: round {rnd + 1}/{rounds}")
         c_run = run_harness(d, "step", n_c, warmup)
         c_samples.append(_trace_us(d, "step"))
+        c_status += np.array(c_run["status_counts"])
         for name, make in makers.items():
             f = make()
             q = np.array(c.q0)
@@ -509,7 +512,7 @@ def section_common(steps_c: int, steps_py: int, warmup: int, rounds: int = 5) ->
                     mink_only.append((time.perf_counter_ns() - t0) / 1e3)
                 q = q + DT * np.asarray(v)
     out = {"compile": comp, "c": {**stats(np.concatenate(c_samples)),
-                                  "status_counts": c_run["status_counts"]},
+                                  "status_counts": c_status.tolist()},
            "rounds": rounds}
     timings = {name: stats(np.array(v)) for name, v in samples.items()}
     if have_mink:
@@ -642,6 +645,7 @@ def plot(scaling: dict, path: Path) -> None:
         ax.plot(x, [e["run"]["data"]["p50_us"] for e in es], "^:", label="CasADi data p50")
         ax.set_xlabel(xl)
         ax.set_ylabel("us per step")
+        ax.set_yscale("log")  # p99 carries the machine's preemption spikes
         ax.legend(fontsize=8)
         ax.set_title(f"step time vs {key}")
     fig.tight_layout()
@@ -809,8 +813,10 @@ def main(argv=None) -> int:
                     help="only write results.md again from results.json")
     args = ap.parse_args(argv)
     if args.report_only:
-        write_md(json.loads((HERE / "results.json").read_text(encoding="utf-8")),
-                 HERE / "results.md")
+        res = json.loads((HERE / "results.json").read_text(encoding="utf-8"))
+        write_md(res, HERE / "results.md")
+        if res.get("scaling"):
+            plot(res["scaling"], HERE / "scaling.png")
         return 0
     steps = 2000 if args.quick else args.steps
     steps_py = 300 if args.quick else 2000
