@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from . import ast
-from .source import Source
+from .source import Source, text_lines
 
 INDENT = "    "
 
@@ -40,7 +40,7 @@ def format_spec(spec: ast.Spec, source: Source) -> str:
 
 
 def _weave(lines: list[_Line], comments: tuple[ast.Comment, ...], source: Source) -> str:
-    src = source.text.splitlines()
+    src = text_lines(source.text)
 
     def blank_before(line: int) -> bool:
         return line >= 2 and line - 2 < len(src) and not src[line - 2].strip()

@@ -14,7 +14,7 @@ from typing import Any
 from . import ast
 from .diagnostics import SourceProblem, SpecErrors, SyntaxProblem
 from .resources import grammar_dir
-from .source import Source, Span
+from .source import Source, Span, text_lines
 
 MAX_SPEC_BYTES = 1_000_000  # a task spec is a page or two; anything this large is a mistake
 # Nesting of operators, vectors and `not` inside one statement. Lark's LALR parser is
@@ -190,14 +190,14 @@ def _describe(e: Any, source: Source, parser: Any) -> tuple[str, Span]:
             msg += f"; expected {expected(set(e.allowed))}"
         return msg, Span(line, col, line, col + 1, source.name)
     if isinstance(e, lark.exceptions.UnexpectedEOF):
-        lines = source.text.splitlines() or [""]
+        lines = text_lines(source.text) or [""]
         line, col = len(lines), len(lines[-1]) + 1
         return (f"unexpected end of file; expected {expected(set(e.expected))}",
                 Span(line, col, line, col + 1, source.name))
     if isinstance(e, lark.exceptions.UnexpectedToken):
         tok = e.token
         if tok.type == "$END":
-            lines = source.text.splitlines() or [""]
+            lines = text_lines(source.text) or [""]
             line, col = len(lines), len(lines[-1]) + 1
             return (f"unexpected end of file; expected {expected(set(e.expected))}",
                     Span(line, col, line, col + 1, source.name))

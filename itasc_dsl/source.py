@@ -43,7 +43,7 @@ class Source:
     path: Path | None = None
 
     def line_text(self, line: int) -> str:
-        lines = self.text.splitlines()
+        lines = text_lines(self.text)
         if 1 <= line <= len(lines):
             return lines[line - 1]
         return ""
@@ -55,3 +55,14 @@ class Source:
     def directory(self) -> Path:
         """Folder that relative paths in the spec (robot models, scenes) resolve against."""
         return self.path.parent if self.path is not None else Path.cwd()
+
+
+def text_lines(text: str) -> list[str]:
+    """The lines of a spec as the parser numbers them: split at "\n" only, a "\r" before
+    it dropped, no empty last line after a final newline. Not ``str.splitlines``, which
+    also breaks at \x0b, \x0c, \x1c-\x1e, \x85, U+2028 and U+2029: with one of those in
+    a comment, every later line number was off by one (found by tests/fuzz_front.py)."""
+    lines = text.split("\n")
+    if lines and lines[-1] == "" and len(lines) > 1:
+        lines.pop()
+    return [ln[:-1] if ln.endswith("\r") else ln for ln in lines]

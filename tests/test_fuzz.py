@@ -51,20 +51,46 @@ def test_every_regression_case_has_a_note():
     assert CASES, "tests/fuzz_regressions/ is empty"
     for case in CASES:
         note = _note(case)
-        assert "seed spec" in note and "expect" in note, case
+        assert "seed spec" in note and ("expect" in note or "expect-fmt" in note), case
 
 
 @pytest.mark.parametrize("case", CASES, ids=lambda p: p.stem)
 def test_regression_case(case):
+    """``expect: MESSAGE``: now one of the located errors; ``expect-fmt: unchanged``: the
+    input is already canonical (a mutant of a formatted spec that only touched a
+    comment), so fmt must give it back byte for byte."""
     text = case.read_bytes().decode("utf-8", "surrogateescape")
     seed = regression_seed_path(case)
     problem, _, cpu = check_input(seed, text)
     assert problem is None, problem
+    note = _note(case)
     source = source_from_bytes(case.read_bytes(), str(seed.relative_to(ROOT)), seed)
+    if "expect-fmt" in note:
+        assert note["expect-fmt"] == "unchanged"
+        assert format_spec(parse(source), source) == text
+        return
     with pytest.raises(SpecErrors) as err:
         check(parse(source), source)
     messages = [d.message for d in err.value.diagnostics]
-    assert any(_note(case)["expect"] in m for m in messages), messages
+    assert any(note["expect"] in m for m in messages), messages
+
+
+@pytest.mark.parametrize("sep", ["\x0b", "\x0c", "\x1c", "\x1d", "\x1e", "\x85",
+                                 "\u2028", "\u2029"])
+def test_unicode_line_breaks_in_a_comment_do_not_shift_lines(sep):
+    """Only "\n" ends a line for the parser; str.splitlines also breaks at these, which
+    shifted fmt's blank lines and the caret line of every later diagnostic."""
+    text = SPEC.read_text(encoding="utf-8")
+    text = text.replace("# Pinch grasp", f"# Pinch{sep}grasp", 1)
+    text = text.replace("frame pinched on glass", "frame pinched on glas", 1)
+    source = source_from_bytes(text.encode("utf-8"), "specs/pinch_grasp.itasc", SPEC)
+    spec = parse(source)
+    assert format_spec(spec, source) == text  # the spec is canonical: fmt changes nothing
+    with pytest.raises(SpecErrors) as err:
+        check(spec, source)
+    (d,) = [d for d in err.value.diagnostics if "glas" in d.message]
+    assert d.span.line == 1 + text[:text.index("on glas ")].count("\n")
+    assert source.line_text(d.span.line).startswith("frame pinched on glas ")
 
 
 def _with(statement: str) -> tuple:
