@@ -118,6 +118,59 @@ class SceneKinematics:
         self._joint_cache[key] = out
         return out
 
+    def _frame_parent(self, k: int, frame: str) -> int:
+        """Joint index a link/site (or joint frame) of robot k is attached to (-1: base)."""
+        r = self.robots[k]
+        for f in r.frames:
+            if f.name == frame:
+                return f.parent
+        if frame in r.joint_names:
+            return r.joint_names.index(frame)
+        raise KeyError(
+            f"robot '{r.name}' has no frame '{frame}'; available: "
+            + ", ".join(f.name for f in r.frames)
+        )
+
+    def frame_twist_jacobian(self, robot: str, frame: str, p_w_f: ca.SX,
+                             R_w_e: ca.SX | None = None) -> ca.SX:
+        """(6, n) twist Jacobian of a frame attached to `frame` of `robot` whose origin is
+        at `p_w_f` (3, 1) in the world: the same matrix as :func:`twist_jacobian` of its
+        pose, in closed form.
+
+        Column of a revolute joint j that moves the frame: ``[z_j x (p_f - o_j); z_j]``
+        with ``z_j`` the joint's axis and ``o_j`` its origin in the world; of a prismatic
+        joint ``[z_j; 0]``; every other column is 0.  Rotated into e's axes (R_w_e) when
+        given.  A handful of operations per joint once the forward kinematics exists,
+        where differentiating the pose costs a sweep over it per joint; it matters most
+        for the gradient of an index, which differentiates J once more.
+        """
+        k = self._robot_index(robot)
+        r = self.robots[k]
+        n = self.q.numel()
+        cols = [ca.SX.zeros(6, 1) for _ in range(n)]
+        j = self._frame_parent(k, frame)
+        while j >= 0:
+            jt = r.joints[j]
+            P = np.array(jt.placement, dtype=float)
+            if jt.parent < 0:
+                B = np.array(r.base, dtype=float)
+                Rb, pb = ca.SX(_clean(B[:3, :3])), ca.SX(_clean(B[:3, 3]))
+            else:
+                Rb, pb = self._joint_pose(k, jt.parent)
+            # the axis in the world: Rb Rp a (the joint's own motion leaves its axis fixed)
+            z = ca.mtimes(Rb, ca.SX(_clean(P[:3, :3] @ np.array(jt.axis, dtype=float))))
+            if jt.kind == "prismatic":
+                cols[self.offsets[k] + j] = ca.vertcat(z, ca.SX.zeros(3, 1))
+            else:
+                o = pb + ca.mtimes(Rb, ca.SX(_clean(P[:3, 3])))
+                cols[self.offsets[k] + j] = ca.vertcat(ca.cross(z, p_w_f - o), z)
+            j = jt.parent
+        J = ca.horzcat(*cols)
+        if R_w_e is not None:
+            Rt = R_w_e.T
+            J = ca.vertcat(ca.mtimes(Rt, J[:3, :]), ca.mtimes(Rt, J[3:, :]))
+        return J
+
     def frame_pose(self, robot: str, frame: str) -> ca.SX:
         """(4, 4) SX pose T_world_frame(q) of a link or site (or, failing those, a joint frame)."""
         k = self._robot_index(robot)

@@ -174,7 +174,16 @@ class _Lowering:
         return kind.inverse(T)
 
     def _index(self, index: ir.Index) -> ca.SX:
-        J = twist_jacobian(self.frames[index.of_frame], self.q, self.frames[index.in_frame])
+        of = next((f for f in self.program.frames if f.name == index.of_frame), None)
+        T_in = self.frames[index.in_frame]
+        if of is not None and of.attached == "robot" and of.part_name is not None:
+            # closed form from the joints' axes: the same J, and much less code for the
+            # index's gradient (which differentiates J again) than AD of the pose
+            J = self.scene.frame_twist_jacobian(of.owner, of.part_name,
+                                                self.frames[index.of_frame][:3, 3],
+                                                T_in[:3, :3])
+        else:
+            J = twist_jacobian(self.frames[index.of_frame], self.q, T_in)
         joint_at = {j.name: k for k, j in enumerate(self.program.joints)}
         cols = [joint_at[j] for j in index.joints]
         return INDICES[index.kind].build(J[:, cols], list(index.direction),

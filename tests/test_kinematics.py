@@ -86,11 +86,17 @@ def _check_against_pinocchio(robot, pm, frames, qs):
     pd = pm.createData()
     cols = _pin_columns(pm, robot.joint_names)
     fun = _symbolic(robot, frames)
+    # the closed-form twist Jacobian (joint axes and origins) that indices use
+    sk = build_scene([robot])
+    closed_fun = ca.Function("jc", [sk.q], [
+        sk.frame_twist_jacobian(robot.name, f, sk.frame_pose(robot.name, f)[:3, 3])
+        for f in frames])
     for q in qs:
         pq = pinocchio_q(pm, robot.joint_names, q)
         pin.computeJointJacobians(pm, pd, pq)
         pin.updateFramePlacements(pm, pd)
         ours = _eval(fun, q)
+        closed = _eval(closed_fun, q)
         for k, f in enumerate(frames):
             fid = pm.getFrameId(f)
             np.testing.assert_allclose(
@@ -98,6 +104,8 @@ def _check_against_pinocchio(robot, pm, frames, qs):
             )
             J = np.reshape(pin.getFrameJacobian(pm, pd, fid, pin.LOCAL_WORLD_ALIGNED), (6, -1))
             np.testing.assert_allclose(ours[2 * k + 1], J[:, cols], atol=TOL, err_msg=f"J of {f}")
+            np.testing.assert_allclose(closed[k], J[:, cols], atol=TOL,
+                                       err_msg=f"closed-form J of {f}")
             # expressed in the frame itself = Pinocchio's LOCAL Jacobian
             if k == len(frames) - 1:
                 sk = build_scene([robot])
