@@ -164,9 +164,9 @@ def _violations(tr, ctl) -> dict:
 
 def plot(results: list[dict], path: Path, extra: list[dict] | None = None,
          box: tuple[float, float] | None = None) -> Path:
-    """Left: success by glass position (``extra``: a second run, drawn with hollow markers;
-    ``box``: the half-widths of the main run's box). Right: how high the glass was lifted
-    and how far the pinch point ended from its axis, against the distance from nominal."""
+    """Left: success by glass position (``extra``: more runs, drawn with hollow markers;
+    ``box``: the half-widths of the main run's box). Right: how far the pinch point ended
+    from the glass axis, against the glass's distance from the arm base."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -174,7 +174,7 @@ def plot(results: list[dict], path: Path, extra: list[dict] | None = None,
 
     fig, axes = plt.subplots(1, 2, figsize=(12, 5))
     ax = axes[0]
-    for runs, hollow, tag in ((results, False, ""), (extra or [], True, " (wide box)")):
+    for runs, hollow, tag in ((results, False, ""), (extra or [], True, " (wider boxes)")):
         ok = [r for r in runs if r["success"]]
         bad = [r for r in runs if not r["success"]]
         if ok:
@@ -197,15 +197,18 @@ def plot(results: list[dict], path: Path, extra: list[dict] | None = None,
     ax.set_title("grasp and lift success vs glass position")
     ax = axes[1]
     every = results + (extra or [])
-    d = [math.hypot(r["x"] - NOMINAL[0], r["y"] - NOMINAL[1]) for r in every]
-    lift = [100 * (r["lift_max_m"] or 0.0) for r in every]
-    ax.scatter(d, lift, s=14, c=["tab:green" if r["success"] else "tab:red" for r in every])
-    ax.axhline(100 * LIFT_M, ls="--", color="0.4", lw=1)
-    ax.text(0.0, 100 * LIFT_M + 0.15, "success threshold (8 cm)", fontsize=8, color="0.3")
-    ax.set_ylim(-0.4, 10.8)
-    ax.set_xlabel("distance of the glass from the nominal position [m]")
-    ax.set_ylabel("highest lift of the glass [cm] (0: lift not reached)")
-    ax.set_title("lift per run (target 10 cm)")
+    d = [math.hypot(r["x"], r["y"]) for r in every]
+    r_end = [1000 * r["r_end_m"] if r["r_end_m"] is not None else float("nan") for r in every]
+    low = [100 * (r["lift_max_m"] or 0.0) < 100 * LIFT_M for r in every]
+    ax.scatter(d, r_end, s=14, c=["tab:red" if not r["success"] else "tab:green"
+                                  for r in every])
+    ax.axhline(1000 * HELD_R_M, ls="--", color="0.4", lw=1)
+    ax.text(min(d), 1000 * HELD_R_M + 0.3, "success threshold (20 mm)", fontsize=8,
+            color="0.3")
+    ax.set_ylim(0, 1000 * HELD_R_M * 1.15)
+    ax.set_xlabel("distance of the glass from the arm base [m]")
+    ax.set_ylabel("pinch point from the glass axis at the end [mm]")
+    ax.set_title(f"hold at the end of the lift ({sum(low)} runs lifted < 8 cm)")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
