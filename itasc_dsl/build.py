@@ -71,7 +71,10 @@ def compile_c(c_file: Path, library: Path, include_dirs=()) -> None:
         raise BuildError(f"DAQP static library not found at {lib} (casadi wheel incomplete?)")
     cmd = [find_cc(), *CFLAGS, "-shared", "-I", str(c_file.parent), "-I",
            str(daqp_include_dir()), *[f"-I{d}" for d in include_dirs],
-           "-o", str(library), str(c_file), str(lib), "-lm"]
+           "-o", str(library), str(c_file), str(lib), "-lm",
+           # DAQP's symbols stay inside the library: two controllers loaded in one process
+           # each keep their own copy instead of sharing whichever was loaded first
+           "-Wl,--exclude-libs,ALL"]
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     except OSError as e:

@@ -38,7 +38,9 @@ def test_manifest_keys_and_symbols_prefixed(tmp_path):
     exported = [s for s in syms if s and not s[0].isdigit() and len(s) > 1 and s[0] != "_"]
     ours = [s for s in exported if s.startswith("arm1_")]
     assert "arm1_step" in ours
-    # DAQP's own symbols come with the static library; everything generated is prefixed
+    # every exported symbol is the controller's: DAQP (linked statically) stays hidden, so
+    # two controllers in one process never share its copy
+    assert set(exported) == set(ours), sorted(set(exported) - set(ours))[:10]
     gen = emit.emit(synthesize(arm_level1())).c_source
     assert "int arm1_step(" in gen
 
