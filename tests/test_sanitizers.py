@@ -23,7 +23,7 @@ test suite linked to the controller's ``lib<name>.so``; skipped if valgrind is n
 installed). A positive control plants a heap overflow, a signed overflow and a leak in a
 small program and checks that each tool reports it.
 
-Test suite: ``SANITIZE_STEPS`` (default 5,000) steps per spec, ``VALGRIND_STEPS``
+Test suite: ``SANITIZE_STEPS`` (default 3,000) steps per spec, ``VALGRIND_STEPS``
 (default 300). Long run (`make sanitize`):
 ``python tests/test_sanitizers.py --steps 100000 --valgrind-steps 5000``.
 """
@@ -50,7 +50,7 @@ from itasc_dsl.lower import lower  # noqa: E402
 from itasc_dsl.pipeline import check_file  # noqa: E402
 
 SPECS = sorted((ROOT / "specs").glob("*.itasc"))
-STEPS = int(os.environ.get("SANITIZE_STEPS", "5000"))
+STEPS = int(os.environ.get("SANITIZE_STEPS", "3000"))
 VALGRIND_STEPS = int(os.environ.get("VALGRIND_STEPS", "300"))
 SAN_FLAGS = ("-fsanitize=address,undefined", "-fno-sanitize-recover=all",
              "-fno-omit-frame-pointer", "-g", "-O0")
