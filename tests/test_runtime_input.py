@@ -50,7 +50,7 @@ NAMES = {OK: "OK", RELAXED: "RELAXED", REJECTED: "REJECTED_INPUT",
          FAILED: "SOLVER_FAILED", NONFINITE: "NONFINITE_DATA", NOT_INIT: "NOT_INITIALIZED"}
 # parameters of the reference spec: glass.pose = x y z qw qx qy qz
 PX, PY, PZ, QW, QX, QY, QZ = range(7)
-J_ARM1, J_ARM2, J_ARM7, J_F3ROT = 0, 1, 6, 14
+J_ARM1, J_ARM2, J_ARM7, J_F3_DISTAL = 0, 1, 6, 14
 
 
 def compile_reference(out: Path):
@@ -199,7 +199,7 @@ def _clock_not_started(ctl, q, r, limits):
 IDENTITY = [1.0, 0.0, 0.0, 0.0]
 CASES = [
     *[Case(f"q{j}_{v}", f"`q[{j}]` = {v}", _q(j, v), frozenset({REJECTED}))
-      for j in (J_ARM1, J_ARM7, J_F3ROT) for v in (np.nan, np.inf, -np.inf)],
+      for j in (J_ARM1, J_ARM7, J_F3_DISTAL) for v in (np.nan, np.inf, -np.inf)],
     *[Case(f"q1_{v:g}", f"`q[1]` = {v:g} (finite, far outside the range)", _q(J_ARM2, v),
            SOLVED, extra=_collapsed) for v in (1e300, -1e300, 1e20, 1e6)],
     Case("q_all_1e300", "every `q` = 1e300", lambda q, p, lim: (np.full(q.size, 1e300), p, 0),
@@ -391,7 +391,9 @@ def _describe_qdot(q, qdot, limits) -> str:
         return "0"
     safe = safe_qdot(q, limits)
     if np.allclose(qdot, safe, rtol=0, atol=1e-12):
-        return f"safe qdot: {np.count_nonzero(qdot)} joints driven back into range"
+        n = int(np.count_nonzero(qdot))
+        return (f"= the safe qdot: {n} joint{'s' if n > 1 else ''} outside the range moved back at "
+                "the bound nearest zero, the others 0")
     return f"cascade, inside the hard bounds (max abs {np.abs(qdot).max():.2f} rad/s)"
 
 

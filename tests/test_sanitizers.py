@@ -13,9 +13,9 @@ memcpy, re-``init``. It exits non-zero if a qdot is not finite or above its join
 velocity limit, or a status is outside 0..6. ASan/UBSan exit with their own non-zero
 code and a report on stderr.
 
-``libdaqpstat.a`` (from the casadi wheel) is not instrumented: a report inside DAQP
-would still show (ASan checks the heap the driver allocates, UBSan only instrumented
-code).
+``libdaqpstat.a`` (from the casadi wheel) is not instrumented: ASan and UBSan check
+the controller's own code (including its accesses to the workspace it shares with
+DAQP), not DAQP's; valgrind, which needs no instrumentation, covers DAQP too.
 
 Valgrind (memcheck, ``--error-exitcode=1 --leak-check=full``, leaks of every kind but
 "still reachable" are errors) runs a plain ``-O1 -g`` build of the same driver (in the
