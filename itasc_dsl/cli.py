@@ -309,7 +309,7 @@ def _run(args: argparse.Namespace) -> int:
     result = run_spec(args.spec, Path(args.out), scene=args.scene, duration=args.duration,
                       rate_hz=args.rate, overrides=_overrides(args),
                       progress=not args.no_progress, view=args.view)
-    print(f"itascc: wrote {result.trace}", file=sys.stderr)
+    print(f"itascc: wrote {result.trace_path}", file=sys.stderr)
     return 0
 
 

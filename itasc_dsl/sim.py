@@ -82,11 +82,6 @@ class RunResult:
     figures: dict[str, Path] = field(default_factory=dict)
     summary: dict = field(default_factory=dict)
 
-    @property
-    def trace(self) -> Path:
-        """The trace CSV (same as ``trace_path``)."""
-        return self.trace_path
-
     def __str__(self) -> str:
         s = self.summary
         return (f"{s.get('steps', 0)} steps, {s.get('duration_s', 0):.2f} s simulated in "

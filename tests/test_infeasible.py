@@ -186,10 +186,6 @@ def _loop(ctl, program, q, seconds, dt=2e-3):
     return q, r, statuses
 
 
-def _constraint_index(ctl, name):
-    return [c["name"] for c in ctl.manifest["constraints"]].index(name)
-
-
 def test_equalities_that_cannot_hold_together(infeasible):
     program, problem, ctl = infeasible
     q0 = np.array([j.initial for j in program.joints])
