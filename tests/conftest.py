@@ -6,9 +6,14 @@ Golden files are compared byte for byte and rewritten only with ``--update-golde
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
+
+# MuJoCo picks its OpenGL back end when first imported; a plain `pytest` (no display)
+# renders only offscreen through EGL, as make test and CI do.
+os.environ.setdefault("MUJOCO_GL", "egl")
 
 ROOT = Path(__file__).resolve().parent.parent
 SPECS = ROOT / "specs"
