@@ -64,13 +64,15 @@ def _write(path: Path, text: str) -> None:
         f.write(text)
 
 
-def compile_c(c_file: Path, library: Path, include_dirs=()) -> None:
-    """``gcc -shared`` one generated translation unit into ``library``."""
+def compile_c(c_file: Path, library: Path, include_dirs=(), defines=()) -> None:
+    """``gcc -shared`` one generated translation unit into ``library``; ``defines`` are
+    extra ``-D`` macros (the tests' ITASC_FALLBACK_ONLY, see codegen/cascade.c.in)."""
     lib = daqp_static_lib()
     if not lib.is_file():
         raise BuildError(f"DAQP static library not found at {lib} (casadi wheel incomplete?)")
-    cmd = [find_cc(), *CFLAGS, "-shared", "-I", str(c_file.parent), "-I",
-           str(daqp_include_dir()), *[f"-I{d}" for d in include_dirs],
+    cmd = [find_cc(), *CFLAGS, *[f"-D{m}" for m in defines], "-shared",
+           "-I", str(c_file.parent), "-I", str(daqp_include_dir()),
+           *[f"-I{d}" for d in include_dirs],
            "-o", str(library), str(c_file), str(lib), "-lm",
            # DAQP's symbols stay inside the library: two controllers loaded in one process
            # each keep their own copy instead of sharing whichever was loaded first

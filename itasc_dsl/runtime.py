@@ -56,6 +56,7 @@ class Controller:
         with open(manifests[0], encoding="utf-8") as f:
             self.manifest: dict = yaml.safe_load(f)
         self.name: str = self.manifest["name"]
+        self.directory: Path = directory  # where the manifest, sources and library are
         lib = directory / f"lib{self.name}.so"
         if not lib.is_file():
             raise RuntimeLoadError(f"library {lib} not found (build it first)")

@@ -10,6 +10,7 @@ finds at position level.
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -41,13 +42,15 @@ def compiled(request, tmp_path_factory):
 
 
 def _agreement(compiled):
-    """Largest |qdot_C - qdot_oracle| at states where the first level is met, and where it
-    is relaxed (infeasible: velocity bounds saturated), over every phase."""
+    """|qdot_C - qdot_oracle| (largest entry) at random states near the initial
+    configuration in every phase, split by whether the oracle's first level is met (its
+    slacks are the EPS trade-off, ~1e-6) or relaxed (slack above RELAX_TOL = 1e-5: the
+    level is infeasible, velocity bounds saturated); and the statuses."""
     program, problem, ctl = compiled
     rng = np.random.default_rng(7)
     q0 = np.array([j.initial for j in program.joints])
     p = np.array(problem.param_defaults)
-    met, relaxed, statuses = [0.0], [0.0], []
+    met, relaxed, statuses = [], [], []
     for phase in range(len(problem.phases)):
         for _ in range(12):
             q = q0 + rng.normal(0.0, 0.05, q0.size)
@@ -59,24 +62,61 @@ def _agreement(compiled):
             o = qp_oracle.solve(problem, q, p, tau, phase)
             err = float(np.max(np.abs(r.qdot - o.qdot)))
             first = min(o.slack) if o.slack else None
-            ok = first is None or np.max(np.abs(o.slack[first]), initial=0.0) <= 1e-7
+            ok = first is None or np.max(np.abs(o.slack[first]), initial=0.0) <= 1e-5
             (met if ok else relaxed).append(err)
-    return max(met), max(relaxed), statuses
+    return met, relaxed, statuses
 
 
 def test_c_agrees_with_oracle_in_every_phase(compiled):
-    worst_met, _, statuses = _agreement(compiled)
+    met, relaxed, statuses = _agreement(compiled)
     assert all(s in (0, 1) for s in statuses), statuses
-    assert worst_met < 1e-8, worst_met
+    assert max(met + relaxed) < 1e-8, (max(met, default=0), max(relaxed, default=0))
 
 
-@pytest.mark.xfail(strict=False, reason="open problem: where the first level is infeasible "
-                   "(bounds saturated) the C cascade agrees with the oracle only to ~1e-4 "
-                   "(reach_cartesian, envelope_spherical), while the oracle itself moves by "
-                   "1e-10 under 1e-11 perturbations: a DAQP accuracy issue, not conditioning")
 def test_c_agrees_with_oracle_where_the_first_level_is_relaxed(compiled):
-    _, worst_relaxed, _ = _agreement(compiled)
-    assert worst_relaxed < 1e-8, worst_relaxed
+    # With most joints at a velocity bound these stages have ill-conditioned working sets
+    # (smallest singular value ~1e-5); before the cascade polished DAQP's solution and
+    # took over the stages DAQP called infeasible, the C was off by up to 1e-4 here.
+    _, relaxed, _ = _agreement(compiled)
+    if not relaxed:
+        pytest.skip("no state near the initial configuration relaxes the first level")
+    assert max(relaxed) < 1e-8, max(relaxed)
+
+
+def test_primal_fallback_alone_agrees_with_oracle(compiled, tmp_path):
+    """The same states with every stage solved by the cascade's primal active-set fallback
+    (built with ITASC_FALLBACK_ONLY): the path taken where DAQP calls a stage infeasible,
+    checked here on every stage instead of on the few where that happens."""
+    program, problem, ctl = compiled
+    lib = ctl.directory / f"lib{problem.name}.so"
+    out = tmp_path / "fallback"
+    out.mkdir()
+    for f in ctl.directory.iterdir():
+        if f.suffix in (".c", ".h", ".yaml"):
+            shutil.copy(f, out / f.name)
+    build.compile_c(out / f"{problem.name}.c", out / lib.name, defines=["ITASC_FALLBACK_ONLY"])
+    met, relaxed, statuses = _agreement((program, problem, runtime.load_controller(out)))
+    assert all(s in (0, 1) for s in statuses), statuses
+    assert max(met + relaxed) < 1e-8, (max(met, default=0), max(relaxed, default=0))
+
+
+def test_closed_loop_from_the_initial_configuration_never_fails(compiled):
+    """q += qdot dt for 0.6 s from the initial configuration (every phase in turn): every
+    step's QPs are solved, none SOLVER_FAILED or ITERLIMIT (reach_cartesian used to fail
+    its level 2 on 337 of its first 340 steps, DAQP calling it infeasible)."""
+    program, problem, ctl = compiled
+    q0 = np.array([j.initial for j in program.joints])
+    bad = {}
+    for phase in range(len(problem.phases)):
+        q = q0.copy()
+        ctl.reset()
+        ctl.set_phase(phase, 0.0)
+        for k in range(600):
+            r = ctl.step(q, k * 1e-3)
+            if r.status not in (0, 1):
+                bad[(phase, k)] = ctl.status_names[r.status]
+            q = q + 1e-3 * r.qdot
+    assert not bad, f"{len(bad)} steps failed, first: {sorted(bad.items())[:5]}"
 
 
 def test_hard_bounds_hold_far_from_home(compiled):

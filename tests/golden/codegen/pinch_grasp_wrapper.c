@@ -115,6 +115,10 @@ struct pinch_grasp_work_s {
     double D[PINCH_GRASP_NVMAX + 1], xldl[PINCH_GRASP_NVMAX + 1], zldl[PINCH_GRASP_NVMAX + 1];
     int WS[PINCH_GRASP_NVMAX + 1];
     double L[(PINCH_GRASP_NVMAX + 1) * (PINCH_GRASP_NVMAX + 2) / 2];
+    /* polishing on DAQP's working set (refine) and the primal fallback */
+    double qw[PINCH_GRASP_NVMAX * PINCH_GRASP_NVMAX], lw[PINCH_GRASP_NVMAX * PINCH_GRASP_NVMAX];
+    double bw[PINCH_GRASP_NVMAX], zr[PINCH_GRASP_NVMAX];
+    int wsr[PINCH_GRASP_NQ + PINCH_GRASP_NR1 + 1], wss[PINCH_GRASP_NVMAX + 1];
     DAQPSettings settings;
     DAQPProblem qp;
     DAQPWorkspace daqp;
@@ -380,6 +384,240 @@ static int pinch_grasp_add_row(pinch_grasp_work_t *w, int ng, int nv, const doub
     return ng + 1;
 }
 
+/* Orthogonal factorisation of the working-set rows M_W = L Qw (rows ws[0..na-1] of M;
+ * Qw's rows orthonormal, Gram-Schmidt applied twice; L lower triangular, row-major with
+ * stride nv).  Returns 0 if a row is (nearly) dependent on those before it. */
+static int pinch_grasp_ws_factor(pinch_grasp_work_t *w, int nv, const int *ws, int na) {
+    double *qw = w->qw, *lw = w->lw;
+    int i, j, k, pass;
+    for (i = 0; i < na; ++i) {
+        const double *m = w->M + (size_t)ws[i] * nv;
+        double *qi = qw + (size_t)i * nv, nr = 0.0;
+        for (j = 0; j < nv; ++j) qi[j] = m[j];
+        for (k = 0; k <= i; ++k) lw[(size_t)i * nv + k] = 0.0;
+        for (pass = 0; pass < 2; ++pass)
+            for (k = 0; k < i; ++k) {
+                const double *qk = qw + (size_t)k * nv;
+                double t = 0.0;
+                for (j = 0; j < nv; ++j) t += qk[j] * qi[j];
+                for (j = 0; j < nv; ++j) qi[j] -= t * qk[j];
+                lw[(size_t)i * nv + k] += t;
+            }
+        for (j = 0; j < nv; ++j) nr += qi[j] * qi[j];
+        nr = sqrt(nr);
+        if (!(nr > PINCH_GRASP_DEP_TOL)) return 0;
+        lw[(size_t)i * nv + i] = nr;
+        for (j = 0; j < nv; ++j) qi[j] /= nr;
+    }
+    return 1;
+}
+
+/* Does zeta meet every row of the stage's LDP to PRIMAL_TOL (rows are unit norm)? */
+static int pinch_grasp_ldp_feasible(const pinch_grasp_work_t *w, int nv, int ng, const double *z) {
+    int i, j;
+    for (i = 0; i < ng; ++i) {
+        const double *m = w->M + (size_t)i * nv;
+        double v = 0.0;
+        for (j = 0; j < nv; ++j) v += m[j] * z[j];
+        if (!isfinite(v) || v < w->dlower[i] - PINCH_GRASP_PRIMAL_TOL || v > w->dupper[i] + PINCH_GRASP_PRIMAL_TOL)
+            return 0;
+    }
+    return 1;
+}
+
+/* Polish DAQP's solution on its final working set W: the LDP's minimiser on W is
+ * zeta = M_W' l with (M_W M_W') l = b_W, and DAQP holds that system's factors L D L'.  It
+ * reaches W through rank-one updates and downdates of those factors, whose rounding adds
+ * up, and the system's condition is W's squared: where slack columns make W ill conditioned
+ * (smallest singular value ~1e-5 where a level is infeasible) DAQP's zeta is off by up to
+ * 1e-5 although W is right (and u = sz zeta amplifies that).  Iterative refinement with
+ * DAQP's own factors, zeta += M_W' (L D L')^-1 (b_W - M_W zeta), restores it to rounding
+ * in one to three passes of O(nv |W|) each.  The polished point is kept only if it meets
+ * every row. */
+static void pinch_grasp_refine(pinch_grasp_work_t *w, int nv, int ng) {
+    const DAQPWorkspace *d = &w->daqp;
+    const int na = d->n_active;
+    double *r = w->bw, *z = w->zr, moved = 0.0;
+    int i, j, k, pass;
+    if (na <= 0 || na > nv) return;
+    for (i = 0; i < na; ++i) {
+        const int ri = d->WS[i];
+        if (ri < 0 || ri >= ng || !(w->D[i] > 0.0)) return;
+        w->wsr[i] = ri;
+    }
+    for (j = 0; j < nv; ++j) z[j] = w->zeta[j];
+    for (pass = 0; pass < 3; ++pass) {
+        double step = 0.0, zmax = 0.0;
+        for (i = 0; i < na; ++i) {
+            const int ri = w->wsr[i];
+            const double *m = w->M + (size_t)ri * nv;
+            double v = (w->sense[ri] & LOWER) ? w->dlower[ri] : w->dupper[ri];
+            if (!(fabs(v) < DAQP_INF)) return;
+            for (j = 0; j < nv; ++j) v -= m[j] * z[j];
+            r[i] = v;
+        }
+        /* (L D L') l = r: L unit lower triangular, row i packed from i (i + 1) / 2 */
+        for (i = 0; i < na; ++i)
+            for (k = 0; k < i; ++k) r[i] -= w->L[i * (i + 1) / 2 + k] * r[k];
+        for (i = 0; i < na; ++i) r[i] /= w->D[i];
+        for (i = na - 1; i >= 0; --i)
+            for (k = i + 1; k < na; ++k) r[i] -= w->L[k * (k + 1) / 2 + i] * r[k];
+        for (j = 0; j < nv; ++j) {
+            double t = 0.0;
+            for (i = 0; i < na; ++i) t += r[i] * w->M[(size_t)w->wsr[i] * nv + j];
+            z[j] += t;
+            step += t * t;
+            zmax = fabs(z[j]) > zmax ? fabs(z[j]) : zmax;
+        }
+        moved += sqrt(step);
+        if (!isfinite(step)) return;
+        if (sqrt(step) <= 1e-14 * (1.0 + zmax)) break; /* at rounding: done */
+    }
+    /* DAQP's point meets every row to PRIMAL_TOL; moving it by less keeps it within
+     * twice that, otherwise check */
+    if (moved <= PINCH_GRASP_PRIMAL_TOL || pinch_grasp_ldp_feasible(w, nv, ng, z))
+        for (j = 0; j < nv; ++j) w->zeta[j] = z[j];
+}
+
+/* Primal active-set method for the stage's LDP, min |zeta|^2 over lo <= M zeta <= hi,
+ * started at w->zeta, which meets every row (each stage inherits a feasible point from the
+ * one before).  It is the fallback where DAQP, a dual method, calls such a stage
+ * infeasible: that verdict is then always wrong, and comes from near-degenerate working
+ * sets at a saturated level.  Each iteration refactors the working set from scratch
+ * (O(nv^2 na); it runs only on those rare stages).  Returns EXIT_OPTIMAL or
+ * EXIT_ITERLIMIT; w->zeta holds the last iterate, feasible throughout. */
+static int pinch_grasp_primal_ldp(pinch_grasp_work_t *w, int nv, int ng, int *iters) {
+    double *z = w->zeta, *pdir = w->zr, *c = w->bw;
+    int *ws = w->wsr, *side = w->wss;
+    int na = 0, it, i, j, k;
+    int pass;
+    /* start: the equality rows, then the rows z meets with equality, while independent */
+    for (pass = 0; pass < 2; ++pass)
+        for (i = 0; i < ng; ++i) {
+            const double *m = w->M + (size_t)i * nv;
+            const int eq = (w->sense[i] & IMMUTABLE) != 0;
+            double v = 0.0;
+            int sd = 0;
+            if (eq != (pass == 0) || na >= nv) continue;
+            for (j = 0; j < nv; ++j) v += m[j] * z[j];
+            if (eq) sd = -1;
+            else if (w->dlower[i] > -DAQP_INF && v <= w->dlower[i] + PINCH_GRASP_ZERO_TOL) sd = -1;
+            else if (w->dupper[i] < DAQP_INF && v >= w->dupper[i] - PINCH_GRASP_ZERO_TOL) sd = 1;
+            if (!sd) continue;
+            ws[na] = i;
+            side[na] = eq ? 0 : sd;
+            if (pinch_grasp_ws_factor(w, nv, ws, na + 1)) ++na;
+        }
+    for (it = 0; it < PINCH_GRASP_ITER_CAP; ++it) {
+        double alpha = 1.0, pn = 0.0, zn = 0.0;
+        int block = -1, bside = 0;
+        ++*iters;
+        if (!pinch_grasp_ws_factor(w, nv, ws, na)) return EXIT_INFEASIBLE; /* cannot happen */
+        /* step to the minimum on the working set: pdir = -(z projected onto null(M_W)) */
+        for (i = 0; i < na; ++i) {
+            const double *qi = w->qw + (size_t)i * nv;
+            double t = 0.0;
+            for (j = 0; j < nv; ++j) t += qi[j] * z[j];
+            c[i] = t;
+        }
+        for (j = 0; j < nv; ++j) {
+            double t = z[j];
+            for (i = 0; i < na; ++i) t -= c[i] * w->qw[(size_t)i * nv + j];
+            pdir[j] = -t;
+            pn += t * t;
+            zn += z[j] * z[j];
+        }
+        if (pn <= 1e-24 * (1.0 + zn)) {
+            /* at the minimum on W: z = M_W' mu, L' mu = c; drop the row whose multiplier
+             * has the wrong sign the most (mu >= 0 at a lower bound, <= 0 at an upper) */
+            double worst = 0.0;
+            int drop = -1;
+            for (i = na - 1; i >= 0; --i) {
+                for (k = i + 1; k < na; ++k) c[i] -= w->lw[(size_t)k * nv + i] * c[k];
+                c[i] /= w->lw[(size_t)i * nv + i];
+            }
+            for (i = 0; i < na; ++i) {
+                const double bad = side[i] < 0 ? -c[i] : side[i] > 0 ? c[i] : 0.0;
+                if (bad > worst + 1e-12 * (1.0 + fabs(c[i]))) {
+                    worst = bad;
+                    drop = i;
+                }
+            }
+            if (drop < 0) return EXIT_OPTIMAL;
+            for (i = drop; i + 1 < na; ++i) {
+                ws[i] = ws[i + 1];
+                side[i] = side[i + 1];
+            }
+            --na;
+            continue;
+        }
+        /* longest feasible step along pdir, up to 1 */
+        for (i = 0; i < ng; ++i) {
+            const double *m = w->M + (size_t)i * nv;
+            double v = 0.0, dv = 0.0, t;
+            for (k = 0; k < na; ++k)
+                if (ws[k] == i) break;
+            if (k < na) continue;
+            for (j = 0; j < nv; ++j) {
+                v += m[j] * z[j];
+                dv += m[j] * pdir[j];
+            }
+            if (dv > 1e-14 && w->dupper[i] < DAQP_INF) {
+                t = (w->dupper[i] - v) / dv;
+                if (t < alpha) { alpha = t > 0.0 ? t : 0.0; block = i; bside = 1; }
+            } else if (dv < -1e-14 && w->dlower[i] > -DAQP_INF) {
+                t = (w->dlower[i] - v) / dv;
+                if (t < alpha) { alpha = t > 0.0 ? t : 0.0; block = i; bside = -1; }
+            }
+        }
+        for (j = 0; j < nv; ++j) z[j] += alpha * pdir[j];
+        if (block >= 0 && na < nv) {
+            ws[na] = block;
+            side[na] = bside;
+            ++na;
+        }
+    }
+    return EXIT_ITERLIMIT;
+}
+
+/* Where DAQP declines a stage: the stage's start point, which meets its rows by
+ * construction -- the last solution u (the rows pinned from it hold exactly, the hard
+ * bounds and met bands above with FIX_TOL to spare) in the free directions, and for this
+ * level's rows the slacks that make them hold -- then the primal method from there.  The
+ * start may miss a row by rounding only; its bound is widened by that much (up to
+ * RETRY_TOL), anything more means the stage really is infeasible. */
+static int pinch_grasp_fallback(pinch_grasp_work_t *w, int stage, int nn, int nv, int ng, double sz, int *iters) {
+    const int ph = w->phase;
+    const int mk = nv - nn;
+    int i, j, r;
+    for (i = 0; i < nn; ++i) {
+        double t = 0.0;
+        for (j = 0; j < PINCH_GRASP_NQ; ++j) t += w->Q[j * PINCH_GRASP_NQ + w->rE + i] * (w->u[j] - w->up[j]);
+        w->zeta[i] = t / sz;
+    }
+    for (i = 0; i < mk; ++i) {
+        double v = 0.0, cl;
+        r = pinch_grasp_rows[ph][stage][i];
+        for (j = 0; j < PINCH_GRASP_NQ; ++j) v += w->at[(size_t)r * PINCH_GRASP_NQ + j] * w->isw[j] * w->u[j];
+        cl = v < w->lb[r] ? w->lb[r] : v > w->ub[r] ? w->ub[r] : v;
+        w->zeta[nn + i] = (cl - v) * sqrt(w->w[r]);
+    }
+    for (i = 0; i < ng; ++i) {
+        const double *m = w->M + (size_t)i * nv;
+        double v = 0.0;
+        for (j = 0; j < nv; ++j) v += m[j] * w->zeta[j];
+        if (!isfinite(v) || v < w->dlower[i] - PINCH_GRASP_RETRY_TOL || v > w->dupper[i] + PINCH_GRASP_RETRY_TOL)
+            return EXIT_INFEASIBLE;
+        if (w->sense[i] & IMMUTABLE) {
+            w->dlower[i] = w->dupper[i] = v; /* slack rows: exact by construction */
+            continue;
+        }
+        if (v < w->dlower[i]) w->dlower[i] = v;
+        if (v > w->dupper[i]) w->dupper[i] = v;
+    }
+    return pinch_grasp_primal_ldp(w, nv, ng, iters);
+}
+
 /* One QP of the cascade.  stage < NLEVELS: priority level `stage` of the current phase,
  * cost sum w s^2 + EPS |u|^2 with rows lb <= A qdot + s <= ub; stage == NLEVELS: the
  * final stage, cost |u|^2.  On success w->x holds qdot and w->slack the level's slacks.
@@ -462,12 +700,22 @@ static int pinch_grasp_solve_stage(pinch_grasp_work_t *w, int stage, int *iters)
     d->bnb = 0;
     for (j = 0; j < nv; ++j) w->zeta[j] = 0.0;
     reset_daqp_workspace(d);
+#ifdef ITASC_FALLBACK_ONLY
+    flag = EXIT_INFEASIBLE; /* test switch: every stage by the primal fallback */
+#else
     flag = activate_constraints(d);
+#endif
+    if (flag >= 0) {
+        flag = daqp_ldp(d);
+        *iters += d->iterations;
+    }
+    if (flag >= 0) {
+        ldp2qp_solution(d);
+        pinch_grasp_refine(w, nv, ng);
+    } else {
+        flag = pinch_grasp_fallback(w, stage, nn, nv, ng, sz, iters);
+    }
     if (flag < 0) return flag;
-    flag = daqp_ldp(d);
-    *iters += d->iterations;
-    if (flag < 0) return flag;
-    ldp2qp_solution(d);
     if (!pinch_grasp_all_finite(w->zeta, nv)) return EXIT_INFEASIBLE;
     /* u = up + N z, z = sz zeta */
     for (j = 0; j < PINCH_GRASP_NQ; ++j) {
@@ -583,7 +831,8 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
         w->Q[i * PINCH_GRASP_NQ + i] = 1.0;
         w->sw[i] = sqrt(pinch_grasp_wq[i]);
         w->isw[i] = 1.0 / w->sw[i];
-        w->u[i] = 0.0;
+        /* the first stage's start point (see fallback): 0 clipped to the bounds */
+        w->u[i] = pinch_grasp_clip(0.0, w->lo[i], w->hi[i]) * w->sw[i];
     }
     for (i = 0; i < PINCH_GRASP_NQ; ++i) {
         if (w->lo[i] == w->hi[i]) {
