@@ -413,3 +413,36 @@ def main() -> int:
 
 if __name__ == "__main__":
     raise SystemExit(main())
+
+
+# ---- an iteration cap that binds ------------------------------------------------------
+
+
+def test_iteration_cap_gives_iterlimit_and_a_documented_qdot(ctl, limits, tmp_path):
+    """The reference controller rebuilt with its QP iteration cap lowered from the
+    manifest's value to 1: the first level cannot be solved within it, by DAQP or by the
+    primal fallback, so the step says SOLVER_ITERLIMIT at level 1 and gives the safe qdot
+    (no level solved); with the cap restored the same step is solved."""
+    name = ctl.name
+    src = (ctl.directory / f"{name}.c").read_text(encoding="utf-8")
+    define = f"#define {name.upper()}_ITER_CAP "
+    assert src.count(define) == 1
+    start = src.index(define) + len(define)
+    end = src.index("\n", start)
+    assert int(src[start:end]) == ctl.manifest["solver"]["iteration_cap"]
+    out = tmp_path / "capped"
+    out.mkdir()
+    for f in ctl.directory.iterdir():
+        if f.suffix in (".h", ".yaml"):
+            (out / f.name).write_bytes(f.read_bytes())
+    (out / f"{name}.c").write_text(src[:start] + "1" + src[end:], encoding="utf-8")
+    build.compile_c(out / f"{name}.c", out / f"lib{name}.so")
+    capped = runtime.load_controller(out)
+    q = q0(capped)
+    r = capped.step(q, 0.0, p0(capped))
+    assert r.status == ITERLIMIT, NAMES[r.status]
+    assert capped.last_level == 1
+    assert_documented_qdot(r.status, q, r.qdot, limits)
+    np.testing.assert_allclose(r.qdot, safe_qdot(q, limits), rtol=0, atol=1e-12)
+    ctl.reset()
+    assert ctl.step(q, 0.0, p0(ctl)).status in SOLVED
