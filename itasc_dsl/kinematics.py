@@ -257,11 +257,16 @@ def pose_from_position_quaternion(p, quat) -> ca.SX:
     quat / |quat|. The division uses max(n2, 1e-12), branch-free: for |quat| >= 1e-6 this is
     exact, below it R moves continuously to the identity (reached at quat = 0), and value and
     derivative stay finite everywhere, so a zero quaternion yields the identity, never NaN.
+    A quaternion whose largest component exceeds 1 is first divided by it (the same
+    rotation): n2 would overflow above |quat| ~ 1e154.
     """
     p = ca.SX(p) if not isinstance(p, ca.SX) else p
     quat = ca.SX(quat) if not isinstance(quat, ca.SX) else quat
     p = ca.reshape(p, 3, 1)
     quat = ca.reshape(quat, 4, 1)
+    big = ca.fmax(ca.fmax(ca.fabs(quat[0]), ca.fabs(quat[1])),
+                  ca.fmax(ca.fabs(quat[2]), ca.fabs(quat[3])))
+    quat = quat / ca.fmax(big, 1.0)
     w, x, y, z = quat[0], quat[1], quat[2], quat[3]
     n2 = w * w + x * x + y * y + z * z
     s = 2.0 / ca.fmax(n2, _QUAT_N2_FLOOR)

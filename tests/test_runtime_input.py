@@ -236,9 +236,12 @@ CASES = [
          SOLVED, extra=_same_as([0, 0, 0, 1])),
     Case("quat_1e300", "glass quaternion (1e300, 0, 0, 0)",
          _p(slice(QW, QZ + 1), [1e300, 0, 0, 0]), SOLVED, extra=_same_as(IDENTITY)),
-    # |quat|^2 overflows: R = I + 0 * inf (kinematics.pose_from_position_quaternion)
+    # |quat|^2 would overflow; the kinematics divides by the largest component first
     Case("quat_1e200", "glass quaternion (1e200, 1e200, 1e200, 1e200)",
-         _p(slice(QW, QZ + 1), 1e200), frozenset({NONFINITE})),
+         _p(slice(QW, QZ + 1), 1e200), SOLVED, extra=_same_as([1, 1, 1, 1])),
+    Case("quat_max", "glass quaternion (-1.7e308, 0, 1e308, 0)",
+         _p(slice(QW, QZ + 1), [-1.7e308, 0, 1e308, 0]), SOLVED,
+         extra=_same_as([-1.7, 0, 1, 0])),
     *[Case(f"t_{t}", f"`t` = {t}", _t(t), frozenset({REJECTED}), extra=_clock_not_started)
       for t in (np.nan, np.inf, -np.inf)],
     Case("t_back", "`t` = 1 after an accepted step at `t` = 2", _t(1.0),
@@ -310,7 +313,7 @@ def test_time_backwards_leaves_phase_and_clock(fresh):
     assert fresh.step(q, 3.0, p0(fresh)).status in SOLVED
 
 
-@pytest.mark.parametrize("bad", ["q_nan", "t_nan", "quat_1e200"])
+@pytest.mark.parametrize("bad", ["q_nan", "t_nan", "px_1e300"])
 def test_a_bad_first_step_of_a_phase_does_not_latch(fresh, limits, bad):
     """`hold` / `by` targets latch their start value on the first step of a phase
     (docs/language.md): a rejected or non-finite step must not be that step. The lift
@@ -327,7 +330,7 @@ def test_a_bad_first_step_of_a_phase_does_not_latch(fresh, limits, bad):
     elif bad == "t_nan":
         tb = np.nan
     else:
-        pb[QW:QZ + 1] = 1e200
+        pb[PX] = 1e300  # the distances overflow: NONFINITE_DATA
     assert fresh.step(qb, tb, pb).status in SAFE
     r = fresh.step(q, 0.1, p)
     np.testing.assert_allclose(r.qdot, ref.qdot, rtol=0, atol=1e-12)
