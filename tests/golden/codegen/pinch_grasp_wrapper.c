@@ -117,7 +117,7 @@ struct pinch_grasp_work_s {
     double L[(PINCH_GRASP_NVMAX + 1) * (PINCH_GRASP_NVMAX + 2) / 2];
     /* polishing on DAQP's working set (refine) and the primal fallback */
     double qw[PINCH_GRASP_NVMAX * PINCH_GRASP_NVMAX], lw[PINCH_GRASP_NVMAX * PINCH_GRASP_NVMAX];
-    double bw[PINCH_GRASP_NVMAX], zr[PINCH_GRASP_NVMAX];
+    double bw[PINCH_GRASP_NVMAX], zr[PINCH_GRASP_NVMAX], dz[PINCH_GRASP_NVMAX];
     int wsr[PINCH_GRASP_NQ + PINCH_GRASP_NR1 + 1], wss[PINCH_GRASP_NVMAX + 1];
     DAQPSettings settings;
     DAQPProblem qp;
@@ -437,7 +437,7 @@ static int pinch_grasp_ldp_feasible(const pinch_grasp_work_t *w, int nv, int ng,
 static void pinch_grasp_refine(pinch_grasp_work_t *w, int nv, int ng) {
     const DAQPWorkspace *d = &w->daqp;
     const int na = d->n_active;
-    double *r = w->bw, *z = w->zr, moved = 0.0;
+    double *r = w->bw, *z = w->zr, *dz = w->dz, moved = 0.0;
     int i, j, k, pass;
     if (na <= 0 || na > nv) return;
     for (i = 0; i < na; ++i) {
@@ -460,18 +460,25 @@ static void pinch_grasp_refine(pinch_grasp_work_t *w, int nv, int ng) {
         for (i = 0; i < na; ++i)
             for (k = 0; k < i; ++k) r[i] -= w->L[i * (i + 1) / 2 + k] * r[k];
         for (i = 0; i < na; ++i) r[i] /= w->D[i];
-        for (i = na - 1; i >= 0; --i)
-            for (k = i + 1; k < na; ++k) r[i] -= w->L[k * (k + 1) / 2 + i] * r[k];
+        for (k = na - 1; k > 0; --k) { /* L' l = ., by columns of L' (rows of L) */
+            const double *lk = w->L + k * (k + 1) / 2, rk = r[k];
+            for (i = 0; i < k; ++i) r[i] -= lk[i] * rk;
+        }
+        for (j = 0; j < nv; ++j) dz[j] = 0.0;
+        for (i = 0; i < na; ++i) { /* dz = M_W' l, along the rows of M */
+            const double *m = w->M + (size_t)w->wsr[i] * nv, li = r[i];
+            for (j = 0; j < nv; ++j) dz[j] += li * m[j];
+        }
         for (j = 0; j < nv; ++j) {
-            double t = 0.0;
-            for (i = 0; i < na; ++i) t += r[i] * w->M[(size_t)w->wsr[i] * nv + j];
-            z[j] += t;
-            step += t * t;
+            z[j] += dz[j];
+            step += dz[j] * dz[j];
             zmax = fabs(z[j]) > zmax ? fabs(z[j]) : zmax;
         }
         moved += sqrt(step);
         if (!isfinite(step)) return;
-        if (sqrt(step) <= 1e-14 * (1.0 + zmax)) break; /* at rounding: done */
+        /* one pass shrinks the error by ~cond(M_W M_W') * 1e-16: after a step this small
+         * what is left is below rounding */
+        if (sqrt(step) <= 1e-10 * (1.0 + zmax)) break;
     }
     /* DAQP's point meets every row to PRIMAL_TOL; moving it by less keeps it within
      * twice that, otherwise check */
