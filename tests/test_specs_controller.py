@@ -22,9 +22,32 @@ from itasc_dsl.lower import lower
 from itasc_dsl.pipeline import check_file
 
 ROOT = Path(__file__).resolve().parent.parent
-SPECS = sorted((ROOT / "specs").glob("*.itasc"))
+# specs/ and, for what they leave out (a robot base, a custom chain, arithmetic, `ramp by`,
+# `within`, ...), tests/specs/; test_the_specs_use_every_construct keeps it that way
+SPECS = [*sorted((ROOT / "specs").glob("*.itasc")),
+         *sorted((ROOT / "tests" / "specs").glob("*.itasc"))]
 VARIANTS = [(s, {}) for s in SPECS] + [(ROOT / "specs" / "pinch_grasp.itasc",
                                          {"manipulability": "off"})]
+
+
+def test_the_specs_use_every_construct():
+    """Every node the grammar can produce occurs in one of SPECS, and every chain type:
+    the agreement tests below then exercise every construct of the language."""
+    import lark
+
+    grammar = (ROOT / "grammar" / "itasc.lark").read_text(encoding="utf-8")
+    parser = lark.Lark(grammar, parser="lalr", maybe_placeholders=False)
+    possible = {str(r.alias or r.origin.name) for r in parser.rules
+                if not str(r.origin.name).startswith("_")
+                and (r.alias or not r.options.expand1)}
+    used, chain_types = set(), set()
+    for spec in SPECS:
+        tree = parser.parse(spec.read_text(encoding="utf-8"))
+        used |= {str(t.data) for t in tree.iter_subtrees()}
+        program, _ = check_file(spec)
+        chain_types |= {c.chain_type for c in program.chains}
+    assert possible - used == set()
+    assert chain_types == {"cartesian", "cylindrical", "spherical", "custom"}
 
 
 def _id(v):
