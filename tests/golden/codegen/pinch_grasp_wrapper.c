@@ -386,11 +386,12 @@ static int pinch_grasp_add_row(pinch_grasp_work_t *w, int ng, int nv, const doub
 
 /* Orthogonal factorisation of the working-set rows M_W = L Qw (rows ws[0..na-1] of M;
  * Qw's rows orthonormal, Gram-Schmidt applied twice; L lower triangular, row-major with
- * stride nv).  Returns 0 if a row is (nearly) dependent on those before it. */
-static int pinch_grasp_ws_factor(pinch_grasp_work_t *w, int nv, const int *ws, int na) {
+ * stride nv), for rows from..na-1, those before being factored already.  Returns 0 if a
+ * row is (nearly) dependent on those before it. */
+static int pinch_grasp_ws_factor(pinch_grasp_work_t *w, int nv, const int *ws, int from, int na) {
     double *qw = w->qw, *lw = w->lw;
     int i, j, k, pass;
-    for (i = 0; i < na; ++i) {
+    for (i = from; i < na; ++i) {
         const double *m = w->M + (size_t)ws[i] * nv;
         double *qi = qw + (size_t)i * nv, nr = 0.0;
         for (j = 0; j < nv; ++j) qi[j] = m[j];
@@ -490,8 +491,10 @@ static void pinch_grasp_refine(pinch_grasp_work_t *w, int nv, int ng) {
  * started at w->zeta, which meets every row (each stage inherits a feasible point from the
  * one before).  It is the fallback where DAQP, a dual method, calls such a stage
  * infeasible: that verdict is then always wrong, and comes from near-degenerate working
- * sets at a saturated level.  Each iteration refactors the working set from scratch
- * (O(nv^2 na); it runs only on those rare stages).  Returns EXIT_OPTIMAL or
+ * sets at a saturated level.  The working set's factorisation is extended by one row per
+ * added constraint (O(nv na)) and refactored from the dropped row on (O(nv na^2) at
+ * most).  Iterations: at most 3 nv + 20 (and ITER_CAP); every spec's stages need fewer
+ * than 30 (tests: 25 at most per step, all stages together).  Returns EXIT_OPTIMAL or
  * EXIT_ITERLIMIT; w->zeta holds the last iterate, feasible throughout. */
 static int pinch_grasp_primal_ldp(pinch_grasp_work_t *w, int nv, int ng, int *iters) {
     double *z = w->zeta, *pdir = w->zr, *c = w->bw;
@@ -513,13 +516,13 @@ static int pinch_grasp_primal_ldp(pinch_grasp_work_t *w, int nv, int ng, int *it
             if (!sd) continue;
             ws[na] = i;
             side[na] = eq ? 0 : sd;
-            if (pinch_grasp_ws_factor(w, nv, ws, na + 1)) ++na;
+            if (pinch_grasp_ws_factor(w, nv, ws, na, na + 1)) ++na;
         }
-    for (it = 0; it < PINCH_GRASP_ITER_CAP; ++it) {
+    const int cap = 3 * nv + 20 < PINCH_GRASP_ITER_CAP ? 3 * nv + 20 : PINCH_GRASP_ITER_CAP;
+    for (it = 0; it < cap; ++it) {
         double alpha = 1.0, pn = 0.0, zn = 0.0;
         int block = -1, bside = 0;
         ++*iters;
-        if (!pinch_grasp_ws_factor(w, nv, ws, na)) return EXIT_INFEASIBLE; /* cannot happen */
         /* step to the minimum on the working set: pdir = -(z projected onto null(M_W)) */
         for (i = 0; i < na; ++i) {
             const double *qi = w->qw + (size_t)i * nv;
@@ -556,6 +559,7 @@ static int pinch_grasp_primal_ldp(pinch_grasp_work_t *w, int nv, int ng, int *it
                 side[i] = side[i + 1];
             }
             --na;
+            if (!pinch_grasp_ws_factor(w, nv, ws, drop, na)) return EXIT_INFEASIBLE;
             continue;
         }
         /* longest feasible step along pdir, up to 1 */
@@ -581,6 +585,9 @@ static int pinch_grasp_primal_ldp(pinch_grasp_work_t *w, int nv, int ng, int *it
         if (block >= 0 && na < nv) {
             ws[na] = block;
             side[na] = bside;
+            /* a blocking row has a component along pdir, in the null space of W: it is
+             * independent of W unless rounding says otherwise */
+            if (!pinch_grasp_ws_factor(w, nv, ws, na, na + 1)) return EXIT_INFEASIBLE;
             ++na;
         }
     }
