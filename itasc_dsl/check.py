@@ -35,6 +35,7 @@ from .diagnostics import (
     WrongType,
     did_you_mean,
 )
+from .reach import chain_position_ranges
 from .source import Source, Span
 
 # ---- units and dimensions ----------------------------------------------------------------
@@ -248,7 +249,8 @@ class _Checker:
         self.out.raise_if_errors()
         program = self._program(joints, constraints, phases, scene)
         # Only a spec without errors is complete enough to say what cannot hold together.
-        self.out.items.extend(feasibility_warnings(program, self.band_spans))
+        self.out.items.extend(feasibility_warnings(program, self.band_spans,
+                                                   self.robot_models))
         return program, self.out.warnings
 
     def _owns(self, name: ast.Ident, node: Any) -> bool:
@@ -1450,7 +1452,7 @@ def _trajectory_values(c: ir.Constraint, k: int) -> list[float]:
 
 
 def feasibility_warnings(program: ir.TaskProgram, band_spans: Mapping[str, Span],
-                         ) -> list[Diagnostic]:
+                         models: Mapping[str, Any] | None = None) -> list[Diagnostic]:
     """Warnings about targets no configuration reaches and constraints that conflict.
 
     Per constraint: a joint target outside the joint's position limits, a chain target
@@ -1464,10 +1466,12 @@ def feasibility_warnings(program: ir.TaskProgram, band_spans: Mapping[str, Span]
     joints = {j.name: j for j in program.joints}
     chains = {c.name: c for c in program.chains}
     indices = {i.name: i for i in program.indices}
+    reach = {ch.name: chain_position_ranges(program, ch, models or {})
+             for ch in program.chains}
     found: list[Diagnostic] = []
     enabled = [c for c in program.constraints if c.enabled]
     for c in enabled:
-        found.extend(_unreachable(c, outputs, joints, chains, indices, band_spans))
+        found.extend(_unreachable(c, outputs, joints, chains, indices, band_spans, reach))
     found.extend(_conflicts(program, enabled, outputs, band_spans))
     return found
 
@@ -1475,59 +1479,44 @@ def feasibility_warnings(program: ir.TaskProgram, band_spans: Mapping[str, Span]
 def _unreachable(c: ir.Constraint, outputs: dict[str, ir.Output],
                  joints: dict[str, ir.Joint], chains: dict[str, ir.Chain],
                  indices: dict[str, ir.Index], band_spans: Mapping[str, Span],
+                 reach: Mapping[str, Mapping[int, tuple[float, float, str]]],
                  ) -> list[Diagnostic]:
     found = []
     outside: list[str] = []  # joint targets outside their limits: one warning per constraint
     for k, name in enumerate(c.outputs):
         o = outputs[name]
+        # the ranges the output cannot leave, (lo, hi, why); the first one the constraint
+        # asks to leave is reported
+        ranges: list[tuple[float, float, str]] = []
         if o.kind == "joint":
             j = joints[o.source]
-            lo, hi = j.lower, j.upper
-            why = f"the limits {_interval(lo, hi, o.quantity)} of joint `{j.name}`"
+            ranges.append((j.lower, j.upper, f"the limits {_interval(j.lower, j.upper, o.quantity)}"
+                           f" of joint `{j.name}`"))
         elif o.kind == "feature":
             rng = _coordinate_ranges(chains[o.source]).get(o.coordinate)
-            if rng is None:
-                continue
-            lo, hi, what = rng
-            why = f"the range of `{name}`, {what}: {_interval(lo, hi, o.quantity)}"
-        else:
-            if c.damping > 0:
-                continue  # a damped level settles at the best reachable value: intended
+            if rng is not None:
+                lo, hi, what = rng
+                ranges.append((lo, hi, f"the range of `{name}`, {what}: "
+                                       f"{_interval(lo, hi, o.quantity)}"))
+            rng = reach.get(o.source, {}).get(o.coordinate)
+            if rng is not None:
+                lo, hi, what = rng
+                ranges.append((lo, hi, f"{what}, so `{name}` stays in "
+                                       f"{_interval(lo, hi, o.quantity)}"
+                                       + ("" if c.damping > 0 else
+                                          "; without `damping` the arm stretched towards it "
+                                          "may chatter at a velocity limit")))
+        elif c.damping <= 0:  # a damped level settles at the best reachable value: intended
             index = indices[o.source]
-            lo = 0.0
             hi = 1.0 / index.damping ** 2 if index.damping > 0 else math.inf
-            why = (f"the range of the index `{name}`: ({show(lo)}, {show(hi)}] "
-                   "(1/damping^2); without `damping` on the constraint, an index target "
-                   "out of reach drives its level's joints to their velocity limits")
-        if c.kind == "equality":
-            values = _trajectory_values(c, k)
-            if o.wraps:
-                values = [_wrap(v) for v in values]
-            bad = [v for v in values if not lo - _SAME <= v <= hi + _SAME
-                   or (o.kind == "index" and v <= 0.0)]
-            if not bad:
-                continue
-            if o.kind == "joint":
-                limits = (f"[{show(math.degrees(lo))}, {show(math.degrees(hi))}] deg"
-                          if o.quantity == "angle" else _interval(lo, hi, o.quantity))
-                outside.append(f"`{j.name}` to {_with_unit(bad[0], o.quantity)}, limits "
-                               f"{limits}")
-                continue
-            assert c.target is not None
-            found.append(Diagnostic(UNREACHABLE, (
-                f"constraint `{c.name}` asks `{name}` for {_with_unit(bad[0], o.quantity)}, "
-                f"outside {why}; it stays relaxed (status RELAXED)"),
-                c.target.span, "warning"))
-        else:
-            blo = ir.constant_value(c.lower[k]) if c.lower else None
-            bhi = ir.constant_value(c.upper[k]) if c.upper else None
-            if blo is None or bhi is None or (bhi >= lo - _SAME and blo <= hi + _SAME
-                                              and not (o.kind == "index" and bhi <= 0.0)):
-                continue
-            found.append(Diagnostic(UNREACHABLE, (
-                f"the band {_interval(blo, bhi, o.quantity)} of constraint `{c.name}` on "
-                f"`{name}` does not meet {why}; it can never be met (status RELAXED)"),
-                band_spans.get(c.name, c.span), "warning"))
+            ranges.append((0.0, hi, f"the range of the index `{name}`: ({show(0.0)}, "
+                           f"{show(hi)}] (1/damping^2); without `damping` on the constraint, "
+                           "an index target out of reach drives its level's joints to their "
+                           "velocity limits"))
+        for lo, hi, why in ranges:
+            if _report_outside(c, k, o, name, lo, hi, why, joints, band_spans, found,
+                               outside):
+                break
     if outside:
         assert c.target is not None
         where = f" (through synergy `{c.synergy}`)" if c.synergy else ""
@@ -1539,6 +1528,45 @@ def _unreachable(c: ir.Constraint, outputs: dict[str, ir.Output],
             "stops at its limit and the constraint stays relaxed (status RELAXED)"),
             c.target.span, "warning"))
     return found
+
+
+def _report_outside(c: ir.Constraint, k: int, o: ir.Output, name: str, lo: float,
+                    hi: float, why: str, joints: dict[str, ir.Joint],
+                    band_spans: Mapping[str, Span], found: list[Diagnostic],
+                    outside: list[str]) -> bool:
+    """Warn (into found, or for joints into outside) if constraint c asks output o (its
+    k-th) for a value outside [lo, hi]; whether it did."""
+    if c.kind == "equality":
+        values = _trajectory_values(c, k)
+        if o.wraps:
+            values = [_wrap(v) for v in values]
+        bad = [v for v in values if not lo - _SAME <= v <= hi + _SAME
+               or (o.kind == "index" and v <= 0.0)]
+        if not bad:
+            return False
+        if o.kind == "joint":
+            j = joints[o.source]
+            limits = (f"[{show(math.degrees(lo))}, {show(math.degrees(hi))}] deg"
+                      if o.quantity == "angle" else _interval(lo, hi, o.quantity))
+            outside.append(f"`{j.name}` to {_with_unit(bad[0], o.quantity)}, limits "
+                           f"{limits}")
+            return True
+        assert c.target is not None
+        found.append(Diagnostic(UNREACHABLE, (
+            f"constraint `{c.name}` asks `{name}` for {_with_unit(bad[0], o.quantity)}, "
+            f"outside {why}; it stays relaxed (status RELAXED)"),
+            c.target.span, "warning"))
+        return True
+    blo = ir.constant_value(c.lower[k]) if c.lower else None
+    bhi = ir.constant_value(c.upper[k]) if c.upper else None
+    if blo is None or bhi is None or (bhi >= lo - _SAME and blo <= hi + _SAME
+                                      and not (o.kind == "index" and bhi <= 0.0)):
+        return False
+    found.append(Diagnostic(UNREACHABLE, (
+        f"the band {_interval(blo, bhi, o.quantity)} of constraint `{c.name}` on "
+        f"`{name}` does not meet {why}; it can never be met (status RELAXED)"),
+        band_spans.get(c.name, c.span), "warning"))
+    return True
 
 
 def _conflicts(program: ir.TaskProgram, enabled: list[ir.Constraint],

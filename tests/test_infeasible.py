@@ -54,7 +54,7 @@ def test_warnings(spec, golden):
 
 
 def test_warning_corpus_covers_every_case():
-    assert len(WARNING_FILES) >= 9
+    assert len(WARNING_FILES) >= 10
 
 
 @pytest.mark.parametrize("spec", ["pinch_grasp", "reach_cartesian", "envelope_spherical"])
@@ -336,10 +336,16 @@ def test_static_warnings_of_the_infeasible_spec(infeasible, tmp_path):
     run = itascc("check", str(spec))
     assert run.code == 0
     lines = [ln for ln in run.err.splitlines() if ": warning: " in ln]
-    assert len(lines) == 3, run.err
+    assert len(lines) == 5, run.err
     assert "`high` and `low` cannot both hold in phase `together`" in lines[0]
     assert "`down` (level 2) can never be met in phase `levels`" in lines[1]
     assert "`straight` on `q.arm_j4` does not meet the limits" in lines[2]
+    # 3 m is beyond the arm's reach (1.302 m from its first joint, test_reach.py); the
+    # undamped one gets the chatter hint (test_unreachable_target_settles_without_damping)
+    assert "`far_x` asks `c.x` for 3 m, outside the reach of `tip`" in lines[3]
+    assert "may chatter" in lines[3]
+    assert "`far_x_damped` asks `c.x` for 3 m, outside the reach" in lines[4]
+    assert "chatter" not in lines[4]
 
 
 def test_relaxed_is_in_the_manifest(infeasible):
