@@ -438,7 +438,7 @@ static int pinch_grasp_ldp_feasible(const pinch_grasp_work_t *w, int nv, int ng,
 static void pinch_grasp_refine(pinch_grasp_work_t *w, int nv, int ng) {
     const DAQPWorkspace *d = &w->daqp;
     const int na = d->n_active;
-    double *r = w->bw, *z = w->zr, *dz = w->dz, moved = 0.0;
+    double *r = w->bw, *z = w->zr, *dz = w->dz, moved = 0.0, last_step = INFINITY;
     int i, j, k, pass;
     if (na <= 0 || na > nv) return;
     for (i = 0; i < na; ++i) {
@@ -476,7 +476,9 @@ static void pinch_grasp_refine(pinch_grasp_work_t *w, int nv, int ng) {
             zmax = fabs(z[j]) > zmax ? fabs(z[j]) : zmax;
         }
         moved += sqrt(step);
-        if (!isfinite(step)) return;
+        /* refinement contracts when it works: a growing correction means it does not */
+        if (!isfinite(step) || !(step < last_step)) return;
+        last_step = step;
         /* one pass shrinks the error by ~cond(M_W M_W') * 1e-16: after a step this small
          * what is left is below rounding */
         if (sqrt(step) <= 1e-10 * (1.0 + zmax)) break;
@@ -494,8 +496,9 @@ static void pinch_grasp_refine(pinch_grasp_work_t *w, int nv, int ng) {
  * sets at a saturated level.  The working set's factorisation is extended by one row per
  * added constraint (O(nv na)) and refactored from the dropped row on (O(nv na^2) at
  * most).  Iterations: at most 3 nv + 20 (and ITER_CAP); every spec's stages need fewer
- * than 30 (tests: 25 at most per step, all stages together).  Returns EXIT_OPTIMAL or
- * EXIT_ITERLIMIT; w->zeta holds the last iterate, feasible throughout. */
+ * than 30 (tests: 25 at most per step, all stages together).  Returns EXIT_OPTIMAL,
+ * EXIT_ITERLIMIT, or EXIT_INFEASIBLE where rounding makes a row that must join the
+ * working set dependent on it; w->zeta holds the last iterate, feasible throughout. */
 static int pinch_grasp_primal_ldp(pinch_grasp_work_t *w, int nv, int ng, int *iters) {
     double *z = w->zeta, *pdir = w->zr, *c = w->bw;
     int *ws = w->wsr, *side = w->wss;
@@ -562,7 +565,11 @@ static int pinch_grasp_primal_ldp(pinch_grasp_work_t *w, int nv, int ng, int *it
             if (!pinch_grasp_ws_factor(w, nv, ws, drop, na)) return EXIT_INFEASIBLE;
             continue;
         }
-        /* longest feasible step along pdir, up to 1 */
+        /* longest feasible step along pdir, up to 1.  No anti-cycling rule: at a
+         * degenerate vertex (more rows tight than variables) the method can spend its
+         * cap on zero-length steps (6 in 20,000 random, harshly degenerate LDPs; never on
+         * a spec's stages) and then ends with EXIT_ITERLIMIT at a feasible point.  Bland's
+         * rule made that more frequent, EXPAND-style widening broke the agreement. */
         for (i = 0; i < ng; ++i) {
             const double *m = w->M + (size_t)i * nv;
             double v = 0.0, dv = 0.0, t;
