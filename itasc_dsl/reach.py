@@ -63,9 +63,13 @@ def _rotation_of(M) -> Mat3:
     return tuple(tuple(float(M[i][j]) for j in range(3)) for i in range(3))  # type: ignore
 
 
-def robot_frame_reach(robot: ir.Robot, model, frame: ir.Frame) -> Reach | None:
+def robot_frame_reach(robot: ir.Robot, model, frame: ir.Frame,
+                      limits: Mapping[str, tuple[float, float]] | None = None,
+                      ) -> Reach | None:
     """The ball of a frame on ``robot`` (``model``: its robot.RobotModel), or None if the
-    model has no such part."""
+    model has no such part. ``limits``: joint name -> (lower, upper) position limits that
+    replace the model's (a spec's `limits` block may widen them; the controller enforces
+    the spec's)."""
     try:
         part = model.frame(frame.part_name)
     except KeyError:
@@ -82,7 +86,8 @@ def robot_frame_reach(robot: ir.Robot, model, frame: ir.Frame) -> Reach | None:
     while True:
         joint = model.joints[j]
         if joint.kind == "prismatic":
-            radius += max(abs(joint.lower), abs(joint.upper))
+            lo, hi = (limits or {}).get(joint.name, (joint.lower, joint.upper))
+            radius += max(abs(lo), abs(hi))
         if joint.parent < 0:
             break
         radius += math.hypot(*_translation(joint.placement))
@@ -130,7 +135,8 @@ def chain_position_ranges(program: ir.TaskProgram, chain: ir.Chain,
     model = models.get(target.owner)
     if robot is None or model is None:
         return {}
-    ball = robot_frame_reach(robot, model, target)
+    ball = robot_frame_reach(robot, model, target,
+                             {j.name: (j.lower, j.upper) for j in program.joints})
     if ball is None:
         return {}
     R, t = pose

@@ -87,3 +87,45 @@ def test_lwr_ball_is_tight():
 def test_unknown_part_has_no_ball():
     model = load_robot(MODEL, name="r")
     assert reach.robot_frame_reach(_robot(), model, _site_frame("nowhere")) is None
+
+
+SLIDER = """<mujoco model="slider">
+  <compiler angle="radian"/>
+  <worldbody>
+    <body name="base">
+      <body name="l1" pos="0 0 0.1">
+        <joint name="j1" type="hinge" axis="0 0 1" range="-3 3"/>
+        <body name="l2" pos="0.1 0 0">
+          <joint name="s1" type="slide" axis="1 0 0" range="0 0.1"/>
+          <site name="tip" pos="0.05 0 0"/>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+@pytest.mark.parametrize("target, warned", [(0.5, False), (0.7, True)])
+def test_the_specs_limits_widen_a_slide(tmp_path, target, warned):
+    """The model lets the slide travel 0.1 m, the spec's `limits` block 0.5 m (and the
+    controller enforces the spec's): the reach is 0.1 + 0.5 + 0.05 = 0.65 m, so a target
+    at x = 0.5 m is reachable (no warning), one at 0.7 m is not."""
+    from itasc_dsl.pipeline import check_file
+
+    (tmp_path / "model.xml").write_text(SLIDER)
+    spec = tmp_path / "slide.itasc"
+    spec.write_text(f"""task slide
+robot r from "model.xml"
+frame tool on r site tip
+chain reach: cartesian world -> tool
+constraint px: reach.x -> {target} m
+limits {{
+    position s1 in [0, 0.5] m
+}}
+""")
+    _program, warnings = check_file(spec)
+    texts = [w.message for w in warnings if "reach of" in w.message]
+    assert bool(texts) == warned, texts
+    if warned:
+        assert "within 0.65 m" in texts[0]
