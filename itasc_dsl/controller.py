@@ -9,7 +9,7 @@ trigger transitions.  This module turns that description into
   evaluates (QP data, hard bounds, outputs) and the static row/phase tables that the
   hand-written C cascade (``codegen/cascade.c.in``) reads;
 * :func:`reference_step_function`: the whole step of one phase (all QPs of the cascade)
-  as one CasADi function calling DAQP through ``ca.conic``, for evaluation from Python.
+  as one CasADi function calling qpOASES through ``ca.conic``, for evaluation from Python.
 
 The exact lexicographic formulation is written down in ``docs/abi.md``; the constants
 below are the ones it quotes.
@@ -293,14 +293,14 @@ def _finite_or_inf(x: ca.MX) -> ca.MX:
 
 
 def reference_step_function(syn: Synthesis, phase: int) -> ca.Function:
-    """The whole step of ``phase`` as one CasADi function (DAQP through ``ca.conic``).
+    """The whole step of ``phase`` as one CasADi function (qpOASES through ``ca.conic``).
 
     ``(q, p, tau) -> (qdot (n), slack (NR; 0 for inactive rows))``: the cascade of
-    docs/abi.md written with CasADi's own DAQP interface, which factors H and scales rows
-    itself, and keeps the pinned rows as constraints instead of eliminating them. It is
-    a second implementation for tests on problems whose pinned rows are independent; with
-    dependent pinned equalities DAQP may fail here (``error_on_fail`` is off) where the
-    generated C, which eliminates them, does not.
+    docs/abi.md written with CasADi's QP interface, a second implementation evaluated from
+    Python: it keeps the pinned rows as constraints instead of eliminating them, so a
+    stage sees dependent equality rows (a level's rows pinned in the null space of the
+    ones above). qpOASES handles those; DAQP through ``ca.conic`` did not (it declined
+    such stages, off by up to 2.1 rad/s on specs/reach_cartesian.itasc), nor did qrqp.
     """
     pr = syn.problem
     n = syn.nq
@@ -312,7 +312,7 @@ def reference_step_function(syn: Synthesis, phase: int) -> ca.Function:
     extra = [ym] if syn.uses_y0 else []
     at, lb, ub, w, lo, hi, _y, _c = syn.data(qm, pm, tm, *extra)
     lb, ub = _finite_or_inf(lb), _finite_or_inf(ub)
-    opts = {"error_on_fail": False, "daqp": {"primal_tol": PRIMAL_TOL}}
+    opts = {"error_on_fail": False, "printLevel": "none"}
     slack = ca.MX.zeros(syn.nr, 1)
     fix_lo = ca.MX.zeros(syn.nr, 1)
     fix_hi = ca.MX.zeros(syn.nr, 1)
@@ -340,7 +340,7 @@ def reference_step_function(syn: Synthesis, phase: int) -> ca.Function:
             uba.append(ub[own])
         lbx = ca.vertcat(lo - FIX_TOL, -ca.inf * ca.DM.ones(mk))
         ubx = ca.vertcat(hi + FIX_TOL, ca.inf * ca.DM.ones(mk))
-        solver = ca.conic(f"{pr.name}_ref_{phase}_{k}", "daqp",
+        solver = ca.conic(f"{pr.name}_ref_{phase}_{k}", "qpoases",
                           {"h": ca.Sparsity.dense(nv, nv), "a": ca.Sparsity.dense(ng, nv)}, opts)
         sol = solver(h=h, g=ca.MX.zeros(nv), a=ca.vertcat(*a_parts) if ng else ca.MX(0, nv),
                      lba=ca.vertcat(*lba) if ng else ca.MX(0, 1),

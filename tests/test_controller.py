@@ -230,9 +230,9 @@ def test_random_three_levels_agree_with_oracle(built):
 
 
 def test_reference_casadi_step_agrees(built):
-    """The same cascade written with CasADi's DAQP interface, evaluated from Python. It
-    keeps pinned rows as constraints, so it only serves problems whose pinned equalities
-    stay independent (one level here); the oracle covers the multi-level problems."""
+    """The same cascade written with CasADi's QP interface (qpOASES), evaluated from
+    Python, on the one-level arm; tests/test_specs_controller.py checks it on every spec's
+    phases, multi-level ones included."""
     for name in ("arm1",):
         prob, ctl = built[name]
         syn = controller.synthesize(prob)

@@ -106,6 +106,37 @@ def test_c_agrees_with_oracle_where_the_first_level_is_relaxed(compiled):
     assert max(relaxed) < 1e-8, max(relaxed)
 
 
+def test_casadi_step_function_agrees_with_c_and_oracle(compiled):
+    """The third implementation: the whole cascade as one CasADi function evaluated from
+    Python (controller.reference_step_function, qpOASES through ca.conic, pinned rows kept
+    as constraints), at the states of _agreement, against the C and the oracle."""
+    import casadi as ca
+
+    from itasc_dsl import controller
+
+    program, problem, ctl = compiled
+    syn = controller.synthesize(problem)
+    y_of = ca.Function("y", [problem.q, problem.p], [problem.y])
+    rng = np.random.default_rng(7)
+    q0 = np.array([j.initial for j in program.joints])
+    p = np.array(problem.param_defaults)
+    worst_c, worst_o = 0.0, 0.0
+    for phase in range(len(problem.phases)):
+        f = controller.reference_step_function(syn, phase)
+        for _ in range(6):
+            q = q0 + rng.normal(0.0, 0.05, q0.size)
+            tau = float(rng.uniform(0.0, 12.0))
+            ctl.reset()
+            ctl.set_phase(phase, 100.0)
+            r = ctl.step(q, 100.0 + tau)
+            extra = [np.array(y_of(q, p)).ravel()] if syn.uses_y0 else []  # y0: phase start
+            qd = np.array(f(q, p, tau, *extra)[0]).ravel()
+            o = qp_oracle.solve(problem, q, p, tau, phase)
+            worst_c = max(worst_c, float(np.max(np.abs(qd - r.qdot))))
+            worst_o = max(worst_o, float(np.max(np.abs(qd - o.qdot))))
+    assert worst_c < 1e-8 and worst_o < 1e-8, (worst_c, worst_o)
+
+
 def test_primal_fallback_alone_agrees_with_oracle(compiled, tmp_path):
     """The same states with every stage solved by the cascade's primal active-set fallback
     (built with ITASC_FALLBACK_ONLY): the path taken where DAQP calls a stage infeasible,
