@@ -25,7 +25,8 @@ ROOT = Path(__file__).resolve().parent.parent
 # specs/ and, for what they leave out (a robot base, a custom chain, arithmetic, `ramp by`,
 # `within`, ...), tests/specs/; test_the_specs_use_every_construct keeps it that way
 SPECS = [*sorted((ROOT / "specs").glob("*.itasc")),
-         *sorted((ROOT / "tests" / "specs").glob("*.itasc"))]
+         *sorted((ROOT / "tests" / "specs").glob("*.itasc")),
+         ROOT / "benchmarks" / "specs" / "common_arm.itasc"]  # one weighted level, mink's form
 VARIANTS = [(s, {}) for s in SPECS] + [(ROOT / "specs" / "pinch_grasp.itasc",
                                          {"manipulability": "off"})]
 
