@@ -565,11 +565,15 @@ static int pinch_grasp_primal_ldp(pinch_grasp_work_t *w, int nv, int ng, int *it
             if (!pinch_grasp_ws_factor(w, nv, ws, drop, na)) return EXIT_INFEASIBLE;
             continue;
         }
-        /* longest feasible step along pdir, up to 1.  No anti-cycling rule: at a
-         * degenerate vertex (more rows tight than variables) the method can spend its
-         * cap on zero-length steps (6 in 20,000 random, harshly degenerate LDPs; never on
-         * a spec's stages) and then ends with EXIT_ITERLIMIT at a feasible point.  Bland's
-         * rule made that more frequent, EXPAND-style widening broke the agreement. */
+        /* longest feasible step along pdir, up to 1, against bounds widened by a
+         * tolerance that grows each iteration (EXPAND, Gill, Murray, Saunders and Wright
+         * 1989): at a degenerate vertex (more rows tight than variables) steps are then
+         * longer than zero and the method does not cycle (without it, 6 of 20,000 random
+         * degenerate LDPs spent the cap on zero-length steps; with it, none).  At most
+         * (cap + 1) 1e-15 in zeta, times sz (1e3 at the default EPS) in the scaled joint
+         * velocities: 4e-10 at 100 QP variables, inside FIX_TOL, which the stages below
+         * rely on. */
+        const double widen = (it + 1) * 1e-15;
         for (i = 0; i < ng; ++i) {
             const double *m = w->M + (size_t)i * nv;
             double v = 0.0, dv = 0.0, t;
@@ -581,10 +585,10 @@ static int pinch_grasp_primal_ldp(pinch_grasp_work_t *w, int nv, int ng, int *it
                 dv += m[j] * pdir[j];
             }
             if (dv > 1e-14 && w->dupper[i] < DAQP_INF) {
-                t = (w->dupper[i] - v) / dv;
+                t = (w->dupper[i] + widen - v) / dv;
                 if (t < alpha) { alpha = t > 0.0 ? t : 0.0; block = i; bside = 1; }
             } else if (dv < -1e-14 && w->dlower[i] > -DAQP_INF) {
-                t = (w->dlower[i] - v) / dv;
+                t = (w->dlower[i] - widen - v) / dv;
                 if (t < alpha) { alpha = t > 0.0 ? t : 0.0; block = i; bside = -1; }
             }
         }
