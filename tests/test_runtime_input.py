@@ -35,6 +35,8 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from rebuild import rebuilt  # noqa: E402
+
 from itasc_dsl import build, runtime  # noqa: E402
 from itasc_dsl.lower import lower  # noqa: E402
 from itasc_dsl.pipeline import check_file  # noqa: E402
@@ -433,14 +435,7 @@ def test_iteration_cap_gives_iterlimit_and_a_documented_qdot(ctl, limits, tmp_pa
     start = src.index(define) + len(define)
     end = src.index("\n", start)
     assert int(src[start:end]) == ctl.manifest["solver"]["iteration_cap"]
-    out = tmp_path / "capped"
-    out.mkdir()
-    for f in ctl.directory.iterdir():
-        if f.suffix in (".h", ".yaml"):
-            (out / f.name).write_bytes(f.read_bytes())
-    (out / f"{name}.c").write_text(src[:start] + "1" + src[end:], encoding="utf-8")
-    build.compile_c(out / f"{name}.c", out / f"lib{name}.so")
-    capped = runtime.load_controller(out)
+    capped = rebuilt(ctl, tmp_path / "capped", edit=lambda s: s[:start] + "1" + s[end:])
     q = q0(capped)
     r = capped.step(q, 0.0, p0(capped))
     assert r.status == ITERLIMIT, NAMES[r.status]

@@ -10,12 +10,12 @@ finds at position level.
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
 import qp_oracle
+from rebuild import rebuilt
 
 from itasc_dsl import build, runtime
 from itasc_dsl.lower import lower
@@ -65,29 +65,40 @@ def compiled(request, tmp_path_factory):
     return program, problem, runtime.load_controller(out)
 
 
+def _states(program, problem, per_phase):
+    """(phase, q, tau): per_phase random states near the initial configuration in each
+    phase, at random times into it (one generator, seed 7, over all phases)."""
+    rng = np.random.default_rng(7)
+    q0 = np.array([j.initial for j in program.joints])
+    for phase in range(len(problem.phases)):
+        for _ in range(per_phase):
+            q = q0 + rng.normal(0.0, 0.05, q0.size)
+            yield phase, q, float(rng.uniform(0.0, 12.0))
+
+
+def _step_into(ctl, phase, q, tau):
+    """The C step tau after entering `phase` (at t = 100 s) from a fresh controller."""
+    ctl.reset()
+    ctl.set_phase(phase, 100.0)
+    return ctl.step(q, 100.0 + tau)
+
+
 def _agreement(compiled):
     """|qdot_C - qdot_oracle| (largest entry) at random states near the initial
     configuration in every phase, split by whether the oracle's first level is met (its
     slacks are the EPS trade-off, ~1e-6) or relaxed (slack above RELAX_TOL = 1e-5: the
     level is infeasible, velocity bounds saturated); and the statuses."""
     program, problem, ctl = compiled
-    rng = np.random.default_rng(7)
-    q0 = np.array([j.initial for j in program.joints])
     p = np.array(problem.param_defaults)
     met, relaxed, statuses = [], [], []
-    for phase in range(len(problem.phases)):
-        for _ in range(12):
-            q = q0 + rng.normal(0.0, 0.05, q0.size)
-            tau = float(rng.uniform(0.0, 12.0))
-            ctl.reset()
-            ctl.set_phase(phase, 100.0)
-            r = ctl.step(q, 100.0 + tau)
-            statuses.append(r.status)
-            o = qp_oracle.solve(problem, q, p, tau, phase)
-            err = float(np.max(np.abs(r.qdot - o.qdot)))
-            first = min(o.slack) if o.slack else None
-            ok = first is None or np.max(np.abs(o.slack[first]), initial=0.0) <= 1e-5
-            (met if ok else relaxed).append(err)
+    for phase, q, tau in _states(program, problem, 12):
+        r = _step_into(ctl, phase, q, tau)
+        statuses.append(r.status)
+        o = qp_oracle.solve(problem, q, p, tau, phase)
+        err = float(np.max(np.abs(r.qdot - o.qdot)))
+        first = min(o.slack) if o.slack else None
+        ok = first is None or np.max(np.abs(o.slack[first]), initial=0.0) <= 1e-5
+        (met if ok else relaxed).append(err)
     return met, relaxed, statuses
 
 
@@ -110,7 +121,8 @@ def test_c_agrees_with_oracle_where_the_first_level_is_relaxed(compiled):
 def test_casadi_step_function_agrees_with_c_and_oracle(compiled):
     """The third implementation: the whole cascade as one CasADi function evaluated from
     Python (controller.reference_step_function, qpOASES through ca.conic, pinned rows kept
-    as constraints), at the states of _agreement, against the C and the oracle."""
+    as constraints), at 6 states per phase drawn as _agreement's, against the C and the
+    oracle."""
     import casadi as ca
 
     from itasc_dsl import controller
@@ -118,23 +130,16 @@ def test_casadi_step_function_agrees_with_c_and_oracle(compiled):
     program, problem, ctl = compiled
     syn = controller.synthesize(problem)
     y_of = ca.Function("y", [problem.q, problem.p], [problem.y])
-    rng = np.random.default_rng(7)
-    q0 = np.array([j.initial for j in program.joints])
     p = np.array(problem.param_defaults)
+    steps = [controller.reference_step_function(syn, ph) for ph in range(len(problem.phases))]
     worst_c, worst_o = 0.0, 0.0
-    for phase in range(len(problem.phases)):
-        f = controller.reference_step_function(syn, phase)
-        for _ in range(6):
-            q = q0 + rng.normal(0.0, 0.05, q0.size)
-            tau = float(rng.uniform(0.0, 12.0))
-            ctl.reset()
-            ctl.set_phase(phase, 100.0)
-            r = ctl.step(q, 100.0 + tau)
-            extra = [np.array(y_of(q, p)).ravel()] if syn.uses_y0 else []  # y0: phase start
-            qd = np.array(f(q, p, tau, *extra)[0]).ravel()
-            o = qp_oracle.solve(problem, q, p, tau, phase)
-            worst_c = max(worst_c, float(np.max(np.abs(qd - r.qdot))))
-            worst_o = max(worst_o, float(np.max(np.abs(qd - o.qdot))))
+    for phase, q, tau in _states(program, problem, 6):
+        r = _step_into(ctl, phase, q, tau)
+        extra = [np.array(y_of(q, p)).ravel()] if syn.uses_y0 else []  # y0: phase start
+        qd = np.array(steps[phase](q, p, tau, *extra)[0]).ravel()
+        o = qp_oracle.solve(problem, q, p, tau, phase)
+        worst_c = max(worst_c, float(np.max(np.abs(qd - r.qdot))))
+        worst_o = max(worst_o, float(np.max(np.abs(qd - o.qdot))))
     assert worst_c < 1e-8 and worst_o < 1e-8, (worst_c, worst_o)
 
 
@@ -143,14 +148,8 @@ def test_primal_fallback_alone_agrees_with_oracle(compiled, tmp_path):
     (built with ITASC_FALLBACK_ONLY): the path taken where DAQP calls a stage infeasible,
     checked here on every stage instead of on the few where that happens."""
     program, problem, ctl = compiled
-    lib = ctl.directory / f"lib{problem.name}.so"
-    out = tmp_path / "fallback"
-    out.mkdir()
-    for f in ctl.directory.iterdir():
-        if f.suffix in (".c", ".h", ".yaml"):
-            shutil.copy(f, out / f.name)
-    build.compile_c(out / f"{problem.name}.c", out / lib.name, defines=["ITASC_FALLBACK_ONLY"])
-    met, relaxed, statuses = _agreement((program, problem, runtime.load_controller(out)))
+    fallback = rebuilt(ctl, tmp_path / "fallback", defines=["ITASC_FALLBACK_ONLY"])
+    met, relaxed, statuses = _agreement((program, problem, fallback))
     assert all(s in (0, 1) for s in statuses), statuses
     assert max(met + relaxed) < 1e-8, (max(met, default=0), max(relaxed, default=0))
 
