@@ -1502,10 +1502,7 @@ def _unreachable(c: ir.Constraint, outputs: dict[str, ir.Output],
             if rng is not None:
                 lo, hi, what = rng
                 ranges.append((lo, hi, f"{what}, so `{name}` stays in "
-                                       f"{_interval(lo, hi, o.quantity)}"
-                                       + ("" if c.damping > 0 else
-                                          "; without `damping` the arm stretched towards it "
-                                          "may chatter at a velocity limit")))
+                                       f"{_interval(lo, hi, o.quantity)}"))
         elif c.damping <= 0:  # a damped level settles at the best reachable value: intended
             index = indices[o.source]
             hi = 1.0 / index.damping ** 2 if index.damping > 0 else math.inf

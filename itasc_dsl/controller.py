@@ -44,6 +44,16 @@ RETRY_TOL = 1e-7
 RELAX_TOL = 1e-5
 #: any bound with |value| >= BIG is "no bound" (ca.inf is accepted too)
 BIG = 1e20
+#: step damping of a relaxed level (docs/abi.md): mu_k >= STEP_DAMPING h max w_i |s_i|
+#: over the level's rows whose A depends on q, |s_i| their slacks at the previous step
+#: (same phase) and h the time since it. It
+#: keeps the explicit step q += h qdot stable where an unreachable demand meets a
+#: singular direction (the velocity along it has slope ~ w |s| d(sigma)/dq / mu, which
+#: overshoots once h times that exceeds 2); d(sigma)/dq was ~0.2 (row units per rad) on
+#: the LWR, so 1 leaves a margin of ~10.
+STEP_DAMPING = 1.0
+#: h is capped here (s) so that a long pause does not make mu absurd
+STEP_H_MAX = 1.0
 
 
 def iteration_cap(n_vars: int, n_cons: int) -> int:
@@ -125,6 +135,9 @@ class Synthesis:
     level_of_row: tuple[int, ...]
     phase_rows: tuple[tuple[tuple[int, ...], ...], ...]  # [phase][level index] -> rows
     uses_y0: bool = False
+    # row r's A depends on q (a chain, frame or index row; a joint row's A is constant):
+    # the rows that take part in the step damping
+    row_curved: tuple[bool, ...] = ()
 
     @property
     def nq(self) -> int:
@@ -283,8 +296,9 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
         phase_rows.append(tuple(
             tuple(r for r in range(nr) if row_l[r] == li and row_c[r] in act)
             for li in range(len(levels))))
+    curved = tuple(bool(ca.depends_on(a_all[r, :], q)) for r in range(nr))
     return Synthesis(pr, data, bounds, outputs, levels, tuple(row_c), tuple(row_i),
-                     tuple(row_l), tuple(phase_rows), uses_y0)
+                     tuple(row_l), tuple(phase_rows), uses_y0, curved)
 
 
 def _finite_or_inf(x: ca.MX) -> ca.MX:
@@ -295,7 +309,11 @@ def _finite_or_inf(x: ca.MX) -> ca.MX:
 def reference_step_function(syn: Synthesis, phase: int) -> ca.Function:
     """The whole step of ``phase`` as one CasADi function (qpOASES through ``ca.conic``).
 
-    ``(q, p, tau) -> (qdot (n), slack (NR; 0 for inactive rows))``: the cascade of
+    ``(q, p, tau[, y0], h, need) -> (qdot (n), slack (NR; 0 for inactive rows),
+    need_next)``: ``h`` is the time since the previous step and ``need`` (one per level of
+    ``syn.levels``) the previous step's max w |s| over each level's rows whose A depends
+    on q (0 for a first step), which set the step damping; ``need_next`` is this step's,
+    for the next. It is the cascade of
     docs/abi.md written with CasADi's QP interface, a second implementation evaluated from
     Python: it keeps the pinned rows as constraints instead of eliminating them, so a
     stage sees dependent equality rows (a level's rows pinned in the null space of the
@@ -309,13 +327,17 @@ def reference_step_function(syn: Synthesis, phase: int) -> ca.Function:
     pm = ca.MX.sym("p", syn.np_)
     tm = ca.MX.sym("tau")
     ym = ca.MX.sym("y0", syn.ny)
+    hm = ca.MX.sym("h")
+    nm = ca.MX.sym("need", len(syn.levels))
     extra = [ym] if syn.uses_y0 else []
     at, lb, ub, w, lo, hi, _y, _c = syn.data(qm, pm, tm, *extra)
     lb, ub = _finite_or_inf(lb), _finite_or_inf(ub)
+    h_eff = ca.fmin(ca.fmax(hm, 0), STEP_H_MAX)
     opts = {"error_on_fail": False, "printLevel": "none"}
     slack = ca.MX.zeros(syn.nr, 1)
     fix_lo = ca.MX.zeros(syn.nr, 1)
     fix_hi = ca.MX.zeros(syn.nr, 1)
+    need_out = ca.MX.zeros(len(syn.levels), 1)
     fixed_rows: list[int] = []
     stages = [(li, rows) for li, rows in enumerate(syn.phase_rows[phase]) if rows] + [(-1, None)]
     qdot = None
@@ -324,11 +346,6 @@ def reference_step_function(syn: Synthesis, phase: int) -> ca.Function:
         mk = len(own)
         nv = n + mk
         ng = len(fixed_rows) + mk
-        mu = syn.level_eps(phase, li) if rows else 1.0
-        hdiag = [2 * mu * wq]
-        if mk:
-            hdiag.append(2 * w[own])
-        h = ca.diag(ca.vertcat(*hdiag))
         a_parts, lba, uba = [], [], []
         if fixed_rows:
             a_parts.append(ca.horzcat(at[:, fixed_rows].T, ca.MX.zeros(len(fixed_rows), mk)))
@@ -342,18 +359,30 @@ def reference_step_function(syn: Synthesis, phase: int) -> ca.Function:
         ubx = ca.vertcat(hi + FIX_TOL, ca.inf * ca.DM.ones(mk))
         solver = ca.conic(f"{pr.name}_ref_{phase}_{k}", "qpoases",
                           {"h": ca.Sparsity.dense(nv, nv), "a": ca.Sparsity.dense(ng, nv)}, opts)
-        sol = solver(h=h, g=ca.MX.zeros(nv), a=ca.vertcat(*a_parts) if ng else ca.MX(0, nv),
+
+        # the step damping raises the level's mu (docs/abi.md); the final stage has mu 1
+        mu = (ca.fmax(syn.level_eps(phase, li), STEP_DAMPING * h_eff * nm[li]) if mk
+              else 1.0)
+        hdiag = [2 * mu * wq] + ([2 * w[own]] if mk else [])
+        sol = solver(h=ca.diag(ca.vertcat(*hdiag)), g=ca.MX.zeros(nv),
+                     a=ca.vertcat(*a_parts) if ng else ca.MX(0, nv),
                      lba=ca.vertcat(*lba) if ng else ca.MX(0, 1),
                      uba=ca.vertcat(*uba) if ng else ca.MX(0, 1), lbx=lbx, ubx=ubx)
         qdot = sol["x"][:n]
-        if mk:
-            v = ca.mtimes(at[:, own].T, qdot)
-            s_own = ca.fmin(ca.fmax(v, lb[own]), ub[own]) - v
-            met = ca.logic_and(lb[own] != ub[own], ca.fabs(s_own) <= MET_TOL)
-            slack[own] = ca.if_else(met, 0, s_own)
-            fix_lo[own] = ca.if_else(met, ca.fmin(lb[own], v) - FIX_TOL, v)
-            fix_hi[own] = ca.if_else(met, ca.fmax(ub[own], v) + FIX_TOL, v)
-            fixed_rows += own
+        if not mk:
+            break
+        v = ca.mtimes(at[:, own].T, qdot)
+        s_own = ca.fmin(ca.fmax(v, lb[own]), ub[own]) - v
+        curved = [i for i, r in enumerate(own) if syn.row_curved[r]]
+        if curved:
+            need_out[li] = ca.mmax(w[own][curved] * ca.fabs(s_own[curved]))
+        met = ca.logic_and(lb[own] != ub[own], ca.fabs(s_own) <= MET_TOL)
+        slack[own] = ca.if_else(met, 0, s_own)
+        fix_lo[own] = ca.if_else(met, ca.fmin(lb[own], v) - FIX_TOL, v)
+        fix_hi[own] = ca.if_else(met, ca.fmax(ub[own], v) + FIX_TOL, v)
+        fixed_rows += own
     qdot = ca.fmin(ca.fmax(qdot, lo), hi)
-    return ca.Function(f"{pr.name}_ref_step_{phase}", [qm, pm, tm, *extra], [qdot, slack],
-                       ["q", "p", "tau"] + (["y0"] if extra else []), ["qdot", "slack"])
+    return ca.Function(f"{pr.name}_ref_step_{phase}", [qm, pm, tm, *extra, hm, nm],
+                       [qdot, slack, need_out],
+                       ["q", "p", "tau"] + (["y0"] if extra else []) + ["h", "need"],
+                       ["qdot", "slack", "need_next"])

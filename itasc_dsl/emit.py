@@ -183,6 +183,8 @@ def _tables(syn: ctl.Synthesis, P: str, U: str) -> str:
     )
     out.append(f"static const int {P}row_constraint[{max(syn.nr, 1)}] = "
                f"{_array(list(syn.row_constraint) or [0])};")
+    out.append(f"static const int {P}row_curved[{max(syn.nr, 1)}] = "
+               f"{_array([int(c) for c in syn.row_curved] or [0])};")
     out.append(
         f"static const int {P}ntrans[{nph}] = "
         "{" + ", ".join(str(len(ph.transitions)) for ph in pr.phases) + "};"
@@ -237,6 +239,8 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
         f"#define {U}_RETRY_TOL {_num(ctl.RETRY_TOL)}\n"
         f"#define {U}_DEP_TOL {_num(ctl.DEP_TOL)}\n#define {U}_ZERO_TOL {_num(ctl.ZERO_TOL)}\n"
         f"#define {U}_BIG {_num(ctl.BIG)}\n"
+        f"#define {U}_STEP_DAMPING {_num(ctl.STEP_DAMPING)}\n"
+        f"#define {U}_STEP_H_MAX {_num(ctl.STEP_H_MAX)}\n"
     )
     values = {
         "name": name,
@@ -344,6 +348,8 @@ def manifest_dict(syn: ctl.Synthesis) -> dict:
             "fix_tol": ctl.FIX_TOL,
             "primal_tol": ctl.PRIMAL_TOL,
             "relax_tol": ctl.RELAX_TOL,
+            "step_damping": ctl.STEP_DAMPING,
+            "step_h_max": ctl.STEP_H_MAX,
             "iteration_cap": ctl.iteration_cap(nv_max, syn.nq + syn.nr),
             "joint_weights": [float(v) for v in pr.joint_weights],
         },

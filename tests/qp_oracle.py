@@ -19,6 +19,9 @@ skipped), mu_k = max(1e-6, damping^2 of the level's constraints):
     where v_j = a_j' qdot_j at the solution of row j's level, and "met" means
     |clip(v_j, lb_j, ub_j) - v_j| <= MET_TOL (1e-7); a met row's band is widened to hold
     v_j.
+    step damping: mu_k is raised to h max w_i |s_i| (h the time since the previous step,
+    capped at 1 s) over the level's rows whose A depends on q, with s_i their slack at the
+    previous step (`prev`, when it was in the same phase).
 final:
     min_qdot  qdot' Wq qdot  subject to the same pinned rows and the hard bounds,
     then qdot is clipped to [lo, hi].
@@ -36,6 +39,8 @@ INF = 1e20
 EPS = 1e-6
 TOL = 1e-9
 MET_TOL = 1e-7
+STEP_DAMPING = 1.0
+STEP_H_MAX = 1.0
 
 
 @dataclass
@@ -43,6 +48,8 @@ class OracleResult:
     qdot: np.ndarray
     slack: dict  # level -> slack vector of that level's active rows (constraint order)
     rows: dict  # level -> list of (constraint index, row index)
+    need: dict  # level -> max w |s| over its rows whose A depends on q (the step damping)
+    phase: int
 
 
 def _bounds_fixed(lo, hi):
@@ -56,7 +63,8 @@ def _bounds_fixed(lo, hi):
 
 
 def _numeric(problem, q, p, tau, y0=None):
-    """Evaluate every constraint's A, lb, ub, w and the hard bounds at (q, p, tau), with
+    """Evaluate every constraint's A, lb, ub, w (and which rows of A depend on q) and the
+    hard bounds at (q, p, tau), with
     y0 the outputs at the phase start (default: the outputs at q, a phase just begun)."""
     args = [problem.q, problem.p, problem.tau]
     vals = [np.asarray(q, float), np.asarray(p, float), float(tau)]
@@ -73,8 +81,10 @@ def _numeric(problem, q, p, tau, y0=None):
     for c in problem.constraints:
         m = c.A.shape[0]
         w = ev(c.weight).reshape(-1)
+        A = ca.SX(c.A)
+        curved = np.array([bool(ca.depends_on(A[i, :], problem.q)) for i in range(m)], bool)
         cons.append((ev(c.A).reshape(m, -1), ev(c.lb).reshape(-1), ev(c.ub).reshape(-1),
-                     np.broadcast_to(w, (m,)).copy()))
+                     np.broadcast_to(w, (m,)).copy(), curved))
     return cons, ev(problem.qdot_lo).reshape(-1), ev(problem.qdot_hi).reshape(-1)
 
 
@@ -141,7 +151,10 @@ def _stage(n, wq, mu, x0, N, lo, hi, pinned_ineq, rows):
     return x0 + N @ x[:r], x[r:]
 
 
-def solve(problem, q, p, tau, phase: int, y0=None) -> OracleResult:
+def solve(problem, q, p, tau, phase: int, y0=None, h: float = 0.0,
+          prev: OracleResult | None = None) -> OracleResult:
+    """One step at (q, p, tau) in `phase`; h and prev: the time since the previous step
+    and its result (None: the first step)."""
     n = problem.q.numel()
     cons, lo, hi = _numeric(problem, q, p, tau, y0)
     lo, hi = _bounds_fixed(lo, hi)
@@ -150,7 +163,8 @@ def solve(problem, q, p, tau, phase: int, y0=None) -> OracleResult:
     levels = sorted({problem.constraints[i].level for i in active})
     E = [np.eye(n)[j] for j in range(n) if lo[j] == hi[j]]
     pinned_ineq = []
-    slacks, rowsets = {}, {}
+    slacks, rowsets, needs = {}, {}, {}
+    h = min(max(h, 0.0), STEP_H_MAX)
     # The affine set {E qdot = e} is x0 + N z with x0 the previous stage's solution, which
     # satisfies every pinned row (to the solver's accuracy); the first x0 is 0 clipped to
     # the bounds, which fixes the joints whose bounds coincide.
@@ -161,11 +175,15 @@ def solve(problem, q, p, tau, phase: int, y0=None) -> OracleResult:
         lb = np.concatenate([cons[ci][1] for ci in members])
         ub = np.concatenate([cons[ci][2] for ci in members])
         w = np.concatenate([cons[ci][3] for ci in members])
+        curved = np.concatenate([cons[ci][4] for ci in members])
         mu = max([EPS] + [problem.constraints[ci].damping ** 2 for ci in members])
+        if prev is not None and prev.phase == phase:
+            mu = max(mu, STEP_DAMPING * h * prev.need.get(lvl, 0.0))
         qdot, _ = _stage(n, wq, mu, qdot, _null_space(E, n), lo, hi, pinned_ineq,
                          (A, lb, ub, w))
         v = A @ qdot
         s = np.clip(v, lb, ub) - v
+        needs[lvl] = float(np.max((w * np.abs(s))[curved], initial=0.0))
         for i in range(A.shape[0]):
             if lb[i] != ub[i] and abs(s[i]) <= MET_TOL:
                 s[i] = 0.0
@@ -175,4 +193,4 @@ def solve(problem, q, p, tau, phase: int, y0=None) -> OracleResult:
         slacks[lvl] = s
         rowsets[lvl] = [(ci, r) for ci in members for r in range(cons[ci][0].shape[0])]
     qdot, _ = _stage(n, wq, 1.0, qdot, _null_space(E, n), lo, hi, pinned_ineq, None)
-    return OracleResult(np.clip(qdot, lo, hi), slacks, rowsets)
+    return OracleResult(np.clip(qdot, lo, hi), slacks, rowsets, needs, phase)

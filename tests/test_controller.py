@@ -243,7 +243,8 @@ def test_reference_casadi_step_agrees(built):
             q = rng.uniform(-1, 1, 3)
             ctl.reset()
             r = ctl.step(q, 0.0)
-            qd = np.array(ref(q, pdef, 0.0)[0]).ravel()
+            # a first step: h = 0, no slacks before it
+            qd = np.array(ref(q, pdef, 0.0, 0.0, np.zeros(len(syn.levels)))[0]).ravel()
             assert np.max(np.abs(qd - r.qdot)) < 1e-8, (name, np.max(np.abs(qd - r.qdot)))
 
 

@@ -232,9 +232,15 @@ def test_conflicting_levels(infeasible):
     assert ctl.level_slack(2) == pytest.approx(0.2, abs=RELAX_TOL)
     q, r, statuses = _loop(ctl, program, q0, 6.0)
     assert r.y[iz] - 0.5 == pytest.approx((y[iz] - 0.5) * (1 - 2e-3) ** 2999, abs=1e-5)
-    # the satisfiable part of level 2 (the wrist) is met in the null space of level 1
-    decay = (1 - 2e-3) ** 3000  # a joint row is linear: Euler is exact
+    # the satisfiable part of level 2 (the wrist) is met in the null space of level 1. A
+    # joint row is linear, so Euler is exact: q7 -> 10 deg by (1 - dt K / (1 + mu)) per step
+    # (K = 1/s, joint weight 1). mu is the step damping of the relaxed level 2 (docs/abi.md):
+    # h max w |s| over its rows whose A depends on q, i.e. dt * 0.2 from `down`'s slack;
+    # the first step (h = 0) has mu = EPS only.
+    dt, mu = 2e-3, 2e-3 * 0.2
+    decay = (1 - dt) * (1 - dt / (1 + mu)) ** 2999
     assert math.degrees(q[6]) == pytest.approx(10.0 * (1 - decay), abs=1e-6)
+    assert abs(math.degrees(q[6]) - 10.0 * (1 - (1 - dt) ** 3000)) > 1e-5  # undamped
     assert set(statuses) == {RELAXED} and ctl.last_constraint == "down"
 
 
@@ -309,17 +315,39 @@ def test_target_out_of_reach(infeasible, phase):
     assert ph.levels[1].speed > 10
 
 
-@pytest.mark.xfail(strict=True, reason="known: with an unreachable target and no level "
-                   "damping, the stretched arm chatters in a period-2 cycle at a velocity "
-                   "limit (arm_j6 +-3.21 rad/s, arm_j2 +-0.91 rad/s, alternating every "
-                   "step) while the pose stays put; `damping 0.1` on the level settles it "
-                   "(test_target_out_of_reach[reach_damped])")
-def test_unreachable_target_settles_without_damping(infeasible):
+@pytest.mark.parametrize("dt", [4e-3, 2e-3, 1e-3, 5e-4])
+def test_unreachable_target_settles_without_damping(infeasible, dt):
+    """Stretched towards the unreachable point, the arm comes to rest at any control rate.
+    Without the step damping it chattered in a period-2 cycle at a velocity limit
+    (arm_j6 +-3.21 rad/s, arm_j2 +-0.91 rad/s, alternating every step): the explicit step
+    overshoots where the demand meets the singular direction (docs/robustness.md, 5)."""
     program, _problem, ctl = infeasible
     q0 = np.array([j.initial for j in program.joints])
     _start(ctl, "reach")
-    _q, r, _statuses = _loop(ctl, program, q0, 10.0)
-    assert np.max(np.abs(r.qdot)) < 1e-3
+    _q, r, _statuses = _loop(ctl, program, q0, 10.0, dt)
+    assert np.max(np.abs(r.qdot)) < 1e-6
+
+
+def test_step_damping_on_the_stretched_arm_is_the_oracles(infeasible):
+    """Two steps 2 ms apart from a fresh controller at a pose 1 s into phase `reach`: the
+    second is damped by 2 ms times the first's largest slack (docs/abi.md), as the oracle
+    says, and that damping changes qdot by more than 1e-3 rad/s there."""
+    program, problem, ctl = infeasible
+    q0 = np.array([j.initial for j in program.joints])
+    p = np.array(problem.param_defaults)
+    _start(ctl, "reach")
+    q, _r, _statuses = _loop(ctl, program, q0, 1.0)
+    phase, dt = 3, 2e-3
+    _start(ctl, "reach")
+    first = ctl.step(q, 0.0)
+    q2 = q + dt * first.qdot
+    second = ctl.step(q2, dt)
+    o1 = qp_oracle.solve(problem, q, p, 0.0, phase)
+    o2 = qp_oracle.solve(problem, q2, p, dt, phase, h=dt, prev=o1)
+    assert np.max(np.abs(first.qdot - o1.qdot)) < 1e-8
+    assert np.max(np.abs(second.qdot - o2.qdot)) < 1e-8
+    undamped = qp_oracle.solve(problem, q2, p, dt, phase)
+    assert np.max(np.abs(undamped.qdot - o2.qdot)) > 1e-3
 
 
 def test_damped_unreachable_target_settles(infeasible):
@@ -340,12 +368,9 @@ def test_static_warnings_of_the_infeasible_spec(infeasible, tmp_path):
     assert "`high` and `low` cannot both hold in phase `together`" in lines[0]
     assert "`down` (level 2) can never be met in phase `levels`" in lines[1]
     assert "`straight` on `q.arm_j4` does not meet the limits" in lines[2]
-    # 3 m is beyond the arm's reach (1.302 m from its first joint, test_reach.py); the
-    # undamped one gets the chatter hint (test_unreachable_target_settles_without_damping)
+    # 3 m is beyond the arm's reach (1.302 m from its first joint, test_reach.py)
     assert "`far_x` asks `c.x` for 3 m, outside the reach of `tip`" in lines[3]
-    assert "may chatter" in lines[3]
     assert "`far_x_damped` asks `c.x` for 3 m, outside the reach" in lines[4]
-    assert "chatter" not in lines[4]
 
 
 def test_relaxed_is_in_the_manifest(infeasible):

@@ -115,12 +115,14 @@ def test_c_uses_the_outputs_at_the_phase_start(compiled):
     o = qp_oracle.solve(problem, q0, p, 0.0, 0, y0=y0)
     assert np.max(np.abs(first.qdot - o.qdot)) < 1e-8
     rng = np.random.default_rng(3)
+    prev, t_prev = o, 0.0  # the previous step, for the step damping of a relaxed level
     for tau in (0.2, 0.5, 0.9):
         q = q0 + rng.normal(0.0, 0.02, q0.size)
         r = ctl.step(q, tau)
         assert r.ok, r.status
-        latched = qp_oracle.solve(problem, q, p, tau, 0, y0=y0)
-        reread = qp_oracle.solve(problem, q, p, tau, 0)
+        latched = qp_oracle.solve(problem, q, p, tau, 0, y0=y0, h=tau - t_prev, prev=prev)
+        reread = qp_oracle.solve(problem, q, p, tau, 0, h=tau - t_prev, prev=prev)
+        prev, t_prev = latched, tau
         assert np.max(np.abs(r.qdot - latched.qdot)) < 1e-8
         assert np.max(np.abs(r.qdot - reread.qdot)) > 1e-3
 

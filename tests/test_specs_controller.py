@@ -136,11 +136,54 @@ def test_casadi_step_function_agrees_with_c_and_oracle(compiled):
     for phase, q, tau in _states(program, problem, 6):
         r = _step_into(ctl, phase, q, tau)
         extra = [np.array(y_of(q, p)).ravel()] if syn.uses_y0 else []  # y0: phase start
-        qd = np.array(steps[phase](q, p, tau, *extra)[0]).ravel()
+        first = [0.0, np.zeros(len(syn.levels))]  # h = 0, no slacks before: a first step
+        qd = np.array(steps[phase](q, p, tau, *extra, *first)[0]).ravel()
         o = qp_oracle.solve(problem, q, p, tau, phase)
         worst_c = max(worst_c, float(np.max(np.abs(qd - r.qdot))))
         worst_o = max(worst_o, float(np.max(np.abs(qd - o.qdot))))
     assert worst_c < 1e-8 and worst_o < 1e-8, (worst_c, worst_o)
+
+
+def _step_after(ctl, phase, q, tau, h):
+    """The C step tau after entering `phase` (at t = 100 s), h after a previous step at q
+    (set_phase again after it: its transitions and its y0 do not carry over)."""
+    ctl.reset()
+    ctl.set_phase(phase, 100.0)
+    ctl.step(q, 100.0 + tau - h)
+    ctl.set_phase(phase, 100.0)
+    return ctl.step(q, 100.0 + tau)
+
+
+def test_step_damping_agrees_with_oracle(compiled):
+    """A step h = 10 ms after a first one at the same q: each level's mu is raised to
+    h max w |s| over its rows whose A depends on q, |s| their slacks at the first step
+    (docs/abi.md). The C, the oracle and the CasADi function agree to 1e-8 with it, and it
+    changed qdot somewhere (else the test is skipped: nothing to damp)."""
+    import casadi as ca
+
+    from itasc_dsl import controller
+
+    program, problem, ctl = compiled
+    syn = controller.synthesize(problem)
+    y_of = ca.Function("y", [problem.q, problem.p], [problem.y])
+    p = np.array(problem.param_defaults)
+    steps = [controller.reference_step_function(syn, ph) for ph in range(len(problem.phases))]
+    h = 0.01
+    worst_c, worst_f, moved = 0.0, 0.0, 0.0
+    for phase, q, tau in _states(program, problem, 6):
+        r = _step_after(ctl, phase, q, tau, h)
+        before = qp_oracle.solve(problem, q, p, tau - h, phase)
+        o = qp_oracle.solve(problem, q, p, tau, phase, h=h, prev=before)
+        extra = [np.array(y_of(q, p)).ravel()] if syn.uses_y0 else []
+        need = steps[phase](q, p, tau - h, *extra, 0.0, np.zeros(len(syn.levels)))[2]
+        qd = np.array(steps[phase](q, p, tau, *extra, h, need)[0]).ravel()
+        worst_c = max(worst_c, float(np.max(np.abs(r.qdot - o.qdot))))
+        worst_f = max(worst_f, float(np.max(np.abs(qd - o.qdot))))
+        undamped = qp_oracle.solve(problem, q, p, tau, phase)
+        moved = max(moved, float(np.max(np.abs(undamped.qdot - o.qdot))))
+    assert worst_c < 1e-8 and worst_f < 1e-8, (worst_c, worst_f)
+    if moved < 1e-6:
+        pytest.skip(f"no relaxed level with slack near the initial configuration ({moved:.1e})")
 
 
 def test_primal_fallback_alone_agrees_with_oracle(compiled, tmp_path):

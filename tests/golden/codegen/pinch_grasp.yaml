@@ -248,6 +248,8 @@ solver:
   fix_tol: 1.0e-09
   primal_tol: 1.0e-09
   relax_tol: 1.0e-05
+  step_damping: 1.0
+  step_h_max: 1.0
   iteration_cap: 358
   joint_weights:
   - 1.0

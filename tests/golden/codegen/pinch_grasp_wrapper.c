@@ -21,6 +21,8 @@
 #define PINCH_GRASP_DEP_TOL 1e-10
 #define PINCH_GRASP_ZERO_TOL 1e-11
 #define PINCH_GRASP_BIG 1e+20
+#define PINCH_GRASP_STEP_DAMPING 1.0
+#define PINCH_GRASP_STEP_H_MAX 1.0
 static const double pinch_grasp_p_default[7] = {
     0.55, 0.2, 0.15, 1.0, 0.0, 0.0, 0.0
 };
@@ -50,6 +52,13 @@ static const int pinch_grasp_row_constraint[33] = {
     6, 6, 6, 6, 6, 7, 7, 7,
     7, 7, 7, 7, 7, 8, 9, 10,
     11
+};
+static const int pinch_grasp_row_curved[33] = {
+    1, 1, 1, 1, 1, 0, 0, 0,
+    0, 0, 0, 0, 0, 0, 0, 0,
+    0, 0, 0, 0, 0, 0, 0, 0,
+    0, 0, 0, 0, 0, 1, 1, 1,
+    1
 };
 static const int pinch_grasp_ntrans[4] = {1, 1, 1, 0};
 static const int pinch_grasp_trans[4][1][2] = {
@@ -84,6 +93,14 @@ struct pinch_grasp_work_s {
     int exitflag;          /* DAQP exit flag of the last QP solved */
     double t_phase_start;
     double t_last;
+    int stepped;           /* a step has been accepted since init: t_step holds its t */
+    double t_step;
+    double h;              /* time since the previous accepted step (0 if none), capped */
+    double mu;             /* damping of the level being solved */
+    /* step damping: max w |s| over each level's rows whose A depends on q, at the last
+     * step (need, valid in phase need_phase; -1: none) and at this one (need_new) */
+    double need[PINCH_GRASP_NL1], need_new[PINCH_GRASP_NL1];
+    int need_phase;
     double level_slack[PINCH_GRASP_NL1];
     /* QP data of the current step, from pinch_grasp_data */
     double at[PINCH_GRASP_NQ * PINCH_GRASP_NR1]; /* A transposed: row r of A at at[r*NQ] */
@@ -140,6 +157,7 @@ int pinch_grasp_init(void *work) {
     w->settings.iter_limit = PINCH_GRASP_ITER_CAP;
     w->settings.zero_tol = PINCH_GRASP_ZERO_TOL;
     w->magic = PINCH_GRASP_MAGIC;
+    w->need_phase = -1;
     return PINCH_GRASP_OK;
 }
 
@@ -644,7 +662,7 @@ static int pinch_grasp_fallback(pinch_grasp_work_t *w, int stage, int nn, int nv
 }
 
 /* One QP of the cascade.  stage < NLEVELS: priority level `stage` of the current phase,
- * cost sum w s^2 + EPS |u|^2 with rows lb <= A qdot + s <= ub; stage == NLEVELS: the
+ * cost sum w s^2 + mu |u|^2 (w->mu) with rows lb <= A qdot + s <= ub; stage == NLEVELS: the
  * final stage, cost |u|^2.  On success w->x holds qdot and w->slack the level's slacks.
  * Returns the DAQP exit flag (> 0 success). */
 static int pinch_grasp_solve_stage(pinch_grasp_work_t *w, int stage, int *iters) {
@@ -652,7 +670,7 @@ static int pinch_grasp_solve_stage(pinch_grasp_work_t *w, int stage, int *iters)
     const int mk = stage < PINCH_GRASP_NLEVELS ? pinch_grasp_nrows[ph][stage] : 0;
     const int nn = PINCH_GRASP_NQ - w->rE;
     const int nv = nn + mk;
-    const double sz = stage < PINCH_GRASP_NLEVELS ? 1.0 / sqrt(pinch_grasp_level_eps[ph][stage]) : 1.0;
+    const double sz = stage < PINCH_GRASP_NLEVELS ? 1.0 / sqrt(w->mu) : 1.0;
     int ng = 0, i, j, k, r, flag;
     double *a = w->ha;
     DAQPWorkspace *d = &w->daqp;
@@ -784,6 +802,20 @@ static void pinch_grasp_pin_level(pinch_grasp_work_t *w, int stage) {
     pinch_grasp_project(w, w->u);
 }
 
+/* solve_stage, and once more with the inherited inequalities widened by RETRY_TOL where
+ * it fails: DAQP can call a degenerate QP infeasible although the last solution is
+ * feasible by construction (the final clip restores the hard bounds) */
+static int pinch_grasp_solve_level(pinch_grasp_work_t *w, int stage) {
+    int flag;
+    w->margin = PINCH_GRASP_FIX_TOL;
+    flag = pinch_grasp_solve_stage(w, stage, &w->iterations);
+    if (flag < 0 && flag != EXIT_ITERLIMIT) {
+        w->margin = PINCH_GRASP_RETRY_TOL;
+        flag = pinch_grasp_solve_stage(w, stage, &w->iterations);
+    }
+    return flag;
+}
+
 static int pinch_grasp_fail(pinch_grasp_work_t *w, const double *q, const double *p, double *qdot, int status) {
     pinch_grasp_safe_qdot(w, q, p, qdot);
     return status;
@@ -814,6 +846,10 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
     }
     w->t_last = t;
     tau = t - w->t_phase_start;
+    /* set_phase moves t_last but is not a step: h counts from the previous step */
+    w->h = w->stepped ? pinch_grasp_clip(t - w->t_step, 0.0, PINCH_GRASP_STEP_H_MAX) : 0.0;
+    w->stepped = 1;
+    w->t_step = t;
 
 #if PINCH_GRASP_USES_Y0
     if (!w->y0_valid) { /* first step of the program or after set_phase: y0 = y(q) */
@@ -847,7 +883,10 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
         !pinch_grasp_all_finite(w->cond, PINCH_GRASP_NC))
         return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_NONFINITE_DATA);
 
-    for (k = 0; k < PINCH_GRASP_NLEVELS; ++k) w->level_slack[k] = 0.0;
+    for (k = 0; k < PINCH_GRASP_NLEVELS; ++k) {
+        w->level_slack[k] = 0.0;
+        w->need_new[k] = 0.0;
+    }
     w->solved_any = 0;
     /* start of the cascade: nothing pinned but joints whose bounds coincide */
     w->rE = 0;
@@ -870,15 +909,17 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
     pinch_grasp_project(w, w->u);
     for (k = 0; k <= PINCH_GRASP_NLEVELS; ++k) {
         if (k < PINCH_GRASP_NLEVELS && pinch_grasp_nrows[w->phase][k] == 0) continue;
-        w->margin = PINCH_GRASP_FIX_TOL;
-        flag = pinch_grasp_solve_stage(w, k, &w->iterations);
-        if (flag < 0 && flag != EXIT_ITERLIMIT) {
-            /* DAQP can call a degenerate QP infeasible although the last solution is
-             * feasible by construction: once more with the inequalities it inherits
-             * widened by RETRY_TOL (the final clip restores the hard bounds) */
-            w->margin = PINCH_GRASP_RETRY_TOL;
-            flag = pinch_grasp_solve_stage(w, k, &w->iterations);
+        w->mu = k < PINCH_GRASP_NLEVELS ? pinch_grasp_level_eps[w->phase][k] : 1.0;
+        if (k < PINCH_GRASP_NLEVELS && w->need_phase == w->phase) {
+            /* Step damping (docs/abi.md): mu >= STEP_DAMPING h max w |s| over the level's
+             * rows whose A depends on q, |s| their slack at the previous step. Without
+             * it the step q += h qdot overshoots where an unreachable demand meets a
+             * singular direction (the velocity along it grows like w |s| / mu) and the
+             * arm chatters at its velocity limits. */
+            const double need = PINCH_GRASP_STEP_DAMPING * w->h * w->need[k];
+            if (need > w->mu) w->mu = need;
         }
+        flag = pinch_grasp_solve_level(w, k);
         w->exitflag = flag;
         if (flag < 0 && k == PINCH_GRASP_NLEVELS && solved) {
             /* The final stage only polishes: it moves qdot by O(EPS) within the set the
@@ -895,8 +936,14 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
         solved = 1;
         w->solved_any = 1;
         if (k < PINCH_GRASP_NLEVELS) {
-            double smax = 0.0;
+            double smax = 0.0, need = 0.0;
             int worst = -1;
+            for (i = 0; i < pinch_grasp_nrows[w->phase][k]; ++i) {
+                const int r = pinch_grasp_rows[w->phase][k][i];
+                const double s = fabs(w->slack[r]);
+                if (pinch_grasp_row_curved[r] && w->w[r] * s > need) need = w->w[r] * s;
+            }
+            w->need_new[k] = need;
             pinch_grasp_pin_level(w, k);
             for (i = 0; i < pinch_grasp_nrows[w->phase][k]; ++i) {
                 const int r = pinch_grasp_rows[w->phase][k][i];
@@ -913,6 +960,9 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
             }
         }
     }
+    /* the slacks of this step damp the next one (in the same phase) */
+    for (k = 0; k < PINCH_GRASP_NLEVELS; ++k) w->need[k] = w->need_new[k];
+    w->need_phase = w->phase;
     if (status == PINCH_GRASP_OK && relaxed_level) {
         status = PINCH_GRASP_RELAXED;
         w->last_level = relaxed_level;
