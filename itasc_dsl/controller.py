@@ -17,6 +17,7 @@ below are the ones it quotes.
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass, field
 
@@ -54,6 +55,22 @@ BIG = 1e20
 STEP_DAMPING = 1.0
 #: h is capped here (s) so that a long pause does not make mu absurd
 STEP_H_MAX = 1.0
+#: a joint reading outside its window is a sensor fault, rejected (REJECTED_INPUT) before
+#: it can latch `hold` / `by` start values: the window is the joint's range widened by
+#: its width, at least READING_MARGIN (2 pi rad, or 1 m for a prismatic joint), on each
+#: side, and never beyond +-READING_MAX (where sin and cos would lose all precision)
+READING_MARGIN = {"angle": 6.283185307179586, "length": 1.0}
+READING_MAX = 1e9
+
+
+def reading_window(lower: float, upper: float, quantity: str) -> tuple[float, float]:
+    """The accepted readings [lo, hi] of a joint with limits [lower, upper] (rad or m;
+    +-inf where it has none) and quantity 'angle' or 'length'."""
+    width = upper - lower if math.isfinite(lower) and math.isfinite(upper) else 0.0
+    margin = max(width, READING_MARGIN[quantity])
+    lo = lower - margin if math.isfinite(lower) else -READING_MAX
+    hi = upper + margin if math.isfinite(upper) else READING_MAX
+    return max(lo, -READING_MAX), min(hi, READING_MAX)
 
 
 def iteration_cap(n_vars: int, n_cons: int) -> int:
@@ -112,6 +129,8 @@ class SymbolicProblem:
     # (ny, 1) outputs at the start of the current phase, for relative targets (`hold`,
     # `ramp by`); None: no row depends on it
     y0: ca.SX | None = None
+    # (n,) accepted joint readings [lo, hi] (reading_window); empty: +-READING_MAX
+    reading_windows: tuple[tuple[float, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -208,6 +227,9 @@ def validate(problem: SymbolicProblem) -> None:
         raise ControllerError("joint_names and joint_weights need one entry per joint")
     if any(not w > 0 for w in pr.joint_weights):
         raise ControllerError("joint_weights must be > 0")
+    if pr.reading_windows and (len(pr.reading_windows) != n or
+                               any(not lo < hi for lo, hi in pr.reading_windows)):
+        raise ControllerError("reading_windows needs one [lo, hi] with lo < hi per joint")
     if len(pr.param_names) != pr.p.numel() or len(pr.param_defaults) != pr.p.numel():
         raise ControllerError("param_names and param_defaults need one entry per parameter")
     if len(pr.output_names) != pr.y.numel():

@@ -31,7 +31,8 @@ STATUS_CODES: tuple[tuple[str, int, str], ...] = (
         "solved; a level could not be satisfied and was relaxed (least squares); "
         "last_level() says which (the highest-priority one)",
     ),
-    ("REJECTED_INPUT", 2, "NaN/Inf in t, q or p (or NULL q): safe qdot, state unchanged"),
+    ("REJECTED_INPUT", 2, "NaN/Inf in t, q or p, NULL q, or q outside solver.accepted_q: "
+                          "safe qdot, state unchanged"),
     ("TIME_BACKWARDS", 3, "t earlier than the previous step: safe qdot, state unchanged"),
     (
         "SOLVER_ITERLIMIT",
@@ -165,6 +166,11 @@ def _tables(syn: ctl.Synthesis, P: str, U: str) -> str:
         f"{_array(defaults, _num)};"
     )
     out.append(f"static const double {P}wq[{U}_NQ] = {_array(pr.joint_weights, _num)};")
+    windows = pr.reading_windows or [(-ctl.READING_MAX, ctl.READING_MAX)] * syn.nq
+    out.append(f"static const double {P}q_accept_lo[{U}_NQ] = "
+               f"{_array([w[0] for w in windows], _num)};")
+    out.append(f"static const double {P}q_accept_hi[{U}_NQ] = "
+               f"{_array([w[1] for w in windows], _num)};")
     out.append(
         f"static const int {P}nrows[{nph}][{nl1}] = "
         "{" + ", ".join("{" + ", ".join(map(str, r)) + "}" for r in nrows) + "};"
@@ -352,6 +358,10 @@ def manifest_dict(syn: ctl.Synthesis) -> dict:
             "step_h_max": ctl.STEP_H_MAX,
             "iteration_cap": ctl.iteration_cap(nv_max, syn.nq + syn.nr),
             "joint_weights": [float(v) for v in pr.joint_weights],
+            # a reading outside [lo, hi] is REJECTED_INPUT (docs/abi.md)
+            "accepted_q": [[float(lo), float(hi)] for lo, hi in
+                           (pr.reading_windows or
+                            [(-ctl.READING_MAX, ctl.READING_MAX)] * syn.nq)],
         },
         "versions": versions,
     }

@@ -20,7 +20,7 @@ import casadi as ca
 import numpy as np
 
 from . import __version__, ir
-from .controller import Phase, Rows, SymbolicProblem
+from .controller import Phase, Rows, SymbolicProblem, reading_window
 from .diagnostics import ModelProblem, SpecErrors, Unsupported
 from .features import CHAIN_TYPES, UnsupportedChain, custom_chain
 from .indices import INDICES
@@ -123,6 +123,8 @@ class _Lowering:
             output_names=tuple(o.name for o in pr.outputs),
             y=y, constraints=rows, qdot_lo=lo, qdot_hi=hi,
             joint_weights=tuple(j.weight for j in pr.joints),
+            reading_windows=tuple(reading_window(j.lower, j.upper, j.quantity)
+                                  for j in pr.joints),
             phases=tuple(phases),
             conditions=ca.vertcat(*conditions) if conditions else ca.SX(0, 1),
             constraint_meta=meta, spec_source=pr.source, extra_manifest=extra)

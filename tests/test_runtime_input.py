@@ -6,13 +6,14 @@ readings, a broken object pose, joints outside their range, a clock that goes ba
 or is NaN or huge) and checks
 
 - the status against docs/abi.md ("Status codes"): inputs the ABI says are rejected
-  (NaN/Inf in t, q or p; t before the last accepted t) must get exactly that status;
+  (NaN/Inf in t, q or p; a joint reading outside its accepted window; t before the last
+  accepted t) must get exactly that status;
   for inputs it accepts, the case names the statuses its reasoning allows;
 - qdot against the rule the ABI gives for that status, computed here independently from
   the manifest's joint limits, velocity limits and limit gain (docs/formulation.md: the
   hard bounds ``max(-v, K (qmin - q)) <= qdot <= min(v, K (qmax - q))``, collapsed to the
   one nearer zero where they cross): REJECTED_INPUT / TIME_BACKWARDS / NONFINITE_DATA give
-  the *safe qdot* (0 clipped to those bounds; zeros when q is not finite), every other
+  the *safe qdot* (0 clipped to those bounds; zeros when q is not usable), every other
   status a qdot inside the bounds. Either way qdot is finite, within the velocity limits,
   and never drives a joint that is outside its range further out.
 
@@ -105,9 +106,20 @@ def hard_bounds(q, limits):
     return np.where(bad, near, lo), np.where(bad, near, hi)
 
 
+def usable(q, limits) -> bool:
+    """docs/abi.md: every reading inside its joint's range widened on each side by the
+    range's width, at least 2 pi (every joint of the reference spec is revolute), and
+    within +-1e9; NaN and Inf are not."""
+    qmin, qmax = limits[0], limits[1]
+    margin = np.maximum(qmax - qmin, 2 * np.pi)
+    with np.errstate(invalid="ignore"):
+        return bool(np.all((q >= np.maximum(qmin - margin, -1e9))
+                           & (q <= np.minimum(qmax + margin, 1e9))))
+
+
 def safe_qdot(q, limits):
-    """docs/abi.md "Safe qdot": 0 clipped to the hard bounds at q; zeros if q is not finite."""
-    if not np.all(np.isfinite(q)):
+    """docs/abi.md "Safe qdot": 0 clipped to the hard bounds at q; zeros if q is not usable."""
+    if not usable(q, limits):
         return np.zeros_like(q)
     lo, hi = hard_bounds(q, limits)
     return np.clip(0.0, lo, hi)
@@ -123,7 +135,7 @@ def assert_documented_qdot(status, q, qdot, limits):
         return
     if status in SAFE:
         np.testing.assert_allclose(qdot, safe_qdot(q, limits), rtol=0, atol=1e-12)
-    if np.all(np.isfinite(q)):
+    if usable(q, limits):
         lo, hi = hard_bounds(q, limits)
         assert np.all(qdot >= lo - 1e-9) and np.all(qdot <= hi + 1e-9), (qdot, lo, hi)
         # a joint outside its range is never driven further out
@@ -156,6 +168,15 @@ def _q(j, v):
         q[j] = v
         return q, p, 0.0
     return make
+
+
+def _at_window(q, p, lim, j, side, beyond):
+    """q with joint j at its accepted window's upper (side +1) or lower (-1) edge, moved
+    `beyond` further out (negative: inside)."""
+    q = q.copy()
+    margin = max(lim[1][j] - lim[0][j], 2 * np.pi)
+    q[j] = (lim[1][j] + margin + beyond) if side > 0 else (lim[0][j] - margin - beyond)
+    return q, p, 0.0
 
 
 def _p(sl, v):
@@ -203,9 +224,19 @@ CASES = [
     *[Case(f"q{j}_{v}", f"`q[{j}]` = {v}", _q(j, v), frozenset({REJECTED}))
       for j in (J_ARM1, J_ARM7, J_F3_DISTAL) for v in (np.nan, np.inf, -np.inf)],
     *[Case(f"q1_{v:g}", f"`q[1]` = {v:g} (finite, far outside the range)", _q(J_ARM2, v),
-           SOLVED, extra=_collapsed) for v in (1e300, -1e300, 1e20, 1e6)],
+           frozenset({REJECTED})) for v in (1e300, -1e300, 1e20, 1e6)],
     Case("q_all_1e300", "every `q` = 1e300", lambda q, p, lim: (np.full(q.size, 1e300), p, 0),
-         CASCADE | {NONFINITE}, extra=_collapsed),
+         frozenset({REJECTED})),
+    # the edges of the accepted window: the range widened by its width (>= 2 pi) each side
+    Case("q1_window_in", "`q[1]` 1e-9 rad inside its accepted window (above the range)",
+         lambda q, p, lim: _at_window(q, p, lim, J_ARM2, +1, -1e-9), SOLVED, extra=_collapsed),
+    Case("q1_window_out", "`q[1]` 1e-9 rad beyond its accepted window (above the range)",
+         lambda q, p, lim: _at_window(q, p, lim, J_ARM2, +1, 1e-9), frozenset({REJECTED})),
+    Case("q14_window_in", "`q[14]` 1e-9 rad inside its accepted window (below the range)",
+         lambda q, p, lim: _at_window(q, p, lim, J_F3_DISTAL, -1, -1e-9), SOLVED,
+         extra=_collapsed),
+    Case("q14_window_out", "`q[14]` 1e-9 rad beyond its accepted window (below the range)",
+         lambda q, p, lim: _at_window(q, p, lim, J_F3_DISTAL, -1, 1e-9), frozenset({REJECTED})),
     Case("q_above", "every joint 0.3 rad above its upper limit",
          lambda q, p, lim: (lim[1] + 0.3, p, 0.0), SOLVED, extra=_collapsed),
     Case("q_below", "every joint 1 rad below its lower limit",
@@ -315,7 +346,7 @@ def test_time_backwards_leaves_phase_and_clock(fresh):
     assert fresh.step(q, 3.0, p0(fresh)).status in SOLVED
 
 
-@pytest.mark.parametrize("bad", ["q_nan", "t_nan", "px_1e300"])
+@pytest.mark.parametrize("bad", ["q_nan", "q_huge", "t_nan", "px_1e300"])
 def test_a_bad_first_step_of_a_phase_does_not_latch(fresh, limits, bad):
     """`hold` / `by` targets latch their start value on the first step of a phase
     (docs/language.md): a rejected or non-finite step must not be that step. The lift
@@ -329,6 +360,8 @@ def test_a_bad_first_step_of_a_phase_does_not_latch(fresh, limits, bad):
     qb, pb, tb = q.copy(), p.copy(), 0.05
     if bad == "q_nan":
         qb[1] = np.nan
+    elif bad == "q_huge":
+        qb[1] = 1e300  # finite, far outside the range: rejected before it can latch
     elif bad == "t_nan":
         tb = np.nan
     else:

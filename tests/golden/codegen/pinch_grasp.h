@@ -22,7 +22,8 @@ extern "C" {
 enum pinch_grasp_status {
     PINCH_GRASP_OK = 0,                /* solved; every level satisfied to tolerance */
     PINCH_GRASP_RELAXED = 1,           /* solved; level pinch_grasp_last_level() (the highest such) was relaxed */
-    PINCH_GRASP_REJECTED_INPUT = 2,    /* NaN/Inf in t, q or p, or a NULL q/qdot: nothing changed */
+    PINCH_GRASP_REJECTED_INPUT = 2,    /* NaN/Inf in t, q or p, a NULL q/qdot, or a joint reading
+                                * outside its accepted window (manifest): nothing changed */
     PINCH_GRASP_TIME_BACKWARDS = 3,    /* t earlier than the previous step's t: nothing changed */
     PINCH_GRASP_SOLVER_ITERLIMIT = 4,  /* DAQP hit its iteration cap in QP pinch_grasp_last_level() */
     PINCH_GRASP_SOLVER_FAILED = 5,     /* DAQP failed otherwise (cycling, infeasible) in that QP */

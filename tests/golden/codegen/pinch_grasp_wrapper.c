@@ -30,6 +30,14 @@ static const double pinch_grasp_wq[PINCH_GRASP_NQ] = {
     1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0,
     1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0
 };
+static const double pinch_grasp_q_accept_lo[PINCH_GRASP_NQ] = {
+    -9.250285307179587, -8.377585307179586, -9.250285307179587, -8.377585307179586, -9.250285307179587, -8.377585307179586, -9.250285307179587, -7.853985307179586,
+    -7.941285307179586, -7.853985307179586, -7.853985307179586, -7.941285307179586, -7.853985307179586, -7.941285307179586, -7.853985307179586
+};
+static const double pinch_grasp_q_accept_hi[PINCH_GRASP_NQ] = {
+    9.250285307179587, 8.377585307179586, 9.250285307179587, 8.377585307179586, 9.250285307179587, 8.377585307179586, 9.250285307179587, 7.853985307179586,
+    7.941285307179586, 7.853985307179586, 7.853985307179586, 7.941285307179586, 7.853985307179586, 7.941285307179586, 7.853985307179586
+};
 static const int pinch_grasp_nrows[4][2] = {{13, 1}, {13, 1}, {13, 0}, {14, 0}};
 static const int pinch_grasp_rows[4][2][14] = {
   {{0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 0}, {29, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0}},
@@ -235,6 +243,15 @@ static int pinch_grasp_all_finite(const double *v, int n) {
     return 1;
 }
 
+/* q finite and inside every joint's accepted window (a reading beyond it is a fault) */
+static int pinch_grasp_q_usable(const double *q) {
+    int i;
+    if (!q) return 0;
+    for (i = 0; i < PINCH_GRASP_NQ; ++i)
+        if (!(q[i] >= pinch_grasp_q_accept_lo[i] && q[i] <= pinch_grasp_q_accept_hi[i])) return 0;
+    return 1;
+}
+
 static double pinch_grasp_bound(double b) {
     /* |b| >= BIG (or +-inf) means "no bound"; DAQP's own infinity is 1e30 */
     if (b >= PINCH_GRASP_BIG) return DAQP_INF;
@@ -249,13 +266,13 @@ static double pinch_grasp_clip(double v, double lo, double hi) {
 }
 
 /* Safe qdot: 0 clipped to the hard bounds at q (p's defaults if p is not usable);
- * 0 for every joint whose bounds are not finite, and everywhere if q is not. */
+ * 0 for every joint whose bounds are not finite, and everywhere if q is not usable. */
 static void pinch_grasp_safe_qdot(pinch_grasp_work_t *w, const double *q, const double *p, double *qdot) {
     int i;
     const casadi_real *arg[PINCH_GRASP_SZ_ARG];
     casadi_real *res[PINCH_GRASP_SZ_RES];
     for (i = 0; i < PINCH_GRASP_NQ; ++i) qdot[i] = 0.0;
-    if (!q || !pinch_grasp_all_finite(q, PINCH_GRASP_NQ)) return;
+    if (!pinch_grasp_q_usable(q)) return;
     if (!p || !pinch_grasp_all_finite(p, PINCH_GRASP_NP)) p = pinch_grasp_p_default;
     arg[0] = q;
     arg[1] = p;
@@ -837,7 +854,7 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
     w->iterations = 0;
     w->last_level = 0;
     w->last_constraint = -1;
-    if (!q || !isfinite(t) || !pinch_grasp_all_finite(q, PINCH_GRASP_NQ) || !pinch_grasp_all_finite(pp, PINCH_GRASP_NP))
+    if (!isfinite(t) || !pinch_grasp_q_usable(q) || !pinch_grasp_all_finite(pp, PINCH_GRASP_NP))
         return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_REJECTED_INPUT);
     if (w->started && t < w->t_last) return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_TIME_BACKWARDS);
     if (!w->started) {
@@ -995,7 +1012,7 @@ int pinch_grasp_outputs(void *work, double t, const double *q, const double *p, 
     casadi_real *res[PINCH_GRASP_SZ_RES];
     const double *pp = p ? p : pinch_grasp_p_default;
     if (!w) return PINCH_GRASP_NOT_INITIALIZED;
-    if (!q || !isfinite(t) || !pinch_grasp_all_finite(q, PINCH_GRASP_NQ) || !pinch_grasp_all_finite(pp, PINCH_GRASP_NP))
+    if (!isfinite(t) || !pinch_grasp_q_usable(q) || !pinch_grasp_all_finite(pp, PINCH_GRASP_NP))
         return PINCH_GRASP_REJECTED_INPUT;
     arg[0] = q;
     arg[1] = pp;
