@@ -162,6 +162,18 @@ def _violations(tr, ctl) -> dict:
     return out
 
 
+def table_top() -> tuple[tuple[float, float], tuple[float, float]]:
+    """(centre x, y), (half-length x, y) of the table top in the scene (m, world)."""
+    text = SCENE.read_text(encoding="utf-8")
+    body = re.search(r'<body\s+name="table"\s+pos="([^"]*)"', text)
+    top = re.search(r'<geom\s+name="table_top"\s+type="box"\s+size="([^"]*)"', text)
+    if not body or not top:
+        raise ValueError(f"{SCENE}: no table body or table_top box geom")
+    bx, by, _ = (float(v) for v in body.group(1).split())
+    hx, hy, _ = (float(v) for v in top.group(1).split())
+    return (bx, by), (hx, hy)
+
+
 def plot(results: list[dict], path: Path, extra: list[dict] | None = None,
          box: tuple[float, float] | None = None) -> Path:
     """Left: success by glass position (``extra``: more runs, drawn with hollow markers;
@@ -188,6 +200,9 @@ def plot(results: list[dict], path: Path, extra: list[dict] | None = None,
         dx, dy = box
         ax.add_patch(plt.Rectangle((NOMINAL[0] - dx, NOMINAL[1] - dy), 2 * dx, 2 * dy,
                                    fill=False, ls="--", color="0.4"))
+    (tx, ty), (hx, hy) = table_top()
+    ax.add_patch(plt.Rectangle((tx - hx, ty - hy), 2 * hx, 2 * hy, fill=False, color="tab:brown",
+                               lw=1, label="table top (a glass past its edge falls)"))
     ax.plot([NOMINAL[0]], [NOMINAL[1]], "k*", ms=12, label="nominal")
     ax.plot([0], [0], "ks", ms=8, label="arm base (world origin)")
     ax.set_xlabel("glass x [m]")
@@ -208,7 +223,8 @@ def plot(results: list[dict], path: Path, extra: list[dict] | None = None,
     ax.set_ylim(0, 1000 * HELD_R_M * 1.15)
     ax.set_xlabel("distance of the glass from the arm base [m]")
     ax.set_ylabel("pinch point from the glass axis at the end [mm]")
-    ax.set_title(f"hold at the end of the lift ({sum(low)} runs lifted < 8 cm)")
+    ax.set_title(f"hold at the end of the lift ({sum(low)} run{'' if sum(low) == 1 else 's'} "
+                 "lifted < 8 cm)")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
@@ -252,7 +268,8 @@ def main(argv=None) -> int:
     ap.add_argument("--dy", type=float, default=0.10, help="y range: nominal +- dy [m]")
     ap.add_argument("--out", default=str(ROOT / "out" / "montecarlo"))
     ap.add_argument("--doc", action="store_true",
-                    help="also write the figure to docs/montecarlo_success.png")
+                    help="also write the figure to docs/montecarlo_success.png (with "
+                         "--replot: and every study's runs to docs/montecarlo_results.csv)")
     ap.add_argument("--replot", nargs="+", metavar="RESULTS_JSON",
                     help="only redraw the figure from saved results.json files (the first "
                          "is the main run, a second is drawn hollow) into --out")
@@ -265,6 +282,10 @@ def main(argv=None) -> int:
                    box=(main_run["summary"]["dx"], main_run["summary"]["dy"]))
         if args.doc:
             shutil.copy(fig, ROOT / "docs" / "montecarlo_success.png")
+            # every study's runs, labelled by its box (half-widths dx x dy, m)
+            write_csv(ROOT / "docs" / "montecarlo_results.csv",
+                      [(f"box_{d['summary']['dx']:.2f}x{d['summary']['dy']:.2f}", d["runs"])
+                       for d in loaded])
         print(fig)
         return 0
     from itasc_dsl.build import compile_problem
@@ -302,20 +323,32 @@ def main(argv=None) -> int:
                    lift_threshold_m=LIFT_M, held_r_m=HELD_R_M)
     (out / "results.json").write_text(json.dumps({"summary": summary, "runs": results},
                                                  indent=1), encoding="utf-8")
-    keys = ["i", "x", "y", "yaw_deg", "success", "final_phase", "lift_max_m", "lift_end_m",
-            "r_end_m", "r_end_approach_m", "glass_moved_m", "glass_min_z_m",
-            "joint_limit_violations", "steps", "cause"]
-    with open(out / "results.csv", "w", encoding="utf-8") as f:
-        f.write(",".join(keys + ["status_counts"]) + "\n")
-        for r in results:
-            f.write(",".join(str(r[k]) for k in keys) + ","
-                    + ";".join(f"{k}={v}" for k, v in sorted(r["status_counts"].items()))
-                    + "\n")
+    write_csv(out / "results.csv", [(None, results)])
     fig = plot(results, out / "success.png", box=(args.dx, args.dy))
     if args.doc:
         shutil.copy(fig, ROOT / "docs" / "montecarlo_success.png")
     print(json.dumps(summary, indent=1))
     return 0
+
+
+CSV_KEYS = ["i", "x", "y", "yaw_deg", "success", "final_phase", "lift_max_m", "lift_end_m",
+            "r_end_m", "r_end_approach_m", "glass_moved_m", "glass_min_z_m",
+            "joint_limit_violations", "joint_limit_max_excess_rad", "steps", "cause"]
+
+
+def write_csv(path: Path, studies: list[tuple[str | None, list[dict]]]) -> None:
+    """One line per run; with a study label (not None) in a first column `run`."""
+    labelled = any(label is not None for label, _ in studies)
+    with open(path, "w", encoding="utf-8") as f:
+        f.write(",".join((["run"] if labelled else []) + CSV_KEYS + ["status_counts"]) + "\n")
+        for label, runs in studies:
+            for r in runs:
+                cells = ([label] if labelled else []) + [
+                    "" if r.get(k) is None else f"{r[k]:.6g}" if isinstance(r[k], float)
+                    else str(r[k]) for k in CSV_KEYS]
+                f.write(",".join(cells) + ","
+                        + ";".join(f"{k}={v}" for k, v in sorted(r["status_counts"].items()))
+                        + "\n")
 
 
 def _progress(r: dict, k: int, n: int, t0: float) -> None:
