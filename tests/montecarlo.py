@@ -70,10 +70,22 @@ def scene_with_glass(folder: Path, x: float, y: float, z: float, yaw: float) -> 
     return out
 
 
+GLASS_RADIUS_M = 0.034  # specs/models/pinch_scene.xml
+
+
 def sample_poses(n: int, seed: int, dx: float, dy: float) -> list[tuple[float, ...]]:
+    """n glass poses (x, y, z, yaw): x, y uniform in the box around NOMINAL, drawn again
+    where the glass would not stand wholly on the table top (it would fall)."""
     rng = np.random.default_rng(seed)
-    return [(NOMINAL[0] + rng.uniform(-dx, dx), NOMINAL[1] + rng.uniform(-dy, dy),
-             NOMINAL[2], rng.uniform(-math.pi, math.pi)) for _ in range(n)]
+    (tx, ty), (hx, hy) = table_top()
+    poses: list[tuple[float, ...]] = []
+    while len(poses) < n:
+        pose = (NOMINAL[0] + rng.uniform(-dx, dx), NOMINAL[1] + rng.uniform(-dy, dy),
+                NOMINAL[2], rng.uniform(-math.pi, math.pi))
+        if (abs(pose[0] - tx) <= hx - GLASS_RADIUS_M
+                and abs(pose[1] - ty) <= hy - GLASS_RADIUS_M):
+            poses.append(pose)
+    return poses
 
 
 _CTL = None

@@ -2,7 +2,8 @@
 
 The long run itself is not part of the suite. Checked here: the scene copy puts the
 glass where the run says (MuJoCo's own body pose and free-joint state, independent of
-the regex that writes it), the poses are seeded and inside the stated box, and a failed
+the regex that writes it), the poses are seeded, inside the stated box and on the table,
+and a failed
 run gets the cause its numbers imply.
 """
 
@@ -40,6 +41,28 @@ def test_poses_are_seeded_and_in_the_box():
     assert np.all(np.abs(p[:, 1] - NOMINAL[1]) <= 0.08)
     assert np.all(p[:, 2] == NOMINAL[2])
     assert np.all(np.abs(p[:, 3]) <= math.pi)
+
+
+def test_poses_keep_the_glass_on_the_table():
+    """A box wider than the table: every pose's glass footprint (its geom's radius) lies
+    on the table top as MuJoCo places it (the geoms' world poses and sizes), and inside
+    the box."""
+    mujoco = pytest.importorskip("mujoco")
+    from montecarlo import SCENE
+
+    model = mujoco.MjModel.from_xml_path(str(SCENE))
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    top = model.geom("table_top").id
+    centre, half = data.geom_xpos[top][:2], model.geom_size[top][:2]
+    radius = model.geom_size[model.geom("glass_geom").id][0]
+    poses = np.array(sample_poses(300, 5, 0.9, 0.9))
+    assert len(poses) == 300
+    assert np.all(np.abs(poses[:, 0] - centre[0]) + radius <= half[0] + 1e-12)
+    assert np.all(np.abs(poses[:, 1] - centre[1]) + radius <= half[1] + 1e-12)
+    assert np.all(np.abs(poses[:, :2] - NOMINAL[:2]) <= 0.9)
+    # and the box is filled up to the table's edges, not only its middle
+    assert poses[:, 1].max() > centre[1] + half[1] - radius - 0.05
 
 
 def _run(**kw):
