@@ -257,6 +257,33 @@ def test_band_excluded_by_the_limits_block(infeasible):
     assert ctl.level_slack(1) == pytest.approx(math.radians(10.0), rel=1e-4)
 
 
+def test_step_damping_ignores_joint_rows(infeasible):
+    """Phase `band` at its limit (3 s in): level 1 is relaxed by the joint row `straight`
+    (slack 10 deg/s) while its chain row `side` is met. Joint rows cannot become singular,
+    so they do not count towards the step damping (docs/abi.md): the damped step is the
+    oracle's, and the oracle with the joint row's slack counted would differ."""
+    import dataclasses
+
+    program, problem, ctl = infeasible
+    q0 = np.array([j.initial for j in program.joints])
+    p = np.array(problem.param_defaults)
+    _start(ctl, "band")
+    q, _r, _statuses = _loop(ctl, program, q0, 3.0)
+    phase, dt = 2, 2e-3
+    _start(ctl, "band")
+    first = ctl.step(q, 0.0)
+    q2 = q + dt * first.qdot
+    second = ctl.step(q2, dt)
+    assert second.status == RELAXED and ctl.level_slack(1) > 0.17
+    o1 = qp_oracle.solve(problem, q, p, 0.0, phase)
+    o2 = qp_oracle.solve(problem, q2, p, dt, phase, h=dt, prev=o1)
+    assert np.max(np.abs(second.qdot - o2.qdot)) < 1e-8
+    every_row = dataclasses.replace(o1, need={k: float(np.max(np.abs(v)))
+                                              for k, v in o1.slack.items()})
+    counted = qp_oracle.solve(problem, q2, p, dt, phase, h=dt, prev=every_row)
+    assert np.max(np.abs(counted.qdot - o2.qdot)) > 1e-6  # measured 4e-6
+
+
 def _reachable_point(q):
     """Tip (pinch site) and shoulder (arm_j2 axis) in the world, from MuJoCo."""
     mm = mujoco.MjModel.from_xml_path(str(MODEL))

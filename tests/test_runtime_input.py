@@ -372,6 +372,71 @@ def test_a_bad_first_step_of_a_phase_does_not_latch(fresh, limits, bad):
     np.testing.assert_allclose(r.y, ref.y, rtol=0, atol=1e-12)
 
 
+TOY_MODEL = """<mujoco model="toy">
+  <compiler angle="radian"/>
+  <worldbody>
+    <body name="b1">
+      <joint name="rail" type="slide" axis="1 0 0" range="-0.2 0.3" limited="true"/>
+      <geom type="sphere" size="0.05" mass="1"/>
+      <body name="b2" pos="0 0 0.3">
+        <joint name="turn" type="hinge" axis="0 0 1"/>
+        <geom type="sphere" size="0.05" mass="1"/>
+        <body name="b3" pos="0.3 0 0">
+          <joint name="free_rail" type="slide" axis="0 1 0"/>
+          <geom type="sphere" size="0.05" mass="1"/>
+          <body name="b4" pos="0.3 0 0">
+            <joint name="wrist" type="hinge" axis="0 1 0" range="-1 1" limited="true"/>
+            <geom type="sphere" size="0.05" mass="1"/>
+            <site name="tip" pos="0.2 0 0"/>
+          </body>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+TOY_SPEC = """task toy
+robot r from "toy.xml"
+limits {
+    velocity rail <= 1 m/s
+    velocity free_rail <= 1 m/s
+    velocity turn <= 1 rad/s
+    velocity wrist <= 1 rad/s
+}
+frame tip on r site tip
+chain c: cartesian world -> tip
+constraint x: c.x -> 0.5 m
+"""
+
+
+def test_reading_window_of_prismatic_and_unlimited_joints(tmp_path):
+    """docs/abi.md's window on the joint kinds the reference spec lacks: a prismatic joint
+    widened by max(width, 1 m), a hinge by max(width, 2 pi), and a joint without limits
+    accepted up to +-1e9; readings 1e-9 (1e3 at 1e9) either side of each edge."""
+    (tmp_path / "toy.xml").write_text(TOY_MODEL)
+    (tmp_path / "toy.itasc").write_text(TOY_SPEC)
+    program, _ = check_file(tmp_path / "toy.itasc")
+    build.compile_problem(lower(program), tmp_path / "out")
+    toy = runtime.load_controller(tmp_path / "out")
+    names = list(toy.joint_names)
+    windows = {"rail": (-0.2 - 1.0, 0.3 + 1.0), "turn": (-1e9, 1e9),
+               "free_rail": (-1e9, 1e9), "wrist": (-1 - 2 * np.pi, 1 + 2 * np.pi)}
+    np.testing.assert_array_equal(toy.manifest["solver"]["accepted_q"],
+                                  [list(windows[n]) for n in names])
+    for name, (lo, hi) in windows.items():
+        j = names.index(name)
+        step = 1e3 if hi == 1e9 else 1e-9
+        for value, ok in ((hi - step, True), (hi + step, False), (lo + step, True),
+                          (lo - step, False)):
+            q = np.zeros(len(names))
+            q[j] = value
+            toy.reset()
+            r = toy.step(q, 0.0)
+            assert (r.status in SOLVED) == ok and (r.status == REJECTED) != ok, \
+                (name, value, NAMES[r.status])
+            assert np.all(np.isfinite(r.qdot))
+
+
 def test_null_pointers(ctl, limits):
     """q NULL: rejected, qdot zeros; work NULL: not initialized, zeros."""
     ctl.reset()

@@ -154,33 +154,45 @@ def _step_after(ctl, phase, q, tau, h):
     return ctl.step(q, 100.0 + tau)
 
 
-def test_step_damping_agrees_with_oracle(compiled):
-    """A step h = 10 ms after a first one at the same q: each level's mu is raised to
-    h max w |s| over its rows whose A depends on q, |s| their slacks at the first step
-    (docs/abi.md). The C, the oracle and the CasADi function agree to 1e-8 with it, and it
-    changed qdot somewhere (else the test is skipped: nothing to damp)."""
+def _damped_agreement(program, problem, ctl, steps=None, uses_y0=False, h=0.01):
+    """At 6 states per phase (drawn as _states'): a step h after a first one at the same
+    q (_step_after) against the oracle given that first step (`prev`), and, with `steps`
+    (reference_step_function per phase; uses_y0: they take y0), the CasADi function
+    given the first step's slacks. Returns (worst C - oracle, worst CasADi - oracle,
+    largest change the damping made to the oracle's qdot)."""
     import casadi as ca
 
-    from itasc_dsl import controller
-
-    program, problem, ctl = compiled
-    syn = controller.synthesize(problem)
     y_of = ca.Function("y", [problem.q, problem.p], [problem.y])
     p = np.array(problem.param_defaults)
-    steps = [controller.reference_step_function(syn, ph) for ph in range(len(problem.phases))]
-    h = 0.01
+    nl = len({c.level for c in problem.constraints})
     worst_c, worst_f, moved = 0.0, 0.0, 0.0
     for phase, q, tau in _states(program, problem, 6):
         r = _step_after(ctl, phase, q, tau, h)
         before = qp_oracle.solve(problem, q, p, tau - h, phase)
         o = qp_oracle.solve(problem, q, p, tau, phase, h=h, prev=before)
-        extra = [np.array(y_of(q, p)).ravel()] if syn.uses_y0 else []
-        need = steps[phase](q, p, tau - h, *extra, 0.0, np.zeros(len(syn.levels)))[2]
-        qd = np.array(steps[phase](q, p, tau, *extra, h, need)[0]).ravel()
         worst_c = max(worst_c, float(np.max(np.abs(r.qdot - o.qdot))))
-        worst_f = max(worst_f, float(np.max(np.abs(qd - o.qdot))))
+        if steps is not None:
+            extra = [np.array(y_of(q, p)).ravel()] if uses_y0 else []  # y0: phase start
+            need = steps[phase](q, p, tau - h, *extra, 0.0, np.zeros(nl))[2]
+            qd = np.array(steps[phase](q, p, tau, *extra, h, need)[0]).ravel()
+            worst_f = max(worst_f, float(np.max(np.abs(qd - o.qdot))))
         undamped = qp_oracle.solve(problem, q, p, tau, phase)
         moved = max(moved, float(np.max(np.abs(undamped.qdot - o.qdot))))
+    return worst_c, worst_f, moved
+
+
+def test_step_damping_agrees_with_oracle(compiled):
+    """A step h = 10 ms after a first one at the same q: each level's mu is raised to
+    h max w |s| over its rows whose A depends on q, |s| their slacks at the first step
+    (docs/abi.md). The C, the oracle and the CasADi function agree to 1e-8 with it, and it
+    changed qdot somewhere (else the test is skipped: nothing to damp; so for pinch_grasp,
+    whose relaxed index level has damping 1, and coverage_arm)."""
+    from itasc_dsl import controller
+
+    program, problem, ctl = compiled
+    syn = controller.synthesize(problem)
+    steps = [controller.reference_step_function(syn, ph) for ph in range(len(problem.phases))]
+    worst_c, worst_f, moved = _damped_agreement(program, problem, ctl, steps, syn.uses_y0)
     assert worst_c < 1e-8 and worst_f < 1e-8, (worst_c, worst_f)
     if moved < 1e-6:
         pytest.skip(f"no relaxed level with slack near the initial configuration ({moved:.1e})")
@@ -195,6 +207,9 @@ def test_primal_fallback_alone_agrees_with_oracle(compiled, tmp_path):
     met, relaxed, statuses = _agreement((program, problem, fallback))
     assert all(s in (0, 1) for s in statuses), statuses
     assert max(met + relaxed) < 1e-8, (max(met, default=0), max(relaxed, default=0))
+    # and on damped steps (a second step 10 ms after the first)
+    worst_c, _, _ = _damped_agreement(program, problem, fallback)
+    assert worst_c < 1e-8, worst_c
 
 
 def test_closed_loop_from_the_initial_configuration_never_fails(compiled):
