@@ -212,6 +212,48 @@ def test_primal_fallback_alone_agrees_with_oracle(compiled, tmp_path):
     assert worst_c < 1e-8, worst_c
 
 
+def test_daqp_path_alone_agrees_with_oracle(compiled, tmp_path):
+    """The same states with the fast path off (built with ITASC_NO_FAST_PATH): every
+    stage goes to DAQP, as it does wherever an inequality binds."""
+    program, problem, ctl = compiled
+    daqp_only = rebuilt(ctl, tmp_path / "daqp", defines=["ITASC_NO_FAST_PATH"])
+    met, relaxed, statuses = _agreement((program, problem, daqp_only))
+    assert all(s in (0, 1) for s in statuses), statuses
+    assert max(met + relaxed) < 1e-8, (max(met, default=0), max(relaxed, default=0))
+    worst_c, _, _ = _damped_agreement(program, problem, daqp_only)
+    assert worst_c < 1e-8, worst_c
+
+
+def test_fast_path_solves_the_common_problem(tmp_path):
+    """benchmarks/specs/common_arm.itasc (one level of equalities, frame + posture): in a
+    closed loop from its initial configuration no inequality binds, so every stage is
+    solved by the fast path (0 DAQP iterations), with DAQP's qdot (a build without the
+    fast path, stepped along the same states) to 1e-9 and the oracle's to 1e-8."""
+    spec = ROOT / "benchmarks" / "specs" / "common_arm.itasc"
+    program, _ = check_file(spec)
+    problem = lower(program)
+    build.compile_problem(problem, tmp_path / "fast")
+    fast = runtime.load_controller(tmp_path / "fast")
+    daqp_only = rebuilt(fast, tmp_path / "daqp", defines=["ITASC_NO_FAST_PATH"])
+    p = np.array(problem.param_defaults)
+    q = np.array([j.initial for j in program.joints])
+    fast.reset()
+    daqp_only.reset()
+    q_last, dt = None, 1e-3
+    for k in range(300):
+        r, rd = fast.step(q, k * dt), daqp_only.step(q, k * dt)
+        assert fast.iterations == 0 and daqp_only.iterations > 0, k
+        assert np.max(np.abs(r.qdot - rd.qdot)) < 1e-9, k
+        if k % 50 == 1:
+            # the oracle's step after its own (undamped) step at the C's previous state:
+            # its slacks there differ from the C's (damped) ones by O(mu) relative, which
+            # moves this step's mu = h max w |s| by about 1e-10, far below 1e-8 in qdot
+            before = qp_oracle.solve(problem, q_last, p, (k - 1) * dt, 0)
+            o = qp_oracle.solve(problem, q, p, k * dt, 0, h=dt, prev=before)
+            assert np.max(np.abs(r.qdot - o.qdot)) < 1e-8, k
+        q_last, q = q, q + dt * r.qdot
+
+
 def test_closed_loop_from_the_initial_configuration_never_fails(compiled):
     """q += qdot dt for 0.6 s from the initial configuration (every phase in turn): every
     step's QPs are solved, none SOLVER_FAILED or ITERLIMIT (reach_cartesian used to fail

@@ -678,6 +678,128 @@ static int pinch_grasp_fallback(pinch_grasp_work_t *w, int stage, int nn, int nv
     return pinch_grasp_primal_ldp(w, nv, ng, iters);
 }
 
+/* Slacks of the level's rows from the qdot found (w->x), s = clip(v, lb, ub) - v with
+ * v = A qdot: consistent with qdot to rounding, where DAQP's own s is only as accurate as
+ * the solve. */
+static void pinch_grasp_level_slacks(pinch_grasp_work_t *w, int stage) {
+    const int ph = w->phase;
+    const int mk = stage < PINCH_GRASP_NLEVELS ? pinch_grasp_nrows[ph][stage] : 0;
+    int i, j, r;
+    for (i = 0; i < mk; ++i) {
+        double v = 0.0, c;
+        r = pinch_grasp_rows[ph][stage][i];
+        for (j = 0; j < PINCH_GRASP_NQ; ++j) v += w->at[(size_t)r * PINCH_GRASP_NQ + j] * w->x[j];
+        c = v;
+        if (c < w->lb[r]) c = w->lb[r];
+        if (c > w->ub[r]) c = w->ub[r];
+        w->slack[r] = c - v;
+        w->vrow[r] = v;
+    }
+}
+
+/* Fast path of a stage whose own rows are all equalities (a final stage has none): its
+ * minimiser without the inequalities (hard bounds, the met band rows above), where that
+ * meets them all, is the QP's solution (the QP is strictly convex, so a feasible
+ * unconstrained minimiser is the constrained one) and DAQP is not needed. In u = up + N z
+ * (|u|^2 = |up|^2 + |z|^2): min sum w (m'z - c)^2 + mu |z|^2, m = N' a~, c = b - a~' up,
+ * a~ = a / sqrt(Wq), by the normal equations (sum w m m' + mu I) z = sum w c m, factored
+ * by Cholesky (mu >= EPS keeps them positive definite; their condition number is at most
+ * about 1 + max w |m|^2 / mu). Returns 1 with w->u and w->x set, 0 to solve it by DAQP. */
+#if defined(ITASC_FALLBACK_ONLY) || defined(ITASC_NO_FAST_PATH)
+#define pinch_grasp_FAST_PATH 0 /* test switches: every stage through DAQP (or the fallback) */
+#else
+#define pinch_grasp_FAST_PATH 1
+#endif
+static int pinch_grasp_fast_path(pinch_grasp_work_t *w, int stage, int nn, int mk) {
+    const int ph = w->phase;
+    const double mu = stage < PINCH_GRASP_NLEVELS ? w->mu : 1.0;
+    double *G = w->qw, *g = w->bw, *m = w->dz, *z = w->zr, *ut = w->hv, *a = w->ha;
+    int i, j, c, e, r, k;
+    for (i = 0; i < mk; ++i) {
+        r = pinch_grasp_rows[ph][stage][i];
+        if (w->lb[r] != w->ub[r] || !(fabs(w->lb[r]) < PINCH_GRASP_BIG)) return 0;
+    }
+    for (c = 0; c < nn * nn; ++c) G[c] = 0.0;
+    for (c = 0; c < nn; ++c) g[c] = 0.0;
+    for (i = 0; i < mk; ++i) {
+        double cc, ww;
+        r = pinch_grasp_rows[ph][stage][i];
+        ww = w->w[r];
+        cc = w->lb[r];
+        for (j = 0; j < PINCH_GRASP_NQ; ++j) {
+            a[j] = w->at[(size_t)r * PINCH_GRASP_NQ + j] * w->isw[j];
+            cc -= a[j] * w->up[j];
+        }
+        for (c = 0; c < nn; ++c) {
+            double t = 0.0;
+            for (j = 0; j < PINCH_GRASP_NQ; ++j) t += w->Q[j * PINCH_GRASP_NQ + w->rE + c] * a[j];
+            m[c] = t;
+        }
+        for (c = 0; c < nn; ++c) {
+            const double wm = ww * m[c];
+            for (e = 0; e <= c; ++e) G[c * nn + e] += wm * m[e];
+            g[c] += wm * cc;
+        }
+    }
+    /* G = L L' in place (lower triangle), then L L' z = g */
+    for (c = 0; c < nn; ++c) {
+        double dgl = G[c * nn + c] + mu;
+        for (k = 0; k < c; ++k) dgl -= G[c * nn + k] * G[c * nn + k];
+        if (!(dgl > 0.0) || !isfinite(dgl)) return 0;
+        dgl = sqrt(dgl);
+        G[c * nn + c] = dgl;
+        for (e = c + 1; e < nn; ++e) {
+            double t = G[e * nn + c];
+            for (k = 0; k < c; ++k) t -= G[e * nn + k] * G[c * nn + k];
+            G[e * nn + c] = t / dgl;
+        }
+    }
+    for (c = 0; c < nn; ++c) {
+        double t = g[c];
+        for (k = 0; k < c; ++k) t -= G[c * nn + k] * z[k];
+        z[c] = t / G[c * nn + c];
+    }
+    for (c = nn - 1; c >= 0; --c) {
+        double t = z[c];
+        for (k = c + 1; k < nn; ++k) t -= G[k * nn + c] * z[k];
+        z[c] = t / G[c * nn + c];
+    }
+    for (j = 0; j < PINCH_GRASP_NQ; ++j) {
+        double t = w->up[j];
+        for (c = 0; c < nn; ++c) t += w->Q[j * PINCH_GRASP_NQ + w->rE + c] * z[c];
+        if (!isfinite(t)) return 0;
+        ut[j] = t;
+    }
+    /* the inequalities, widened as the QP has them (solve_stage) */
+    for (j = 0; j < PINCH_GRASP_NQ; ++j) {
+        const double x = ut[j] * w->isw[j];
+        if (!(x >= pinch_grasp_bound(w->lo[j]) - w->margin && x <= pinch_grasp_bound(w->hi[j]) + w->margin))
+            return 0;
+    }
+    for (k = 0; k < stage && k < PINCH_GRASP_NLEVELS; ++k) {
+        for (i = 0; i < pinch_grasp_nrows[ph][k]; ++i) {
+            double l, h, v = 0.0, vn = 0.0;
+            r = pinch_grasp_rows[ph][k][i];
+            if (!w->pin_ineq[r]) continue;
+            for (j = 0; j < PINCH_GRASP_NQ; ++j) {
+                const double aj = w->at[(size_t)r * PINCH_GRASP_NQ + j] * w->isw[j];
+                v += aj * w->u[j];
+                vn += aj * ut[j];
+            }
+            l = pinch_grasp_bound(w->lb[r]) - w->margin;
+            h = pinch_grasp_bound(w->ub[r]) + w->margin;
+            if (l > -DAQP_INF && v - w->margin < l) l = v - w->margin;
+            if (h < DAQP_INF && v + w->margin > h) h = v + w->margin;
+            if (!(vn >= l && vn <= h)) return 0;
+        }
+    }
+    for (j = 0; j < PINCH_GRASP_NQ; ++j) {
+        w->u[j] = ut[j];
+        w->x[j] = ut[j] * w->isw[j];
+    }
+    return 1;
+}
+
 /* One QP of the cascade.  stage < NLEVELS: priority level `stage` of the current phase,
  * cost sum w s^2 + mu |u|^2 (w->mu) with rows lb <= A qdot + s <= ub; stage == NLEVELS: the
  * final stage, cost |u|^2.  On success w->x holds qdot and w->slack the level's slacks.
@@ -694,6 +816,10 @@ static int pinch_grasp_solve_stage(pinch_grasp_work_t *w, int stage, int *iters)
 
     if (nv == 0) { /* everything is pinned: u = up */
         for (j = 0; j < PINCH_GRASP_NQ; ++j) w->x[j] = w->up[j] * w->isw[j];
+        return EXIT_OPTIMAL;
+    }
+    if (pinch_grasp_FAST_PATH && pinch_grasp_fast_path(w, stage, nn, mk)) {
+        pinch_grasp_level_slacks(w, stage);
         return EXIT_OPTIMAL;
     }
     /* hard bounds on qdot_j = u_j / sw_j: the rows e_j / sw_j */
@@ -784,18 +910,7 @@ static int pinch_grasp_solve_stage(pinch_grasp_work_t *w, int stage, int *iters)
         w->u[j] = t;
         w->x[j] = t * w->isw[j];
     }
-    /* Slacks from the qdot found, s = clip(v, lb, ub) - v with v = A qdot (consistent
-     * with qdot to rounding, where DAQP's own s is only as accurate as the solve). */
-    for (i = 0; i < mk; ++i) {
-        double v = 0.0, c;
-        r = pinch_grasp_rows[ph][stage][i];
-        for (j = 0; j < PINCH_GRASP_NQ; ++j) v += w->at[(size_t)r * PINCH_GRASP_NQ + j] * w->x[j];
-        c = v;
-        if (c < w->lb[r]) c = w->lb[r];
-        if (c > w->ub[r]) c = w->ub[r];
-        w->slack[r] = c - v;
-        w->vrow[r] = v;
-    }
+    pinch_grasp_level_slacks(w, stage);
     return flag;
 }
 
