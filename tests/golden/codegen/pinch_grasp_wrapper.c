@@ -719,7 +719,7 @@ static int pinch_grasp_fast_path(pinch_grasp_work_t *w, int stage, int nn, int m
         r = pinch_grasp_rows[ph][stage][i];
         if (w->lb[r] != w->ub[r] || !(fabs(w->lb[r]) < PINCH_GRASP_BIG)) return 0;
     }
-    for (c = 0; c < nn * nn; ++c) G[c] = 0.0;
+    for (c = 0; c < nn * nn && mk > 0; ++c) G[c] = 0.0;
     for (c = 0; c < nn; ++c) g[c] = 0.0;
     for (i = 0; i < mk; ++i) {
         double cc, ww;
@@ -730,10 +730,13 @@ static int pinch_grasp_fast_path(pinch_grasp_work_t *w, int stage, int nn, int m
             a[j] = w->at[(size_t)r * PINCH_GRASP_NQ + j] * w->isw[j];
             cc -= a[j] * w->up[j];
         }
-        for (c = 0; c < nn; ++c) {
-            double t = 0.0;
-            for (j = 0; j < PINCH_GRASP_NQ; ++j) t += w->Q[j * PINCH_GRASP_NQ + w->rE + c] * a[j];
-            m[c] = t;
+        /* m = N' a~ along the rows of Q, skipping the zeros of a~ (a joint row has one) */
+        for (c = 0; c < nn; ++c) m[c] = 0.0;
+        for (j = 0; j < PINCH_GRASP_NQ; ++j) {
+            const double aj = a[j];
+            const double *qj = w->Q + j * PINCH_GRASP_NQ + w->rE;
+            if (aj == 0.0) continue;
+            for (c = 0; c < nn; ++c) m[c] += qj[c] * aj;
         }
         for (c = 0; c < nn; ++c) {
             const double wm = ww * m[c];
@@ -741,8 +744,10 @@ static int pinch_grasp_fast_path(pinch_grasp_work_t *w, int stage, int nn, int m
             g[c] += wm * cc;
         }
     }
-    /* G = L L' in place (lower triangle), then L L' z = g */
-    for (c = 0; c < nn; ++c) {
+    /* G = L L' in place (lower triangle), then L L' z = g; with no rows of its own (the
+     * final stage) G = mu I and g = 0, so z = 0 */
+    for (c = 0; c < nn && mk == 0; ++c) z[c] = 0.0;
+    for (c = 0; c < nn && mk > 0; ++c) {
         double dgl = G[c * nn + c] + mu;
         for (k = 0; k < c; ++k) dgl -= G[c * nn + k] * G[c * nn + k];
         if (!(dgl > 0.0) || !isfinite(dgl)) return 0;
@@ -754,19 +759,20 @@ static int pinch_grasp_fast_path(pinch_grasp_work_t *w, int stage, int nn, int m
             G[e * nn + c] = t / dgl;
         }
     }
-    for (c = 0; c < nn; ++c) {
+    for (c = 0; c < nn && mk > 0; ++c) {
         double t = g[c];
         for (k = 0; k < c; ++k) t -= G[c * nn + k] * z[k];
         z[c] = t / G[c * nn + c];
     }
-    for (c = nn - 1; c >= 0; --c) {
+    for (c = nn - 1; c >= 0 && mk > 0; --c) {
         double t = z[c];
         for (k = c + 1; k < nn; ++k) t -= G[k * nn + c] * z[k];
         z[c] = t / G[c * nn + c];
     }
     for (j = 0; j < PINCH_GRASP_NQ; ++j) {
+        const double *qj = w->Q + j * PINCH_GRASP_NQ + w->rE;
         double t = w->up[j];
-        for (c = 0; c < nn; ++c) t += w->Q[j * PINCH_GRASP_NQ + w->rE + c] * z[c];
+        for (c = 0; c < nn && mk > 0; ++c) t += qj[c] * z[c];
         if (!isfinite(t)) return 0;
         ut[j] = t;
     }
