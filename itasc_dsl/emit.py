@@ -166,7 +166,7 @@ def _tables(syn: ctl.Synthesis, P: str, U: str) -> str:
         f"{_array(defaults, _num)};"
     )
     out.append(f"static const double {P}wq[{U}_NQ] = {_array(pr.joint_weights, _num)};")
-    windows = pr.reading_windows or [(-ctl.READING_MAX, ctl.READING_MAX)] * syn.nq
+    windows = _reading_windows(syn)
     out.append(f"static const double {P}q_accept_lo[{U}_NQ] = "
                f"{_array([w[0] for w in windows], _num)};")
     out.append(f"static const double {P}q_accept_hi[{U}_NQ] = "
@@ -201,6 +201,12 @@ def _tables(syn: ctl.Synthesis, P: str, U: str) -> str:
         + "\n};"
     )
     return "\n".join(out) + "\n"
+
+
+def _reading_windows(syn: ctl.Synthesis) -> list[tuple[float, float]]:
+    """(NQ,) accepted joint readings [lo, hi]: the problem's, else +-READING_MAX."""
+    return list(syn.problem.reading_windows or
+                [(-ctl.READING_MAX, ctl.READING_MAX)] * syn.nq)
 
 
 def emit(syn: ctl.Synthesis) -> EmittedSources:
@@ -359,9 +365,7 @@ def manifest_dict(syn: ctl.Synthesis) -> dict:
             "iteration_cap": ctl.iteration_cap(nv_max, syn.nq + syn.nr),
             "joint_weights": [float(v) for v in pr.joint_weights],
             # a reading outside [lo, hi] is REJECTED_INPUT (docs/abi.md)
-            "accepted_q": [[float(lo), float(hi)] for lo, hi in
-                           (pr.reading_windows or
-                            [(-ctl.READING_MAX, ctl.READING_MAX)] * syn.nq)],
+            "accepted_q": [[float(lo), float(hi)] for lo, hi in _reading_windows(syn)],
         },
         "versions": versions,
     }

@@ -257,6 +257,24 @@ def test_band_excluded_by_the_limits_block(infeasible):
     assert ctl.level_slack(1) == pytest.approx(math.radians(10.0), rel=1e-4)
 
 
+def _two_steps(infeasible, name, phase, seconds, dt):
+    """From the pose `seconds` into phase `name` (index `phase`) of a closed loop: two
+    steps dt apart from a fresh controller, at q and at q2 = q + dt qdot, and the oracle's
+    two steps (the second given the first). Returns (q2, first, second, o1, o2)."""
+    program, problem, ctl = infeasible
+    p = np.array(problem.param_defaults)
+    _start(ctl, name)
+    q, _r, _statuses = _loop(ctl, program, np.array([j.initial for j in program.joints]),
+                             seconds)
+    _start(ctl, name)
+    first = ctl.step(q, 0.0)
+    q2 = q + dt * first.qdot
+    second = ctl.step(q2, dt)
+    o1 = qp_oracle.solve(problem, q, p, 0.0, phase)
+    o2 = qp_oracle.solve(problem, q2, p, dt, phase, h=dt, prev=o1)
+    return q2, first, second, o1, o2
+
+
 def test_step_damping_ignores_joint_rows(infeasible):
     """Phase `band` at its limit (3 s in): level 1 is relaxed by the joint row `straight`
     (slack 10 deg/s) while its chain row `side` is met. Joint rows cannot become singular,
@@ -264,22 +282,14 @@ def test_step_damping_ignores_joint_rows(infeasible):
     oracle's, and the oracle with the joint row's slack counted would differ."""
     import dataclasses
 
-    program, problem, ctl = infeasible
-    q0 = np.array([j.initial for j in program.joints])
-    p = np.array(problem.param_defaults)
-    _start(ctl, "band")
-    q, _r, _statuses = _loop(ctl, program, q0, 3.0)
+    _program, problem, ctl = infeasible
     phase, dt = 2, 2e-3
-    _start(ctl, "band")
-    first = ctl.step(q, 0.0)
-    q2 = q + dt * first.qdot
-    second = ctl.step(q2, dt)
+    q2, _first, second, o1, o2 = _two_steps(infeasible, "band", phase, 3.0, dt)
     assert second.status == RELAXED and ctl.level_slack(1) > 0.17
-    o1 = qp_oracle.solve(problem, q, p, 0.0, phase)
-    o2 = qp_oracle.solve(problem, q2, p, dt, phase, h=dt, prev=o1)
     assert np.max(np.abs(second.qdot - o2.qdot)) < 1e-8
     every_row = dataclasses.replace(o1, need={k: float(np.max(np.abs(v)))
                                               for k, v in o1.slack.items()})
+    p = np.array(problem.param_defaults)
     counted = qp_oracle.solve(problem, q2, p, dt, phase, h=dt, prev=every_row)
     assert np.max(np.abs(counted.qdot - o2.qdot)) > 1e-6  # measured 4e-6
 
@@ -359,21 +369,12 @@ def test_step_damping_on_the_stretched_arm_is_the_oracles(infeasible):
     """Two steps 2 ms apart from a fresh controller at a pose 1 s into phase `reach`: the
     second is damped by 2 ms times the first's largest slack (docs/abi.md), as the oracle
     says, and that damping changes qdot by more than 1e-3 rad/s there."""
-    program, problem, ctl = infeasible
-    q0 = np.array([j.initial for j in program.joints])
-    p = np.array(problem.param_defaults)
-    _start(ctl, "reach")
-    q, _r, _statuses = _loop(ctl, program, q0, 1.0)
+    _program, problem, _ctl = infeasible
     phase, dt = 3, 2e-3
-    _start(ctl, "reach")
-    first = ctl.step(q, 0.0)
-    q2 = q + dt * first.qdot
-    second = ctl.step(q2, dt)
-    o1 = qp_oracle.solve(problem, q, p, 0.0, phase)
-    o2 = qp_oracle.solve(problem, q2, p, dt, phase, h=dt, prev=o1)
+    q2, first, second, o1, o2 = _two_steps(infeasible, "reach", phase, 1.0, dt)
     assert np.max(np.abs(first.qdot - o1.qdot)) < 1e-8
     assert np.max(np.abs(second.qdot - o2.qdot)) < 1e-8
-    undamped = qp_oracle.solve(problem, q2, p, dt, phase)
+    undamped = qp_oracle.solve(problem, q2, np.array(problem.param_defaults), dt, phase)
     assert np.max(np.abs(undamped.qdot - o2.qdot)) > 1e-3
 
 

@@ -198,30 +198,29 @@ def test_step_damping_agrees_with_oracle(compiled):
         pytest.skip(f"no relaxed level with slack near the initial configuration ({moved:.1e})")
 
 
+def _assert_rebuilt_agrees(compiled, folder, define):
+    """The controller rebuilt with the test switch `define` agrees with the oracle to 1e-8
+    at _agreement's states and on damped steps (a second step 10 ms after the first)."""
+    program, problem, ctl = compiled
+    switched = rebuilt(ctl, folder, defines=[define])
+    met, relaxed, statuses = _agreement((program, problem, switched))
+    assert all(s in (0, 1) for s in statuses), statuses
+    assert max(met + relaxed) < 1e-8, (max(met, default=0), max(relaxed, default=0))
+    worst_c, _, _ = _damped_agreement(program, problem, switched)
+    assert worst_c < 1e-8, worst_c
+
+
 def test_primal_fallback_alone_agrees_with_oracle(compiled, tmp_path):
     """The same states with every stage solved by the cascade's primal active-set fallback
     (built with ITASC_FALLBACK_ONLY): the path taken where DAQP calls a stage infeasible,
     checked here on every stage instead of on the few where that happens."""
-    program, problem, ctl = compiled
-    fallback = rebuilt(ctl, tmp_path / "fallback", defines=["ITASC_FALLBACK_ONLY"])
-    met, relaxed, statuses = _agreement((program, problem, fallback))
-    assert all(s in (0, 1) for s in statuses), statuses
-    assert max(met + relaxed) < 1e-8, (max(met, default=0), max(relaxed, default=0))
-    # and on damped steps (a second step 10 ms after the first)
-    worst_c, _, _ = _damped_agreement(program, problem, fallback)
-    assert worst_c < 1e-8, worst_c
+    _assert_rebuilt_agrees(compiled, tmp_path / "fallback", "ITASC_FALLBACK_ONLY")
 
 
 def test_daqp_path_alone_agrees_with_oracle(compiled, tmp_path):
     """The same states with the fast path off (built with ITASC_NO_FAST_PATH): every
     stage goes to DAQP, as it does wherever an inequality binds."""
-    program, problem, ctl = compiled
-    daqp_only = rebuilt(ctl, tmp_path / "daqp", defines=["ITASC_NO_FAST_PATH"])
-    met, relaxed, statuses = _agreement((program, problem, daqp_only))
-    assert all(s in (0, 1) for s in statuses), statuses
-    assert max(met + relaxed) < 1e-8, (max(met, default=0), max(relaxed, default=0))
-    worst_c, _, _ = _damped_agreement(program, problem, daqp_only)
-    assert worst_c < 1e-8, worst_c
+    _assert_rebuilt_agrees(compiled, tmp_path / "daqp", "ITASC_NO_FAST_PATH")
 
 
 def test_fast_path_solves_the_common_problem(tmp_path):

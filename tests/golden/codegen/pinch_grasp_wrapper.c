@@ -678,6 +678,17 @@ static int pinch_grasp_fallback(pinch_grasp_work_t *w, int stage, int nn, int nv
     return pinch_grasp_primal_ldp(w, nv, ng, iters);
 }
 
+/* Bounds [l, h] of a band row r of a level above that was met, as a stage inherits it:
+ * its own bounds widened to hold its value v at the last solution, with a margin (a row
+ * met only to FIX_TOL would otherwise sit exactly on its bound, where DAQP may call the QP
+ * infeasible). */
+static void pinch_grasp_met_row_bounds(const pinch_grasp_work_t *w, int r, double v, double *l, double *h) {
+    *l = pinch_grasp_bound(w->lb[r]) - w->margin;
+    *h = pinch_grasp_bound(w->ub[r]) + w->margin;
+    if (*l > -DAQP_INF && v - w->margin < *l) *l = v - w->margin;
+    if (*h < DAQP_INF && v + w->margin > *h) *h = v + w->margin;
+}
+
 /* Slacks of the level's rows from the qdot found (w->x), s = clip(v, lb, ub) - v with
  * v = A qdot: consistent with qdot to rounding, where DAQP's own s is only as accurate as
  * the solve. */
@@ -792,10 +803,7 @@ static int pinch_grasp_fast_path(pinch_grasp_work_t *w, int stage, int nn, int m
                 v += aj * w->u[j];
                 vn += aj * ut[j];
             }
-            l = pinch_grasp_bound(w->lb[r]) - w->margin;
-            h = pinch_grasp_bound(w->ub[r]) + w->margin;
-            if (l > -DAQP_INF && v - w->margin < l) l = v - w->margin;
-            if (h < DAQP_INF && v + w->margin > h) h = v + w->margin;
+            pinch_grasp_met_row_bounds(w, r, v, &l, &h);
             if (!(vn >= l && vn <= h)) return 0;
         }
     }
@@ -834,9 +842,7 @@ static int pinch_grasp_solve_stage(pinch_grasp_work_t *w, int stage, int *iters)
         ng = pinch_grasp_add_row(w, ng, nv, a, j, pinch_grasp_bound(w->lo[j]) - w->margin,
                         pinch_grasp_bound(w->hi[j]) + w->margin, -1, 0.0, sz, 0);
     }
-    /* rows of the levels above that were met: inequalities at their own bounds, widened
-     * to hold the last solution with a margin (a row met only to FIX_TOL would otherwise
-     * sit exactly on its bound, where DAQP may call the QP infeasible) */
+    /* rows of the levels above that were met: inequalities (met_row_bounds) */
     for (k = 0; k < stage && k < PINCH_GRASP_NLEVELS; ++k) {
         for (i = 0; i < pinch_grasp_nrows[ph][k]; ++i) {
             double l, h, v;
@@ -846,10 +852,7 @@ static int pinch_grasp_solve_stage(pinch_grasp_work_t *w, int stage, int *iters)
                 a[j] = w->at[(size_t)r * PINCH_GRASP_NQ + j] * w->isw[j];
                 v += a[j] * w->u[j];
             }
-            l = pinch_grasp_bound(w->lb[r]) - w->margin;
-            h = pinch_grasp_bound(w->ub[r]) + w->margin;
-            if (l > -DAQP_INF && v - w->margin < l) l = v - w->margin;
-            if (h < DAQP_INF && v + w->margin > h) h = v + w->margin;
+            pinch_grasp_met_row_bounds(w, r, v, &l, &h);
             ng = pinch_grasp_add_row(w, ng, nv, a, -1, l, h, -1, 0.0, sz, 0);
         }
     }
