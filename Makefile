@@ -18,7 +18,7 @@ $(STAMP): pyproject.toml
 	@touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/python -m itasc_dsl.demo --out out
+	$(BIN)/python -m scenarios.demo --out out
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

@@ -72,7 +72,10 @@ def taskset_prefix() -> list[str]:
 
 def compile_timed(spec: Path, out_dir: Path, overrides: dict[str, str] | None = None) -> dict:
     """Run the pipeline stage by stage; returns the timings (s) and the build's files."""
-    from itasc_dsl import build, controller, emit, lower, pipeline
+    from itasc_dsl import pipeline
+    from itasc_dsl.backend import build, emit
+    from itasc_dsl.symbolic import lower
+    from itasc_dsl.symbolic import synthesis as controller
 
     t0 = time.perf_counter()
     program, _warn = pipeline.check_file(spec, overrides)
@@ -353,7 +356,9 @@ class Common:
 
     def _synthesis(self):
         if not hasattr(self, "_syn"):
-            from itasc_dsl import controller, lower, pipeline
+            from itasc_dsl import pipeline
+            from itasc_dsl.symbolic import lower
+            from itasc_dsl.symbolic import synthesis as controller
 
             program, _ = pipeline.check_file(HERE / "specs" / "common_arm.itasc")
             self._syn = controller.synthesize(lower.lower(program))

@@ -15,8 +15,8 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from . import __version__
-from .diagnostics import Diagnostic, SpecErrors, render
-from .source import Source
+from .front.diagnostics import Diagnostic, SpecErrors, render
+from .front.source import Source
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -140,7 +140,7 @@ def _overrides(args: argparse.Namespace) -> dict[str, str]:
 
 
 def _load(args: argparse.Namespace) -> tuple[Source, object]:
-    from .parser import parse, read_source
+    from .front.parser import parse, read_source
 
     source = read_source(args.spec)
     args._source = source
@@ -162,7 +162,7 @@ def _print_diagnostics(diags: Sequence[Diagnostic], source: Source | None) -> No
 
 
 def _checked(args: argparse.Namespace) -> tuple[Source, object, list[Diagnostic]]:
-    from .check import check
+    from .front.check import check
 
     source, spec = _load(args)
     program, warnings = check(spec, source, _overrides(args))  # type: ignore[arg-type]
@@ -180,7 +180,7 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _fmt(args: argparse.Namespace) -> int:
-    from .fmt import format_spec
+    from .front.fmt import format_spec
 
     source, spec = _load(args)
     text = format_spec(spec, source)  # type: ignore[arg-type]
@@ -203,12 +203,12 @@ def _fmt(args: argparse.Namespace) -> int:
 
 def _dump(args: argparse.Namespace) -> int:
     if args.ast:
-        from .astdump import dump_ast
+        from .front.astdump import dump_ast
 
         _source, spec = _load(args)
         sys.stdout.write(dump_ast(spec))  # type: ignore[arg-type]
         return 0
-    from .ir import dump
+    from .front.ir import dump
 
     _source, program, _warnings = _checked(args)
     sys.stdout.write(dump(program))  # type: ignore[arg-type]
@@ -218,8 +218,8 @@ def _dump(args: argparse.Namespace) -> int:
 def _compile(args: argparse.Namespace) -> int:
     import time
 
-    from .build import compile_problem
-    from .lower import lower
+    from .backend.build import compile_problem
+    from .symbolic.lower import lower
 
     t0 = time.perf_counter()
     source, program, warnings = _checked(args)
@@ -240,14 +240,14 @@ def _compile(args: argparse.Namespace) -> int:
 
 
 def _solve(args: argparse.Namespace) -> int:
-    from .solve import report, solve
+    from .tools.position import report, solve
 
     source, program, warnings = _checked(args)
     if warnings:
         _print_diagnostics(warnings, source)
     phases = [p.name for p in program.phases]  # type: ignore[attr-defined]
     if args.phase is not None and args.phase not in phases:
-        from .diagnostics import did_you_mean
+        from .front.diagnostics import did_you_mean
 
         raise _CommandError(f"--phase: no phase `{args.phase}`" + did_you_mean(args.phase,
                                                                              phases))
@@ -259,8 +259,8 @@ def _solve(args: argparse.Namespace) -> int:
 def _analyze(args: argparse.Namespace) -> int:
     import math
 
-    from .analyze import BadConfiguration, analyze, parse_configuration, render_text, to_plain
-    from .diagnostics import did_you_mean
+    from .front.diagnostics import did_you_mean
+    from .tools.analyze import BadConfiguration, analyze, parse_configuration, render_text, to_plain
 
     source, program, warnings = _checked(args)
     if warnings:
@@ -274,7 +274,7 @@ def _analyze(args: argparse.Namespace) -> int:
     text = args.q.strip()
     origin = None
     if text == "solved":
-        from .solve import solve
+        from .tools.position import solve
 
         target = args.phase[-1] if args.phase else None
         sol = solve(program, target)  # type: ignore[arg-type]
@@ -303,7 +303,7 @@ def _analyze(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from .sim import run_spec
+    from .sim.loop import run_spec
 
     _checked(args)  # report spec errors before anything is built
     result = run_spec(args.spec, Path(args.out), scene=args.scene, duration=args.duration,

@@ -5,14 +5,14 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from . import ast, ir
-from .check import check
-from .diagnostics import Diagnostic
-from .parser import parse, read_source
-from .source import Source
+from .front import ir, syntax
+from .front.check import check
+from .front.diagnostics import Diagnostic
+from .front.parser import parse, read_source
+from .front.source import Source
 
 
-def load(path: str | Path) -> tuple[Source, ast.Spec]:
+def load(path: str | Path) -> tuple[Source, syntax.Spec]:
     source = read_source(path)
     return source, parse(source)
 
@@ -25,8 +25,8 @@ def check_file(path: str | Path, overrides: dict[str, str] | None = None,
 
 def compile_spec(path: str | Path, out_dir: str | Path,
                  overrides: dict[str, str] | None = None) -> Any:
-    from .build import compile_problem
-    from .lower import lower
+    from .backend.build import compile_problem
+    from .symbolic.lower import lower
 
     program, _warnings = check_file(path, overrides)
     problem = lower(program)

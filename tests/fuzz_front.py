@@ -38,9 +38,9 @@ if str(ROOT) not in sys.path:
 from mutate import KEYWORDS, mutate  # noqa: E402
 from test_mutation import run_one  # noqa: E402
 
-from itasc_dsl.diagnostics import SpecErrors  # noqa: E402
-from itasc_dsl.fmt import format_spec  # noqa: E402
-from itasc_dsl.parser import parse, source_from_bytes  # noqa: E402
+from itasc_dsl.front.diagnostics import SpecErrors  # noqa: E402
+from itasc_dsl.front.fmt import format_spec  # noqa: E402
+from itasc_dsl.front.parser import parse, source_from_bytes  # noqa: E402
 
 REGRESSIONS = HERE / "fuzz_regressions"
 SLOW_S = 1.0  # an input under SMALL bytes taking longer than this is a finding

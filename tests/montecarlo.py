@@ -7,7 +7,7 @@ the glass body of the scene (``specs/models/pinch_scene.xml``) to a random pose 
 uniform in a box around the nominal (0.55, 0.20) m, yaw uniform in [-180, 180) deg, on
 the table (z = 0.15 m) -- by writing a copy of the scene (and the robot model it
 includes) to a temporary folder, and runs the closed loop of
-:func:`itasc_dsl.sim.simulate` (physics on, perfect sensing of the glass pose, which the
+:func:`itasc_dsl.sim.loop.simulate` (physics on, perfect sensing of the glass pose, which the
 controller receives as the parameter ``glass.pose``) for the default duration (until
 the lift phase has run 6 s).
 
@@ -102,7 +102,7 @@ def _controller(build_dir: str):
 
 def one_run(args) -> dict:
     i, pose, build_dir, work = args
-    from itasc_dsl.sim import load_trace, simulate
+    from itasc_dsl.sim.loop import load_trace, simulate
 
     x, y, z, yaw = pose
     folder = Path(work) / f"run{i:04d}"
@@ -300,9 +300,9 @@ def main(argv=None) -> int:
                        for d in loaded])
         print(fig)
         return 0
-    from itasc_dsl.build import compile_problem
-    from itasc_dsl.lower import lower
+    from itasc_dsl.backend.build import compile_problem
     from itasc_dsl.pipeline import check_file
+    from itasc_dsl.symbolic.lower import lower
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -1,6 +1,6 @@
 """An independent lexicographic solver, the oracle of the controller tests.
 
-It shares no code with ``itasc_dsl.controller`` or the generated C: it evaluates the
+It shares no code with ``itasc_dsl.symbolic.synthesis`` or the generated C: it evaluates the
 symbolic problem's fields itself, eliminates the pinned equalities with an SVD null space
 in joint-velocity coordinates (the C uses Householder reflections in weighted
 coordinates), and solves every stage with quadprog (Goldfarb-Idnani, a primal-dual

@@ -5,7 +5,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
-from itasc_dsl import build, runtime
+from itasc_dsl import runtime
+from itasc_dsl.backend import build
 
 
 def rebuilt(ctl: runtime.Controller, out: Path, defines=(),

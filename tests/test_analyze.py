@@ -27,8 +27,10 @@ import qp_oracle
 import yaml
 from cli_helpers import ROOT, itascc
 
-from itasc_dsl import ir
-from itasc_dsl.analyze import (
+from itasc_dsl.front import ir
+from itasc_dsl.pipeline import check_file
+from itasc_dsl.symbolic.lower import lower
+from itasc_dsl.tools.analyze import (
     RANK_TOL,
     BadConfiguration,
     analyze,
@@ -36,8 +38,6 @@ from itasc_dsl.analyze import (
     render_text,
     to_plain,
 )
-from itasc_dsl.lower import lower
-from itasc_dsl.pipeline import check_file
 
 MODEL = ROOT / "specs" / "models" / "lwr_sdh.xml"
 REFERENCE = ("pinch_grasp", "reach_cartesian", "envelope_spherical")
@@ -468,7 +468,7 @@ def test_where_the_approach_converges():
     """At the position-level optimum of `approach` (IPOPT) the index's gradient is a
     combination of the level-1 rows (Lagrange): `manip` depends on them and is relaxed,
     and the pinch point sits 0.1 mm (solve's SINGULAR_OFFSET) from the glass axis."""
-    from itasc_dsl.solve import SINGULAR_OFFSET
+    from itasc_dsl.tools.position import SINGULAR_OFFSET
 
     run = itascc("analyze", "specs/pinch_grasp.itasc", "--q", "solved", "--phase",
                  "approach", "--format", "json")

@@ -10,8 +10,9 @@ import numpy as np
 import yaml
 from test_controller import arm_level1, random_problem
 
-from itasc_dsl import build, emit, runtime
-from itasc_dsl.controller import synthesize
+from itasc_dsl import runtime
+from itasc_dsl.backend import build, emit
+from itasc_dsl.symbolic.synthesis import synthesize
 
 REPO = Path(__file__).resolve().parent.parent
 

@@ -11,8 +11,10 @@ import numpy as np
 import pytest
 import qp_oracle
 
-from itasc_dsl import build, controller, runtime
-from itasc_dsl.controller import Phase, Rows, SymbolicProblem
+from itasc_dsl import runtime
+from itasc_dsl.backend import build
+from itasc_dsl.symbolic import synthesis as controller
+from itasc_dsl.symbolic.synthesis import Phase, Rows, SymbolicProblem
 
 
 def joint_limits(q, qmin, qmax, vmax, klim):

@@ -22,9 +22,9 @@ pytest.importorskip("mujoco")
 import mujoco  # noqa: E402
 import yaml  # noqa: E402
 
-from itasc_dsl.ir import constant_value  # noqa: E402
+from itasc_dsl.front.ir import constant_value  # noqa: E402
 from itasc_dsl.pipeline import check_file  # noqa: E402
-from itasc_dsl.sim import load_state, load_trace  # noqa: E402
+from itasc_dsl.sim.loop import load_state, load_trace  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 SPEC = ROOT / "specs" / "envelope_grasp.itasc"
@@ -235,8 +235,8 @@ def test_no_joint_limit_exceeded(run):
 
 
 def test_demo_redraws_the_figures_and_summary_from_the_run(run, tmp_path):
-    """`python -m itasc_dsl.demo --scenario envelope --skip-runs` (docs/envelope.md)."""
-    from itasc_dsl import demo
+    """`python -m scenarios.demo --scenario envelope --skip-runs` (docs/envelope.md)."""
+    from scenarios import demo
 
     out, _, _, _ = run
     assert demo.main(["--scenario", "envelope", "--spec", str(SPEC), "--out", str(out),

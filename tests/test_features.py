@@ -12,16 +12,16 @@ import pinocchio as pin
 import pytest
 from randomtrees import pinocchio_q, random_tree, to_urdf
 
-from itasc_dsl import features
-from itasc_dsl.features import (
+from itasc_dsl.model.robot import load_robot
+from itasc_dsl.symbolic import features
+from itasc_dsl.symbolic.features import (
     CHAIN_TYPES,
     EPS_AXIS,
     UnsupportedChain,
     custom_chain,
     elementary,
 )
-from itasc_dsl.kinematics import build_scene, pose_inverse
-from itasc_dsl.robot import load_robot
+from itasc_dsl.symbolic.kinematics import build_scene, pose_inverse
 
 
 def np_elem(kind, v):
@@ -309,7 +309,7 @@ def test_reference_approach_converges_through_the_axis_singularity():
     converge too (no spurious turn of the hand near the axis), never a NaN."""
     from pathlib import Path
 
-    from itasc_dsl.kinematics import pose_from_position_quaternion
+    from itasc_dsl.symbolic.kinematics import pose_from_position_quaternion
 
     lwr = Path(__file__).resolve().parent.parent / "specs" / "models" / "lwr_sdh.xml"
     if not lwr.is_file():

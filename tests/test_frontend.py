@@ -9,11 +9,11 @@ from pathlib import Path
 import pytest
 from cli_helpers import ROOT, itascc
 
-from itasc_dsl import ir
-from itasc_dsl.check import check
-from itasc_dsl.diagnostics import SpecErrors
-from itasc_dsl.fmt import format_spec
-from itasc_dsl.parser import parse, read_source, source_from_bytes
+from itasc_dsl.front import ir
+from itasc_dsl.front.check import check
+from itasc_dsl.front.diagnostics import SpecErrors
+from itasc_dsl.front.fmt import format_spec
+from itasc_dsl.front.parser import parse, read_source, source_from_bytes
 
 SPEC_FILES = sorted((ROOT / "specs").glob("*.itasc"))
 REF = ROOT / "specs" / "pinch_grasp.itasc"

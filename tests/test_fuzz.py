@@ -21,11 +21,11 @@ from pathlib import Path
 import pytest
 from fuzz_front import REGRESSIONS, campaign, check_input, regression_seed_path
 
-from itasc_dsl import ir
-from itasc_dsl.check import check
-from itasc_dsl.diagnostics import SpecErrors
-from itasc_dsl.fmt import format_spec
-from itasc_dsl.parser import MAX_NESTING, parse, source_from_bytes
+from itasc_dsl.front import ir
+from itasc_dsl.front.check import check
+from itasc_dsl.front.diagnostics import SpecErrors
+from itasc_dsl.front.fmt import format_spec
+from itasc_dsl.front.parser import MAX_NESTING, parse, source_from_bytes
 
 ROOT = Path(__file__).resolve().parent.parent
 SPEC = ROOT / "specs" / "pinch_grasp.itasc"

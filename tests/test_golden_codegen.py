@@ -11,9 +11,9 @@ from pathlib import Path
 
 import pytest
 
-from itasc_dsl.build import compile_problem
-from itasc_dsl.lower import lower
+from itasc_dsl.backend.build import compile_problem
 from itasc_dsl.pipeline import check_file
+from itasc_dsl.symbolic.lower import lower
 
 ROOT = Path(__file__).resolve().parent.parent
 WRAPPER_START = "/* ---- problem constants and tables ---- */"

@@ -11,13 +11,13 @@ import pinocchio as pin
 import pytest
 from randomtrees import pinocchio_q, random_tree, to_urdf
 
-from itasc_dsl.indices import INDICES, directional_manipulability
-from itasc_dsl.kinematics import (
+from itasc_dsl.model.robot import load_robot
+from itasc_dsl.symbolic.indices import INDICES, directional_manipulability
+from itasc_dsl.symbolic.kinematics import (
     build_scene,
     pose_from_position_quaternion,
     twist_jacobian,
 )
-from itasc_dsl.robot import load_robot
 
 ROOT = Path(__file__).resolve().parent.parent
 LWR = ROOT / "specs" / "models" / "lwr_sdh.xml"

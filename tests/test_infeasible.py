@@ -28,12 +28,13 @@ import pytest
 import qp_oracle
 from cli_helpers import ROOT, itascc
 
-from itasc_dsl import build, runtime
-from itasc_dsl.analyze import analyze
-from itasc_dsl.check import check
-from itasc_dsl.lower import lower
-from itasc_dsl.parser import parse, source_from_bytes
+from itasc_dsl import runtime
+from itasc_dsl.backend import build
+from itasc_dsl.front.check import check
+from itasc_dsl.front.parser import parse, source_from_bytes
 from itasc_dsl.pipeline import check_file
+from itasc_dsl.symbolic.lower import lower
+from itasc_dsl.tools.analyze import analyze
 
 WARNING_FILES = sorted((ROOT / "tests" / "broken" / "warnings").glob("*.itasc"))
 MODEL = ROOT / "specs" / "models" / "lwr_sdh.xml"

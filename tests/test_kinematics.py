@@ -12,13 +12,13 @@ import pinocchio as pin
 import pytest
 from randomtrees import mujoco_qpos, pinocchio_q, random_tree, to_mjcf, to_urdf
 
-from itasc_dsl.kinematics import (
+from itasc_dsl.model.robot import load_robot
+from itasc_dsl.symbolic.kinematics import (
     build_scene,
     pose_from_position_quaternion,
     pose_inverse,
     twist_jacobian,
 )
-from itasc_dsl.robot import load_robot
 
 ROOT = Path(__file__).resolve().parent.parent
 LWR = ROOT / "specs" / "models" / "lwr_sdh.xml"

@@ -15,9 +15,9 @@ from pathlib import Path
 
 from mutate import mutate
 
-from itasc_dsl.check import check
-from itasc_dsl.diagnostics import SpecErrors
-from itasc_dsl.parser import parse, source_from_bytes
+from itasc_dsl.front.check import check
+from itasc_dsl.front.diagnostics import SpecErrors
+from itasc_dsl.front.parser import parse, source_from_bytes
 
 ROOT = Path(__file__).resolve().parent.parent
 N_MUTANTS = 2000

@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 from randomtrees import mujoco_qpos, random_tree, to_mjcf
 
-from itasc_dsl import ir, reach
-from itasc_dsl.robot import load_robot
+from itasc_dsl.front import ir, reach
+from itasc_dsl.model.robot import load_robot
 
 ROOT = Path(__file__).resolve().parent.parent
 MODEL = ROOT / "specs" / "models" / "lwr_sdh.xml"

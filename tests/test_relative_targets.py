@@ -15,12 +15,13 @@ import numpy as np
 import pytest
 import qp_oracle
 
-from itasc_dsl import build, runtime
-from itasc_dsl.diagnostics import SpecErrors
-from itasc_dsl.fmt import format_spec
-from itasc_dsl.lower import lower
-from itasc_dsl.parser import parse, source_from_bytes
+from itasc_dsl import runtime
+from itasc_dsl.backend import build
+from itasc_dsl.front.diagnostics import SpecErrors
+from itasc_dsl.front.fmt import format_spec
+from itasc_dsl.front.parser import parse, source_from_bytes
 from itasc_dsl.pipeline import check_file
+from itasc_dsl.symbolic.lower import lower
 
 ROOT = Path(__file__).resolve().parent.parent
 MODEL = ROOT / "specs" / "models" / "lwr_sdh.xml"

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from randomtrees import random_tree, to_mjcf, to_urdf
 
-from itasc_dsl.robot import RobotLoadError, load_robot
+from itasc_dsl.model.robot import RobotLoadError, load_robot
 
 ROOT = Path(__file__).resolve().parent.parent
 LWR = ROOT / "specs" / "models" / "lwr_sdh.xml"

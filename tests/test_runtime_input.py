@@ -38,9 +38,10 @@ if str(ROOT) not in sys.path:
 
 from rebuild import rebuilt  # noqa: E402
 
-from itasc_dsl import build, runtime  # noqa: E402
-from itasc_dsl.lower import lower  # noqa: E402
+from itasc_dsl import runtime  # noqa: E402
+from itasc_dsl.backend import build  # noqa: E402
 from itasc_dsl.pipeline import check_file  # noqa: E402
+from itasc_dsl.symbolic.lower import lower  # noqa: E402
 
 SPEC = ROOT / "specs" / "pinch_grasp.itasc"
 

@@ -45,9 +45,9 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from itasc_dsl import build  # noqa: E402
-from itasc_dsl.lower import lower  # noqa: E402
+from itasc_dsl.backend import build  # noqa: E402
 from itasc_dsl.pipeline import check_file  # noqa: E402
+from itasc_dsl.symbolic.lower import lower  # noqa: E402
 
 SPECS = sorted((ROOT / "specs").glob("*.itasc"))
 STEPS = int(os.environ.get("SANITIZE_STEPS", "3000"))
@@ -260,7 +260,7 @@ def _report(proc) -> str:
 
 @pytest.fixture(scope="module", params=SPECS, ids=lambda p: p.stem)
 def generated(request, tmp_path_factory):
-    from itasc_dsl.diagnostics import SpecErrors
+    from itasc_dsl.front.diagnostics import SpecErrors
 
     folder = tmp_path_factory.mktemp("san_" + request.param.stem)
     try:

@@ -8,10 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from itasc_dsl import build, runtime
-from itasc_dsl.lower import lower
+from itasc_dsl import runtime
+from itasc_dsl.backend import build
 from itasc_dsl.pipeline import check_file
-from itasc_dsl.solve import SINGULAR_OFFSET, solve
+from itasc_dsl.symbolic.lower import lower
+from itasc_dsl.tools.position import SINGULAR_OFFSET, solve
 
 ROOT = Path(__file__).resolve().parent.parent
 SPEC = ROOT / "specs" / "pinch_grasp.itasc"

@@ -17,9 +17,10 @@ import pytest
 import qp_oracle
 from rebuild import rebuilt
 
-from itasc_dsl import build, runtime
-from itasc_dsl.lower import lower
+from itasc_dsl import runtime
+from itasc_dsl.backend import build
 from itasc_dsl.pipeline import check_file
+from itasc_dsl.symbolic.lower import lower
 
 ROOT = Path(__file__).resolve().parent.parent
 # specs/ and, for what they leave out (a robot base, a custom chain, arithmetic, `ramp by`,
@@ -125,7 +126,7 @@ def test_casadi_step_function_agrees_with_c_and_oracle(compiled):
     oracle."""
     import casadi as ca
 
-    from itasc_dsl import controller
+    from itasc_dsl.symbolic import synthesis as controller
 
     program, problem, ctl = compiled
     syn = controller.synthesize(problem)
@@ -187,7 +188,7 @@ def test_step_damping_agrees_with_oracle(compiled):
     (docs/abi.md). The C, the oracle and the CasADi function agree to 1e-8 with it, and it
     changed qdot somewhere (else the test is skipped: nothing to damp; so for pinch_grasp,
     whose relaxed index level has damping 1, and coverage_arm)."""
-    from itasc_dsl import controller
+    from itasc_dsl.symbolic import synthesis as controller
 
     program, problem, ctl = compiled
     syn = controller.synthesize(problem)

@@ -19,13 +19,14 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from . import __version__, ir
-from .controller import Phase, Rows, SymbolicProblem, reading_window
-from .diagnostics import ModelProblem, SpecErrors, Unsupported
-from .features import CHAIN_TYPES, UnsupportedChain, custom_chain
+from .. import __version__
+from ..front import ir
+from ..front.diagnostics import ModelProblem, SpecErrors, Unsupported
+from ..model.robot import RobotLoadError, load_robot
+from .features import UnsupportedChain, chain_type
 from .indices import INDICES
 from .kinematics import build_scene, pose_from_position_quaternion, pose_inverse, twist_jacobian
-from .robot import RobotLoadError, load_robot
+from .synthesis import Phase, Rows, SymbolicProblem, reading_window
 
 _POSE_FIELDS = ("x", "y", "z", "qw", "qx", "qy", "qz")
 
@@ -166,13 +167,10 @@ class _Lowering:
 
     def _chain(self, chain: ir.Chain) -> ca.SX:
         T = ca.mtimes(pose_inverse(self.frames[chain.source]), self.frames[chain.target])
-        if chain.chain_type == "custom":
-            try:
-                kind = custom_chain(chain.motions)
-            except UnsupportedChain as e:
-                raise SpecErrors([Unsupported(str(e), chain.span).diagnostic]) from None
-        else:
-            kind = CHAIN_TYPES[chain.chain_type]
+        try:
+            kind = chain_type(chain.chain_type, chain.motions)
+        except UnsupportedChain as e:
+            raise SpecErrors([Unsupported(str(e), chain.span).diagnostic]) from None
         return kind.inverse(T)
 
     def _index(self, index: ir.Index) -> ca.SX:

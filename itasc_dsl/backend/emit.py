@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import casadi as ca
 import yaml
 
-from . import controller as ctl
-from .resources import codegen_dir
+from ..resources import codegen_dir
+from ..symbolic import synthesis as ctl
 
 #: status codes of the generated code: (suffix, value, meaning); the header's enum
 #: (codegen/controller.h.in) is the same list.

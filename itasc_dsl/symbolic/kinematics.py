@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from .robot import RobotModel
+from ..model.robot import RobotModel
 
 __all__ = [
     "SceneKinematics",

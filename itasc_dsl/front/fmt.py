@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from . import ast
+from . import syntax
 from .source import Source, text_lines
 
 INDENT = "    "
@@ -29,7 +29,7 @@ class _Line:
     closing: bool = False  # a block's closing brace
 
 
-def format_spec(spec: ast.Spec, source: Source) -> str:
+def format_spec(spec: syntax.Spec, source: Source) -> str:
     lines: list[_Line] = []
     for item in spec.items:
         _item(item, lines)
@@ -39,14 +39,14 @@ def format_spec(spec: ast.Spec, source: Source) -> str:
 # ---- comments and blank lines -----------------------------------------------------------
 
 
-def _weave(lines: list[_Line], comments: tuple[ast.Comment, ...], source: Source) -> str:
+def _weave(lines: list[_Line], comments: tuple[syntax.Comment, ...], source: Source) -> str:
     src = text_lines(source.text)
 
     def blank_before(line: int) -> bool:
         return line >= 2 and line - 2 < len(src) and not src[line - 2].strip()
 
-    leading: dict[int, list[ast.Comment]] = {}
-    tail: list[ast.Comment] = []
+    leading: dict[int, list[syntax.Comment]] = {}
+    tail: list[syntax.Comment] = []
     for c in comments:
         code_before = src[c.span.line - 1][: c.span.column - 1].strip() if c.span.line <= len(
             src) else ""
@@ -104,35 +104,35 @@ def _block(lines: list[_Line], head: str, node: object, body: list[tuple[str, ob
     lines.append(_Line("}", span.end_line, span.end_line, 0, closing=True))
 
 
-def _item(item: ast.Item, lines: list[_Line]) -> None:
-    if isinstance(item, ast.Task):
+def _item(item: syntax.Item, lines: list[_Line]) -> None:
+    if isinstance(item, syntax.Task):
         _add(lines, f"task {item.name.name}", item)
-    elif isinstance(item, ast.Scene):
+    elif isinstance(item, syntax.Scene):
         _add(lines, f'scene "{item.path.value}"', item)
-    elif isinstance(item, ast.Flag):
+    elif isinstance(item, syntax.Flag):
         _add(lines, f"flag {item.name.name} = {item.value_text}", item)
-    elif isinstance(item, ast.Const):
+    elif isinstance(item, syntax.Const):
         _add(lines, f"const {item.name.name} = {expr(item.value)}", item)
-    elif isinstance(item, ast.Param):
+    elif isinstance(item, syntax.Param):
         _add(lines, f"param {item.name.name} = {expr(item.value)}", item)
-    elif isinstance(item, ast.Robot):
+    elif isinstance(item, syntax.Robot):
         head = f'robot {item.name.name} from "{item.path.value}"'
         if not item.has_body:
             _add(lines, head, item)
         else:
             _block(lines, head, item, [(_robot_stmt(s), s) for s in item.body])
-    elif isinstance(item, ast.Object):
+    elif isinstance(item, syntax.Object):
         text = f"object {item.name.name}{' param' if item.is_param else ''} at " \
                f"{expr(item.position)}{_orientation(item.orientation)}"
         _add(lines, text, item)
-    elif isinstance(item, ast.Frame):
+    elif isinstance(item, syntax.Frame):
         text = f"frame {item.name.name} on {item.on.name}"
         if item.part is not None and item.part_name is not None:
             text += f" {item.part} {item.part_name.name}"
         if item.position is not None:
             text += f" at {expr(item.position)}"
         _add(lines, text + _orientation(item.orientation), item)
-    elif isinstance(item, ast.Chain):
+    elif isinstance(item, syntax.Chain):
         text = f"chain {item.name.name}: {item.chain_type.name} {item.source.name} -> " \
                f"{item.target.name}"
         if item.coordinates:
@@ -140,15 +140,15 @@ def _item(item: ast.Item, lines: list[_Line]) -> None:
                                for c in item.coordinates)
             text += f" ({coords})"
         _add(lines, text, item)
-    elif isinstance(item, ast.Output):
+    elif isinstance(item, syntax.Output):
         _add(lines, f"output {item.name.name} = {item.ref.text}", item)
-    elif isinstance(item, ast.Index):
+    elif isinstance(item, syntax.Index):
         opts = "".join(f" {o.key} {_option_value(o)}" for o in item.options)
         _add(lines, f"index {item.name.name}: {item.kind.name}{opts}", item)
-    elif isinstance(item, ast.Synergy):
+    elif isinstance(item, syntax.Synergy):
         _block(lines, f"synergy {item.name.name} on {item.group.name}", item,
                [(f"{o.key} {_option_value(o)}", o) for o in item.body])
-    elif isinstance(item, ast.Constraint):
+    elif isinstance(item, syntax.Constraint):
         if item.kind == "equality":
             assert item.target is not None
             body = f"-> {_target(item.target)}"
@@ -157,12 +157,12 @@ def _item(item: ast.Item, lines: list[_Line]) -> None:
             body = f"in {expr(item.band)}"
         opts = "".join(f" {o.key} {_option_value(o)}" for o in item.options)
         _add(lines, f"constraint {item.name.name}: {item.ref.text} {body}{opts}", item)
-    elif isinstance(item, ast.Limits):
+    elif isinstance(item, syntax.Limits):
         _block(lines, "limits", item, [(_limit_stmt(s), s) for s in item.body])
-    elif isinstance(item, ast.Phase):
+    elif isinstance(item, syntax.Phase):
         body = []
         for s in item.body:
-            if isinstance(s, ast.Activate):
+            if isinstance(s, syntax.Activate):
                 body.append((f"activate {', '.join(n.name for n in s.names)}", s))
             else:
                 body.append((f"next {s.target.name} when {condition(s.condition)}", s))
@@ -171,36 +171,36 @@ def _item(item: ast.Item, lines: list[_Line]) -> None:
         raise AssertionError(type(item))
 
 
-def _robot_stmt(s: ast.RobotStmt) -> str:
-    if isinstance(s, ast.Group):
+def _robot_stmt(s: syntax.RobotStmt) -> str:
+    if isinstance(s, syntax.Group):
         return f"group {s.name.name} = {', '.join(j.name for j in s.joints)}"
-    if isinstance(s, ast.Initial):
+    if isinstance(s, syntax.Initial):
         return f"initial {s.target.name} = {expr(s.value)}"
-    if isinstance(s, ast.JointWeight):
+    if isinstance(s, syntax.JointWeight):
         return f"weight {s.target.name} = {expr(s.value)}"
     return f"base at {expr(s.position)}{_orientation(s.orientation)}"
 
 
-def _limit_stmt(s: ast.LimitStmt) -> str:
-    if isinstance(s, ast.PositionLimit):
+def _limit_stmt(s: syntax.LimitStmt) -> str:
+    if isinstance(s, syntax.PositionLimit):
         return f"position {s.joint.name} in {expr(s.value)}"
-    if isinstance(s, ast.VelocityLimit):
+    if isinstance(s, syntax.VelocityLimit):
         return f"velocity {s.joint.name} <= {expr(s.value)}"
     return f"gain {expr(s.value)}"
 
 
-def _orientation(o: ast.Orientation | None) -> str:
+def _orientation(o: syntax.Orientation | None) -> str:
     return "" if o is None else f" {o.kind} {expr(o.value)}"
 
 
-def _option_value(o: ast.Option) -> str:
-    return o.value.name if isinstance(o.value, ast.Ident) else expr(o.value)
+def _option_value(o: syntax.Option) -> str:
+    return o.value.name if isinstance(o.value, syntax.Ident) else expr(o.value)
 
 
-def _target(t: ast.Target) -> str:
-    if isinstance(t, ast.Constant):
+def _target(t: syntax.Target) -> str:
+    if isinstance(t, syntax.Constant):
         return expr(t.value)
-    if isinstance(t, ast.Hold):
+    if isinstance(t, syntax.Hold):
         return "hold"
     if t.relative or t.start is None:
         return f"{t.profile} by {expr(t.end)} over {expr(t.duration)}"
@@ -210,19 +210,19 @@ def _target(t: ast.Target) -> str:
 # ---- expressions and conditions -------------------------------------------------------------
 
 
-def expr(e: ast.Expr, prec: int = 0) -> str:
+def expr(e: syntax.Expr, prec: int = 0) -> str:
     """Text of an expression with the parentheses its tree needs and no others."""
-    if isinstance(e, ast.Number):
+    if isinstance(e, syntax.Number):
         return e.text
-    if isinstance(e, ast.Name):
+    if isinstance(e, syntax.Name):
         return e.name
-    if isinstance(e, ast.Vector):
+    if isinstance(e, syntax.Vector):
         return "[" + ", ".join(expr(x) for x in e.items) + "]"
-    if isinstance(e, ast.Call):
+    if isinstance(e, syntax.Call):
         return f"{e.function.name}(" + ", ".join(expr(x) for x in e.args) + ")"
-    if isinstance(e, ast.WithUnit):
+    if isinstance(e, syntax.WithUnit):
         return f"{expr(e.value, 4)} {e.unit}"
-    if isinstance(e, ast.Unary):
+    if isinstance(e, syntax.Unary):
         text = f"-{expr(e.operand, 3)}"
         return f"({text})" if prec > 3 else text
     p = _PREC[e.op]
@@ -230,15 +230,15 @@ def expr(e: ast.Expr, prec: int = 0) -> str:
     return f"({text})" if prec > p else text
 
 
-def condition(c: ast.Condition, prec: int = 0) -> str:
-    if isinstance(c, ast.CondBinary):
+def condition(c: syntax.Condition, prec: int = 0) -> str:
+    if isinstance(c, syntax.CondBinary):
         p = 1 if c.op == "or" else 2
         text = f"{condition(c.left, p)} {c.op} {condition(c.right, p + 1)}"
         return f"({text})" if prec > p else text
-    if isinstance(c, ast.CondNot):
+    if isinstance(c, syntax.CondNot):
         return f"not {condition(c.operand, 3)}"
-    if isinstance(c, ast.CondElapsed):
+    if isinstance(c, syntax.CondElapsed):
         return f"elapsed {c.op} {expr(c.value)}"
-    if isinstance(c, ast.CondCompare):
+    if isinstance(c, syntax.CondCompare):
         return f"{c.ref.text} {c.op} {expr(c.value)}"
     return f"{c.ref.text} within {expr(c.tolerance)} of {expr(c.value)}"

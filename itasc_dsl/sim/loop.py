@@ -119,10 +119,10 @@ def run_spec(spec, out_dir, *, scene=None, duration=None, rate_hz: float = 1000.
     Returns a :class:`RunResult` (paths and summary numbers). Raises ``SpecErrors`` if the
     spec has errors (the CLI prints them).
     """
-    from .build import compile_problem
-    from .lower import lower
-    from .pipeline import check_file
-    from .runtime import load_controller
+    from ..backend.build import compile_problem
+    from ..pipeline import check_file
+    from ..runtime import load_controller
+    from ..symbolic.lower import lower
 
     spec = Path(spec)
     out_dir = Path(out_dir)
@@ -151,7 +151,7 @@ def run_spec(spec, out_dir, *, scene=None, duration=None, rate_hz: float = 1000.
     res.summary["output_quantities"] = {o.name: o.quantity for o in program.outputs}
     _write_state(res)
     if figures:
-        from . import plots
+        from . import figures as plots
 
         res.figures = plots.single_run_figures(res.trace_path, res.state_path, out_dir)
     return res

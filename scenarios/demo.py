@@ -1,6 +1,6 @@
 """The demo scenarios, end to end.
 
-``python -m itasc_dsl.demo --out out`` (``make demo``) is the reference scenario; with
+``python -m scenarios.demo --out out`` (``make demo``) is the reference scenario; with
 ``--scenario envelope`` the second one (docs/envelope.md): one run of
 ``specs/envelope_grasp.itasc`` with its figures and ``summary.md``, see
 :func:`envelope_main`.
@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .sim import Trace, load_state, load_trace
+from itasc_dsl.sim.loop import Trace, load_state, load_trace
 
 RUNS = {"with": ("with_manipulability", None),
         "without": ("without_manipulability", {"manipulability": "off"})}
@@ -61,8 +61,8 @@ class SpecFacts:
 
 
 def spec_facts(spec) -> SpecFacts:
-    from .ir import constant_value
-    from .pipeline import check_file
+    from itasc_dsl.front.ir import constant_value
+    from itasc_dsl.pipeline import check_file
 
     program, _ = check_file(spec)
     gain_r, band, ramp_s = 1.0, (-0.1, 0.1), 10.0
@@ -149,7 +149,7 @@ def closing_difference(a: Trace, b: Trace, facts: SpecFacts) -> float | None:
 
 def wrist_pose(state: dict, q: dict) -> dict:
     """Wrist (flange) height and the approach direction of the hand, from MuJoCo FK."""
-    from .sim import mujoco
+    from itasc_dsl.sim.loop import mujoco
 
     model = mujoco.MjModel.from_xml_path(state["scene"])
     data = mujoco.MjData(model)
@@ -341,7 +341,7 @@ def summary_markdown(result: dict, facts: SpecFacts, spec, cmd: str) -> str:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m itasc_dsl.demo",
+    ap = argparse.ArgumentParser(prog="python -m scenarios.demo",
                                  description="Run the paper's pinch-grasp scenario twice "
                                              "(with / without the manipulability index) in "
                                              "MuJoCo and write traces, figures and a summary.")
@@ -359,8 +359,8 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.scenario == "envelope":
         return envelope_main(args)
-    from . import plots
-    from .sim import run_spec
+    from itasc_dsl.sim import figures as plots
+    from itasc_dsl.sim.loop import run_spec
 
     spec = Path(args.spec) if args.spec else default_spec()
     out = Path(args.out)
@@ -379,7 +379,7 @@ def main(argv=None) -> int:
     figs = plots.comparison_figures(dirs["with"], dirs["without"], out, band=facts.band,
                                     ramp_s=facts.ramp_s)
     result = evaluate(dirs, facts)
-    cmd = "python -m itasc_dsl.demo --out " + str(out)
+    cmd = "python -m scenarios.demo --out " + str(out)
     text = summary_markdown(result, facts, spec, cmd)
     text += "\n## Figures\n\n" + "\n".join(
         f"- `{p.relative_to(out) if p.is_relative_to(out) else p}`" for p in figs.values())
@@ -420,8 +420,8 @@ class EnvelopeFacts:
 
 
 def envelope_facts(spec) -> EnvelopeFacts:
-    from .ir import constant_value
-    from .pipeline import check_file
+    from itasc_dsl.front.ir import constant_value
+    from itasc_dsl.pipeline import check_file
 
     program, _ = check_file(spec)
     sph = next(ch for ch in program.chains if ch.chain_type == "spherical")
@@ -626,8 +626,8 @@ def envelope_main(args) -> int:
     """One run of the envelope grasp: ``out/trace.csv``, ``out/run.json``, the single-run
     figures, ``approach.png``, ``fingers.png``, ``lift.png``, ``snapshots.png`` and
     ``summary.md`` (docs/envelope.md copies the four PNGs to docs/figures/envelope/)."""
-    from . import plots
-    from .sim import run_spec
+    from itasc_dsl.sim import figures as plots
+    from itasc_dsl.sim.loop import run_spec
 
     spec = Path(args.spec) if args.spec else default_spec("envelope_grasp.itasc")
     out = Path(args.out)
@@ -659,7 +659,7 @@ def envelope_main(args) -> int:
     except Exception as e:  # noqa: BLE001 - no GL: the numbers and plots still count
         print(f"demo: no snapshots ({type(e).__name__}: {e})", file=sys.stderr)
     result = envelope_evaluate(out, facts)
-    cmd = f"python -m itasc_dsl.demo --scenario envelope --out {out}"
+    cmd = f"python -m scenarios.demo --scenario envelope --out {out}"
     text = envelope_summary(result, facts, spec, cmd)
     text += "\n## Figures\n\n" + "\n".join(f"- `{p.name}`" for p in figs.values()) + "\n"
     (out / "summary.md").write_text(text, encoding="utf-8")

@@ -326,6 +326,6 @@ def to_plain(node: Any) -> Any:
 
 def dump(program: TaskProgram) -> str:
     """Stable YAML text of the program (golden files)."""
-    from .yamlout import dump_yaml
+    from ..yamlout import dump_yaml
 
     return dump_yaml(to_plain(program))

@@ -23,8 +23,9 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from . import ir
-from .lower import lower
+from ..front import ir
+from ..model.chains import CHAIN_KINDS
+from ..symbolic.lower import lower
 
 FEASIBLE_TOL = 1e-8  # a level's sum of squared violations below this counts as met
 
@@ -33,7 +34,6 @@ FEASIBLE_TOL = 1e-8  # a level's sum of squared violations below this counts as 
 # of exactly 0 on it is replaced by this offset (m), where the chain is regular; the
 # velocity controller only approaches 0 asymptotically and never sits on it either.
 SINGULAR_OFFSET = 1e-4
-_SINGULAR_COORDINATE = {"cylindrical": 2, "spherical": 2}
 
 
 def _at_singular_point(program: ir.TaskProgram, output: str) -> bool:
@@ -41,7 +41,8 @@ def _at_singular_point(program: ir.TaskProgram, output: str) -> bool:
     if out.kind != "feature":
         return False
     chain = next(c for c in program.chains if c.name == out.source)
-    return _SINGULAR_COORDINATE.get(chain.chain_type) == out.coordinate
+    kind = CHAIN_KINDS.get(chain.chain_type)  # the catalogue's chains, as before
+    return kind is not None and kind.singular == out.coordinate
 
 
 @dataclass(frozen=True)

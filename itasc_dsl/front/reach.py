@@ -18,6 +18,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
+from ..model.chains import CHAIN_KINDS, position_ranges
 from . import ir
 
 Vec3 = tuple[float, float, float]
@@ -125,7 +126,8 @@ def chain_position_ranges(program: ir.TaskProgram, chain: ir.Chain,
     """Coordinate index -> (lowest, highest, why) that the chain's position coordinates
     can reach, for a chain from a fixed frame to a robot frame (empty otherwise). Cartesian
     x, y, z; cylindrical h and r; spherical rho."""
-    if chain.chain_type not in ("cartesian", "cylindrical", "spherical"):
+    kind = CHAIN_KINDS.get(chain.chain_type)  # the catalogue's chains, not custom ones
+    if kind is None:
         return {}
     pose = fixed_frame_pose(program, chain.source)
     target = next((f for f in program.frames if f.name == chain.target), None)
@@ -145,13 +147,7 @@ def chain_position_ranges(program: ir.TaskProgram, chain: ir.Chain,
     rad = ball.radius
     why = (f"the reach of `{target.name}`: within {rad:.4g} m of robot `{robot.name}`'s "
            f"first joint, at {_show(c)} m in `{chain.source}`")
-    if chain.chain_type == "cartesian":
-        return {k: (c[k] - rad, c[k] + rad, why) for k in range(3)}
-    if chain.chain_type == "cylindrical":
-        rc = math.hypot(c[0], c[1])
-        return {0: (c[2] - rad, c[2] + rad, why), 2: (max(0.0, rc - rad), rc + rad, why)}
-    d = math.sqrt(c[0] ** 2 + c[1] ** 2 + c[2] ** 2)
-    return {2: (max(0.0, d - rad), d + rad, why)}
+    return position_ranges(kind, c, rad, why)
 
 
 def _show(v: Sequence[float]) -> str:

@@ -17,7 +17,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from . import ast, ir
+from ..model.chains import CHAIN_KINDS, UnsupportedChain
+from ..model.chains import resolve as resolve_chain
+from ..model.indices import INDEX_KINDS
+from . import ir, syntax
 from .diagnostics import (
     BadValue,
     Collector,
@@ -179,14 +182,14 @@ _KIND_WORDS = {
 }
 
 
-def check(spec: ast.Spec, source: Source, overrides: Mapping[str, str] | None = None,
+def check(spec: syntax.Spec, source: Source, overrides: Mapping[str, str] | None = None,
           ) -> tuple[ir.TaskProgram, list[Diagnostic]]:
     """Check a parsed spec. Returns the program and its warnings; raises SpecErrors."""
     return _Checker(spec, source, dict(overrides or {})).run()
 
 
 class _Checker:
-    def __init__(self, spec: ast.Spec, source: Source, overrides: dict[str, str]) -> None:
+    def __init__(self, spec: syntax.Spec, source: Source, overrides: dict[str, str]) -> None:
         self.spec = spec
         self.source = source
         self.overrides = overrides
@@ -207,7 +210,7 @@ class _Checker:
         self.limit_gain = 10.0
         self.band_spans: dict[str, Span] = {}  # constraint -> span of its `[lower, upper]`
         self._local_names = {i.name.name: _KIND_WORDS[k] for i in spec.items
-                             for k, cls in (("constraint", ast.Constraint), ("phase", ast.Phase))
+                             for k, cls in (("constraint", syntax.Constraint), ("phase", syntax.Phase))
                              if isinstance(i, cls)}
 
     # -- driver
@@ -217,29 +220,29 @@ class _Checker:
         self._apply_overrides()
         items = self.spec.items
         handlers: dict[type, Callable[[Any], None]] = {
-            ast.Flag: self._flag, ast.Const: self._const, ast.Param: self._param,
-            ast.Robot: self._robot, ast.Object: self._object, ast.Frame: self._frame,
-            ast.Chain: self._chain, ast.Index: self._index, ast.Synergy: self._synergy,
+            syntax.Flag: self._flag, syntax.Const: self._const, syntax.Param: self._param,
+            syntax.Robot: self._robot, syntax.Object: self._object, syntax.Frame: self._frame,
+            syntax.Chain: self._chain, syntax.Index: self._index, syntax.Synergy: self._synergy,
         }
         # Scene-building statements first, so that constraints and outputs may refer to
         # things declared further down: values, then robots (their joints, groups,
         # links and sites), then what is built on them; source order within each stage.
-        stages = ((ast.Flag, ast.Const, ast.Param), (ast.Robot,), (ast.Object,),
-                  (ast.Frame,), (ast.Chain, ast.Index, ast.Synergy))
+        stages = ((syntax.Flag, syntax.Const, syntax.Param), (syntax.Robot,), (syntax.Object,),
+                  (syntax.Frame,), (syntax.Chain, syntax.Index, syntax.Synergy))
         for stage in stages:
             for item in items:
                 if isinstance(item, stage) and self._owns(item.name, item):
                     self._guarded(handlers[type(item)], item)
         for item in items:
-            if isinstance(item, ast.Output) and self._owns(item.name, item):
+            if isinstance(item, syntax.Output) and self._owns(item.name, item):
                 self._guarded(self._output, item)
         for item in items:
-            if isinstance(item, ast.Limits):
+            if isinstance(item, syntax.Limits):
                 self._guarded(self._limits, item)
         joints = self._joints()
         constraints = []
         for item in items:
-            if isinstance(item, ast.Constraint):
+            if isinstance(item, syntax.Constraint):
                 c = self._guarded(self._constraint, item)
                 if c is not None:
                     constraints.append(c)
@@ -253,7 +256,7 @@ class _Checker:
                                                    self.robot_models))
         return program, self.out.warnings
 
-    def _owns(self, name: ast.Ident, node: Any) -> bool:
+    def _owns(self, name: syntax.Ident, node: Any) -> bool:
         """Whether `node` is the declaration of `name` (not a rejected duplicate)."""
         decl = self.decls.get(name.name)
         return decl is not None and decl.node is node
@@ -264,7 +267,7 @@ class _Checker:
         except ItascError as e:
             self._error(e)
             name = getattr(item, "name", None)
-            if isinstance(name, ast.Ident):
+            if isinstance(name, syntax.Ident):
                 self.broken.add(name.name)
             return None
 
@@ -276,20 +279,20 @@ class _Checker:
 
     def _declare(self) -> None:
         kinds = {
-            ast.Const: "const", ast.Param: "param", ast.Flag: "flag", ast.Robot: "robot",
-            ast.Object: "object", ast.Frame: "frame", ast.Chain: "chain", ast.Index: "index",
-            ast.Synergy: "synergy", ast.Output: "output",
+            syntax.Const: "const", syntax.Param: "param", syntax.Flag: "flag", syntax.Robot: "robot",
+            syntax.Object: "object", syntax.Frame: "frame", syntax.Chain: "chain", syntax.Index: "index",
+            syntax.Synergy: "synergy", syntax.Output: "output",
         }
         seen_local: dict[tuple[str, str], Span] = {}
-        tasks = [i for i in self.spec.items if isinstance(i, ast.Task)]
+        tasks = [i for i in self.spec.items if isinstance(i, syntax.Task)]
         for extra in tasks[1:]:
             self._error(DuplicateDefinition("a spec has one `task` statement", extra.span,
                                             [Note("the first is here", tasks[0].span)]))
-        scenes = [i for i in self.spec.items if isinstance(i, ast.Scene)]
+        scenes = [i for i in self.spec.items if isinstance(i, syntax.Scene)]
         for extra in scenes[1:]:
             self._error(DuplicateDefinition("a spec has one `scene` statement", extra.span,
                                             [Note("the first is here", scenes[0].span)]))
-        limits = [i for i in self.spec.items if isinstance(i, ast.Limits)]
+        limits = [i for i in self.spec.items if isinstance(i, syntax.Limits)]
         for extra in limits[1:]:
             self._error(DuplicateDefinition("a spec has one `limits` block", extra.span,
                                             [Note("the first is here", limits[0].span)]))
@@ -297,11 +300,11 @@ class _Checker:
             kind = kinds.get(type(item))
             if kind is not None:
                 self._define(item.name, kind, item)
-            if isinstance(item, ast.Robot):
+            if isinstance(item, syntax.Robot):
                 for stmt in item.body:
-                    if isinstance(stmt, ast.Group):
+                    if isinstance(stmt, syntax.Group):
                         self._define(stmt.name, "group", stmt)
-            for local_kind, cls in (("constraint", ast.Constraint), ("phase", ast.Phase)):
+            for local_kind, cls in (("constraint", syntax.Constraint), ("phase", syntax.Phase)):
                 if isinstance(item, cls):
                     key = (local_kind, item.name.name)
                     if key in seen_local:
@@ -311,7 +314,7 @@ class _Checker:
                     else:
                         seen_local[key] = item.name.span
 
-    def _define(self, name: ast.Ident, kind: str, node: Any) -> None:
+    def _define(self, name: syntax.Ident, kind: str, node: Any) -> None:
         if name.name in ("pi", "world", "q", "elapsed") or name.name in FUNCTIONS:
             self._error(BadValue(f"`{name.name}` is a reserved name", name.span))
             return
@@ -336,7 +339,7 @@ class _Checker:
                     f"--set {key}: no flag or constant `{key}` in this spec"
                     + did_you_mean(key, choices), start))
 
-    def _lookup(self, name: ast.Ident, kinds: tuple[str, ...], what: str) -> _Decl | None:
+    def _lookup(self, name: syntax.Ident, kinds: tuple[str, ...], what: str) -> _Decl | None:
         """The declaration of `name` if it has one of `kinds`; None if it failed earlier."""
         decl = self.decls.get(name.name)
         if decl is None:
@@ -356,22 +359,22 @@ class _Checker:
 
     # -- expressions
 
-    def eval(self, e: ast.Expr) -> Value:
+    def eval(self, e: syntax.Expr) -> Value:
         try:
             return self._eval(e)
         except ArithmeticError:
             raise BadValue("this expression has no finite value (division by zero or a "
                            "function outside its domain)", e.span) from None
 
-    def _eval(self, e: ast.Expr) -> Value:
-        if isinstance(e, ast.Number):
+    def _eval(self, e: syntax.Expr) -> Value:
+        if isinstance(e, syntax.Number):
             v = e.value
             if not math.isfinite(v):
                 raise BadValue(f"number `{e.text}` is too large", e.span)
             return Value((ir.Num(v),), PLAIN, False, e.span)
-        if isinstance(e, ast.Name):
+        if isinstance(e, syntax.Name):
             return self._name_value(e)
-        if isinstance(e, ast.WithUnit):
+        if isinstance(e, syntax.WithUnit):
             inner = self._eval(e.value)
             if inner.dims != PLAIN:
                 raise UnitMismatch(f"unit `{e.unit}` applied to {dims_name(inner.dims)}, "
@@ -380,13 +383,13 @@ class _Checker:
             items = tuple(_fold("*", (x, ir.Num(scale))) if scale != 1.0 else x
                           for x in inner.items)
             return Value(items, dims, inner.vector, e.span)
-        if isinstance(e, ast.Unary):
+        if isinstance(e, syntax.Unary):
             inner = self._eval(e.operand)
             return Value(tuple(_fold("neg", (x,)) for x in inner.items), inner.dims,
                          inner.vector, e.span)
-        if isinstance(e, ast.Binary):
+        if isinstance(e, syntax.Binary):
             return self._binary(e)
-        if isinstance(e, ast.Vector):
+        if isinstance(e, syntax.Vector):
             items: list[ir.Expr] = []
             dims = PLAIN
             for sub in e.items:
@@ -400,11 +403,11 @@ class _Checker:
                     dims = v.dims
                 items.extend(v.items)
             return Value(tuple(items), dims, True, e.span)
-        if isinstance(e, ast.Call):
+        if isinstance(e, syntax.Call):
             return self._call(e)
         raise AssertionError(type(e))  # pragma: no cover
 
-    def _name_value(self, e: ast.Name) -> Value:
+    def _name_value(self, e: syntax.Name) -> Value:
         if e.name == "pi":
             return Value((ir.Num(math.pi),), PLAIN, False, e.span)
         decl = self.decls.get(e.name)
@@ -429,7 +432,7 @@ class _Checker:
         v: Value = decl.value
         return Value(v.items, v.dims, v.vector, e.span)
 
-    def _binary(self, e: ast.Binary) -> Value:
+    def _binary(self, e: syntax.Binary) -> Value:
         a, b = self._eval(e.left), self._eval(e.right)
         if a.vector and b.vector and len(a.items) != len(b.items):
             raise DimensionMismatch(f"vectors of different sizes ({len(a.items)} and "
@@ -451,7 +454,7 @@ class _Checker:
         items = tuple(_fold(op, (x, y)) for x, y in zip(ai, bi, strict=True))
         return Value(items, dims, a.vector or b.vector, e.span)  # type: ignore[arg-type]
 
-    def _call(self, e: ast.Call) -> Value:
+    def _call(self, e: syntax.Call) -> Value:
         fn = e.function.name
         if fn not in FUNCTIONS:
             raise UnknownName(f"unknown function `{fn}`" + did_you_mean(fn, FUNCTIONS),
@@ -491,7 +494,7 @@ class _Checker:
                                v.span)
         return v
 
-    def scalar(self, e: ast.Expr, dims: Dims, what: str, runtime: bool = False) -> ir.Expr:
+    def scalar(self, e: syntax.Expr, dims: Dims, what: str, runtime: bool = False) -> ir.Expr:
         v = self.expect(self.eval(e), dims, what)
         if v.vector:
             raise WrongType(f"{what} must be a scalar, not a vector of {len(v.items)}", v.span)
@@ -500,10 +503,10 @@ class _Checker:
                             "runtime parameter", v.span)
         return v.items[0]
 
-    def number(self, e: ast.Expr, dims: Dims, what: str) -> float:
+    def number(self, e: syntax.Expr, dims: Dims, what: str) -> float:
         return self.scalar(e, dims, what).value  # type: ignore[union-attr]
 
-    def vector(self, e: ast.Expr, size: int, dims: Dims, what: str) -> tuple[float, ...]:
+    def vector(self, e: syntax.Expr, size: int, dims: Dims, what: str) -> tuple[float, ...]:
         v = self.expect(self.eval(e), dims, what)
         if not v.vector or len(v.items) != size:
             got = f"a vector of {len(v.items)}" if v.vector else "a scalar"
@@ -512,7 +515,7 @@ class _Checker:
             raise WrongType(f"{what} must be known at compile time", v.span)
         return v.floats()
 
-    def sized(self, e: ast.Expr, size: int, dims: Dims, what: str, runtime: bool = False,
+    def sized(self, e: syntax.Expr, size: int, dims: Dims, what: str, runtime: bool = False,
               ) -> tuple[ir.Expr, ...]:
         """A vector of `size`, or a scalar broadcast to it."""
         v = self.expect(self.eval(e), dims, what)
@@ -529,7 +532,7 @@ class _Checker:
                            f"got {show(value)}", span)
         return value
 
-    def orientation(self, o: ast.Orientation | None) -> tuple[float, float, float, float]:
+    def orientation(self, o: syntax.Orientation | None) -> tuple[float, float, float, float]:
         if o is None:
             return (1.0, 0.0, 0.0, 0.0)
         if o.kind == "rpy":
@@ -541,7 +544,7 @@ class _Checker:
             raise BadValue("a quaternion must not be zero", o.value.span)
         return (w / norm, x / norm, y / norm, z / norm)
 
-    def position(self, e: ast.Expr | None) -> tuple[float, float, float]:
+    def position(self, e: syntax.Expr | None) -> tuple[float, float, float]:
         if e is None:
             return (0.0, 0.0, 0.0)
         x, y, z = self.vector(e, 3, LENGTH, "a position")
@@ -549,7 +552,7 @@ class _Checker:
 
     # -- statements
 
-    def _flag(self, item: ast.Flag) -> None:
+    def _flag(self, item: syntax.Flag) -> None:
         value = item.value
         text = self.overrides.get(item.name.name)
         if text is not None:
@@ -559,7 +562,7 @@ class _Checker:
             value = text.lower() in ("on", "true", "1")
         self.decls[item.name.name].value = value
 
-    def _const(self, item: ast.Const) -> None:
+    def _const(self, item: syntax.Const) -> None:
         text = self.overrides.get(item.name.name)
         if text is not None:
             # The value is an expression of the language, units included (`5 deg`).
@@ -569,7 +572,7 @@ class _Checker:
             try:
                 parsed = parse_text(f"const {item.name.name} = {text}", "--set")
                 stmt = parsed.items[0]
-                assert isinstance(stmt, ast.Const) and len(parsed.items) == 1
+                assert isinstance(stmt, syntax.Const) and len(parsed.items) == 1
                 new = self.eval(stmt.value)
             except (SpecErrors, ItascError, AssertionError, IndexError):
                 raise BadValue(f"--set {item.name.name}={text}: not a value (write e.g. "
@@ -582,7 +585,7 @@ class _Checker:
             return
         self.decls[item.name.name].value = self.eval(item.value)
 
-    def _param(self, item: ast.Param) -> None:
+    def _param(self, item: syntax.Param) -> None:
         v = self.eval(item.value)
         if v.vector or not v.constant:
             raise WrongType("a parameter's default must be a scalar number", v.span)
@@ -591,8 +594,8 @@ class _Checker:
         meaning = f"{item.name.name} ({dims_name(v.dims)}, SI)"
         self.params.append(ir.Parameter(item.name.name, 1, v.floats(), meaning, item.span))
 
-    def _robot(self, item: ast.Robot) -> None:
-        from . import robot as robot_files
+    def _robot(self, item: syntax.Robot) -> None:
+        from ..model import robot as robot_files
 
         name = item.name.name
         path = self.source.directory / item.path.value
@@ -624,28 +627,28 @@ class _Checker:
         base_pos, base_quat = (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0)
         for stmt in item.body:
             try:
-                if isinstance(stmt, ast.Group):
+                if isinstance(stmt, syntax.Group):
                     if not self._owns(stmt.name, stmt):
                         continue
                     groups[stmt.name.name] = self._group(stmt, model, name)
                     self.decls[stmt.name.name].value = groups[stmt.name.name]
-                elif isinstance(stmt, ast.Base):
+                elif isinstance(stmt, syntax.Base):
                     base_pos = self.position(stmt.position)
                     base_quat = self.orientation(stmt.orientation)
             except ItascError as e:
                 self._error(e)
         for stmt in item.body:
             try:
-                if isinstance(stmt, ast.Initial):
+                if isinstance(stmt, syntax.Initial):
                     self._initial(stmt, name)
-                elif isinstance(stmt, ast.JointWeight):
+                elif isinstance(stmt, syntax.JointWeight):
                     self._joint_weight(stmt, name)
             except ItascError as e:
                 self._error(e)
         self.decls[name].value = ir.Robot(name, item.path.value, tuple(groups.items()),
                                           model.joint_names, base_pos, base_quat, item.span)
 
-    def _group(self, stmt: ast.Group, model: Any, robot: str) -> tuple[str, ...]:
+    def _group(self, stmt: syntax.Group, model: Any, robot: str) -> tuple[str, ...]:
         joints: list[str] = []
         for j in stmt.joints:
             if j.name not in model.joint_names:
@@ -659,7 +662,7 @@ class _Checker:
             joints.append(j.name)
         return tuple(joints)
 
-    def joints_of(self, name: ast.Ident, robot: str | None = None) -> tuple[str, ...] | None:
+    def joints_of(self, name: syntax.Ident, robot: str | None = None) -> tuple[str, ...] | None:
         """A joint or a group named `name` (of `robot` if given); None if it failed."""
         if name.name in self.joint_owner and (robot is None
                                               or self.joint_owner[name.name] == robot):
@@ -686,7 +689,7 @@ class _Checker:
         model = self.robot_models[self.joint_owner[joint]]
         return model.joints[model.joint_names.index(joint)]
 
-    def _initial(self, stmt: ast.Initial, robot: str) -> None:
+    def _initial(self, stmt: syntax.Initial, robot: str) -> None:
         joints = self.joints_of(stmt.target, robot)
         if not joints:
             return
@@ -695,7 +698,7 @@ class _Checker:
         for j, v in zip(joints, values, strict=True):
             self.initial[j] = (v.value, stmt.span)  # type: ignore[union-attr]
 
-    def _joint_weight(self, stmt: ast.JointWeight, robot: str) -> None:
+    def _joint_weight(self, stmt: syntax.JointWeight, robot: str) -> None:
         joints = self.joints_of(stmt.target, robot)
         if not joints:
             return
@@ -703,7 +706,7 @@ class _Checker:
         for j, v in zip(joints, values, strict=True):
             self.weights[j] = self.positive(v.value, stmt.value.span, "a joint weight")  # type: ignore
 
-    def _object(self, item: ast.Object) -> None:
+    def _object(self, item: syntax.Object) -> None:
         pos = self.position(item.position)
         quat = self.orientation(item.orientation)
         pname = None
@@ -714,7 +717,7 @@ class _Checker:
         self.decls[item.name.name].value = ir.Object(item.name.name, pos, quat, pname,
                                                      item.span)
 
-    def _frame(self, item: ast.Frame) -> None:
+    def _frame(self, item: syntax.Frame) -> None:
         on = item.on.name
         pos = self.position(item.position)
         quat = self.orientation(item.orientation)
@@ -749,13 +752,13 @@ class _Checker:
                                  pos, quat, item.span)
         self.decls[item.name.name].value = value
 
-    def frame_ref(self, name: ast.Ident) -> str | None:
+    def frame_ref(self, name: syntax.Ident) -> str | None:
         if name.name == "world":
             return "world"
         decl = self._lookup(name, ("frame",), "frame")
         return None if decl is None else name.name
 
-    def _chain(self, item: ast.Chain) -> None:
+    def _chain(self, item: syntax.Chain) -> None:
         types = _chain_types()
         kind = item.chain_type.name
         if kind not in types and kind != "custom":
@@ -784,10 +787,8 @@ class _Checker:
                                       + (did_you_mean(got, _MOTIONS) if c.motion else ""), at)
                 moves.append(c.motion.name)
             motions = tuple(moves)
-            from .features import UnsupportedChain, custom_chain
-
             try:
-                custom_chain(motions)
+                resolve_chain("custom", motions)
             except UnsupportedChain as e:
                 raise Unsupported(f"custom chain `{item.name.name}`: {e}", item.span) from None
             coords = tuple(c.name.name for c in item.coordinates)
@@ -817,9 +818,9 @@ class _Checker:
             name = f"{item.name.name}.{c}"
             self.outputs[name] = ir.Output(name, "feature", item.name.name, i, qty, item.span)
 
-    def _options(self, options: tuple[ast.Option, ...], allowed: tuple[str, ...],
-                 what: str) -> dict[str, ast.Option]:
-        seen: dict[str, ast.Option] = {}
+    def _options(self, options: tuple[syntax.Option, ...], allowed: tuple[str, ...],
+                 what: str) -> dict[str, syntax.Option]:
+        seen: dict[str, syntax.Option] = {}
         for o in options:
             if o.key not in allowed:
                 raise UnknownName(f"{what} has no option `{o.key}`; its options: "
@@ -830,12 +831,12 @@ class _Checker:
             seen[o.key] = o
         return seen
 
-    def _name_option(self, o: ast.Option) -> ast.Ident:
-        if isinstance(o.value, ast.Name):
-            return ast.Ident(o.value.name, o.value.span)
+    def _name_option(self, o: syntax.Option) -> syntax.Ident:
+        if isinstance(o.value, syntax.Name):
+            return syntax.Ident(o.value.name, o.value.span)
         raise WrongType(f"`{o.key}` takes a name", o.value.span)
 
-    def _index(self, item: ast.Index) -> None:
+    def _index(self, item: syntax.Index) -> None:
         kinds = _index_kinds()
         kind = item.kind.name
         if kind not in kinds:
@@ -885,7 +886,7 @@ class _Checker:
         self.outputs[item.name.name] = ir.Output(item.name.name, "index", item.name.name, 0,
                                                  "plain", item.span)
 
-    def _synergy(self, item: ast.Synergy) -> None:
+    def _synergy(self, item: syntax.Synergy) -> None:
         decl = self._lookup(item.group, ("group",), "joint group")
         if decl is None or decl.value is None:
             self.broken.add(item.name.name)
@@ -920,7 +921,7 @@ class _Checker:
         self.decls[item.name.name].value = ir.Synergy(item.name.name, item.group.name, joints,
                                                       matrix, offset, item.span)
 
-    def _output(self, item: ast.Output) -> None:
+    def _output(self, item: syntax.Output) -> None:
         targets = self.resolve(item.ref)
         if targets is None:
             self.broken.add(item.name.name)
@@ -932,7 +933,7 @@ class _Checker:
 
     # -- references to outputs
 
-    def resolve(self, ref: ast.Ref) -> tuple[str, ...] | None:
+    def resolve(self, ref: syntax.Ref) -> tuple[str, ...] | None:
         """The output names a reference stands for (several for a joint group)."""
         first = ref.parts[0]
         if first.name == "q":
@@ -993,10 +994,10 @@ class _Checker:
 
     # -- limits and joints
 
-    def _limits(self, item: ast.Limits) -> None:
+    def _limits(self, item: syntax.Limits) -> None:
         for stmt in item.body:
             try:
-                if isinstance(stmt, ast.LimitGain):
+                if isinstance(stmt, syntax.LimitGain):
                     self.limit_gain = self.positive(
                         self.number(stmt.value, RATE, "the limit gain"), stmt.value.span,
                         "the limit gain")
@@ -1005,7 +1006,7 @@ class _Checker:
                 if not joints:
                     continue
                 dims = self.joint_dims(joints)
-                if isinstance(stmt, ast.PositionLimit):
+                if isinstance(stmt, syntax.PositionLimit):
                     lo, hi = self.vector(stmt.value, 2, dims, "a position limit [lower, upper]")
                     if not lo < hi:
                         raise BadValue(f"the lower limit ({show(lo)}) must be below the "
@@ -1049,7 +1050,7 @@ class _Checker:
 
     # -- constraints
 
-    def _constraint(self, item: ast.Constraint) -> ir.Constraint | None:
+    def _constraint(self, item: syntax.Constraint) -> ir.Constraint | None:
         opts = self._options(item.options, ("gain", "priority", "weight", "damping", "if"),
                              "a constraint")
         synergy = None
@@ -1059,8 +1060,8 @@ class _Checker:
             if decl.value is None:
                 return None
             synergy = decl.value
-            outputs = tuple(self.resolve(ast.Ref((ast.Ident("q", item.ref.span),
-                                                  ast.Ident(j, item.ref.span)), item.ref.span))
+            outputs = tuple(self.resolve(syntax.Ref((syntax.Ident("q", item.ref.span),
+                                                  syntax.Ident(j, item.ref.span)), item.ref.span))
                             [0] for j in synergy.joints)  # type: ignore[index]
         else:
             resolved = self.resolve(item.ref)
@@ -1115,7 +1116,7 @@ class _Checker:
         enabled, guard = True, None
         if "if" in opts:
             ident = opts["if"].value
-            assert isinstance(ident, ast.Ident)
+            assert isinstance(ident, syntax.Ident)
             fdecl = self._lookup(ident, ("flag",), "flag")
             guard = ident.name
             enabled = bool(fdecl.value) if fdecl is not None else True
@@ -1123,11 +1124,11 @@ class _Checker:
                              gain, weight, damping, enabled, guard,
                              synergy.name if synergy is not None else None, item.span)
 
-    def _trajectory(self, t: ast.Target, size: int, dims: Dims) -> ir.Trajectory:
-        if isinstance(t, ast.Constant):
+    def _trajectory(self, t: syntax.Target, size: int, dims: Dims) -> ir.Trajectory:
+        if isinstance(t, syntax.Constant):
             v = self.sized(t.value, size, dims, "a target", runtime=True)
             return ir.Trajectory("constant", v, v, 0.0, t.span)
-        if isinstance(t, ast.Hold):
+        if isinstance(t, syntax.Hold):
             zero = (ir.Num(0.0),) * size
             return ir.Trajectory("constant", zero, zero, 0.0, t.span, relative=True)
         if t.relative or t.start is None:
@@ -1142,7 +1143,7 @@ class _Checker:
                                  t.duration.span, "a ramp's duration")
         return ir.Trajectory(t.profile, start, end, duration, t.span)
 
-    def _synergy_target(self, t: ast.Target, synergy: ir.Synergy) -> ir.Trajectory:
+    def _synergy_target(self, t: syntax.Target, synergy: ir.Synergy) -> ir.Trajectory:
         # q_hand_d = S s_d + q_so (paper eq. 11): a synergy target becomes joint targets.
         k = len(synergy.matrix[0])
         s = self._trajectory(t, k, PLAIN)
@@ -1171,9 +1172,9 @@ class _Checker:
     # -- phases
 
     def _phases(self, constraints: list[ir.Constraint]) -> tuple[ir.Phase, ...]:
-        phases = [i for i in self.spec.items if isinstance(i, ast.Phase)]
+        phases = [i for i in self.spec.items if isinstance(i, syntax.Phase)]
         known = {c.name: c for c in constraints}
-        all_constraints = {i.name.name for i in self.spec.items if isinstance(i, ast.Constraint)}
+        all_constraints = {i.name.name for i in self.spec.items if isinstance(i, syntax.Constraint)}
         enabled = [c.name for c in constraints if c.enabled]
         if not phases:
             return (ir.Phase("main", tuple(enabled), (), self.spec.span),)
@@ -1186,7 +1187,7 @@ class _Checker:
             transitions: list[ir.Transition] = []
             for stmt in phase.body:
                 try:
-                    if isinstance(stmt, ast.Activate):
+                    if isinstance(stmt, syntax.Activate):
                         for n in stmt.names:
                             if n.name not in all_constraints:
                                 raise UnknownName(f"unknown constraint `{n.name}`"
@@ -1228,18 +1229,18 @@ class _Checker:
                     f"phase `{phase.name.name}` is never reached: no transition leads to it "
                     f"from the first phase `{names[0]}`", phase.name.span))
         for item in self.spec.items:
-            if isinstance(item, ast.Constraint) and item.name.name not in activated:
+            if isinstance(item, syntax.Constraint) and item.name.name not in activated:
                 self.out.warn(f"constraint `{item.name.name}` is not activated by any phase",
                               item.name.span)
         return tuple(result)
 
-    def _condition(self, c: ast.Condition) -> ir.Condition:
-        if isinstance(c, ast.CondBinary):
+    def _condition(self, c: syntax.Condition) -> ir.Condition:
+        if isinstance(c, syntax.CondBinary):
             return ir.Condition(c.op, (self._condition(c.left), self._condition(c.right)),
                                 span=c.span)
-        if isinstance(c, ast.CondNot):
+        if isinstance(c, syntax.CondNot):
             return ir.Condition("not", (self._condition(c.operand),), span=c.span)
-        if isinstance(c, ast.CondElapsed):
+        if isinstance(c, syntax.CondElapsed):
             t = self.number(c.value, TIME, "the time compared with `elapsed`")
             return ir.Condition("elapsed", cmp=c.op, value=t, span=c.span)
         outputs = self.resolve(c.ref)
@@ -1249,7 +1250,7 @@ class _Checker:
             raise WrongType(f"a condition compares one output; `{c.ref.text}` has "
                             f"{len(outputs)}", c.ref.span)
         dims = QUANTITY_DIMS[self.outputs[outputs[0]].quantity]
-        if isinstance(c, ast.CondCompare):
+        if isinstance(c, syntax.CondCompare):
             v = self.number(c.value, dims, f"a value compared with `{c.ref.text}`")
             return ir.Condition("compare", output=outputs[0], cmp=c.op, value=v, span=c.span)
         tol = self.positive(self.number(c.tolerance, dims, "a tolerance"), c.tolerance.span,
@@ -1260,7 +1261,7 @@ class _Checker:
     # -- scene and program
 
     def _scene(self) -> str | None:
-        scenes = [i for i in self.spec.items if isinstance(i, ast.Scene)]
+        scenes = [i for i in self.spec.items if isinstance(i, syntax.Scene)]
         if not scenes:
             return None
         path = self.source.directory / scenes[0].path.value
@@ -1272,7 +1273,7 @@ class _Checker:
 
     def _program(self, joints: tuple[ir.Joint, ...], constraints: list[ir.Constraint],
                  phases: tuple[ir.Phase, ...], scene: str | None) -> ir.TaskProgram:
-        tasks = [i for i in self.spec.items if isinstance(i, ast.Task)]
+        tasks = [i for i in self.spec.items if isinstance(i, syntax.Task)]
         if tasks:
             name = tasks[0].name.name
             if name in _C_KEYWORDS:
@@ -1322,16 +1323,12 @@ _MOTIONS = ("tx", "ty", "tz", "rx", "ry", "rz")
 
 
 def _chain_types() -> dict[str, tuple[tuple[str, ...], tuple[str, ...]]]:
-    """Chain type -> (default coordinate names, quantity of each), from the registry."""
-    from .features import CHAIN_TYPES
-
-    return {n: (tuple(t.coordinates), tuple(t.kinds)) for n, t in CHAIN_TYPES.items()}
+    """Chain type -> (default coordinate names, quantity of each), from the catalogue."""
+    return {n: (k.coordinates, k.quantities) for n, k in CHAIN_KINDS.items()}
 
 
 def _index_kinds() -> tuple[str, ...]:
-    from .indices import INDICES
-
-    return tuple(INDICES)
+    return tuple(INDEX_KINDS)
 
 
 def _rest(c: ir.Constraint) -> tuple:
@@ -1390,23 +1387,10 @@ def _interval(lo: float, hi: float, quantity: str) -> str:
 
 def _coordinate_ranges(chain: ir.Chain) -> dict[int, tuple[float, float, str]]:
     """Coordinate index -> (lowest, highest, why) of the values the chain can take."""
-    from .features import CHAIN_TYPES, UnsupportedChain, custom_chain
-
-    if chain.chain_type == "custom":
-        try:
-            transforms = custom_chain(chain.motions).transforms
-        except UnsupportedChain:
-            return {}
-    else:
-        transforms = CHAIN_TYPES[chain.chain_type].transforms
-    # every chain type ends in three rotations; the middle one is atan2(sin, cos >= 0)
-    ranges = {4: (-math.pi / 2, math.pi / 2, "the middle angle of the orientation")}
-    if transforms == CHAIN_TYPES["cylindrical"].transforms:
-        ranges[2] = (0.0, math.inf, "a distance from the axis")
-    elif transforms == CHAIN_TYPES["spherical"].transforms:
-        ranges[1] = (0.0, math.pi, "an angle from the z axis")
-        ranges[2] = (0.0, math.inf, "a distance from the centre")
-    return ranges
+    try:
+        return dict(resolve_chain(chain.chain_type, chain.motions).ranges)
+    except UnsupportedChain:
+        return {}
 
 
 @dataclass(frozen=True)

@@ -11,9 +11,9 @@ import functools
 from pathlib import Path
 from typing import Any
 
-from . import ast
+from ..resources import grammar_dir
+from . import syntax
 from .diagnostics import SourceProblem, SpecErrors, SyntaxProblem
-from .resources import grammar_dir
 from .source import Source, Span, text_lines
 
 MAX_SPEC_BYTES = 1_000_000  # a task spec is a page or two; anything this large is a mistake
@@ -69,7 +69,7 @@ def source_from_bytes(data: bytes, name: str, path: Path | None = None) -> Sourc
     return Source(name, text, path)
 
 
-def parse(source: Source) -> ast.Spec:
+def parse(source: Source) -> syntax.Spec:
     """Parse a spec. Raises :class:`SpecErrors` holding the first syntax error."""
     import lark
 
@@ -90,7 +90,7 @@ def parse(source: Source) -> ast.Spec:
         raise SpecErrors([e.diagnostic]) from None
 
 
-def parse_text(text: str, name: str = "<spec>") -> ast.Spec:
+def parse_text(text: str, name: str = "<spec>") -> syntax.Spec:
     return parse(source_from_bytes(text.encode("utf-8"), name))
 
 
@@ -227,13 +227,13 @@ class _Builder:
     def __init__(self, file: str, comments: list, keywords: frozenset[str]) -> None:
         self.file = file
         self.keywords = keywords
-        self.comments = tuple(ast.Comment(str(c), self._tok_span(c)) for c in comments)
+        self.comments = tuple(syntax.Comment(str(c), self._tok_span(c)) for c in comments)
 
-    def build(self, tree: Any) -> ast.Spec:
+    def build(self, tree: Any) -> syntax.Spec:
         items = tuple(self.visit(child) for child in tree.children)
         end = items[-1].span if items else Span(1, 1, 1, 1, self.file)
         start = items[0].span if items else end
-        return ast.Spec(items, self.comments, self.file, start.to(end))
+        return syntax.Spec(items, self.comments, self.file, start.to(end))
 
     # -- helpers
 
@@ -245,9 +245,9 @@ class _Builder:
         end_col = tok.end_column if tok.end_column is not None else tok.column + len(tok)
         return Span(tok.line, tok.column, end_line, end_col, self.file)
 
-    def ident(self, tok: Any) -> ast.Ident:
+    def ident(self, tok: Any) -> syntax.Ident:
         self._not_keyword(tok)
-        return ast.Ident(str(tok), self._tok_span(tok))
+        return syntax.Ident(str(tok), self._tok_span(tok))
 
     def _not_keyword(self, tok: Any) -> None:
         if str(tok) in self.keywords:
@@ -269,43 +269,43 @@ class _Builder:
 
     # -- items
 
-    def r_task(self, n: Any, s: Span) -> ast.Task:
-        return ast.Task(self.ident(n.children[0]), s)
+    def r_task(self, n: Any, s: Span) -> syntax.Task:
+        return syntax.Task(self.ident(n.children[0]), s)
 
-    def r_scene(self, n: Any, s: Span) -> ast.Scene:
-        return ast.Scene(self._str(n.children[0]), s)
+    def r_scene(self, n: Any, s: Span) -> syntax.Scene:
+        return syntax.Scene(self._str(n.children[0]), s)
 
-    def r_flag(self, n: Any, s: Span) -> ast.Flag:
+    def r_flag(self, n: Any, s: Span) -> syntax.Flag:
         word = str(n.children[1].children[0])
-        return ast.Flag(self.ident(n.children[0]), word in ("on", "true"), s, word)
+        return syntax.Flag(self.ident(n.children[0]), word in ("on", "true"), s, word)
 
-    def r_const(self, n: Any, s: Span) -> ast.Const:
-        return ast.Const(self.ident(n.children[0]), self.visit(n.children[1]), s)
+    def r_const(self, n: Any, s: Span) -> syntax.Const:
+        return syntax.Const(self.ident(n.children[0]), self.visit(n.children[1]), s)
 
-    def r_param(self, n: Any, s: Span) -> ast.Param:
-        return ast.Param(self.ident(n.children[0]), self.visit(n.children[1]), s)
+    def r_param(self, n: Any, s: Span) -> syntax.Param:
+        return syntax.Param(self.ident(n.children[0]), self.visit(n.children[1]), s)
 
-    def r_robot(self, n: Any, s: Span) -> ast.Robot:
+    def r_robot(self, n: Any, s: Span) -> syntax.Robot:
         body: tuple = ()
         has_body = len(n.children) > 2
         if has_body:
             body = tuple(self.visit(c) for c in n.children[2].children)
-        return ast.Robot(self.ident(n.children[0]), self._str(n.children[1]), body, s, has_body)
+        return syntax.Robot(self.ident(n.children[0]), self._str(n.children[1]), body, s, has_body)
 
-    def r_group(self, n: Any, s: Span) -> ast.Group:
-        return ast.Group(self.ident(n.children[0]), self._names(n.children[1]), s)
+    def r_group(self, n: Any, s: Span) -> syntax.Group:
+        return syntax.Group(self.ident(n.children[0]), self._names(n.children[1]), s)
 
-    def r_initial(self, n: Any, s: Span) -> ast.Initial:
-        return ast.Initial(self.ident(n.children[0]), self.visit(n.children[1]), s)
+    def r_initial(self, n: Any, s: Span) -> syntax.Initial:
+        return syntax.Initial(self.ident(n.children[0]), self.visit(n.children[1]), s)
 
-    def r_joint_weight(self, n: Any, s: Span) -> ast.JointWeight:
-        return ast.JointWeight(self.ident(n.children[0]), self.visit(n.children[1]), s)
+    def r_joint_weight(self, n: Any, s: Span) -> syntax.JointWeight:
+        return syntax.JointWeight(self.ident(n.children[0]), self.visit(n.children[1]), s)
 
-    def r_base(self, n: Any, s: Span) -> ast.Base:
+    def r_base(self, n: Any, s: Span) -> syntax.Base:
         orient = self.visit(n.children[1]) if len(n.children) > 1 else None
-        return ast.Base(self.visit(n.children[0]), orient, s)
+        return syntax.Base(self.visit(n.children[0]), orient, s)
 
-    def r_object(self, n: Any, s: Span) -> ast.Object:
+    def r_object(self, n: Any, s: Span) -> syntax.Object:
         ch = list(n.children)
         name = self.ident(ch.pop(0))
         is_param = bool(ch) and not isinstance(ch[0], str) and ch[0].data == "param_flag"
@@ -313,12 +313,12 @@ class _Builder:
             ch.pop(0)
         position = self.visit(ch.pop(0))
         orient = self.visit(ch[0]) if ch else None
-        return ast.Object(name, is_param, position, orient, s)
+        return syntax.Object(name, is_param, position, orient, s)
 
-    def r_orientation(self, n: Any, s: Span) -> ast.Orientation:
-        return ast.Orientation(str(n.children[0].children[0]), self.visit(n.children[1]), s)
+    def r_orientation(self, n: Any, s: Span) -> syntax.Orientation:
+        return syntax.Orientation(str(n.children[0].children[0]), self.visit(n.children[1]), s)
 
-    def r_frame(self, n: Any, s: Span) -> ast.Frame:
+    def r_frame(self, n: Any, s: Span) -> syntax.Frame:
         ch = list(n.children)
         name, on = self.ident(ch[0]), self.ident(ch[1])
         part = part_name = position = orient = None
@@ -332,177 +332,177 @@ class _Builder:
                         orient = self.visit(o)
                     else:
                         position = self.visit(o)
-        return ast.Frame(name, on, part, part_name, position, orient, s)
+        return syntax.Frame(name, on, part, part_name, position, orient, s)
 
-    def r_chain(self, n: Any, s: Span) -> ast.Chain:
+    def r_chain(self, n: Any, s: Span) -> syntax.Chain:
         ch = n.children
         coords: tuple = ()
         if len(ch) > 4:
             coords = tuple(self.visit(c) for c in ch[4].children)
-        return ast.Chain(self.ident(ch[0]), self.ident(ch[1]), self.ident(ch[2]),
+        return syntax.Chain(self.ident(ch[0]), self.ident(ch[1]), self.ident(ch[2]),
                          self.ident(ch[3]), coords, s)
 
-    def r_coordinate(self, n: Any, s: Span) -> ast.Coordinate:
+    def r_coordinate(self, n: Any, s: Span) -> syntax.Coordinate:
         if len(n.children) == 2:
-            return ast.Coordinate(self.ident(n.children[1]), self.ident(n.children[0]), s)
-        return ast.Coordinate(self.ident(n.children[0]), None, s)
+            return syntax.Coordinate(self.ident(n.children[1]), self.ident(n.children[0]), s)
+        return syntax.Coordinate(self.ident(n.children[0]), None, s)
 
-    def r_output(self, n: Any, s: Span) -> ast.Output:
-        return ast.Output(self.ident(n.children[0]), self.visit(n.children[1]), s)
+    def r_output(self, n: Any, s: Span) -> syntax.Output:
+        return syntax.Output(self.ident(n.children[0]), self.visit(n.children[1]), s)
 
-    def r_index(self, n: Any, s: Span) -> ast.Index:
+    def r_index(self, n: Any, s: Span) -> syntax.Index:
         options = tuple(self._option(c) for c in n.children[2:])
-        return ast.Index(self.ident(n.children[0]), self.ident(n.children[1]), options, s)
+        return syntax.Index(self.ident(n.children[0]), self.ident(n.children[1]), options, s)
 
-    def r_synergy(self, n: Any, s: Span) -> ast.Synergy:
+    def r_synergy(self, n: Any, s: Span) -> syntax.Synergy:
         body = tuple(self._option(c) for c in n.children[2:])
-        return ast.Synergy(self.ident(n.children[0]), self.ident(n.children[1]), body, s)
+        return syntax.Synergy(self.ident(n.children[0]), self.ident(n.children[1]), body, s)
 
-    def _option(self, n: Any) -> ast.Option:
+    def _option(self, n: Any) -> syntax.Option:
         key_tok = n.children[0].children[0]
-        return ast.Option(str(key_tok), self.visit(n.children[1]), self._span(n.meta),
+        return syntax.Option(str(key_tok), self.visit(n.children[1]), self._span(n.meta),
                           self._tok_span(key_tok))
 
-    def r_constraint(self, n: Any, s: Span) -> ast.Constraint:
+    def r_constraint(self, n: Any, s: Span) -> syntax.Constraint:
         ch = n.children
         name, ref, body = self.ident(ch[0]), self.visit(ch[1]), ch[2]
         options = tuple(self.visit(c) for c in ch[3:])
         if body.data == "equality":
-            return ast.Constraint(name, ref, "equality", self.visit(body.children[0]), None,
+            return syntax.Constraint(name, ref, "equality", self.visit(body.children[0]), None,
                                   options, s)
-        return ast.Constraint(name, ref, "band", None, self.visit(body.children[0]), options, s)
+        return syntax.Constraint(name, ref, "band", None, self.visit(body.children[0]), options, s)
 
-    def r_constant(self, n: Any, s: Span) -> ast.Constant:
-        return ast.Constant(self.visit(n.children[0]), s)
+    def r_constant(self, n: Any, s: Span) -> syntax.Constant:
+        return syntax.Constant(self.visit(n.children[0]), s)
 
-    def r_ramp(self, n: Any, s: Span) -> ast.Ramp:
+    def r_ramp(self, n: Any, s: Span) -> syntax.Ramp:
         a, b, d = self.kids(n)
-        return ast.Ramp("ramp", a, b, d, s)
+        return syntax.Ramp("ramp", a, b, d, s)
 
-    def r_smooth(self, n: Any, s: Span) -> ast.Ramp:
+    def r_smooth(self, n: Any, s: Span) -> syntax.Ramp:
         a, b, d = self.kids(n)
-        return ast.Ramp("smooth", a, b, d, s)
+        return syntax.Ramp("smooth", a, b, d, s)
 
-    def r_ramp_by(self, n: Any, s: Span) -> ast.Ramp:
+    def r_ramp_by(self, n: Any, s: Span) -> syntax.Ramp:
         b, d = self.kids(n)
-        return ast.Ramp("ramp", None, b, d, s, relative=True)
+        return syntax.Ramp("ramp", None, b, d, s, relative=True)
 
-    def r_smooth_by(self, n: Any, s: Span) -> ast.Ramp:
+    def r_smooth_by(self, n: Any, s: Span) -> syntax.Ramp:
         b, d = self.kids(n)
-        return ast.Ramp("smooth", None, b, d, s, relative=True)
+        return syntax.Ramp("smooth", None, b, d, s, relative=True)
 
-    def r_hold(self, n: Any, s: Span) -> ast.Hold:
-        return ast.Hold(s)
+    def r_hold(self, n: Any, s: Span) -> syntax.Hold:
+        return syntax.Hold(s)
 
-    def _constraint_option(self, key: str, n: Any, s: Span) -> ast.Option:
+    def _constraint_option(self, key: str, n: Any, s: Span) -> syntax.Option:
         first = n.meta
         key_span = Span(first.line, first.column, first.line, first.column + len(key),
                         self.file)
         child = n.children[0]
         value = self.visit(child) if not hasattr(child, "type") else self.ident(child)
-        return ast.Option(key, value, s, key_span)
+        return syntax.Option(key, value, s, key_span)
 
-    def r_gain(self, n: Any, s: Span) -> ast.Option:
+    def r_gain(self, n: Any, s: Span) -> syntax.Option:
         return self._constraint_option("gain", n, s)
 
-    def r_priority(self, n: Any, s: Span) -> ast.Option:
+    def r_priority(self, n: Any, s: Span) -> syntax.Option:
         return self._constraint_option("priority", n, s)
 
-    def r_weight(self, n: Any, s: Span) -> ast.Option:
+    def r_weight(self, n: Any, s: Span) -> syntax.Option:
         return self._constraint_option("weight", n, s)
 
-    def r_damping(self, n: Any, s: Span) -> ast.Option:
+    def r_damping(self, n: Any, s: Span) -> syntax.Option:
         return self._constraint_option("damping", n, s)
 
-    def r_guard(self, n: Any, s: Span) -> ast.Option:
+    def r_guard(self, n: Any, s: Span) -> syntax.Option:
         return self._constraint_option("if", n, s)
 
-    def r_limits(self, n: Any, s: Span) -> ast.Limits:
-        return ast.Limits(tuple(self.kids(n)), s)
+    def r_limits(self, n: Any, s: Span) -> syntax.Limits:
+        return syntax.Limits(tuple(self.kids(n)), s)
 
-    def r_position_limit(self, n: Any, s: Span) -> ast.PositionLimit:
-        return ast.PositionLimit(self.ident(n.children[0]), self.visit(n.children[1]), s)
+    def r_position_limit(self, n: Any, s: Span) -> syntax.PositionLimit:
+        return syntax.PositionLimit(self.ident(n.children[0]), self.visit(n.children[1]), s)
 
-    def r_velocity_limit(self, n: Any, s: Span) -> ast.VelocityLimit:
-        return ast.VelocityLimit(self.ident(n.children[0]), self.visit(n.children[1]), s)
+    def r_velocity_limit(self, n: Any, s: Span) -> syntax.VelocityLimit:
+        return syntax.VelocityLimit(self.ident(n.children[0]), self.visit(n.children[1]), s)
 
-    def r_limit_gain(self, n: Any, s: Span) -> ast.LimitGain:
-        return ast.LimitGain(self.visit(n.children[0]), s)
+    def r_limit_gain(self, n: Any, s: Span) -> syntax.LimitGain:
+        return syntax.LimitGain(self.visit(n.children[0]), s)
 
-    def r_phase(self, n: Any, s: Span) -> ast.Phase:
-        return ast.Phase(self.ident(n.children[0]), tuple(self.kids(n)[1:]), s)
+    def r_phase(self, n: Any, s: Span) -> syntax.Phase:
+        return syntax.Phase(self.ident(n.children[0]), tuple(self.kids(n)[1:]), s)
 
-    def r_activate(self, n: Any, s: Span) -> ast.Activate:
-        return ast.Activate(self._names(n.children[0]), s)
+    def r_activate(self, n: Any, s: Span) -> syntax.Activate:
+        return syntax.Activate(self._names(n.children[0]), s)
 
-    def r_transition(self, n: Any, s: Span) -> ast.Transition:
-        return ast.Transition(self.ident(n.children[0]), self.visit(n.children[1]), s)
+    def r_transition(self, n: Any, s: Span) -> syntax.Transition:
+        return syntax.Transition(self.ident(n.children[0]), self.visit(n.children[1]), s)
 
-    def r_cond_or(self, n: Any, s: Span) -> ast.CondBinary:
+    def r_cond_or(self, n: Any, s: Span) -> syntax.CondBinary:
         a, b = self.kids(n)
-        return ast.CondBinary("or", a, b, s)
+        return syntax.CondBinary("or", a, b, s)
 
-    def r_cond_and(self, n: Any, s: Span) -> ast.CondBinary:
+    def r_cond_and(self, n: Any, s: Span) -> syntax.CondBinary:
         a, b = self.kids(n)
-        return ast.CondBinary("and", a, b, s)
+        return syntax.CondBinary("and", a, b, s)
 
-    def r_cond_not(self, n: Any, s: Span) -> ast.CondNot:
-        return ast.CondNot(self.visit(n.children[0]), s)
+    def r_cond_not(self, n: Any, s: Span) -> syntax.CondNot:
+        return syntax.CondNot(self.visit(n.children[0]), s)
 
-    def r_cond_elapsed(self, n: Any, s: Span) -> ast.CondElapsed:
-        return ast.CondElapsed(str(n.children[0].children[0]), self.visit(n.children[1]), s)
+    def r_cond_elapsed(self, n: Any, s: Span) -> syntax.CondElapsed:
+        return syntax.CondElapsed(str(n.children[0].children[0]), self.visit(n.children[1]), s)
 
-    def r_cond_compare(self, n: Any, s: Span) -> ast.CondCompare:
-        return ast.CondCompare(self.visit(n.children[0]), str(n.children[1].children[0]),
+    def r_cond_compare(self, n: Any, s: Span) -> syntax.CondCompare:
+        return syntax.CondCompare(self.visit(n.children[0]), str(n.children[1].children[0]),
                                self.visit(n.children[2]), s)
 
-    def r_cond_within(self, n: Any, s: Span) -> ast.CondWithin:
+    def r_cond_within(self, n: Any, s: Span) -> syntax.CondWithin:
         ref, tol, value = self.kids(n)
-        return ast.CondWithin(ref, tol, value, s)
+        return syntax.CondWithin(ref, tol, value, s)
 
     # -- names and expressions
 
-    def r_ref(self, n: Any, s: Span) -> ast.Ref:
-        return ast.Ref(tuple(self.ident(t) for t in n.children), s)
+    def r_ref(self, n: Any, s: Span) -> syntax.Ref:
+        return syntax.Ref(tuple(self.ident(t) for t in n.children), s)
 
-    def _names(self, n: Any) -> tuple[ast.Ident, ...]:
+    def _names(self, n: Any) -> tuple[syntax.Ident, ...]:
         return tuple(self.ident(t) for t in n.children)
 
-    def _str(self, tok: Any) -> ast.Str:
-        return ast.Str(str(tok)[1:-1], self._tok_span(tok))
+    def _str(self, tok: Any) -> syntax.Str:
+        return syntax.Str(str(tok)[1:-1], self._tok_span(tok))
 
-    def r_number(self, n: Any, s: Span) -> ast.Number:
-        return ast.Number(str(n.children[0]), s)
+    def r_number(self, n: Any, s: Span) -> syntax.Number:
+        return syntax.Number(str(n.children[0]), s)
 
-    def r_name(self, n: Any, s: Span) -> ast.Name:
+    def r_name(self, n: Any, s: Span) -> syntax.Name:
         self._not_keyword(n.children[0])
-        return ast.Name(str(n.children[0]), s)
+        return syntax.Name(str(n.children[0]), s)
 
-    def r_call(self, n: Any, s: Span) -> ast.Call:
-        return ast.Call(self.ident(n.children[0]), tuple(self.kids(n)[1:]), s)
+    def r_call(self, n: Any, s: Span) -> syntax.Call:
+        return syntax.Call(self.ident(n.children[0]), tuple(self.kids(n)[1:]), s)
 
-    def r_vector(self, n: Any, s: Span) -> ast.Vector:
-        return ast.Vector(tuple(self.kids(n)), s)
+    def r_vector(self, n: Any, s: Span) -> syntax.Vector:
+        return syntax.Vector(tuple(self.kids(n)), s)
 
-    def r_with_unit(self, n: Any, s: Span) -> ast.WithUnit:
+    def r_with_unit(self, n: Any, s: Span) -> syntax.WithUnit:
         tok = n.children[1]
-        return ast.WithUnit(self.visit(n.children[0]), str(tok), s, self._tok_span(tok))
+        return syntax.WithUnit(self.visit(n.children[0]), str(tok), s, self._tok_span(tok))
 
-    def r_neg(self, n: Any, s: Span) -> ast.Unary:
-        return ast.Unary("-", self.visit(n.children[0]), s)
+    def r_neg(self, n: Any, s: Span) -> syntax.Unary:
+        return syntax.Unary("-", self.visit(n.children[0]), s)
 
-    def _binary(self, op: str, n: Any, s: Span) -> ast.Binary:
+    def _binary(self, op: str, n: Any, s: Span) -> syntax.Binary:
         a, b = self.kids(n)
-        return ast.Binary(op, a, b, s)
+        return syntax.Binary(op, a, b, s)
 
-    def r_add(self, n: Any, s: Span) -> ast.Binary:
+    def r_add(self, n: Any, s: Span) -> syntax.Binary:
         return self._binary("+", n, s)
 
-    def r_sub(self, n: Any, s: Span) -> ast.Binary:
+    def r_sub(self, n: Any, s: Span) -> syntax.Binary:
         return self._binary("-", n, s)
 
-    def r_mul(self, n: Any, s: Span) -> ast.Binary:
+    def r_mul(self, n: Any, s: Span) -> syntax.Binary:
         return self._binary("*", n, s)
 
-    def r_div(self, n: Any, s: Span) -> ast.Binary:
+    def r_div(self, n: Any, s: Span) -> syntax.Binary:
         return self._binary("/", n, s)

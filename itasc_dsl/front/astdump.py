@@ -5,15 +5,15 @@ from __future__ import annotations
 from dataclasses import fields, is_dataclass
 from typing import Any
 
-from . import ast
+from ..yamlout import dump_yaml
+from . import syntax
 from .source import Span
-from .yamlout import dump_yaml
 
 
 def to_plain(node: Any) -> Any:
     if isinstance(node, Span):
         return node.short
-    if isinstance(node, ast.Ident):
+    if isinstance(node, syntax.Ident):
         return node.name
     if is_dataclass(node):
         out: dict[str, Any] = {"node": type(node).__name__}
@@ -27,5 +27,5 @@ def to_plain(node: Any) -> Any:
     return node
 
 
-def dump_ast(spec: ast.Spec) -> str:
+def dump_ast(spec: syntax.Spec) -> str:
     return dump_yaml(to_plain(spec))

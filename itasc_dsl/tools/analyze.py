@@ -41,8 +41,10 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from . import ir
-from .controller import BIG, SymbolicProblem
+from ..front import ir
+from ..model.chains import CHAIN_KINDS, UnsupportedChain
+from ..model.chains import resolve as resolve_chain
+from ..symbolic.synthesis import BIG, SymbolicProblem
 
 #: singular values of unit-norm rows at or below this count as zero (rank decisions)
 RANK_TOL = 1e-6
@@ -191,7 +193,7 @@ def parse_configuration(text: str, program: ir.TaskProgram) -> np.ndarray:
     change single joints of the initial configuration (``arm_j2=40deg,arm_j4=-1.2``), also
     after ``initial`` or after the n values.
     """
-    from .diagnostics import did_you_mean
+    from ..front.diagnostics import did_you_mean
 
     joints = program.joints
     names = [j.name for j in joints]
@@ -270,7 +272,7 @@ def analyze(program: ir.TaskProgram, q: Sequence[float] | None = None, tau: floa
     """Analyse ``program`` at ``q`` (n,) SI (default: its initial configuration), ``tau``
     seconds into each phase (default every phase), at the default parameters. ``y0`` (the
     outputs at the phase start, for ``hold`` and ``by`` targets) is y(q)."""
-    from .lower import _Lowering  # the lowering's frames give the indices' Jacobians
+    from ..symbolic.lower import _Lowering  # the lowering's frames give the indices' Jacobians
 
     lowering = None
     if problem is None or program.indices:
@@ -544,18 +546,13 @@ def _null_space(A: np.ndarray, n: int) -> np.ndarray:
 
 
 def _chain_kind(chain: ir.Chain) -> str:
-    from .features import CHAIN_TYPES, UnsupportedChain, custom_chain
-
-    if chain.chain_type != "custom":
-        return chain.chain_type
+    """The geometry of a chain's coordinates (a custom chain equal to a catalogue chain
+    has that chain's), or ``custom``."""
     try:
-        transforms = custom_chain(chain.motions).transforms
+        geometry = resolve_chain(chain.chain_type, chain.motions).geometry
     except UnsupportedChain:
         return "custom"
-    for name, ct in CHAIN_TYPES.items():
-        if ct.transforms == transforms:
-            return name
-    return "custom"
+    return geometry if geometry in CHAIN_KINDS else "custom"
 
 
 def _chain_singularities(program: ir.TaskProgram, ev: _Evaluator,
@@ -592,7 +589,7 @@ def _chain_singularities(program: ir.TaskProgram, ev: _Evaluator,
 
 def _index_conditions(program: ir.TaskProgram, lowering, q: np.ndarray, p: np.ndarray,
                       ) -> tuple[IndexCondition, ...]:
-    from .kinematics import twist_jacobian
+    from ..symbolic.kinematics import twist_jacobian
 
     joint_at = {j.name: k for k, j in enumerate(program.joints)}
     out = []

@@ -32,12 +32,15 @@ from dataclasses import dataclass
 
 import casadi as ca
 
+from ..model.chains import CHAIN_KINDS, ChainKind, UnsupportedChain, resolve
+
 __all__ = [
     "CHAIN_TYPES",
     "ChainType",
     "UnsupportedChain",
     "elementary",
     "custom_chain",
+    "chain_type",
     "EPS_AXIS",
     "ANGLE_FADE_EPS",
 ]
@@ -58,18 +61,13 @@ _ATAN2_TINY2 = 1e-200
 _EULER_EPS2 = 1e-24
 
 
-class UnsupportedChain(Exception):
-    """A chain that cannot be resolved (no closed-form inverse); message says why."""
-
-
 @dataclass(frozen=True)
 class ChainType:
-    """A kind of virtual kinematic chain.
+    """A chain kind of the catalogue (``model/chains.py``) with its symbolic maps.
 
-    `coordinates` are the default names of chi's six entries, `kinds` says per entry whether
-    it is a 'length' (m) or an 'angle' (rad), `transforms` lists the elementary transforms
-    ('tx', ..., 'rz') in order. `forward(chi)` maps (6, 1) SX to the (4, 4) SX T_o1_o2;
-    `inverse(T)` maps a (4, 4) T_o1_o2 to the (6, 1) chi (closed form).
+    `coordinates`, `kinds` ('length' | 'angle' per entry) and `transforms` come from the
+    catalogue. `forward(chi)` maps (6, 1) SX to the (4, 4) SX T_o1_o2; `inverse(T)` maps a
+    (4, 4) T_o1_o2 to the (6, 1) chi (closed form).
     """
 
     name: str
@@ -204,7 +202,6 @@ def _ry3(v) -> ca.SX:
 
 # --------------------------------------------------------------------------- the chains
 
-_ROT = ("rx", "ry", "rz")
 
 
 def _cartesian_inverse(T) -> ca.SX:
@@ -237,93 +234,59 @@ def _spherical_inverse(T) -> ca.SX:
     return ca.vertcat(azimuth, polar, rho, a, b, c)
 
 
-def _make(name, coords, kinds, transforms, inverse, singular) -> ChainType:
-    return ChainType(
-        name=name,
-        coordinates=coords,
-        kinds=kinds,
-        transforms=transforms,
-        forward=lambda chi, _t=transforms: _compose(_t, chi),
-        inverse=inverse,
-        singularities=singular,
-    )
+def _tait_bryan_inverse(transforms: tuple[str, ...]) -> Callable[[ca.SX], ca.SX]:
+    trans = transforms[:3]
+    axes = ["xyz".index(r[1]) for r in transforms[3:]]
+
+    def inverse(T):
+        T = _T(T)
+        p = [T["xyz".index(t[1]), 3] for t in trans]
+        a, b, c = _euler_tait_bryan(T[:3, :3], axes)
+        return ca.vertcat(*p, a, b, c)
+
+    return inverse
 
 
-_ANG3 = ("angle", "angle", "angle")
-
-CHAIN_TYPES: dict[str, ChainType] = {
-    c.name: c
-    for c in (
-        _make(
-            "cartesian",
-            ("x", "y", "z", "alpha", "beta", "gamma"),
-            ("length", "length", "length") + _ANG3,
-            ("tx", "ty", "tz") + _ROT,
-            _cartesian_inverse,
-            "beta = +-pi/2 (alpha, gamma undefined)",
-        ),
-        _make(
-            "cylindrical",
-            ("h", "theta", "r", "alpha", "beta", "gamma"),
-            ("length", "angle", "length") + _ANG3,
-            ("tz", "rz", "tx") + _ROT,
-            _cylindrical_inverse,
-            "r = 0 (theta and the radial frame undefined); beta = +-pi/2",
-        ),
-        _make(
-            "spherical",
-            ("azimuth", "polar", "rho", "alpha", "beta", "gamma"),
-            ("angle", "angle", "length") + _ANG3,
-            ("rz", "ry", "tz") + _ROT,
-            _spherical_inverse,
-            "polar = 0 or pi (azimuth undefined); rho = 0 (all angles undefined); beta = +-pi/2",
-        ),
-    )
+_INVERSES: dict[str, Callable[[ca.SX], ca.SX]] = {
+    "cartesian": _cartesian_inverse,
+    "cylindrical": _cylindrical_inverse,
+    "spherical": _spherical_inverse,
 }
+
+
+def _symbolic(kind: ChainKind) -> ChainType:
+    """The catalogue entry with its forward map and the inverse of its geometry."""
+    inverse = (_tait_bryan_inverse(kind.transforms) if kind.geometry == "tait_bryan"
+               else _INVERSES[kind.geometry])
+    return ChainType(
+        name=kind.name,
+        coordinates=kind.coordinates,
+        kinds=kind.quantities,
+        transforms=kind.transforms,
+        forward=lambda chi, _t=kind.transforms: _compose(_t, chi),
+        inverse=inverse,
+        singularities=kind.singularities,
+    )
+
+
+CHAIN_TYPES: dict[str, ChainType] = {name: _symbolic(k) for name, k in CHAIN_KINDS.items()}
 
 
 def custom_chain(kinds: Sequence[str]) -> ChainType:
     """A chain from six elementary transforms, e.g. ('tz', 'rz', 'tx', 'rx', 'ry', 'rz').
 
-    `forward` is always available. A closed-form `inverse` exists when the sequence is one of
-    the registered chain types, or three translations (any order: they commute) followed by
-    three distinct rotations (any Tait-Bryan order, extracted in closed form). Anything else
-    raises UnsupportedChain here; a Newton resolution from the previous value is future work.
+    A closed-form `inverse` exists when the sequence is one of the catalogue's chain
+    types, or three translations (any order: they commute) followed by three distinct
+    rotations (any Tait-Bryan order, extracted in closed form). Anything else raises
+    UnsupportedChain (``model.chains.resolve`` decides); a Newton resolution from the
+    previous value is future work.
     """
-    kinds = tuple(str(k).lower() for k in kinds)
-    bad = [k for k in kinds if k not in ELEMENTARY_KINDS]
-    if len(kinds) != 6 or bad:
-        raise UnsupportedChain(
-            f"a chain is six elementary transforms among {', '.join(ELEMENTARY_KINDS)}; got "
-            + (", ".join(kinds) or "nothing")
-        )
-    name = "custom(" + ",".join(kinds) + ")"
-    for ct in CHAIN_TYPES.values():
-        if ct.transforms == kinds:
-            return _make(name, ct.coordinates, ct.kinds, kinds, ct.inverse, ct.singularities)
-    trans, rots = kinds[:3], kinds[3:]
-    if sorted(trans) == ["tx", "ty", "tz"] and len(set(rots)) == 3 and all(r in _ROT for r in rots):
-        axes = [("xyz".index(r[1])) for r in rots]
-        coords = tuple(f"{t[1]}" for t in trans) + ("alpha", "beta", "gamma")
+    return _symbolic(resolve("custom", kinds))
 
-        def inverse(T, _trans=trans, _axes=axes):
-            T = _T(T)
-            p = [T[("xyz".index(t[1])), 3] for t in _trans]
-            a, b, c = _euler_tait_bryan(T[:3, :3], _axes)
-            return ca.vertcat(*p, a, b, c)
 
-        return _make(
-            name,
-            coords,
-            ("length",) * 3 + _ANG3,
-            kinds,
-            inverse,
-            "middle rotation = +-pi/2",
-        )
-    raise UnsupportedChain(
-        f"chain {', '.join(kinds)} has no closed-form inverse; supported: the chain types "
-        f"{', '.join(CHAIN_TYPES)}, or three translations followed by three distinct rotations"
-    )
+def chain_type(chain_type_name: str, motions: Sequence[str] = ()) -> ChainType:
+    """The symbolic chain of an IR chain (its type name, and motions when custom)."""
+    return _symbolic(resolve(chain_type_name, motions))
 
 
 def _euler_tait_bryan(R: ca.SX, axes: Sequence[int]) -> tuple[ca.SX, ca.SX, ca.SX]:

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import casadi as ca
 
-from . import controller as ctl
+from ..symbolic import synthesis as ctl
 from . import emit as em
 
 #: flags of every controller build; the project's own code passes them with -Werror

@@ -14,9 +14,9 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-__all__ = ["INDICES", "IndexType", "directional_manipulability", "DEFAULT_DAMPING"]
+from ..model.indices import DEFAULT_DAMPING, INDEX_KINDS
 
-DEFAULT_DAMPING = 1e-3
+__all__ = ["INDICES", "IndexType", "directional_manipulability", "DEFAULT_DAMPING"]
 
 
 def _cholesky(M: ca.SX) -> ca.SX:
@@ -100,10 +100,8 @@ class IndexType:
     build: Callable[..., ca.SX]
 
 
+_BUILDERS: dict[str, Callable[..., ca.SX]] = {"manipulability": directional_manipulability}
+
 INDICES: dict[str, IndexType] = {
-    "manipulability": IndexType(
-        name="manipulability",
-        description="directional manipulability 1/m_x^2 = x' (J^+)' J^+ x (paper eq. 16)",
-        build=directional_manipulability,
-    ),
+    name: IndexType(name, kind.description, _BUILDERS[name]) for name, kind in INDEX_KINDS.items()
 }
