@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from itasc_dsl.sim.loop import Trace, load_state, load_trace
+from itasc_dsl.sim.trace import Trace, load_state, load_trace
 
 RUNS = {"with": ("with_manipulability", None),
         "without": ("without_manipulability", {"manipulability": "off"})}

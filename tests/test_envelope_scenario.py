@@ -24,7 +24,7 @@ import yaml  # noqa: E402
 
 from itasc_dsl.front.ir import constant_value  # noqa: E402
 from itasc_dsl.pipeline import check_file  # noqa: E402
-from itasc_dsl.sim.loop import load_state, load_trace  # noqa: E402
+from itasc_dsl.sim.trace import load_state, load_trace  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 SPEC = ROOT / "specs" / "envelope_grasp.itasc"

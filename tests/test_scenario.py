@@ -20,8 +20,8 @@ import pytest
 
 pytest.importorskip("mujoco")
 
-from scenarios import demo  # noqa: E402
 from itasc_dsl.sim.loop import load_trace, run_spec  # noqa: E402
+from scenarios import demo  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 SPEC = ROOT / "specs" / "pinch_grasp.itasc"

@@ -30,7 +30,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .loop import Trace, load_state, load_trace  # noqa: E402
+from .trace import Trace, load_state, load_trace  # noqa: E402
 
 BASE = ["f1_base", "f2_base", "f3_base"]
 OTHER = ["f1_distal", "f2_distal", "f3_distal", "f1_rot", "f2_rot"]

@@ -48,7 +48,6 @@ or N) and the quantity of every output (``output_quantities``).
 from __future__ import annotations
 
 import csv
-import json
 import math
 import os
 import sys
@@ -64,6 +63,11 @@ if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
     os.environ.setdefault("MUJOCO_GL", "egl")
 
 import mujoco  # noqa: E402
+
+from .progress import Progress  # noqa: E402
+from .trace import Trace, load_state, load_trace, write_state  # noqa: E402
+
+__all__ = ["RunResult", "run_spec", "simulate", "Trace", "load_trace", "load_state"]
 
 # time the last phase runs before the default duration ends
 HOLD_TIME_S = 6.0  # the last phase (lift: a 4 s move, then holding) runs this long
@@ -149,7 +153,7 @@ def run_spec(spec, out_dir, *, scene=None, duration=None, rate_hz: float = 1000.
     res.summary["spec"] = str(spec)
     res.summary["overrides"] = dict(overrides or {})
     res.summary["output_quantities"] = {o.name: o.quantity for o in program.outputs}
-    _write_state(res)
+    write_state(res.state_path, res.summary)
     if figures:
         from . import figures as plots
 
@@ -261,7 +265,7 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
     FB = np.zeros((n_max, 3 * len(free)))
 
     viewer = _open_viewer(model, data) if view else None
-    bar = _Progress(t_end, enabled=progress)
+    bar = Progress(t_end, enabled=progress)
     ctl.reset()
     q_cmd = q0.copy()
     p = p_default.copy()
@@ -371,7 +375,7 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
     }
     out = RunResult(out_dir=out_dir, build_dir=Path(), trace_path=trace_path,
                     state_path=out_dir / "run.json", summary=summary)
-    _write_state(out)
+    write_state(out.state_path, out.summary)
     return out
 
 
@@ -427,11 +431,6 @@ def _servo_gains(model, data, act, qadr, zeta: float):
     return kp, kv, True
 
 
-def _write_state(res: RunResult) -> None:
-    with open(res.state_path, "w", encoding="utf-8") as f:
-        json.dump(res.summary, f, indent=1)
-
-
 def _open_viewer(model, data):
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         print("itascc run: --view: no display (DISPLAY/WAYLAND_DISPLAY unset); "
@@ -445,93 +444,3 @@ def _open_viewer(model, data):
         print(f"itascc run: --view: cannot open the viewer ({e}); running headless",
               file=sys.stderr)
         return None
-
-
-class _Progress:
-    """``[#####-----]  42%  t 10.5/25.0 s  wall 3.2 s  phase close`` on stderr."""
-
-    def __init__(self, total: float, enabled: bool = True, width: int = 30):
-        self.total, self.enabled, self.width = total, enabled, width
-        self.tty = sys.stderr.isatty()
-        self.t0 = time.perf_counter()
-        self.next = 0.0
-        self.last_pct = -1
-
-    def update(self, t: float, phase: str) -> None:
-        if not self.enabled:
-            return
-        now = time.perf_counter()
-        pct = int(100 * min(1.0, t / self.total)) if self.total > 0 else 100
-        if self.tty:
-            if now < self.next:
-                return
-            self.next = now + 0.1
-        elif pct // 10 == self.last_pct // 10:
-            return
-        self.last_pct = pct
-        self._show(t, pct, now - self.t0, phase)
-
-    def _show(self, t, pct, wall, phase, end=""):
-        fill = int(self.width * pct / 100)
-        line = (f"[{'#' * fill}{'-' * (self.width - fill)}] {pct:3d}%  "
-                f"t {t:6.2f}/{self.total:.2f} s  wall {wall:5.1f} s  phase {phase}")
-        if self.tty:
-            sys.stderr.write("\r" + line + "\033[K" + end)
-        else:
-            sys.stderr.write(line + "\n")
-        sys.stderr.flush()
-
-    def done(self, t: float, wall: float) -> None:
-        if not self.enabled:
-            return
-        self.total = t if t > 0 else self.total
-        self._show(t, 100, wall, "done", end="\n" if self.tty else "")
-        sys.stderr.write(f"itascc run: {t:.2f} s simulated in {wall:.1f} s "
-                         f"({t / wall if wall else 0:.1f}x real time)\n")
-
-
-# ---- reading traces --------------------------------------------------------------------
-
-
-@dataclass
-class Trace:
-    """A trace CSV loaded as columns: ``tr["grasp.r"]`` (float array), ``tr.phase``,
-    ``tr.status`` (lists of str)."""
-
-    columns: list[str]
-    data: dict[str, np.ndarray]
-    phase: np.ndarray
-    status: np.ndarray
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        return self.data[name]
-
-    @property
-    def t(self) -> np.ndarray:
-        return self.data["t"]
-
-    def phase_start(self, name: str) -> float | None:
-        idx = np.nonzero(self.phase == name)[0]
-        return float(self.t[idx[0]]) if idx.size else None
-
-
-def load_trace(path) -> Trace:
-    with open(path, newline="", encoding="utf-8") as f:
-        rows = list(csv.reader(f))
-    header, body = rows[0], rows[1:]
-    cols = list(zip(*body, strict=True)) if body else [[] for _ in header]
-    data = {}
-    phase = status = np.array([], dtype=object)
-    for name, col in zip(header, cols, strict=True):
-        if name == "phase":
-            phase = np.array(col, dtype=object)
-        elif name == "status":
-            status = np.array(col, dtype=object)
-        else:
-            data[name] = np.array(col, dtype=float)
-    return Trace(header, data, phase, status)
-
-
-def load_state(path) -> dict:
-    with open(path, encoding="utf-8") as f:
-        return json.load(f)
