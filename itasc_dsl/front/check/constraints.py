@@ -1,0 +1,152 @@
+"""`constraint` statements: outputs, targets (constants, `hold`, ramps, synergy targets),
+bands, gains, weights, damping, priorities and `if` flags; then the levels."""
+
+from __future__ import annotations
+
+from .. import ir, syntax
+from ..diagnostics import (
+    BadValue,
+    DimensionMismatch,
+    WrongType,
+)
+from ..units import (
+    PLAIN,
+    QUANTITY_DIMS,
+    RATE,
+    TIME,
+    Dims,
+    show,
+)
+from .context import Context
+from .evaluate import fold
+from .outputs import resolve
+
+
+def rest_of(c: ir.Constraint) -> tuple:
+    """The fields of a constraint after its name and level, in order."""
+    return (c.kind, c.outputs, c.target, c.lower, c.upper, c.gain, c.weight, c.damping,
+            c.enabled, c.guard, c.synergy, c.span)
+
+
+
+def constraint(ck: Context, item: syntax.Constraint) -> ir.Constraint | None:
+    opts = ck.options(item.options, ("gain", "priority", "weight", "damping", "if"),
+                         "a constraint")
+    synergy = None
+    first = item.ref.parts[0].name
+    decl = ck.decls.get(first)
+    if decl is not None and decl.kind == "synergy" and len(item.ref.parts) == 1:
+        if decl.value is None:
+            return None
+        synergy = decl.value
+        outputs = tuple(resolve(ck, syntax.Ref((syntax.Ident("q", item.ref.span),
+                                              syntax.Ident(j, item.ref.span)), item.ref.span))
+                        [0] for j in synergy.joints)  # type: ignore[index]
+    else:
+        resolved = resolve(ck, item.ref)
+        if resolved is None:
+            return None
+        outputs = resolved
+    quantities = [ck.outputs[o].quantity for o in outputs]
+    dims = QUANTITY_DIMS[quantities[0]] if len(set(quantities)) == 1 else PLAIN
+    target = lower = upper = None
+    if item.kind == "equality":
+        assert item.target is not None
+        if synergy is not None:
+            target = synergy_target(ck, item.target, synergy)
+        else:
+            target = trajectory(ck, item.target, len(outputs), dims)
+    else:
+        assert item.band is not None
+        if synergy is not None:
+            raise WrongType("a band applies to outputs, not to a synergy", item.ref.span)
+        v = ck.expect(ck.eval(item.band), dims, "a band")
+        if not v.vector or len(v.items) != 2:
+            raise DimensionMismatch("a band is `[lower, upper]`", item.band.span)
+        lo, hi = v.items
+        if isinstance(lo, ir.Num) and isinstance(hi, ir.Num) and not lo.value < hi.value:
+            raise BadValue(f"the band's lower bound ({show(lo.value)}) must be below "
+                           f"its upper bound ({show(hi.value)})", item.band.span)
+        lower, upper = (lo,) * len(outputs), (hi,) * len(outputs)
+        ck.band_spans[item.name.name] = item.band.span
+    gain: ir.Expr = ir.Num(1.0)
+    if "gain" in opts:
+        gain = ck.scalar(opts["gain"].value, RATE, "a gain", runtime=True)  # type: ignore
+        if isinstance(gain, ir.Num):
+            ck.positive(gain.value, opts["gain"].value.span, "a gain")
+    weight: ir.Expr = ir.Num(1.0)
+    if "weight" in opts:
+        weight = ck.scalar(opts["weight"].value, PLAIN, "a weight",  # type: ignore
+                             runtime=True)
+        if isinstance(weight, ir.Num):
+            ck.positive(weight.value, opts["weight"].value.span, "a weight")
+    damping = 0.0
+    if "damping" in opts:
+        damping = ck.positive(ck.number(opts["damping"].value, PLAIN,  # type: ignore
+                                            "a damping"),
+                                opts["damping"].value.span, "a damping")
+    level = 1
+    if "priority" in opts:
+        p = ck.number(opts["priority"].value, PLAIN, "a priority")  # type: ignore
+        if p != int(p) or p < 1:
+            raise BadValue(f"a priority is a whole number from 1 (highest), got "
+                           f"{show(p)}", opts["priority"].value.span)
+        level = int(p)
+    enabled, guard = True, None
+    if "if" in opts:
+        ident = opts["if"].value
+        assert isinstance(ident, syntax.Ident)
+        fdecl = ck.lookup(ident, ("flag",), "flag")
+        guard = ident.name
+        enabled = bool(fdecl.value) if fdecl is not None else True
+    return ir.Constraint(item.name.name, level, item.kind, outputs, target, lower, upper,
+                         gain, weight, damping, enabled, guard,
+                         synergy.name if synergy is not None else None, item.span)
+
+
+def trajectory(ck: Context, t: syntax.Target, size: int, dims: Dims) -> ir.Trajectory:
+    if isinstance(t, syntax.Constant):
+        v = ck.sized(t.value, size, dims, "a target", runtime=True)
+        return ir.Trajectory("constant", v, v, 0.0, t.span)
+    if isinstance(t, syntax.Hold):
+        zero = (ir.Num(0.0),) * size
+        return ir.Trajectory("constant", zero, zero, 0.0, t.span, relative=True)
+    if t.relative or t.start is None:
+        change = ck.sized(t.end, size, dims, "a ramp's change", runtime=True)
+        duration = ck.positive(ck.number(t.duration, TIME, "a ramp's duration"),
+                                 t.duration.span, "a ramp's duration")
+        return ir.Trajectory(t.profile, (ir.Num(0.0),) * size, change, duration, t.span,
+                             relative=True)
+    start = ck.sized(t.start, size, dims, "a ramp's start", runtime=True)
+    end = ck.sized(t.end, size, dims, "a ramp's end", runtime=True)
+    duration = ck.positive(ck.number(t.duration, TIME, "a ramp's duration"),
+                             t.duration.span, "a ramp's duration")
+    return ir.Trajectory(t.profile, start, end, duration, t.span)
+
+
+def synergy_target(ck: Context, t: syntax.Target, synergy: ir.Synergy) -> ir.Trajectory:
+    # q_hand_d = S s_d + q_so (paper eq. 11): a synergy target becomes joint targets.
+    k = len(synergy.matrix[0])
+    s = trajectory(ck, t, k, PLAIN)
+
+    def joints(values: tuple[ir.Expr, ...]) -> tuple[ir.Expr, ...]:
+        out = []
+        for row, off in zip(synergy.matrix, synergy.offset, strict=True):
+            # a relative target changes the joints by S delta_s: no offset
+            acc: ir.Expr = ir.Num(0.0 if s.relative else off)
+            for coef, sv in zip(row, values, strict=True):
+                if coef != 0.0:
+                    acc = fold("+", (acc, fold("*", (ir.Num(coef), sv))))
+            out.append(acc)
+        return tuple(out)
+
+    return ir.Trajectory(s.profile, joints(s.start), joints(s.end), s.duration, s.span,
+                         s.relative)
+
+
+def levels(ck: Context, constraints: list[ir.Constraint]) -> list[ir.Constraint]:
+    # Priorities order the levels; only their order counts, so 1, 5, 9 become 1, 2, 3.
+    used = sorted({c.level for c in constraints if c.enabled})
+    rank = {p: i + 1 for i, p in enumerate(used)}
+    return [ir.Constraint(c.name, rank.get(c.level, c.level), *rest_of(c))
+            for c in constraints]

@@ -1,0 +1,277 @@
+"""Expressions of a spec -> checked values: SI items, dimensions, vector or scalar.
+
+An expression is folded to a number where it has no runtime parameter, else kept as an
+``ir.Expr`` tree that the symbolic stage evaluates at every step. The evaluator reads the
+declarations table of the check context (``Context`` derives from ``Evaluator``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from .. import ir, syntax
+from ..diagnostics import (
+    BadValue,
+    DimensionMismatch,
+    Note,
+    UnitMismatch,
+    UnknownName,
+    WrongType,
+    did_you_mean,
+)
+from ..source import Span
+from ..units import ANGLE, FUNCTIONS, LENGTH, PLAIN, Dims, compatible, dims_name, show, unit
+from .scope import KIND_WORDS, Quiet
+
+
+@dataclass(frozen=True)
+class Value:
+    """A checked expression: SI items (scalars or a vector) and their dimensions."""
+
+    items: tuple[ir.Expr, ...]
+    dims: Dims
+    vector: bool
+    span: Span
+
+    @property
+    def constant(self) -> bool:
+        return all(isinstance(x, ir.Num) for x in self.items)
+
+    def floats(self) -> tuple[float, ...]:
+        return tuple(x.value for x in self.items)  # type: ignore[union-attr]
+
+
+def fold(op: str, args: tuple[ir.Expr, ...]) -> ir.Expr:
+    if all(isinstance(a, ir.Num) for a in args):
+        v = [a.value for a in args]  # type: ignore[union-attr]
+        try:
+            result = {
+                "+": lambda: v[0] + v[1],
+                "-": lambda: v[0] - v[1],
+                "*": lambda: v[0] * v[1],
+                "/": lambda: v[0] / v[1],
+                "neg": lambda: -v[0],
+                "sin": lambda: math.sin(v[0]),
+                "cos": lambda: math.cos(v[0]),
+                "tan": lambda: math.tan(v[0]),
+                "sqrt": lambda: math.sqrt(v[0]),
+                "abs": lambda: abs(v[0]),
+                "atan2": lambda: math.atan2(v[0], v[1]),
+            }[op]()
+        except (ZeroDivisionError, ValueError, OverflowError):
+            raise ArithmeticError(op) from None
+        if not math.isfinite(result):
+            raise ArithmeticError(op)
+        return ir.Num(float(result))
+    return ir.Op(op, args)
+
+
+def rpy_quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
+    """Quaternion (w, x, y, z) of R = Rz(yaw) Ry(pitch) Rx(roll) (URDF's fixed-axis rpy)."""
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    w = cr * cp * cy + sr * sp * sy
+    x = sr * cp * cy - cr * sp * sy
+    y = cr * sp * cy + sr * cp * sy
+    z = cr * cp * sy - sr * sp * cy
+    return (w, x, y, z)
+
+
+class Evaluator:
+    """Checks expressions against the declarations of a spec (see ``Context``)."""
+
+    decls: dict[str, Any]
+    broken: set[str]
+    param_dims: dict[str, Dims]
+
+    def eval(self, e: syntax.Expr) -> Value:
+        try:
+            return self._eval(e)
+        except ArithmeticError:
+            raise BadValue("this expression has no finite value (division by zero or a "
+                           "function outside its domain)", e.span) from None
+
+    def _eval(self, e: syntax.Expr) -> Value:
+        if isinstance(e, syntax.Number):
+            v = e.value
+            if not math.isfinite(v):
+                raise BadValue(f"number `{e.text}` is too large", e.span)
+            return Value((ir.Num(v),), PLAIN, False, e.span)
+        if isinstance(e, syntax.Name):
+            return self._name_value(e)
+        if isinstance(e, syntax.WithUnit):
+            inner = self._eval(e.value)
+            if inner.dims != PLAIN:
+                raise UnitMismatch(f"unit `{e.unit}` applied to {dims_name(inner.dims)}, "
+                                   "which already has a unit", e.unit_span)
+            scale, dims = unit(e.unit)
+            items = tuple(fold("*", (x, ir.Num(scale))) if scale != 1.0 else x
+                          for x in inner.items)
+            return Value(items, dims, inner.vector, e.span)
+        if isinstance(e, syntax.Unary):
+            inner = self._eval(e.operand)
+            return Value(tuple(fold("neg", (x,)) for x in inner.items), inner.dims,
+                         inner.vector, e.span)
+        if isinstance(e, syntax.Binary):
+            return self._binary(e)
+        if isinstance(e, syntax.Vector):
+            items: list[ir.Expr] = []
+            dims = PLAIN
+            for sub in e.items:
+                v = self._eval(sub)
+                if v.vector:
+                    raise WrongType("vectors cannot be nested", sub.span)
+                if v.dims != PLAIN:
+                    if dims != PLAIN and not compatible(v.dims, dims):
+                        raise UnitMismatch(f"vector mixes {dims_name(dims)} and "
+                                           f"{dims_name(v.dims)}", sub.span)
+                    dims = v.dims
+                items.extend(v.items)
+            return Value(tuple(items), dims, True, e.span)
+        if isinstance(e, syntax.Call):
+            return self._call(e)
+        raise AssertionError(type(e))  # pragma: no cover
+
+    def _name_value(self, e: syntax.Name) -> Value:
+        if e.name == "pi":
+            return Value((ir.Num(math.pi),), PLAIN, False, e.span)
+        decl = self.decls.get(e.name)
+        if decl is None:
+            if e.name in self.broken:
+                raise Quiet()
+            candidates = [n for n, d in self.decls.items() if d.kind in ("const", "param")]
+            raise UnknownName(f"unknown constant `{e.name}`"
+                              + did_you_mean(e.name, candidates + ["pi"]), e.span)
+        if decl.kind == "param":
+            if decl.value is None:
+                raise Quiet()
+            return Value((ir.ParamRef(e.name),), self.param_dims[e.name], False, e.span)
+        if decl.kind != "const":
+            raise WrongType(f"`{e.name}` is {KIND_WORDS[decl.kind]}, not a number", e.span,
+                            [Note("defined here", decl.span)])
+        if decl.value is None:
+            if e.name in self.broken:
+                raise Quiet()
+            raise UnknownName(f"constant `{e.name}` is used before its definition", e.span,
+                              [Note("defined here", decl.span)])
+        v: Value = decl.value
+        return Value(v.items, v.dims, v.vector, e.span)
+
+    def _binary(self, e: syntax.Binary) -> Value:
+        a, b = self._eval(e.left), self._eval(e.right)
+        if a.vector and b.vector and len(a.items) != len(b.items):
+            raise DimensionMismatch(f"vectors of different sizes ({len(a.items)} and "
+                                    f"{len(b.items)})", e.span)
+        if a.vector and b.vector and e.op in "*/":
+            raise WrongType(f"`{e.op}` of two vectors is not defined", e.span)
+        if e.op in "+-":
+            if not (compatible(a.dims, b.dims) or compatible(b.dims, a.dims)):
+                raise UnitMismatch(f"cannot {'add' if e.op == '+' else 'subtract'} "
+                                   f"{dims_name(a.dims)} and {dims_name(b.dims)}", e.span)
+            dims = a.dims if a.dims != PLAIN else b.dims
+        else:
+            sign = 1 if e.op == "*" else -1
+            dims = tuple(x + sign * y for x, y in zip(a.dims, b.dims, strict=True))  # type: ignore
+        n = max(len(a.items), len(b.items))
+        ai = a.items if a.vector else a.items * n
+        bi = b.items if b.vector else b.items * n
+        op = e.op
+        items = tuple(fold(op, (x, y)) for x, y in zip(ai, bi, strict=True))
+        return Value(items, dims, a.vector or b.vector, e.span)  # type: ignore[arg-type]
+
+    def _call(self, e: syntax.Call) -> Value:
+        fn = e.function.name
+        if fn not in FUNCTIONS:
+            raise UnknownName(f"unknown function `{fn}`" + did_you_mean(fn, FUNCTIONS),
+                              e.function.span)
+        args = [self._eval(a) for a in e.args]
+        want = 2 if fn == "atan2" else 1
+        if len(args) != want:
+            raise WrongType(f"`{fn}` takes {want} argument{'s' if want > 1 else ''}, "
+                            f"got {len(args)}", e.span)
+        for a in args:
+            if a.vector:
+                raise WrongType(f"`{fn}` takes a scalar, not a vector", a.span)
+        if fn in ("sin", "cos", "tan"):
+            if not compatible(args[0].dims, ANGLE):
+                raise UnitMismatch(f"`{fn}` takes an angle, not {dims_name(args[0].dims)}",
+                                   args[0].span)
+            dims = PLAIN
+        elif fn == "sqrt":
+            if any(x % 2 for x in args[0].dims):
+                raise UnitMismatch(f"square root of {dims_name(args[0].dims)}", args[0].span)
+            dims = tuple(x // 2 for x in args[0].dims)  # type: ignore[assignment]
+        elif fn == "atan2":
+            if not (compatible(args[0].dims, args[1].dims)
+                    or compatible(args[1].dims, args[0].dims)):
+                raise UnitMismatch(f"`atan2` of {dims_name(args[0].dims)} and "
+                                   f"{dims_name(args[1].dims)}", e.span)
+            dims = ANGLE
+        else:
+            dims = args[0].dims
+        return Value((fold(fn, tuple(a.items[0] for a in args)),), dims, False, e.span)
+
+    def expect(self, v: Value, dims: Dims, what: str) -> Value:
+        if not compatible(v.dims, dims):
+            raise UnitMismatch(f"{what} must be {dims_name(dims)}, not {dims_name(v.dims)}",
+                               v.span)
+        return v
+
+    def scalar(self, e: syntax.Expr, dims: Dims, what: str, runtime: bool = False) -> ir.Expr:
+        v = self.expect(self.eval(e), dims, what)
+        if v.vector:
+            raise WrongType(f"{what} must be a scalar, not a vector of {len(v.items)}", v.span)
+        if not runtime and not v.constant:
+            raise WrongType(f"{what} must be known at compile time, but it depends on a "
+                            "runtime parameter", v.span)
+        return v.items[0]
+
+    def number(self, e: syntax.Expr, dims: Dims, what: str) -> float:
+        return self.scalar(e, dims, what).value  # type: ignore[union-attr]
+
+    def vector(self, e: syntax.Expr, size: int, dims: Dims, what: str) -> tuple[float, ...]:
+        v = self.expect(self.eval(e), dims, what)
+        if not v.vector or len(v.items) != size:
+            got = f"a vector of {len(v.items)}" if v.vector else "a scalar"
+            raise DimensionMismatch(f"{what} must be a vector of {size}, got {got}", v.span)
+        if not v.constant:
+            raise WrongType(f"{what} must be known at compile time", v.span)
+        return v.floats()
+
+    def sized(self, e: syntax.Expr, size: int, dims: Dims, what: str, runtime: bool = False,
+              ) -> tuple[ir.Expr, ...]:
+        """A vector of `size`, or a scalar broadcast to it."""
+        v = self.expect(self.eval(e), dims, what)
+        if v.vector and len(v.items) != size:
+            raise DimensionMismatch(f"{what} must have {size} value{'s' if size > 1 else ''}"
+                                    f", got {len(v.items)}", v.span)
+        if not runtime and not v.constant:
+            raise WrongType(f"{what} must be known at compile time", v.span)
+        return v.items if v.vector else v.items * size
+
+    def positive(self, value: float, span: Span, what: str, allow_zero: bool = False) -> float:
+        if value < 0 or (value == 0 and not allow_zero):
+            raise BadValue(f"{what} must be {'non-negative' if allow_zero else 'positive'}, "
+                           f"got {show(value)}", span)
+        return value
+
+    def orientation(self, o: syntax.Orientation | None) -> tuple[float, float, float, float]:
+        if o is None:
+            return (1.0, 0.0, 0.0, 0.0)
+        if o.kind == "rpy":
+            r, p, y = self.vector(o.value, 3, ANGLE, "an rpy orientation")
+            return rpy_quaternion(r, p, y)
+        w, x, y, z = self.vector(o.value, 4, PLAIN, "a quaternion (w, x, y, z)")
+        norm = math.sqrt(w * w + x * x + y * y + z * z)
+        if norm < 1e-9:
+            raise BadValue("a quaternion must not be zero", o.value.span)
+        return (w / norm, x / norm, y / norm, z / norm)
+
+    def position(self, e: syntax.Expr | None) -> tuple[float, float, float]:
+        if e is None:
+            return (0.0, 0.0, 0.0)
+        x, y, z = self.vector(e, 3, LENGTH, "a position")
+        return (x, y, z)
