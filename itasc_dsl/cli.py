@@ -1,8 +1,9 @@
 """``itascc``: the command line. The only place that prints diagnostics (with carets).
 
-Exit codes: 0 success, 1 the spec (or a file it names) has errors, 2 bad command line,
-3 an internal error (a bug: the message asks for a report, no traceback unless
-``ITASC_DEBUG=1``).
+Exit codes: 0 success; 1 a mistake of the user's or the environment's (every error that
+derives from ``itasc_dsl.errors.ItascError``: the spec or a file it names, a bad option
+value, a missing compiler or scene); 2 bad command line syntax; 3 an internal error (a
+bug: the message asks for a report, no traceback unless ``ITASC_DEBUG=1``).
 """
 
 from __future__ import annotations
@@ -15,7 +16,8 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from . import __version__
-from .front.diagnostics import Diagnostic, SpecErrors, render
+from .errors import ItascError, SpecErrors, UsageError
+from .front.diagnostics import Diagnostic, render
 from .front.source import Source
 
 
@@ -30,8 +32,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SpecErrors as e:
         _print_diagnostics(e.diagnostics, getattr(args, "_source", None))
         return 1
-    except _CommandError as e:
-        print(f"itascc: error: {e}", file=sys.stderr)
+    except ItascError as e:
+        where = f"{e.span}: " if e.span is not None else ""
+        print(f"itascc: {where}error: {e.message}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print("itascc: interrupted", file=sys.stderr)
@@ -43,10 +46,6 @@ def main(argv: Sequence[str] | None = None) -> int:
               "This is a bug in itascc; please report it with the spec "
               "(set ITASC_DEBUG=1 for a traceback).", file=sys.stderr)
         return 3
-
-
-class _CommandError(Exception):
-    """A failure that is not about the spec's text (output folder unwritable, ...)."""
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -90,6 +89,9 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("-o", "--output", metavar="DIR", required=True,
                    help="output folder (created); receives NAME.c, NAME.h, NAME.yaml, "
                         "libNAME.so")
+    c.add_argument("--timings", action="store_true",
+                   help="print the time each stage took (read, parse, check, lower, "
+                        "synthesize, emit, build)")
 
     c = command("solve", "position-level check with IPOPT: a configuration that meets the "
                 "constraints of a phase and optimises its lowest-priority rows", _solve)
@@ -123,6 +125,9 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--out", metavar="DIR", default="out/run", help="output folder")
     c.add_argument("--view", action="store_true", help="open the MuJoCo viewer if possible")
     c.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    c = command("lsp", "a Language Server Protocol server over stdio, for editors "
+                "(docs/editors.md)", _lsp)
     return p
 
 
@@ -134,17 +139,24 @@ def _overrides(args: argparse.Namespace) -> dict[str, str]:
     for item in args.set:
         name, eq, value = item.partition("=")
         if not eq or not name.strip():
-            raise _CommandError(f"--set expects NAME=VALUE, got `{item}`")
+            raise UsageError(f"--set expects NAME=VALUE, got `{item}`")
         out[name.strip()] = value.strip()
     return out
 
 
-def _load(args: argparse.Namespace) -> tuple[Source, object]:
-    from .front.parser import parse, read_source
+def _pipeline(args: argparse.Namespace):
+    from .pipeline import Pipeline
 
-    source = read_source(args.spec)
-    args._source = source
-    return source, parse(source)
+    if getattr(args, "_pipeline", None) is None:
+        args._pipeline = Pipeline(_overrides(args) if hasattr(args, "set") else {})
+    return args._pipeline
+
+
+def _load(args: argparse.Namespace) -> tuple[Source, object]:
+    pipe = _pipeline(args)
+    source = pipe.read(args.spec)
+    args._source = source  # diagnostics draw their carets from it
+    return source, pipe.parse(source)
 
 
 def _print_diagnostics(diags: Sequence[Diagnostic], source: Source | None) -> None:
@@ -162,11 +174,9 @@ def _print_diagnostics(diags: Sequence[Diagnostic], source: Source | None) -> No
 
 
 def _checked(args: argparse.Namespace) -> tuple[Source, object, list[Diagnostic]]:
-    from .front.check import check
-
     source, spec = _load(args)
-    program, warnings = check(spec, source, _overrides(args))  # type: ignore[arg-type]
-    return source, program, warnings
+    checked = _pipeline(args).check(spec, source)  # type: ignore[arg-type]
+    return source, checked.program, list(checked.warnings)
 
 
 # ---- commands ---------------------------------------------------------------------------------
@@ -195,7 +205,7 @@ def _fmt(args: argparse.Namespace) -> int:
                 os.replace(tmp, path)
             except OSError as e:
                 tmp.unlink(missing_ok=True)
-                raise _CommandError(f"cannot rewrite `{path}`: {e.strerror or e}") from None
+                raise UsageError(f"cannot rewrite `{path}`: {e.strerror or e}") from None
         return 0
     sys.stdout.write(text)
     return 0
@@ -218,24 +228,24 @@ def _dump(args: argparse.Namespace) -> int:
 def _compile(args: argparse.Namespace) -> int:
     import time
 
-    from .backend.build import compile_problem
-    from .symbolic.lower import lower
-
     t0 = time.perf_counter()
     source, program, warnings = _checked(args)
     if warnings:
         _print_diagnostics(warnings, source)
-    problem = lower(program)  # type: ignore[arg-type]
     out = Path(args.output)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as e:
-        raise _CommandError(f"cannot create `{out}`: {e.strerror or e}") from None
-    result = compile_problem(problem, out)
+        raise UsageError(f"cannot create `{out}`: {e.strerror or e}") from None
+    pipe = _pipeline(args)
+    pipe.compile_program(program, out)  # type: ignore[arg-type]
     dt = time.perf_counter() - t0
-    print(f"itascc: wrote {out}/{program.name}.c, .h, .yaml and lib{program.name}.so "  # type: ignore
-          f"in {dt:.2f} s", file=sys.stderr)
-    del result
+    name = program.name  # type: ignore[attr-defined]
+    print(f"itascc: wrote {out}/{name}.c, .h, .yaml and lib{name}.so in {dt:.2f} s",
+          file=sys.stderr)
+    if args.timings:
+        for stage, seconds in pipe.timings.items():
+            print(f"  {stage:<11} {seconds:8.3f} s", file=sys.stderr)
     return 0
 
 
@@ -249,7 +259,7 @@ def _solve(args: argparse.Namespace) -> int:
     if args.phase is not None and args.phase not in phases:
         from .front.diagnostics import did_you_mean
 
-        raise _CommandError(f"--phase: no phase `{args.phase}`" + did_you_mean(args.phase,
+        raise UsageError(f"--phase: no phase `{args.phase}`" + did_you_mean(args.phase,
                                                                              phases))
     sol = solve(program, args.phase)  # type: ignore[arg-type]
     print(report(sol))
@@ -268,9 +278,9 @@ def _analyze(args: argparse.Namespace) -> int:
     phases = [p.name for p in program.phases]  # type: ignore[attr-defined]
     for name in args.phase or ():
         if name not in phases:
-            raise _CommandError(f"--phase: no phase `{name}`" + did_you_mean(name, phases))
+            raise UsageError(f"--phase: no phase `{name}`" + did_you_mean(name, phases))
     if not math.isfinite(args.tau) or args.tau < 0:
-        raise _CommandError(f"--tau must be a time >= 0 s, got {args.tau}")
+        raise UsageError(f"--tau must be a time >= 0 s, got {args.tau}")
     text = args.q.strip()
     origin = None
     if text == "solved":
@@ -286,7 +296,7 @@ def _analyze(args: argparse.Namespace) -> int:
         try:
             q = list(parse_configuration(text, program))  # type: ignore[arg-type]
         except BadConfiguration as e:
-            raise _CommandError(str(e)) from None
+            raise UsageError(str(e)) from None
         origin = "the given configuration"
     result = analyze(program, q, args.tau, args.phase, origin)  # type: ignore[arg-type]
     if args.format == "text":
@@ -311,6 +321,12 @@ def _run(args: argparse.Namespace) -> int:
                       progress=not args.no_progress, view=args.view)
     print(f"itascc: wrote {result.trace_path}", file=sys.stderr)
     return 0
+
+
+def _lsp(args: argparse.Namespace) -> int:
+    from .tools.lsp import main as serve
+
+    return int(serve([]))
 
 
 if __name__ == "__main__":  # pragma: no cover

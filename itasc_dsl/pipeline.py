@@ -1,33 +1,143 @@
-"""The stages chained: file -> source -> AST -> IR (-> symbolic -> C)."""
+"""The one stage chain: file -> source -> AST -> IR -> symbolic -> synthesis -> C -> library.
+
+    pipe = Pipeline(overrides={"manipulability": "off"})
+    checked = pipe.check_file("specs/pinch_grasp.itasc")  # source, spec, program, warnings
+    built = pipe.compile_program(checked.program, "build/pinch")
+    pipe.timings                                           # {"read": s, "parse": s, ...}
+
+Each stage is a method taking the previous stage's value, so a caller can stop anywhere
+(``itascc check`` stops after ``check`` and never imports CasADi: the later stages import
+their modules when first run). The command line, the simulator, the benchmarks and the
+tests all go through this class; ``on_stage(name, seconds)`` is called after every stage
+(progress, benchmarks), and ``timings`` keeps the last duration of each.
+"""
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .front import ir, syntax
-from .front.check import check
 from .front.diagnostics import Diagnostic
-from .front.parser import parse, read_source
 from .front.source import Source
 
+if TYPE_CHECKING:  # the later stages' types, without importing CasADi here
+    from .backend.build import BuildResult
+    from .backend.emit import EmittedSources
+    from .symbolic.problem import SymbolicProblem
+    from .symbolic.synthesis import Synthesis
 
-def load(path: str | Path) -> tuple[Source, syntax.Spec]:
-    source = read_source(path)
-    return source, parse(source)
+__all__ = ["Pipeline", "Checked", "STAGES", "check_file", "compile_spec"]
+
+#: the stages in order, as ``timings`` and ``on_stage`` name them
+STAGES = ("read", "parse", "check", "lower", "synthesize", "emit", "build")
 
 
-def check_file(path: str | Path, overrides: dict[str, str] | None = None,
+@dataclass(frozen=True)
+class Checked:
+    """A spec that passed the checker: its text, syntax tree, program and warnings."""
+
+    source: Source
+    spec: syntax.Spec
+    program: ir.TaskProgram
+    warnings: tuple[Diagnostic, ...]
+
+
+@dataclass
+class Pipeline:
+    """The stages of itascc with one set of ``--set`` overrides; see the module docstring."""
+
+    overrides: Mapping[str, str] = field(default_factory=dict)
+    on_stage: Callable[[str, float], None] | None = None
+    timings: dict[str, float] = field(default_factory=dict)
+
+    @contextmanager
+    def _stage(self, name: str) -> Iterator[None]:
+        t0 = time.perf_counter()
+        yield
+        dt = time.perf_counter() - t0
+        self.timings[name] = dt
+        if self.on_stage is not None:
+            self.on_stage(name, dt)
+
+    # -- front end: never imports CasADi or MuJoCo
+
+    def read(self, path: str | Path) -> Source:
+        from .front.parser import read_source
+
+        with self._stage("read"):
+            return read_source(path)
+
+    def parse(self, source: Source) -> syntax.Spec:
+        from .front.parser import parse
+
+        with self._stage("parse"):
+            return parse(source)
+
+    def check(self, spec: syntax.Spec, source: Source) -> Checked:
+        from .front.check import check
+
+        with self._stage("check"):
+            program, warnings = check(spec, source, self.overrides)
+        return Checked(source, spec, program, tuple(warnings))
+
+    def check_file(self, path: str | Path) -> Checked:
+        """read, parse and check; raises ``SpecErrors`` with every error of the spec."""
+        source = self.read(path)
+        return self.check(self.parse(source), source)
+
+    # -- symbolic stage and back end
+
+    def lower(self, program: ir.TaskProgram) -> SymbolicProblem:
+        from .symbolic.lower import lower
+
+        with self._stage("lower"):
+            return lower(program)
+
+    def synthesize(self, problem: SymbolicProblem) -> Synthesis:
+        from .symbolic.synthesis import synthesize
+
+        with self._stage("synthesize"):
+            return synthesize(problem)
+
+    def emit(self, synthesis: Synthesis) -> EmittedSources:
+        from .backend.emit import emit
+
+        with self._stage("emit"):
+            return emit(synthesis)
+
+    def build(self, sources: EmittedSources, out_dir: str | Path,
+              defines: Sequence[str] = ()) -> BuildResult:
+        """Write ``<name>.{c,h,yaml}`` into ``out_dir`` and build ``lib<name>.so``;
+        ``defines`` are extra ``-D`` macros (tests)."""
+        from .backend.build import build
+
+        with self._stage("build"):
+            return build(sources, Path(out_dir), defines)
+
+    def compile_problem(self, problem: SymbolicProblem, out_dir: str | Path) -> BuildResult:
+        return self.build(self.emit(self.synthesize(problem)), out_dir)
+
+    def compile_program(self, program: ir.TaskProgram, out_dir: str | Path) -> BuildResult:
+        return self.compile_problem(self.lower(program), out_dir)
+
+    def compile_file(self, path: str | Path, out_dir: str | Path) -> BuildResult:
+        """Every stage, from the spec file to the shared library."""
+        return self.compile_program(self.check_file(path).program, out_dir)
+
+
+def check_file(path: str | Path, overrides: Mapping[str, str] | None = None,
                ) -> tuple[ir.TaskProgram, list[Diagnostic]]:
-    source, spec = load(path)
-    return check(spec, source, overrides)
+    """``(program, warnings)`` of a spec file; raises ``SpecErrors``."""
+    checked = Pipeline(dict(overrides or {})).check_file(path)
+    return checked.program, list(checked.warnings)
 
 
 def compile_spec(path: str | Path, out_dir: str | Path,
-                 overrides: dict[str, str] | None = None) -> Any:
-    from .backend.build import compile_problem
-    from .symbolic.lower import lower
-
-    program, _warnings = check_file(path, overrides)
-    problem = lower(program)
-    return compile_problem(problem, Path(out_dir))
+                 overrides: Mapping[str, str] | None = None) -> Any:
+    """Compile a spec file into ``out_dir``; returns the ``BuildResult``."""
+    return Pipeline(dict(overrides or {})).compile_file(path, out_dir)

@@ -38,7 +38,7 @@ if str(ROOT) not in sys.path:
 from mutate import KEYWORDS, mutate  # noqa: E402
 from test_mutation import run_one  # noqa: E402
 
-from itasc_dsl.front.diagnostics import SpecErrors  # noqa: E402
+from itasc_dsl.errors import SpecErrors  # noqa: E402
 from itasc_dsl.front.fmt import format_spec  # noqa: E402
 from itasc_dsl.front.parser import parse, source_from_bytes  # noqa: E402
 

@@ -9,9 +9,9 @@ from pathlib import Path
 import pytest
 from cli_helpers import ROOT, itascc
 
+from itasc_dsl.errors import SpecErrors
 from itasc_dsl.front import ir
 from itasc_dsl.front.check import check
-from itasc_dsl.front.diagnostics import SpecErrors
 from itasc_dsl.front.fmt import format_spec
 from itasc_dsl.front.parser import parse, read_source, source_from_bytes
 

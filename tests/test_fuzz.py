@@ -21,9 +21,9 @@ from pathlib import Path
 import pytest
 from fuzz_front import REGRESSIONS, campaign, check_input, regression_seed_path
 
+from itasc_dsl.errors import SpecErrors
 from itasc_dsl.front import ir
 from itasc_dsl.front.check import check
-from itasc_dsl.front.diagnostics import SpecErrors
 from itasc_dsl.front.fmt import format_spec
 from itasc_dsl.front.parser import MAX_NESTING, parse, source_from_bytes
 

@@ -15,8 +15,8 @@ from pathlib import Path
 
 from mutate import mutate
 
+from itasc_dsl.errors import SpecErrors
 from itasc_dsl.front.check import check
-from itasc_dsl.front.diagnostics import SpecErrors
 from itasc_dsl.front.parser import parse, source_from_bytes
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -17,7 +17,7 @@ import qp_oracle
 
 from itasc_dsl import runtime
 from itasc_dsl.backend import build
-from itasc_dsl.front.diagnostics import SpecErrors
+from itasc_dsl.errors import SpecErrors
 from itasc_dsl.front.fmt import format_spec
 from itasc_dsl.front.parser import parse, source_from_bytes
 from itasc_dsl.pipeline import check_file

@@ -260,7 +260,7 @@ def _report(proc) -> str:
 
 @pytest.fixture(scope="module", params=SPECS, ids=lambda p: p.stem)
 def generated(request, tmp_path_factory):
-    from itasc_dsl.front.diagnostics import SpecErrors
+    from itasc_dsl.errors import SpecErrors
 
     folder = tmp_path_factory.mktemp("san_" + request.param.stem)
     try:

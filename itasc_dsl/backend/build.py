@@ -15,15 +15,11 @@ from pathlib import Path
 
 import casadi as ca
 
-from ..symbolic import synthesis as ctl
+from ..errors import BuildError
 from . import emit as em
 
 #: flags of every controller build; the project's own code passes them with -Werror
 CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-fPIC")
-
-
-class BuildError(Exception):
-    """The C compiler is missing or rejected the generated code (message included)."""
 
 
 @dataclass(frozen=True)
@@ -34,7 +30,7 @@ class BuildResult:
     h_file: Path
     manifest_file: Path
     library: Path
-    seconds: float  # wall time of synthesis + emission + compilation
+    seconds: float  # wall time of writing the sources and compiling them
 
 
 def casadi_dir() -> Path:
@@ -51,10 +47,14 @@ def daqp_static_lib() -> Path:
 
 
 def find_cc() -> str:
-    cc = os.environ.get("CC") or "gcc"
+    """The C compiler: ``$CC`` (a name on PATH or a path) or ``gcc``."""
+    given = os.environ.get("CC")
+    cc = given or "gcc"
     path = shutil.which(cc)
     if not path:
-        raise BuildError(f"C compiler {cc!r} not found on PATH (set CC or install gcc)")
+        where = "(from the CC environment variable) " if given else ""
+        fix = "set CC to a C compiler" if given else "install gcc or set CC"
+        raise BuildError(f"C compiler `{cc}` {where}not found; {fix}")
     return path
 
 
@@ -99,14 +99,20 @@ def write_sources(sources: em.EmittedSources, out_dir: Path) -> tuple[Path, Path
     return c_file, h_file, m_file
 
 
-def compile_problem(problem: ctl.SymbolicProblem, out_dir) -> BuildResult:
-    """Synthesize, emit, write ``<name>.{c,h,yaml}`` into ``out_dir`` and build the .so."""
+def build(sources: em.EmittedSources, out_dir: Path, defines=()) -> BuildResult:
+    """Write ``<name>.{c,h,yaml}`` into ``out_dir`` and build ``lib<name>.so`` (the build
+    stage of the pipeline); ``defines`` are extra ``-D`` macros."""
     t0 = time.perf_counter()
     out_dir = Path(out_dir)
-    syn = ctl.synthesize(problem)
-    sources = em.emit(syn)
     c_file, h_file, m_file = write_sources(sources, out_dir)
-    library = out_dir / f"lib{problem.name}.so"
-    compile_c(c_file, library)
-    return BuildResult(problem.name, out_dir, c_file, h_file, m_file, library,
+    library = out_dir / f"lib{sources.name}.so"
+    compile_c(c_file, library, defines=defines)
+    return BuildResult(sources.name, out_dir, c_file, h_file, m_file, library,
                        time.perf_counter() - t0)
+
+
+def compile_problem(problem, out_dir) -> BuildResult:
+    """Synthesize, emit and build ``problem`` into ``out_dir`` (``Pipeline.compile_problem``)."""
+    from ..pipeline import Pipeline
+
+    return Pipeline().compile_problem(problem, out_dir)

@@ -1,7 +1,8 @@
-"""Errors and warnings about a spec, one class per kind, and their gcc-style rendering.
+"""Messages about a spec (errors and warnings) and their gcc-style rendering.
 
-Every stage reports problems as :class:`Diagnostic` values. A stage that finds errors
-raises :class:`SpecErrors` carrying all of them, sorted by position, so the user sees
+Every stage reports problems as :class:`Diagnostic` values; the error classes that make
+them are in ``itasc_dsl/errors.py`` (one root, a class per kind). A stage that finds
+errors raises ``SpecErrors`` carrying all of them, sorted by position, so the user sees
 every mistake of a spec at once. The command line draws the source line and the caret
 (``render``); nothing else prints.
 """
@@ -9,8 +10,9 @@ every mistake of a spec at once. The command line draws the source line and the 
 from __future__ import annotations
 
 import difflib
-from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import Any
 
 from .source import Source, Span
 
@@ -37,98 +39,14 @@ class Diagnostic:
         return (self.span.line, self.span.column, self.message)
 
 
-class ItascError(Exception):
-    """Root of every error the compiler raises on purpose."""
-
-    kind = "error"
-
-    def __init__(self, message: str, span: Span, notes: Sequence[Note] = ()) -> None:
-        super().__init__(message)
-        self.diagnostic = Diagnostic(self.kind, message, span, "error", tuple(notes))
-
-
-class SyntaxProblem(ItascError):
-    kind = "syntax"
-
-
-class SourceProblem(ItascError):
-    """The file cannot be read as a spec at all: missing, binary, too large."""
-
-    kind = "source"
-
-
-class UnknownName(ItascError):
-    kind = "unknown-name"
-
-
-class DuplicateDefinition(ItascError):
-    kind = "duplicate"
-
-
-class DimensionMismatch(ItascError):
-    kind = "dimension"
-
-
-class WrongType(ItascError):
-    kind = "type"
-
-
-class BadValue(ItascError):
-    """A value of the right type that is out of range: a gain <= 0, a band upside down."""
-
-    kind = "value"
-
-
-class UnitMismatch(ItascError):
-    kind = "unit"
-
-
-class ModelProblem(ItascError):
-    """A robot or scene model file that is missing or broken, or lacks a named part."""
-
-    kind = "model"
-
-
-class UnreachablePhase(ItascError):
-    kind = "phase"
-
-
-class Unsupported(ItascError):
-    kind = "unsupported"
-
-
-ERROR_KINDS: tuple[type[ItascError], ...] = (
-    SyntaxProblem,
-    SourceProblem,
-    UnknownName,
-    DuplicateDefinition,
-    DimensionMismatch,
-    WrongType,
-    BadValue,
-    UnitMismatch,
-    ModelProblem,
-    UnreachablePhase,
-    Unsupported,
-)
-
-
-@dataclass
-class SpecErrors(Exception):
-    """All the errors (and warnings) found in one spec."""
-
-    diagnostics: list[Diagnostic] = field(default_factory=list)
-
-    def __str__(self) -> str:
-        return "\n".join(f"{d.span}: {d.severity}: {d.message}" for d in self.diagnostics)
-
-
 class Collector:
     """Gathers diagnostics during a stage; ``raise_if_errors`` ends the stage."""
 
     def __init__(self) -> None:
         self.items: list[Diagnostic] = []
 
-    def add(self, error: ItascError) -> None:
+    def add(self, error: Any) -> None:
+        """Record a ``SpecError`` (anything with a ``diagnostic``)."""
         self.items.append(error.diagnostic)
 
     def warn(self, message: str, span: Span, kind: str = "warning") -> None:
@@ -143,6 +61,8 @@ class Collector:
         return sorted((d for d in self.items if d.severity == "warning"), key=Diagnostic.sort_key)
 
     def raise_if_errors(self) -> None:
+        from ..errors import SpecErrors  # errors.py builds on this module
+
         if self.errors:
             raise SpecErrors(sorted(self.items, key=Diagnostic.sort_key))
 

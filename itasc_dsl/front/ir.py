@@ -266,6 +266,9 @@ class TaskProgram:
     scene: str | None
     span: Span
     spec_dir: str = field(default="", compare=False)  # absolute folder; not dumped
+    # the loaded robot models (model.robot.RobotModel), one per robot in order, so that
+    # later stages never reread the files; not dumped
+    models: tuple[Any, ...] = field(default=(), compare=False, repr=False)
 
     @property
     def nq(self) -> int:
@@ -307,7 +310,7 @@ def to_plain(node: Any) -> Any:
     if is_dataclass(node):
         out: dict[str, Any] = {}
         for f in fields(node):
-            if f.name == "spec_dir":
+            if f.name in ("spec_dir", "models"):
                 continue
             value = getattr(node, f.name)
             out["at" if f.name == "span" else f.name] = to_plain(value)

@@ -11,9 +11,9 @@ import functools
 from pathlib import Path
 from typing import Any
 
+from ..errors import SourceProblem, SpecErrors, SyntaxProblem
 from ..resources import grammar_dir
 from . import syntax
-from .diagnostics import SourceProblem, SpecErrors, SyntaxProblem
 from .source import Source, Span, text_lines
 
 MAX_SPEC_BYTES = 1_000_000  # a task spec is a page or two; anything this large is a mistake

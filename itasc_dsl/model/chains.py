@@ -24,6 +24,8 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+from ..errors import UnsupportedChain
+
 __all__ = ["MOTIONS", "ChainKind", "CHAIN_KINDS", "UnsupportedChain", "resolve"]
 
 #: the elementary motions a custom chain is written with
@@ -33,10 +35,6 @@ _ROT = ("rx", "ry", "rz")
 _ANG3 = ("angle", "angle", "angle")
 
 Range = tuple[float, float, str]  # lowest, highest, what the coordinate is
-
-
-class UnsupportedChain(Exception):
-    """A chain that cannot be resolved (no closed-form inverse); the message says why."""
 
 
 @dataclass(frozen=True)

@@ -31,6 +31,8 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..errors import ModelError
+
 __all__ = ["RobotLoadError", "Joint", "Frame", "RobotModel", "load_robot"]
 
 Matrix4 = tuple[tuple[float, float, float, float], ...]
@@ -47,7 +49,7 @@ _POSE_ATTRS = ("pos", "quat", "euler", "axisangle", "xyaxes", "zaxis")
 _VELOCITY_PREFIX = "itasc/velocity_limit/"
 
 
-class RobotLoadError(Exception):
+class RobotLoadError(ModelError):
     """A robot file could not be read; the message is a one-line human-readable reason."""
 
 

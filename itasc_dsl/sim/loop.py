@@ -64,6 +64,7 @@ if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
 
 import mujoco  # noqa: E402
 
+from ..errors import SceneError  # noqa: E402
 from .progress import Progress  # noqa: E402
 from .trace import Trace, load_state, load_trace, write_state  # noqa: E402
 
@@ -123,25 +124,28 @@ def run_spec(spec, out_dir, *, scene=None, duration=None, rate_hz: float = 1000.
     Returns a :class:`RunResult` (paths and summary numbers). Raises ``SpecErrors`` if the
     spec has errors (the CLI prints them).
     """
-    from ..backend.build import compile_problem
-    from ..pipeline import check_file
+    from ..pipeline import Pipeline
     from ..runtime import load_controller
-    from ..symbolic.lower import lower
 
     spec = Path(spec)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     build_dir = Path(build_dir) if build_dir is not None else out_dir / "build"
-    program, _warnings = check_file(spec, overrides)
+    pipe = Pipeline(dict(overrides or {}))
+    program = pipe.check_file(spec).program
     if scene is None:
         if not program.scene:
-            raise ValueError(f"{spec} has no `scene` statement; pass scene=")
+            raise SceneError(f"{spec} has no `scene` statement: give the MuJoCo scene with "
+                             "`--scene FILE.xml` (or add `scene \"FILE.xml\"` to the spec)")
         scene = spec.parent / program.scene
     scene = Path(scene)
+    if not scene.is_file():
+        raise SceneError(f"scene file `{scene}` not found" if not scene.exists()
+                         else f"scene `{scene}` is not a file")
     t0 = time.perf_counter()
     if progress:
         print(f"itascc run: compiling {spec} -> {build_dir}", file=sys.stderr)
-    compile_problem(lower(program), build_dir)
+    pipe.compile_program(program, build_dir)
     compile_s = time.perf_counter() - t0
     ctl = load_controller(build_dir)
     param_bodies = {o.parameter: o.name for o in program.objects if o.parameter}
@@ -172,7 +176,11 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    model = mujoco.MjModel.from_xml_path(str(scene))
+    try:
+        model = mujoco.MjModel.from_xml_path(str(scene))
+    except ValueError as e:  # MuJoCo's parse and compile errors
+        raise SceneError(f"MuJoCo cannot load scene `{scene}`: "
+                         + " ".join(str(e).split())) from None
     data = mujoco.MjData(model)
     man = ctl.manifest
     joints = list(ctl.joint_names)
@@ -193,13 +201,14 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
         jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
         jids.append(jid)
         if jid < 0:
-            raise ValueError(f"scene {scene} has no joint `{name}` (controller joint)")
+            raise SceneError(f"scene {scene} has no joint `{name}` (a joint of the controller)")
         qadr[i] = model.jnt_qposadr[jid]
         aid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
         if aid < 0:
-            raise ValueError(f"scene {scene} has no actuator `{name}` for joint `{name}`")
+            raise SceneError(f"scene {scene} has no actuator `{name}` for joint `{name}`")
         if model.actuator_trnid[aid, 0] != jid:
-            raise ValueError(f"actuator `{name}` does not drive joint `{name}`")
+            raise SceneError(f"actuator `{name}` of scene {scene} does not drive joint "
+                             f"`{name}`")
         act[i] = aid
     lo = model.actuator_ctrlrange[act, 0].copy()
     hi = model.actuator_ctrlrange[act, 1].copy()

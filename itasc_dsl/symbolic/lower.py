@@ -20,13 +20,13 @@ import casadi as ca
 import numpy as np
 
 from .. import __version__
+from ..errors import ModelProblem, SpecErrors, Unsupported
 from ..front import ir
-from ..front.diagnostics import ModelProblem, SpecErrors, Unsupported
 from ..model.robot import RobotLoadError, load_robot
 from .features import UnsupportedChain, chain_type
 from .indices import INDICES
 from .kinematics import build_scene, pose_from_position_quaternion, pose_inverse, twist_jacobian
-from .synthesis import Phase, Rows, SymbolicProblem, reading_window
+from .problem import Phase, Rows, SymbolicProblem, reading_window
 
 _POSE_FIELDS = ("x", "y", "z", "qw", "qx", "qy", "qz")
 
@@ -134,13 +134,11 @@ class _Lowering:
 
     def _scene(self):
         robots = []
+        loaded = {m.name: m for m in self.program.models}
         for r in self.program.robots:
-            path = Path(self.program.spec_dir) / r.path
-            try:
-                model = load_robot(path, name=r.name)
-            except RobotLoadError as e:
-                raise SpecErrors([ModelProblem(f"cannot load robot model `{r.path}`: {e}",
-                                               r.span).diagnostic]) from None
+            model = loaded.get(r.name)
+            if model is None:  # a program built without the checker: read the file
+                model = self._load(r)
             base = np.array(ca.DM(_pose(r.base_position, r.base_quaternion)))
             model = dataclasses.replace(model, base=tuple(tuple(float(v) for v in row)
                                                           for row in base))
@@ -149,6 +147,14 @@ class _Lowering:
         order = tuple(j for m in robots for j in m.joint_names)
         assert order == tuple(j.name for j in self.program.joints), "joint order drifted"
         return scene
+
+    def _load(self, r: ir.Robot):
+        path = Path(self.program.spec_dir) / r.path
+        try:
+            return load_robot(path, name=r.name)
+        except RobotLoadError as e:
+            raise SpecErrors([ModelProblem(f"cannot load robot model `{r.path}`: {e}",
+                                           r.span).diagnostic]) from None
 
     def _frame(self, frame: ir.Frame) -> ca.SX:
         offset = _pose(frame.position, frame.quaternion)

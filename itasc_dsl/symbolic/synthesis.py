@@ -1,9 +1,6 @@
-"""Symbolic control problem -> CasADi functions of one control step.
+"""Symbolic control problem (``problem.py``) -> CasADi functions of one control step.
 
-The lead's lowering turns a checked task program into a :class:`SymbolicProblem`: every
-constraint becomes :class:`Rows` (``lb <= A qdot <= ub`` with a priority level and a
-weight), phases select which constraints are active, and conditions (``1.0``/``0.0``)
-trigger transitions.  This module turns that description into
+This module turns the problem that ``lower`` builds into
 
 * :func:`synthesize` -> :class:`Synthesis`: the CasADi functions that the generated C
   evaluates (QP data, hard bounds, outputs) and the static row/phase tables that the
@@ -17,120 +14,32 @@ below are the ones it quotes.
 
 from __future__ import annotations
 
-import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import casadi as ca
 
-# -- formulation constants (docs/abi.md, "The QP cascade") ----------------------------
-#: weight of qdot' W_q qdot in every priority level's QP (relative to row weights ~ 1)
-EPS = 1e-6
-#: a higher level's row keeps its found slack up to this absolute tolerance (y units / s)
-FIX_TOL = 1e-9
-#: DAQP primal feasibility tolerance (absolute, in the units of A qdot)
-PRIMAL_TOL = 1e-9
-#: a pinned equality row is "dependent" when its residual after projection on the rows
-#: pinned before it has squared norm <= DEP_TOL * its squared norm (relative 1e-5)
-DEP_TOL = 1e-10
-#: DAQP's zero tolerance on pivots of its LDL' factors (its default)
-ZERO_TOL = 1e-11
-#: a band row whose |slack| is at most this counts as met: it stays an inequality for the
-#: levels below (else it keeps its value as an equality). Far above the solver's accuracy
-#: (~1e-9), so that rounding never flips the decision, and far below RELAX_TOL.
-MET_TOL = 1e-7
-#: widening of inherited inequalities when DAQP declines a stage the first time
-RETRY_TOL = 1e-7
-#: a level whose largest |slack| exceeds this (y units / s) is reported as relaxed
-RELAX_TOL = 1e-5
-#: any bound with |value| >= BIG is "no bound" (ca.inf is accepted too)
-BIG = 1e20
-#: step damping of a relaxed level (docs/abi.md): mu_k >= STEP_DAMPING h max w_i |s_i|
-#: over the level's rows whose A depends on q, |s_i| their slacks at the previous step
-#: (same phase) and h the time since it. It
-#: keeps the explicit step q += h qdot stable where an unreachable demand meets a
-#: singular direction (the velocity along it has slope ~ w |s| d(sigma)/dq / mu, which
-#: overshoots once h times that exceeds 2); d(sigma)/dq was ~0.2 (row units per rad) on
-#: the LWR, so 1 leaves a margin of ~10.
-STEP_DAMPING = 1.0
-#: h is capped here (s) so that a long pause does not make mu absurd
-STEP_H_MAX = 1.0
-#: a joint reading outside its window is a sensor fault, rejected (REJECTED_INPUT) before
-#: it can latch `hold` / `by` start values: the window is the joint's range widened by
-#: its width, at least READING_MARGIN (2 pi rad, or 1 m for a prismatic joint), on each
-#: side, and never beyond +-READING_MAX (where sin and cos would lose all precision)
-READING_MARGIN = {"angle": 6.283185307179586, "length": 1.0}
-READING_MAX = 1e9
-
-
-def reading_window(lower: float, upper: float, quantity: str) -> tuple[float, float]:
-    """The accepted readings [lo, hi] of a joint with limits [lower, upper] (rad or m;
-    +-inf where it has none) and quantity 'angle' or 'length'."""
-    width = upper - lower if math.isfinite(lower) and math.isfinite(upper) else 0.0
-    margin = max(width, READING_MARGIN[quantity])
-    lo = lower - margin if math.isfinite(lower) else -READING_MAX
-    hi = upper + margin if math.isfinite(upper) else READING_MAX
-    return max(lo, -READING_MAX), min(hi, READING_MAX)
-
-
-def iteration_cap(n_vars: int, n_cons: int) -> int:
-    """DAQP iteration limit of one QP: generous for an active-set method, but finite."""
-    return 50 + 4 * (n_vars + n_cons)
-
-
-class ControllerError(Exception):
-    """The symbolic problem is malformed (shapes, indices, names)."""
-
-
-@dataclass(frozen=True)
-class Rows:
-    """One constraint of the spec: ``m`` rows ``lb <= A qdot <= ub`` at priority ``level``."""
-
-    name: str
-    level: int  # 1..L, 1 highest
-    kind: str  # 'equality' | 'band'
-    A: ca.SX  # (m, n)
-    lb: ca.SX  # (m, 1); -inf / <= -BIG: no lower bound
-    ub: ca.SX  # (m, 1); +inf / >= BIG: no upper bound
-    weight: float | ca.SX = 1.0  # scalar or (m, 1), > 0
-    # Levenberg-Marquardt damping of the level: its QP costs sum w s^2 + mu |qdot|_Wq^2
-    # with mu = max(EPS, damping^2) over the level's active constraints
-    damping: float = 0.0
-
-
-@dataclass(frozen=True)
-class Phase:
-    name: str
-    active: tuple[int, ...]  # indices into SymbolicProblem.constraints
-    transitions: tuple[tuple[int, int], ...] = ()  # (target phase, condition index)
-
-
-@dataclass(frozen=True)
-class SymbolicProblem:
-    name: str
-    q: ca.SX  # (n, 1)
-    p: ca.SX  # (np, 1)
-    tau: ca.SX  # scalar, time since the current phase started
-    joint_names: tuple[str, ...]
-    param_names: tuple[str, ...]
-    param_defaults: tuple[float, ...]
-    param_groups: tuple[tuple[str, str, int, int], ...]  # (name, meaning, start, length)
-    output_names: tuple[str, ...]
-    y: ca.SX  # (ny, 1)
-    constraints: tuple[Rows, ...]
-    qdot_lo: ca.SX  # (n, 1), functions of q (and p)
-    qdot_hi: ca.SX  # (n, 1)
-    joint_weights: tuple[float, ...]  # (n,) W_q diagonal
-    phases: tuple[Phase, ...]
-    conditions: ca.SX  # (nc, 1), functions of q, p, tau
-    constraint_meta: tuple[dict, ...] = ()
-    spec_source: str = ""
-    extra_manifest: dict = field(default_factory=dict)
-    # (ny, 1) outputs at the start of the current phase, for relative targets (`hold`,
-    # `ramp by`); None: no row depends on it
-    y0: ca.SX | None = None
-    # (n,) accepted joint readings [lo, hi] (reading_window); empty: +-READING_MAX
-    reading_windows: tuple[tuple[float, float], ...] = ()
+from .problem import (  # noqa: F401 - the formulation's constants, re-exported
+    BIG,
+    DEP_TOL,
+    EPS,
+    FIX_TOL,
+    MET_TOL,
+    PRIMAL_TOL,
+    READING_MARGIN,
+    READING_MAX,
+    RELAX_TOL,
+    RETRY_TOL,
+    STEP_DAMPING,
+    STEP_H_MAX,
+    ZERO_TOL,
+    ControllerError,
+    Phase,
+    Rows,
+    SymbolicProblem,
+    iteration_cap,
+    reading_window,
+)
 
 
 @dataclass(frozen=True)

@@ -41,10 +41,11 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from ..errors import UsageError
 from ..front import ir
 from ..model.chains import CHAIN_KINDS, UnsupportedChain
 from ..model.chains import resolve as resolve_chain
-from ..symbolic.synthesis import BIG, SymbolicProblem
+from ..symbolic.problem import BIG, SymbolicProblem
 
 #: singular values of unit-norm rows at or below this count as zero (rank decisions)
 RANK_TOL = 1e-6
@@ -67,7 +68,7 @@ NEAR_SINGULAR_INDEX = 1e-2
 FREE_MARGIN = 1e-9
 
 
-class BadConfiguration(ValueError):
+class BadConfiguration(UsageError):
     """A ``--q`` that does not name a configuration of the spec; the message says why."""
 
 

@@ -5,20 +5,20 @@ from __future__ import annotations
 
 import math
 
+from ...errors import (
+    BadValue,
+    DimensionMismatch,
+    DuplicateDefinition,
+    SpecError,
+    UnknownName,
+    Unsupported,
+    WrongType,
+)
 from ...model.chains import CHAIN_KINDS, MOTIONS, UnsupportedChain
 from ...model.chains import resolve as resolve_chain
 from ...model.indices import INDEX_KINDS
 from .. import ir, syntax
-from ..diagnostics import (
-    BadValue,
-    DimensionMismatch,
-    DuplicateDefinition,
-    ItascError,
-    UnknownName,
-    Unsupported,
-    WrongType,
-    did_you_mean,
-)
+from ..diagnostics import did_you_mean
 from ..units import (
     PLAIN,
 )
@@ -162,7 +162,7 @@ def synergy(ck: Context, item: syntax.Synergy) -> None:
             values = ck.vector(stmt.value, len(joints), dims,  # type: ignore[arg-type]
                                  f"a synergy {stmt.key} for group `{item.group.name}` "
                                  f"({len(joints)} joints)")
-        except ItascError as e:
+        except SpecError as e:
             ck.error(e)
             ck.broken.add(item.name.name)
             continue

@@ -3,12 +3,8 @@ bands, gains, weights, damping, priorities and `if` flags; then the levels."""
 
 from __future__ import annotations
 
+from ...errors import BadValue, DimensionMismatch, WrongType
 from .. import ir, syntax
-from ..diagnostics import (
-    BadValue,
-    DimensionMismatch,
-    WrongType,
-)
 from ..units import (
     PLAIN,
     QUANTITY_DIMS,

@@ -12,17 +12,9 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
+from ...errors import BadValue, DuplicateDefinition, SpecError, UnknownName, WrongType
 from .. import ir, syntax
-from ..diagnostics import (
-    BadValue,
-    Collector,
-    DuplicateDefinition,
-    ItascError,
-    Note,
-    UnknownName,
-    WrongType,
-    did_you_mean,
-)
+from ..diagnostics import Collector, Note, did_you_mean
 from ..source import Source, Span
 from ..units import ANGLE, FUNCTIONS, LENGTH, PLAIN, Dims
 from .evaluate import Evaluator
@@ -69,14 +61,14 @@ class Context(Evaluator):
         """``fn(self, item)``; an error it raises is reported and its name marked broken."""
         try:
             return fn(self, item)
-        except ItascError as e:
+        except SpecError as e:
             self.error(e)
             name = getattr(item, "name", None)
             if isinstance(name, syntax.Ident):
                 self.broken.add(name.name)
             return None
 
-    def error(self, error: ItascError) -> None:
+    def error(self, error: SpecError) -> None:
         if not isinstance(error, Quiet):
             self.out.add(error)
 

@@ -3,13 +3,9 @@ the `--set` overrides matched to flags and constants."""
 
 from __future__ import annotations
 
+from ...errors import DuplicateDefinition, UnknownName
 from .. import syntax
-from ..diagnostics import (
-    DuplicateDefinition,
-    Note,
-    UnknownName,
-    did_you_mean,
-)
+from ..diagnostics import Note, did_you_mean
 from ..source import Span
 from .context import Context
 

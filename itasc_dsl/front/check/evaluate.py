@@ -11,16 +11,9 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from ...errors import BadValue, DimensionMismatch, UnitMismatch, UnknownName, WrongType
 from .. import ir, syntax
-from ..diagnostics import (
-    BadValue,
-    DimensionMismatch,
-    Note,
-    UnitMismatch,
-    UnknownName,
-    WrongType,
-    did_you_mean,
-)
+from ..diagnostics import Note, did_you_mean
 from ..source import Span
 from ..units import ANGLE, FUNCTIONS, LENGTH, PLAIN, Dims, compatible, dims_name, show, unit
 from .scope import KIND_WORDS, Quiet

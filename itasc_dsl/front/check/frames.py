@@ -3,13 +3,9 @@
 
 from __future__ import annotations
 
+from ...errors import ModelProblem, UnknownName, WrongType
 from .. import ir, syntax
-from ..diagnostics import (
-    ModelProblem,
-    UnknownName,
-    WrongType,
-    did_you_mean,
-)
+from ..diagnostics import did_you_mean
 from .context import Context
 
 

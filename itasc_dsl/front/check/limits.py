@@ -5,11 +5,8 @@ from __future__ import annotations
 
 import math
 
+from ...errors import BadValue, SpecError
 from .. import ir, syntax
-from ..diagnostics import (
-    BadValue,
-    ItascError,
-)
 from ..units import (
     RATE,
     show,
@@ -42,7 +39,7 @@ def limits(ck: Context, item: syntax.Limits) -> None:
                                   stmt.value.span, "a velocity limit")
                 for j in joints:
                     ck.vel_limits[j] = (v, stmt.span)
-        except ItascError as e:
+        except SpecError as e:
             ck.error(e)
 
 

@@ -3,13 +3,9 @@ declarations."""
 
 from __future__ import annotations
 
+from ...errors import UnknownName, WrongType
 from .. import ir, syntax
-from ..diagnostics import (
-    Note,
-    UnknownName,
-    WrongType,
-    did_you_mean,
-)
+from ..diagnostics import Note, did_you_mean
 from ..units import (
     ANGLE,
     LENGTH,

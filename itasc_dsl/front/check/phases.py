@@ -2,16 +2,16 @@
 
 from __future__ import annotations
 
-from .. import ir, syntax
-from ..diagnostics import (
+from ...errors import (
     BadValue,
     DuplicateDefinition,
-    ItascError,
+    SpecError,
     UnknownName,
     UnreachablePhase,
     WrongType,
-    did_you_mean,
 )
+from .. import ir, syntax
+from ..diagnostics import did_you_mean
 from ..units import (
     QUANTITY_DIMS,
     TIME,
@@ -62,7 +62,7 @@ def phases(ck: Context, constraints: list[ir.Constraint]) -> tuple[ir.Phase, ...
                     edges[phase.name.name].append(target)
                     cond = condition(ck, stmt.condition)
                     transitions.append(ir.Transition(target, cond, stmt.span))
-            except ItascError as e:
+            except SpecError as e:
                 ck.error(e)
         result.append(ir.Phase(phase.name.name, tuple(active), tuple(transitions),
                                phase.span))

@@ -4,11 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ...errors import BadValue, SpecErrors
 from .. import ir, syntax
-from ..diagnostics import (
-    BadValue,
-    SpecErrors,
-)
 from .context import Context
 
 #: C keywords: the task name prefixes every generated symbol
@@ -56,4 +53,5 @@ def program(ck: Context, joints: tuple[ir.Joint, ...], constraints: list[ir.Cons
         indices=of("index"), synergies=of("synergy"), outputs=outputs, aliases=aliases,
         constraints=tuple(constraints), levels=levels, limit_gain=ck.limit_gain,
         phases=phases, scene=scene, span=ck.spec.span,
-        spec_dir=str(ck.source.directory.resolve()))
+        spec_dir=str(ck.source.directory.resolve()),
+        models=tuple(ck.robot_models[r.name] for r in of("robot")))

@@ -5,15 +5,9 @@ from __future__ import annotations
 
 from typing import Any
 
+from ...errors import DuplicateDefinition, ModelProblem, SpecError, UnknownName
 from .. import ir, syntax
-from ..diagnostics import (
-    DuplicateDefinition,
-    ItascError,
-    ModelProblem,
-    Note,
-    UnknownName,
-    did_you_mean,
-)
+from ..diagnostics import Note, did_you_mean
 from ..units import (
     PLAIN,
 )
@@ -61,7 +55,7 @@ def robot(ck: Context, item: syntax.Robot) -> None:
             elif isinstance(stmt, syntax.Base):
                 base_pos = ck.position(stmt.position)
                 base_quat = ck.orientation(stmt.orientation)
-        except ItascError as e:
+        except SpecError as e:
             ck.error(e)
     for stmt in item.body:
         try:
@@ -69,7 +63,7 @@ def robot(ck: Context, item: syntax.Robot) -> None:
                 initial(ck, stmt, name)
             elif isinstance(stmt, syntax.JointWeight):
                 joint_weight(ck, stmt, name)
-        except ItascError as e:
+        except SpecError as e:
             ck.error(e)
     ck.decls[name].value = ir.Robot(name, item.path.value, tuple(groups.items()),
                                       model.joint_names, base_pos, base_quat, item.span)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from ..diagnostics import ItascError
+from ...errors import SpecError
 from ..source import Span
 
 
@@ -26,7 +26,7 @@ KIND_WORDS = {
 }
 
 
-class Quiet(ItascError):
+class Quiet(SpecError):
     """A statement depends on one that already failed: skip it without a new message."""
 
     kind = "quiet"

@@ -2,14 +2,8 @@
 
 from __future__ import annotations
 
+from ...errors import BadValue, ItascError, UnitMismatch, WrongType
 from .. import ir, syntax
-from ..diagnostics import (
-    BadValue,
-    ItascError,
-    SpecErrors,
-    UnitMismatch,
-    WrongType,
-)
 from ..units import (
     PLAIN,
     compatible,
@@ -42,7 +36,7 @@ def const(ck: Context, item: syntax.Const) -> None:
             stmt = parsed.items[0]
             assert isinstance(stmt, syntax.Const) and len(parsed.items) == 1
             new = ck.eval(stmt.value)
-        except (SpecErrors, ItascError, AssertionError, IndexError):
+        except (ItascError, AssertionError, IndexError):
             raise BadValue(f"--set {item.name.name}={text}: not a value (write e.g. "
                            f"`--set {item.name.name}=2.5` or `=10deg`)", item.span) from None
         if not (compatible(new.dims, old.dims) or compatible(old.dims, new.dims)):
