@@ -14,8 +14,11 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from .backend import abi
+from .errors import ControllerLoadError, UsageError
 
-class RuntimeLoadError(Exception):
+
+class RuntimeLoadError(ControllerLoadError):
     """The directory does not hold a loadable controller (manifest or library missing)."""
 
 
@@ -37,7 +40,7 @@ _DP = ctypes.POINTER(ctypes.c_double)
 def _vec(x, n: int, what: str) -> np.ndarray:
     a = np.ascontiguousarray(np.asarray(x, dtype=np.float64).reshape(-1))
     if a.size != n:
-        raise ValueError(f"{what} must have {n} entries, got {a.size}")
+        raise UsageError(f"{what} must have {n} entries, got {a.size}")
     return a
 
 
@@ -60,36 +63,16 @@ class Controller:
         lib = directory / f"lib{self.name}.so"
         if not lib.is_file():
             raise RuntimeLoadError(f"library {lib} not found (build it first)")
-        self._lib = ctypes.CDLL(str(lib.resolve()))
+        try:
+            self._lib = ctypes.CDLL(str(lib.resolve()))
+        except OSError as e:
+            raise RuntimeLoadError(f"cannot load {lib}: {e}") from None
         self.nq, self.np, self.ny = (int(self.manifest[k]) for k in ("NQ", "NP", "NY"))
         self.joint_names = list(self.manifest["joints"])
         self.output_names = list(self.manifest["outputs"])
         self.status_names = {v["value"]: k for k, v in self.manifest["status_codes"].items()}
-        n = self.name
-        L = self._lib
-        self._work_size = getattr(L, f"{n}_work_size")
-        self._work_size.restype = ctypes.c_size_t
-        self._init = getattr(L, f"{n}_init")
-        self._init.argtypes = [ctypes.c_void_p]
-        self._step = getattr(L, f"{n}_step")
-        self._step.argtypes = [ctypes.c_void_p, ctypes.c_double, _DP, _DP, _DP, _DP]
-        self._outputs = getattr(L, f"{n}_outputs")
-        self._outputs.argtypes = [ctypes.c_void_p, ctypes.c_double, _DP, _DP, _DP, _DP]
-        self._phase = getattr(L, f"{n}_phase")
-        self._phase.argtypes = [ctypes.c_void_p]
-        self._set_phase = getattr(L, f"{n}_set_phase")
-        self._set_phase.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_double]
-        self._last_level = getattr(L, f"{n}_last_level")
-        self._last_level.argtypes = [ctypes.c_void_p]
-        self._last_constraint = getattr(L, f"{n}_last_constraint")
-        self._last_constraint.argtypes = [ctypes.c_void_p]
-        self._level_slack = getattr(L, f"{n}_level_slack")
-        self._level_slack.argtypes = [ctypes.c_void_p, ctypes.c_int]
-        self._level_slack.restype = ctypes.c_double
-        self._iterations = getattr(L, f"{n}_iterations")
-        self._iterations.argtypes = [ctypes.c_void_p]
-        self._exitflag = getattr(L, f"{n}_solver_exitflag")
-        self._exitflag.argtypes = [ctypes.c_void_p]
+        self._bind()
+        self._check_build()
         size = int(self._work_size())
         # an array of doubles: the workspace must be aligned for double
         self._work = (ctypes.c_double * ((size + 7) // 8))()
@@ -97,15 +80,51 @@ class Controller:
         self._y = np.zeros(max(self.ny, 1))
         self.reset()
 
+    def _bind(self) -> None:
+        """One ctypes function per entry point of the ABI table (``self._<suffix>``)."""
+        version = int(self.manifest.get("abi_version", 1))
+        for e in abi.ENTRY_POINTS:
+            if e.since > version:
+                continue
+            try:
+                fn = getattr(self._lib, f"{self.name}_{e.suffix}")
+            except AttributeError:
+                raise RuntimeLoadError(
+                    f"library of `{self.name}` in {self.directory} has no "
+                    f"`{self.name}_{e.suffix}`: it was not built for this manifest "
+                    "(recompile with `itascc compile`)") from None
+            fn.restype = abi.ctypes_type(e.returns)
+            fn.argtypes = [abi.ctypes_type(c_type) for c_type, _ in e.params]
+            setattr(self, f"_{e.suffix}", fn)
+
+    def _check_build(self) -> None:
+        """Refuse a library that does not belong to the manifest beside it (an interrupted
+        or concurrent rebuild leaves a new manifest beside an old library, whose sizes
+        differ: stepping it would overrun the buffers)."""
+        want_abi = int(self.manifest.get("abi_version", 1))
+        if want_abi != abi.ABI_VERSION:
+            raise RuntimeLoadError(
+                f"controller `{self.name}` in {self.directory} was built for ABI version "
+                f"{want_abi}; this itasc-dsl reads version {abi.ABI_VERSION}: recompile it "
+                "with `itascc compile`")
+        have_abi = int(self._abi_version())
+        have_id = self._build_id().decode("utf-8", "replace")
+        want_id = str(self.manifest.get("build_id", ""))
+        if have_abi != want_abi or have_id != want_id:
+            raise RuntimeLoadError(
+                f"the library and the manifest in {self.directory} are from different "
+                f"builds (library {have_id!r}, manifest {want_id!r}): recompile with "
+                "`itascc compile`")
+
     def set_phase(self, phase: int | str, t: float = 0.0) -> None:
         """Enter a phase (index or name) as if its transition fired at time ``t``."""
         if isinstance(phase, str):
             names = [ph["name"] for ph in self.manifest["phases"]]
             if phase not in names:
-                raise ValueError(f"no phase {phase!r}; phases: {', '.join(names)}")
+                raise UsageError(f"no phase {phase!r}; phases: {', '.join(names)}")
             phase = names.index(phase)
         if self._set_phase(self._work, int(phase), float(t)) != 0:
-            raise ValueError(f"cannot enter phase {phase} at t = {t}")
+            raise UsageError(f"cannot enter phase {phase} at t = {t}")
 
     def reset(self) -> None:
         """Back to phase 0; the next step's t starts the phase clock."""
@@ -138,7 +157,7 @@ class Controller:
         status = self._outputs(self._work, float(t), self._ptr(qv), self._ptr(pv),
                                self._ptr(y), self._ptr(jac))
         if status != 0:
-            raise ValueError(f"outputs rejected the input: status {status} "
+            raise UsageError(f"outputs rejected the input: status {status} "
                              f"({self.status_names.get(status, 'unknown')})")
         return y[: self.ny], jac[: self.ny * self.nq].reshape((self.ny, self.nq), order="F")
 

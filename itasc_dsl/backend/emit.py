@@ -12,6 +12,7 @@ Output is a pure function of the problem: no dates, no paths, floats printed wit
 
 from __future__ import annotations
 
+import hashlib
 import re
 from dataclasses import dataclass
 
@@ -20,30 +21,10 @@ import yaml
 
 from ..resources import codegen_dir
 from ..symbolic import synthesis as ctl
+from . import abi
 
-#: status codes of the generated code: (suffix, value, meaning); the header's enum
-#: (codegen/controller.h.in) is the same list.
-STATUS_CODES: tuple[tuple[str, int, str], ...] = (
-    ("OK", 0, "solved; every level satisfied to tolerance"),
-    (
-        "RELAXED",
-        1,
-        "solved; a level could not be satisfied and was relaxed (least squares); "
-        "last_level() says which (the highest-priority one)",
-    ),
-    ("REJECTED_INPUT", 2, "NaN/Inf in t, q or p, NULL q, or q outside solver.accepted_q: "
-                          "safe qdot, state unchanged"),
-    ("TIME_BACKWARDS", 3, "t earlier than the previous step: safe qdot, state unchanged"),
-    (
-        "SOLVER_ITERLIMIT",
-        4,
-        "DAQP hit its iteration cap in QP last_level(): solution of the "
-        "last QP that succeeded (clipped), or the safe qdot",
-    ),
-    ("SOLVER_FAILED", 5, "DAQP failed otherwise in QP last_level(): as SOLVER_ITERLIMIT"),
-    ("NONFINITE_DATA", 6, "the model gave NaN/Inf (or a weight <= 0) for finite input: safe qdot"),
-    ("NOT_INITIALIZED", 7, "work is NULL or init was not called: qdot = 0"),
-)
+# stands for the build id until it is known (it hashes the text it is written into)
+_BUILD_ID_PENDING = "@@build-id@@"
 
 _CASADI_WARNINGS_OFF = (
     "#if defined(__GNUC__)\n"
@@ -264,6 +245,11 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
         "ny": str(syn.ny),
         "nphases": str(len(pr.phases)),
         "nlevels": str(nl),
+        "abi_version": str(abi.ABI_VERSION),
+        "build_id": _BUILD_ID_PENDING,
+        "status_enum": abi.header_enum(name),
+        "prototypes": abi.header_prototypes(name),
+        "status_name_function": abi.status_name_function(name),
     }
     header = _fill(_template("controller.h.in"), values)
     cascade = _fill(_template("cascade.c.in"), values)
@@ -285,7 +271,18 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
         + cascade
         + _OPT_END
     )
-    return EmittedSources(name, c_source, header, manifest_text(syn))
+    # The build id names these exact sources: a hash of the C, the header and the manifest
+    # as they are without it, so that the runtime can tell a library that does not belong
+    # to the manifest beside it (an interrupted rebuild) from one that does.
+    manifest = manifest_dict(syn)
+    digest = hashlib.sha256("\0".join((c_source, header, _yaml(manifest))).encode())
+    build_id = (f"{name}-abi{abi.ABI_VERSION}-nq{syn.nq}-np{syn.np_}-ny{syn.ny}-"
+                f"{digest.hexdigest()[:16]}")
+    # the build id goes right after the ABI version it belongs with
+    manifest = {k2: v2 for k, v in manifest.items()
+                for k2, v2 in ((k, v), ("build_id", build_id))[: 2 if k == "abi_version" else 1]}
+    return EmittedSources(name, c_source.replace(_BUILD_ID_PENDING, build_id),
+                          header.replace(_BUILD_ID_PENDING, build_id), _yaml(manifest))
 
 
 def manifest_dict(syn: ctl.Synthesis) -> dict:
@@ -354,7 +351,9 @@ def manifest_dict(syn: ctl.Synthesis) -> dict:
         "levels": [int(v) for v in syn.levels],
         "constraints": constraints,
         "phases": phases,
-        "status_codes": {s.lower(): {"value": v, "meaning": m} for s, v, m in STATUS_CODES},
+        "abi_version": abi.ABI_VERSION,
+        "status_codes": {s.name.lower(): {"value": s.value, "meaning": s.meaning}
+                         for s in abi.STATUS},
         "solver": {
             "eps": ctl.EPS,
             "fix_tol": ctl.FIX_TOL,
@@ -374,7 +373,6 @@ def manifest_dict(syn: ctl.Synthesis) -> dict:
     return d
 
 
-def manifest_text(syn: ctl.Synthesis) -> str:
-    return yaml.safe_dump(
-        manifest_dict(syn), sort_keys=False, default_flow_style=False, width=100, allow_unicode=True
-    )
+def _yaml(d: dict) -> str:
+    return yaml.safe_dump(d, sort_keys=False, default_flow_style=False, width=100,
+                          allow_unicode=True)

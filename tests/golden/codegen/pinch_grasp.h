@@ -14,43 +14,71 @@ extern "C" {
 #define PINCH_GRASP_NY 21        /* outputs */
 #define PINCH_GRASP_NPHASES 4
 #define PINCH_GRASP_NLEVELS 2  /* priority levels (level 0, the hard bounds, not counted) */
+#define PINCH_GRASP_ABI_VERSION 2  /* the ABI of docs/abi.md this controller implements */
+/* identifies these generated sources: the library (pinch_grasp_build_id()), this header and
+ * the manifest (build_id) of one build carry the same string */
+#define PINCH_GRASP_BUILD_ID "pinch_grasp-abi2-nq15-np7-ny21-28bec747cda6279f"
 
 /* Return codes of pinch_grasp_step / pinch_grasp_outputs / pinch_grasp_init.
  * OK and RELAXED: qdot is the solution of the cascade.  The others: qdot is the safe
  * qdot (0 clipped to the hard bounds; 0 where those are not finite) or, for a solver
  * failure after the first QP, the solution of the last QP that succeeded, clipped. */
 enum pinch_grasp_status {
-    PINCH_GRASP_OK = 0,                /* solved; every level satisfied to tolerance */
-    PINCH_GRASP_RELAXED = 1,           /* solved; level pinch_grasp_last_level() (the highest such) was relaxed */
-    PINCH_GRASP_REJECTED_INPUT = 2,    /* NaN/Inf in t, q or p, a NULL q/qdot, or a joint reading
-                                * outside its accepted window (manifest): nothing changed */
-    PINCH_GRASP_TIME_BACKWARDS = 3,    /* t earlier than the previous step's t: nothing changed */
-    PINCH_GRASP_SOLVER_ITERLIMIT = 4,  /* DAQP hit its iteration cap in QP pinch_grasp_last_level() */
-    PINCH_GRASP_SOLVER_FAILED = 5,     /* DAQP failed otherwise (cycling, infeasible) in that QP */
-    PINCH_GRASP_NONFINITE_DATA = 6,    /* the model gave NaN/Inf (or a weight <= 0) for finite input */
-    PINCH_GRASP_NOT_INITIALIZED = 7    /* work is NULL or pinch_grasp_init was not called on it */
+    /* solved; every level satisfied to tolerance */
+    PINCH_GRASP_OK = 0,
+    /* solved; level pinch_grasp_last_level() (the highest such) was relaxed */
+    PINCH_GRASP_RELAXED = 1,
+    /* NaN/Inf in t, q or p, a NULL q/qdot, or a joint reading outside its accepted window
+     * (manifest): nothing changed */
+    PINCH_GRASP_REJECTED_INPUT = 2,
+    /* t earlier than the previous step's t: nothing changed */
+    PINCH_GRASP_TIME_BACKWARDS = 3,
+    /* DAQP hit its iteration cap in QP pinch_grasp_last_level() */
+    PINCH_GRASP_SOLVER_ITERLIMIT = 4,
+    /* DAQP failed otherwise (cycling, infeasible) in that QP */
+    PINCH_GRASP_SOLVER_FAILED = 5,
+    /* the model gave NaN/Inf (or a weight <= 0) for finite input */
+    PINCH_GRASP_NONFINITE_DATA = 6,
+    /* work is NULL or pinch_grasp_init was not called on it */
+    PINCH_GRASP_NOT_INITIALIZED = 7
 };
 
-size_t pinch_grasp_work_size(void);  /* bytes; the buffer must be aligned for double */
-int pinch_grasp_init(void *work);    /* reset phase and internal state; returns PINCH_GRASP_OK */
+/* bytes of the caller's workspace; the buffer must be aligned for double */
+size_t pinch_grasp_work_size(void);
+/* reset phase and internal state; returns PINCH_GRASP_OK */
+int pinch_grasp_init(void *work);
+/* one control step at time t: qdot (NQ) from q (NQ) and p (NP; NULL: the spec's
+ * defaults), and the outputs y (NY; may be NULL) */
 int pinch_grasp_step(void *work, double t, const double *q, const double *p, double *qdot,
-            double *y);
+                     double *y);
+/* the outputs y (NY) and their Jacobian dy_dq (NY x NQ, column-major) at q */
 int pinch_grasp_outputs(void *work, double t, const double *q, const double *p, double *y,
-               double *dy_dq);  /* dy_dq: NY x NQ column-major */
-
-int pinch_grasp_phase(const void *work);       /* current phase index (0 = initial) */
-double pinch_grasp_phase_start(const void *work); /* t at which the current phase started */
-/* enter `phase` as if its transition fired at time t (resume a program, tests);
- * returns PINCH_GRASP_OK, or PINCH_GRASP_REJECTED_INPUT for a bad phase index or t */
+                        double *dy_dq);
+/* current phase index (0 = initial) */
+int pinch_grasp_phase(const void *work);
+/* t at which the current phase started */
+double pinch_grasp_phase_start(const void *work);
+/* enter `phase` as if its transition fired at time t (resume a program, tests); returns
+ * PINCH_GRASP_OK, or PINCH_GRASP_REJECTED_INPUT for a bad phase index or t */
 int pinch_grasp_set_phase(void *work, int phase, double t);
-/* for PINCH_GRASP_RELAXED: index in the manifest's `constraints` of the constraint whose row was
- * furthest from being met in level last_level(); -1 otherwise */
+/* for PINCH_GRASP_RELAXED: index in the manifest's `constraints` of the constraint whose
+ * row was furthest from being met in level last_level(); -1 otherwise */
 int pinch_grasp_last_constraint(const void *work);
-int pinch_grasp_last_level(const void *work);  /* level (1..NLEVELS, NLEVELS+1 = final stage) of the last status; 0 */
-double pinch_grasp_level_slack(const void *work, int level); /* max |slack| of a level (1-based), last step */
-int pinch_grasp_iterations(const void *work);  /* DAQP iterations of the last step, all QPs */
-int pinch_grasp_solver_exitflag(const void *work); /* DAQP exit flag of the last QP (1 optimal) */
+/* level (1..NLEVELS, NLEVELS+1 = final stage) of the last status; 0 */
+int pinch_grasp_last_level(const void *work);
+/* max |slack| of a level (1-based) at the last step */
+double pinch_grasp_level_slack(const void *work, int level);
+/* DAQP iterations of the last step, all QPs */
+int pinch_grasp_iterations(const void *work);
+/* DAQP exit flag of the last QP (1 optimal) */
+int pinch_grasp_solver_exitflag(const void *work);
+/* the name of a status code (lower case, as in the manifest) */
 const char *pinch_grasp_status_name(int status);
+/* PINCH_GRASP_ABI_VERSION, the ABI this library implements */
+int pinch_grasp_abi_version(void);
+/* PINCH_GRASP_BUILD_ID: identifies the generated sources; the manifest and the header of
+ * the same build carry the same string */
+const char *pinch_grasp_build_id(void);
 
 #ifdef __cplusplus
 }

@@ -216,6 +216,8 @@ phases:
   - stay_x
   - stay_y
   transitions: []
+abi_version: 2
+build_id: pinch_grasp-abi2-nq15-np7-ny21-28bec747cda6279f
 status_codes:
   ok:
     value: 0

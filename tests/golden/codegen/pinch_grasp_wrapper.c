@@ -236,6 +236,10 @@ const char *pinch_grasp_status_name(int status) {
     }
 }
 
+int pinch_grasp_abi_version(void) { return PINCH_GRASP_ABI_VERSION; }
+
+const char *pinch_grasp_build_id(void) { return PINCH_GRASP_BUILD_ID; }
+
 static int pinch_grasp_all_finite(const double *v, int n) {
     int i;
     for (i = 0; i < n; ++i)
