@@ -270,7 +270,9 @@ def _analyze(args: argparse.Namespace) -> int:
     import math
 
     from .front.diagnostics import did_you_mean
-    from .tools.analyze import BadConfiguration, analyze, parse_configuration, render_text, to_plain
+    from .tools.analyze import analyze
+    from .tools.analyze_text import render_text, to_plain
+    from .tools.configuration import BadConfiguration, parse_configuration
 
     source, program, warnings = _checked(args)
     if warnings:

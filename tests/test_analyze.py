@@ -30,14 +30,9 @@ from cli_helpers import ROOT, itascc
 from itasc_dsl.front import ir
 from itasc_dsl.pipeline import check_file
 from itasc_dsl.symbolic.lower import lower
-from itasc_dsl.tools.analyze import (
-    RANK_TOL,
-    BadConfiguration,
-    analyze,
-    parse_configuration,
-    render_text,
-    to_plain,
-)
+from itasc_dsl.tools.analyze import RANK_TOL, analyze
+from itasc_dsl.tools.analyze_text import render_text, to_plain
+from itasc_dsl.tools.configuration import BadConfiguration, parse_configuration
 
 MODEL = ROOT / "specs" / "models" / "lwr_sdh.xml"
 REFERENCE = ("pinch_grasp", "reach_cartesian", "envelope_spherical")

@@ -28,8 +28,9 @@ misses ``[lb_i, ub_i]`` by more than ``CONFLICT_TOL`` the row *conflicts*, if it
 inside the row is *redundant*. The joint velocity bounds are not part of these counts (a
 joint at a position limit is listed instead).
 
-The analysis is a function returning an immutable :class:`Analysis`; ``render_text`` and
-``to_plain`` (for YAML and JSON) present it.
+The analysis is a function returning an immutable :class:`Analysis`; ``analyze_text.py``
+presents it (``render_text``, and ``to_plain`` for YAML and JSON); ``configuration.py``
+reads the configuration given on the command line.
 """
 
 from __future__ import annotations
@@ -41,11 +42,11 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from ..errors import UsageError
 from ..front import ir
 from ..model.chains import CHAIN_KINDS, UnsupportedChain
 from ..model.chains import resolve as resolve_chain
 from ..symbolic.problem import BIG, SymbolicProblem
+from .configuration import BadConfiguration
 
 #: singular values of unit-norm rows at or below this count as zero (rank decisions)
 RANK_TOL = 1e-6
@@ -66,13 +67,6 @@ NEAR_LOCK = math.radians(5.0)
 NEAR_SINGULAR_INDEX = 1e-2
 #: a band row is free when qdot = 0 satisfies it with at least this margin (unit rows)
 FREE_MARGIN = 1e-9
-
-
-class BadConfiguration(UsageError):
-    """A ``--q`` that does not name a configuration of the spec; the message says why."""
-
-
-# ---- the report -----------------------------------------------------------------------------
 
 
 @dataclass(frozen=True)
@@ -181,91 +175,6 @@ class Analysis:
 
 
 # ---- configurations -------------------------------------------------------------------------
-
-_UNITS = {"rad": (1.0, "angle"), "deg": (math.pi / 180.0, "angle"), "m": (1.0, "length"),
-          "cm": (0.01, "length"), "mm": (0.001, "length")}
-
-
-def parse_configuration(text: str, program: ir.TaskProgram) -> np.ndarray:
-    """``--q`` text -> q (n,) in SI units.
-
-    Forms: ``initial`` (the spec's initial configuration); n comma-separated values in
-    joint order (rad or m, or with a unit: ``30deg``, ``5 mm``); ``JOINT=VALUE`` items that
-    change single joints of the initial configuration (``arm_j2=40deg,arm_j4=-1.2``), also
-    after ``initial`` or after the n values.
-    """
-    from ..front.diagnostics import did_you_mean
-
-    joints = program.joints
-    names = [j.name for j in joints]
-    q = np.array([j.initial for j in joints], dtype=float)
-    items = [s.strip() for s in text.split(",")]
-    if not text.strip() or any(not s for s in items):
-        raise BadConfiguration(f"--q: empty value in `{text}`; give `initial`, "
-                               f"{len(joints)} comma-separated values, or JOINT=VALUE items")
-    positional = [s for s in items if "=" not in s and s != "initial"]
-    for s in positional:
-        number = _split_unit(s)[0]
-        try:
-            ok = math.isfinite(float(number))
-        except ValueError:
-            raise BadConfiguration(f"--q: `{s}` is not a number (nor `initial`, `solved` or "
-                                   "JOINT=VALUE)") from None
-        if not ok:
-            raise BadConfiguration(f"--q: `{s}` is not a finite number")
-    if positional and len(positional) != len(joints):
-        shown = ", ".join(names[:3]) + (", ..." if len(names) > 3 else "")
-        raise BadConfiguration(f"--q: expected {len(joints)} joint values ({shown}) in "
-                               f"joint order, got {len(positional)}")
-    if positional and any(s == "initial" for s in items):
-        raise BadConfiguration("--q: `initial` and a full list of values exclude each other")
-    k = 0
-    for item in items:
-        if item == "initial":
-            continue
-        if "=" in item:
-            name, _, value = (s.strip() for s in item.partition("="))
-            if name not in names:
-                raise BadConfiguration(f"--q: no joint `{name}`" + did_you_mean(name, names))
-            at = names.index(name)
-        else:
-            at, value = k, item
-            k += 1
-        q[at] = _joint_value(value, joints[at])
-    return q
-
-
-def _split_unit(text: str) -> tuple[str, str | None]:
-    """``"30 deg"`` -> ``("30", "deg")``; no (known) unit: ``(text, None)``."""
-    body = text.strip()
-    for unit in sorted(_UNITS, key=len, reverse=True):
-        head = body[: -len(unit)].rstrip()
-        if body.endswith(unit) and head and head[-1] in "0123456789.":
-            return head, unit
-    return body, None
-
-
-def _joint_value(text: str, joint: ir.Joint) -> float:
-    number, unit = _split_unit(text)
-    scale = 1.0
-    if unit is not None:
-        factor, quantity = _UNITS[unit]
-        if quantity != joint.quantity:
-            kind = "an angle" if joint.quantity == "angle" else "a length"
-            raise BadConfiguration(f"--q: joint `{joint.name}` is {kind}, not `{unit}` "
-                                   f"(`{text}`)")
-        scale = factor
-    try:
-        v = float(number)
-    except ValueError:
-        raise BadConfiguration(f"--q: `{text}` is not a number (joint `{joint.name}`)") from None
-    if not math.isfinite(v):
-        raise BadConfiguration(f"--q: `{text}` is not a finite number (joint `{joint.name}`)")
-    return v * scale
-
-
-# ---- the analysis ---------------------------------------------------------------------------
-
 
 def analyze(program: ir.TaskProgram, q: Sequence[float] | None = None, tau: float = 0.0,
             phases: Sequence[str] | None = None, q_origin: str | None = None,
@@ -615,187 +524,3 @@ def _index_conditions(program: ir.TaskProgram, lowering, q: np.ndarray, p: np.nd
 
 
 # ---- presentation ---------------------------------------------------------------------------
-
-
-def _g(x: float, digits: int = 2) -> str:
-    if isinstance(x, float) and math.isnan(x):
-        return "-"
-    return f"{x:.{digits}g}" if abs(x) < 1e4 else f"{x:.{max(digits - 1, 0)}e}"
-
-
-def _names(on: Sequence[tuple[str, int]], level: int) -> str:
-    return ", ".join(f"the limits of joint `{n}` (level 0)" if lv == 0 else
-                     f"`{n}`" + ("" if lv == level else f" (level {lv})") for n, lv in on)
-
-
-def describe(d: Dependency) -> str:
-    """One line about a dependency, for people."""
-    rows = "its row" if d.of == 1 else (f"all {d.of} of its rows" if d.rows == d.of
-                                        else f"{d.rows} of its {d.of} rows")
-    if d.kind == "zero":
-        return (f"`{d.constraint}`: {rows} do{'es' if d.of == 1 else ''} not depend on the "
-                "joints here (zero Jacobian row); it has no effect")
-    above = any(lv < d.level for _, lv in d.on)
-    if d.kind == "redundant":
-        return (f"redundant: `{d.constraint}`: {rows} depend{'s' if d.of == 1 else ''} on "
-                f"{_names(d.on, d.level)} and ask{'s' if d.of == 1 else ''} for nothing they "
-                "do not already give")
-    if not d.on:
-        return (f"conflict: `{d.constraint}`: {rows} do{'es' if d.of == 1 else ''} not "
-                f"depend on the joints here but ask{'s' if d.of == 1 else ''} for "
-                f"{_g(d.gap, 3)} {d.unit}: level {d.level} cannot be met")
-    verdict = (f"level {d.level} is relaxed (RELAXED) to keep the levels above"
-               if above and all(lv < d.level or n == d.constraint for n, lv in d.on)
-               else f"level {d.level} is met in least squares (RELAXED)")
-    return (f"conflict: `{d.constraint}`: {rows} depend{'s' if d.of == 1 else ''} on "
-            f"{_names(d.on, d.level)} but ask{'s' if d.of == 1 else ''} for a velocity "
-            f"{_g(d.gap, 3)} {d.unit} away from what they allow; {verdict}")
-
-
-def _where(c: ChainSingularity) -> str:
-    if c.where == "gimbal lock":
-        return f"{_g(math.degrees(c.distance), 3)} deg from its gimbal lock ({c.coordinate})"
-    return f"{_g(c.distance, 3)} m from its {c.where} ({c.coordinate})"
-
-
-def _chain_line(c: ChainSingularity) -> str:
-    lost = ", ".join(f"`{u}`" for u in c.undefined)
-    kink = f", and `{c.kink}` has no gradient on it" if c.kink else ""
-    return (f"chain `{c.chain}` is {_where(c)}: {lost} are undefined there{kink}; their rows "
-            f"reach |dy/dq| = {_g(c.row_norm, 3)} here (a motion past it turns them like "
-            "1/distance)")
-
-
-def _index_line(c: IndexCondition) -> str:
-    twist = "[" + ", ".join(f"{v:.2f}" for v in c.weakest) + "]"
-    near = ("near a kinematic singularity" if c.near_singular
-            else "regular")
-    return (f"index `{c.index}` = {_g(c.value, 4)}: {near}, its Jacobian's singular values "
-            f"{_g(c.sigma_min, 3)} .. {_g(c.sigma_max, 3)}; the twist hardest to produce is "
-            f"{twist} ({c.alignment:.2f} along the index's direction)")
-
-
-def render_text(a: Analysis) -> str:
-    """The report: what the configuration itself is near, a table per phase, a summary."""
-    lines = [f"{a.spec}: {a.nq} joints at {a.q_origin}, tau = {_g(a.tau, 4)} s into each "
-             "phase, default parameters",
-             f"rank: singular values of the rows scaled to unit norm above {RANK_TOL:g}; "
-             "adds and dof left count binding rows (a band the output is inside is free)"]
-    about = [_chain_line(c) for c in a.chains] + [_index_line(c) for c in a.indices]
-    if a.joints_at_limits:
-        about.append("joints at a position limit (they move one way only; the counts "
-                     "ignore this): " + ", ".join(f"`{j}` ({w})" for j, w in a.joints_at_limits))
-    if about:
-        lines.append("")
-        lines.append("configuration")
-        lines += [f"  - {n}" for n in about]
-    for ph in a.phases:
-        lines.append("")
-        lines.append(f"phase `{ph.name}`")
-        if not ph.levels:
-            lines.append("  - no active constraint: every joint is left to the final stage "
-                         "(smallest |qdot|)")
-            continue
-        header = ("level", "rows", "rank", "adds", "dof left", "sigma_min", "constraints")
-        table = []
-        for lv in ph.levels:
-            names = ", ".join(n + (" (free band)" if n in lv.free_bands else "")
-                              for n in lv.constraints)
-            table.append((str(lv.level), str(lv.rows), str(lv.rank), str(lv.adds),
-                          str(lv.dof_left), _g(lv.sigma_min), names))
-        widths = [max(len(r[k]) for r in [header, *table]) for k in range(6)]
-        for r in [header, *table]:
-            cells = [r[0].ljust(widths[0])] + [r[k].rjust(widths[k]) for k in range(1, 6)]
-            lines.append("  " + "  ".join(cells) + "  " + r[6])
-        notes = []
-        before = 0.0
-        for lv in ph.levels:
-            notes += [describe(d) for d in lv.dependencies]
-            if lv.speed > 1.0 >= before:
-                notes.append(f"too fast: the least-norm joint velocities that meet level "
-                             f"{lv.level} (and keep the levels above) move `{lv.speed_joint}` "
-                             f"at {_g(lv.speed, 3)} times its velocity limit; expect the "
-                             "level to wait on the limits (RELAXED) until its errors shrink")
-            before = max(before, lv.speed)
-            if lv.sigma_min < ILL_CONDITIONED:
-                notes.append(f"ill-conditioned: level {lv.level} has sigma_min "
-                             f"{_g(lv.sigma_min, 3)} in the null space of the levels above: "
-                             f"a unit error rate needs joint velocities of ~"
-                             f"{_g(1 / lv.sigma_min, 3)}")
-        for c in ph.chains:
-            uses = ", ".join(f"`{u}`" for u in (*c.undefined, c.kink) if u in ph.outputs)
-            notes.append(f"near a singular point: uses {uses} of chain `{c.chain}`, "
-                         f"{_where(c)}")
-        for c in ph.indices:
-            notes.append(f"near a kinematic singularity: uses index `{c.index}` (sigma_min "
-                         f"{_g(c.sigma_min, 3)})")
-        lines += [f"  - {n}" for n in notes] or ["  - no redundant or conflicting rows, "
-                                                  "nothing near a singularity"]
-    lines.append("")
-    lines.append("summary: " + summary(a))
-    return "\n".join(lines) + "\n"
-
-
-def summary(a: Analysis) -> str:
-    """One line: how many of each finding over the analysed phases."""
-    def count(k: int, what: str, plural: str | None = None) -> str:
-        return f"{k} {what if k == 1 else (plural or what + 's')}"
-
-    deps = [d for ph in a.phases for lv in ph.levels for d in lv.dependencies]
-    conflicts = sum(1 for d in deps if d.kind == "conflict")
-    redundant = sum(1 for d in deps if d.kind == "redundant")
-    zero = sum(1 for d in deps if d.kind == "zero")
-    ill = sum(1 for ph in a.phases for lv in ph.levels if lv.sigma_min < ILL_CONDITIONED)
-    fast = sum(1 for ph in a.phases if any(lv.speed > 1.0 for lv in ph.levels))
-    where = [ph.name for ph in a.phases if ph.conflicts]
-    near_indices = sum(1 for c in a.indices if c.near_singular)
-    return (f"{count(len(a.phases), 'phase')}: {count(conflicts, 'conflict')}"
-            + (f" (in {', '.join(f'`{w}`' for w in where)})" if where else "")
-            + f", {count(redundant, 'redundant constraint')}"
-            + (f", {count(zero, 'constraint')} without effect here" if zero else "")
-            + f", {count(ill, 'ill-conditioned level')}"
-            + (f", {count(fast, 'phase')} beyond a velocity limit" if fast else "")
-            + "; "
-            f"{count(len(a.chains), 'chain')} near a singular point, "
-            f"{count(near_indices, 'index', 'indices')} near a kinematic singularity")
-
-
-def to_plain(a: Analysis) -> dict:
-    """The report as plain data (YAML, JSON): stable keys, SI units."""
-    def dep(d: Dependency) -> dict:
-        return {"constraint": d.constraint, "kind": d.kind, "rows": d.rows, "of": d.of,
-                "on": [{"constraint": n, "level": lv} for n, lv in d.on],
-                "gap": d.gap, "unit": d.unit}
-
-    def nan(x: float) -> float | None:
-        return None if math.isnan(x) else x
-
-    return {
-        "spec": a.spec,
-        "q": dict(zip(a.joint_names, a.q, strict=True)),
-        "q_origin": a.q_origin,
-        "tau": a.tau,
-        "tolerances": dict(a.tolerances),
-        "joints_at_limits": [{"joint": j, "where": w} for j, w in a.joints_at_limits],
-        "phases": [{
-            "name": ph.name,
-            "levels": [{
-                "level": lv.level, "constraints": list(lv.constraints),
-                "free_bands": list(lv.free_bands), "rows": lv.rows, "rank": lv.rank,
-                "adds": lv.adds, "dof_left": lv.dof_left, "sigma_min": nan(lv.sigma_min),
-                "sigma": list(lv.sigma), "dependencies": [dep(d) for d in lv.dependencies],
-                "speed": lv.speed, "speed_joint": lv.speed_joint,
-            } for lv in ph.levels],
-            "chains_near_singularity": [c.chain for c in ph.chains],
-            "indices_near_singularity": [c.index for c in ph.indices],
-        } for ph in a.phases],
-        "chains": [{"chain": c.chain, "where": c.where, "coordinate": c.coordinate,
-                    "distance": c.distance, "undefined": list(c.undefined),
-                    "no_gradient": c.kink or None, "row_norm": c.row_norm}
-                   for c in a.chains],
-        "indices": [{"index": c.index, "value": c.value, "sigma_min": c.sigma_min,
-                     "sigma_max": c.sigma_max, "weakest_twist": list(c.weakest),
-                     "alignment": c.alignment, "near_singular": c.near_singular}
-                    for c in a.indices],
-        "summary": summary(a),
-    }
