@@ -226,8 +226,10 @@ class _Sources:
     def units(self, expected: Dims | None) -> None:
         glued = self.ctx.glued_to is not None
         for w in UNIT_WORDS:
-            dims = unit(w)[1]
-            rank = 1 if expected is not None and dims == expected else 4
+            scale, dims = unit(w)
+            rank = 4
+            if expected is not None and dims == expected:
+                rank = 0 if scale == 1.0 else 1  # the SI unit first
             self.out.append(Entry(w, "unit", _unit_detail(w), rank, glued))
 
 

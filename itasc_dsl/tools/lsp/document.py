@@ -32,6 +32,8 @@ class Snapshot:
     program: ir.TaskProgram | None  # the check of exactly this text, if it passed
     models: dict[str, Any]
 
+    tree: syntax.Spec | None = None  # the tree the index is of (this text's or the last good)
+
     @property
     def spec(self) -> syntax.Spec | None:
         return self.parsed.spec
@@ -77,15 +79,14 @@ def make_snapshot(text: str, path: Path | None, checked: Checked | None = None,
     """Parse ``text`` now; take models and the program from the last check ``checked``."""
     parsed = parse_document(text, path)
     models = dict(checked.models) if checked is not None else {}
-    if parsed.spec is not None:
-        index, stale = build_index(parsed.spec, models), False
-    elif last_good is not None and last_good.spec is not None:
-        index, stale = build_index(last_good.spec, models), True
-    else:
-        index, stale = None, False
+    tree = parsed.spec
+    stale = False
+    if tree is None and last_good is not None and last_good.spec is not None:
+        tree, stale = last_good.spec, True
+    index = build_index(tree, models) if tree is not None else None
     program = None
     if checked is not None and checked.parsed.text == text:
         program = checked.program
     body = parsed.source.text if parsed.source is not None else text.removeprefix("\ufeff")
     return Snapshot(text, path, Lines.of(text), parsed, index, stale, tuple(lex(body)),
-                    program, models)
+                    program, models, tree)

@@ -152,9 +152,9 @@ def _chain_type_text(name: str) -> str | None:
 
 def _si(snap: Snapshot, e: Any) -> Any:
     """The Quantity of an expression of the snapshot's spec, or None."""
-    if snap.spec is None or isinstance(e, syntax.Ident):
+    if snap.tree is None or isinstance(e, syntax.Ident):
         return None
-    consts, params = tables(snap.spec)
+    consts, params = tables(snap.tree)
     return evaluate(e, consts, params)
 
 
@@ -409,8 +409,8 @@ def _phase(snap: Snapshot, s: Symbol) -> str:
                                                   or "nothing")
     if nexts:
         text += "; next: " + ", ".join(f"`{n}`" for n in nexts)
-    if snap.spec is not None:
-        first = next((i for i in snap.spec.items if isinstance(i, syntax.Phase)), None)
+    if snap.tree is not None:
+        first = next((i for i in snap.tree.items if isinstance(i, syntax.Phase)), None)
         if first is not None and first.name.name == s.name:
             text += " (the initial phase)"
     return text

@@ -72,8 +72,10 @@ def span_to_range(span: Span, lines: Lines, encoding: str = UTF16,
     last = len(lines.lines) - 1
 
     def point(line1: int, col1: int) -> tuple[int, int]:
-        line0 = min(max(line1 - 1, 0), last)
+        line0 = max(line1 - 1, 0)
         col0 = max(col1 - 1, 0)
+        if line0 > last:  # past the last line: just after its last character
+            line0, col0 = last, len(lines.line(last))
         if line0 == 0 and lines.bom:
             col0 += 1
         text = lines.line(line0)
