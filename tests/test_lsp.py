@@ -541,6 +541,10 @@ async def test_the_fuzz_corpus_does_not_kill_the_server(client: LanguageClient):
     await diagnostics_of(client, [uri])
     status = await client.protocol.send_request_async("itasc/status", {})
     assert status.checks > 0
+    # a handler that failed answers "nothing" but logs it: none may have
+    failures = [m.message for m in client.log_messages if "failed" in m.message]
+    assert not failures, failures[:3]
+    assert not [d for d in client.diagnostics[uri] if d.code == "internal"]
     close_doc(client, uri)
 
 

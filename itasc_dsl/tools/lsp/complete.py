@@ -40,6 +40,8 @@ BLOCK_STATEMENTS = {
     "limits": ("position", "velocity", "gain"),
     "phase": ("activate", "next"),
 }
+_DECLARING = ("task", "flag", "const", "param", "robot", "object", "frame", "chain", "index",
+              "synergy", "output", "constraint", "phase", "group")
 CONSTRAINT_OPTIONS = ("gain", "priority", "weight", "damping", "if")
 INDEX_OPTIONS = ("of", "in", "along", "using", "weights", "damping")
 CHAIN_TYPES = ("cartesian", "cylindrical", "spherical", "custom")
@@ -247,6 +249,8 @@ class _Completer(_Sources):
             return self.out
         head = stmt[0].text
         rest = stmt[1:]
+        if not rest and head in _DECLARING:
+            return self.out  # a new name is being typed: nothing to offer
         method = getattr(self, f"s_{head}", None)
         if method is not None:
             method(rest)
@@ -338,6 +342,8 @@ class _Completer(_Sources):
             self.expression()
 
     def s_frame(self, rest: list[Token]) -> None:
+        if not rest:  # the name is being typed
+            return
         texts = [t.text for t in rest]
         if "at" in texts and self.orientation(rest):
             return
@@ -359,6 +365,8 @@ class _Completer(_Sources):
             self.expression()
 
     def s_chain(self, rest: list[Token]) -> None:
+        if not rest:  # the name is being typed
+            return
         texts = [t.text for t in rest]
         if len(rest) == 1:
             self.words([":"], "operator", 1)
@@ -387,6 +395,8 @@ class _Completer(_Sources):
             self.dotted(rest)
 
     def s_index(self, rest: list[Token]) -> None:
+        if not rest:  # the name is being typed
+            return
         texts = [t.text for t in rest]
         if len(rest) == 1:
             self.words([":"], "operator", 1)
@@ -411,6 +421,8 @@ class _Completer(_Sources):
             self.names("group", rank=1)
 
     def s_constraint(self, rest: list[Token]) -> None:
+        if not rest:  # the name is being typed
+            return
         texts = [t.text for t in rest]
         if len(rest) == 1:
             self.words([":"], "operator", 1)
