@@ -37,6 +37,7 @@ fmt: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[bench]'
 	$(BIN)/python benchmarks/run.py
+	$(BIN)/python benchmarks/lsp_latency.py --json benchmarks/lsp_latency.json
 
 # The long robustness runs (docs/robustness.md): fuzz, sanitizers, Monte Carlo.
 include robustness.mk

@@ -1,16 +1,17 @@
 """itasc-dsl: compile declarative iTaSC task specifications into real-time C controllers.
 
-Stages (one module each): ``parser`` (text -> ``ast``), ``check`` (ast -> ``ir``),
-symbolic model (``kinematics``, ``features``, ``indices``, ``lower``), ``controller``
-(QP cascade), ``emit`` and ``build`` (C code), ``runtime`` (load a built controller),
-``sim`` (MuJoCo).
+One folder per stage (docs/architecture.md): ``front`` (text -> checked IR: parser,
+check, fmt), ``model`` (robot files, the catalogue of chain types), ``symbolic`` (CasADi:
+kinematics, features, lower, synthesis), ``backend`` (the ABI table, C emission, gcc),
+``runtime`` (load a built controller), ``tools`` (analyze, position check, language
+server), ``sim`` (MuJoCo and kinematic runs, traces, figures); ``pipeline`` chains them.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-__version__ = "0.1.0"
+from .version import __version__
 
 __all__ = ["__version__", "load_controller", "compile_spec", "check_file"]
 

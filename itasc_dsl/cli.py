@@ -15,10 +15,10 @@ import traceback
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from . import __version__
 from .errors import ItascError, SpecErrors, UsageError
 from .front.diagnostics import Diagnostic, render
 from .front.source import Source
+from .version import __version__
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -128,6 +128,11 @@ def _parser() -> argparse.ArgumentParser:
 
     c = command("lsp", "a Language Server Protocol server over stdio, for editors "
                 "(docs/editors.md)", _lsp)
+    c.add_argument("--stdio", action="store_true",
+                   help="serve over stdin/stdout (the only transport; accepted because "
+                        "editors pass it)")
+    c.add_argument("--debounce", metavar="S", type=float, default=None,
+                   help="seconds to wait after an edit before checking (default 0.3)")
     return p
 
 
@@ -326,9 +331,12 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _lsp(args: argparse.Namespace) -> int:
+    # nothing may be printed to stdout before the server starts: it is the protocol channel
     from .tools.lsp import main as serve
 
-    return int(serve([]))
+    if args.debounce is not None and not (args.debounce >= 0 and args.debounce < 60):
+        raise UsageError(f"--debounce must be a time in [0, 60) s, got {args.debounce}")
+    return int(serve([] if args.debounce is None else ["--debounce", str(args.debounce)]))
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -21,7 +21,8 @@ from .front.source import Span
 __all__ = [
     "ItascError", "SpecErrors", "SpecError", "SyntaxProblem", "SourceProblem", "UnknownName",
     "DuplicateDefinition", "DimensionMismatch", "WrongType", "BadValue", "UnitMismatch",
-    "ModelProblem", "UnreachablePhase", "Unsupported", "SPEC_ERROR_KINDS", "ModelError",
+    "ModelProblem", "UnreachablePhase", "Unsupported", "SPEC_ERROR_KINDS", "Collector",
+    "ModelError",
     "UnsupportedChain", "BuildError", "ControllerLoadError", "UsageError", "SceneError",
 ]
 
@@ -117,6 +118,32 @@ class SpecErrors(ItascError):
 
     def __str__(self) -> str:
         return "\n".join(f"{d.span}: {d.severity}: {d.message}" for d in self.diagnostics)
+
+
+class Collector:
+    """Gathers the diagnostics of a stage; ``raise_if_errors`` ends the stage with all of
+    them (``SpecErrors``) if any is an error."""
+
+    def __init__(self) -> None:
+        self.items: list[Diagnostic] = []
+
+    def add(self, error: SpecError) -> None:
+        self.items.append(error.diagnostic)
+
+    def warn(self, message: str, span: Span, kind: str = "warning") -> None:
+        self.items.append(Diagnostic(kind, message, span, "warning"))
+
+    @property
+    def errors(self) -> list[Diagnostic]:
+        return [d for d in self.items if d.severity == "error"]
+
+    @property
+    def warnings(self) -> list[Diagnostic]:
+        return sorted((d for d in self.items if d.severity == "warning"), key=Diagnostic.sort_key)
+
+    def raise_if_errors(self) -> None:
+        if self.errors:
+            raise SpecErrors(sorted(self.items, key=Diagnostic.sort_key))
 
 
 # ---- errors outside a spec's text ----------------------------------------------------------

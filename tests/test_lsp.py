@@ -35,7 +35,7 @@ GOOD = sorted((ROOT / "specs").glob("*.itasc")) + sorted((ROOT / "tests" / "spec
 
 # The server as the editor starts it. Once `itascc lsp` is wired into the command line,
 # this becomes [str(Path(sys.executable).with_name("itascc")), "lsp"].
-SERVER_COMMAND = [sys.executable, "-m", "itasc_dsl.tools.lsp"]
+SERVER_COMMAND = [str(Path(sys.executable).with_name("itascc")), "lsp"]
 
 pytestmark = pytest.mark.asyncio(loop_scope="module")
 

@@ -3,8 +3,8 @@
 Every stage reports problems as :class:`Diagnostic` values; the error classes that make
 them are in ``itasc_dsl/errors.py`` (one root, a class per kind). A stage that finds
 errors raises ``SpecErrors`` carrying all of them, sorted by position, so the user sees
-every mistake of a spec at once. The command line draws the source line and the caret
-(``render``); nothing else prints.
+every mistake of a spec at once (the ``Collector`` of ``errors.py`` gathers them). The
+command line draws the source line and the caret (``render``); nothing else prints.
 """
 
 from __future__ import annotations
@@ -12,7 +12,6 @@ from __future__ import annotations
 import difflib
 from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Any
 
 from .source import Source, Span
 
@@ -37,34 +36,6 @@ class Diagnostic:
 
     def sort_key(self) -> tuple[int, int, str]:
         return (self.span.line, self.span.column, self.message)
-
-
-class Collector:
-    """Gathers diagnostics during a stage; ``raise_if_errors`` ends the stage."""
-
-    def __init__(self) -> None:
-        self.items: list[Diagnostic] = []
-
-    def add(self, error: Any) -> None:
-        """Record a ``SpecError`` (anything with a ``diagnostic``)."""
-        self.items.append(error.diagnostic)
-
-    def warn(self, message: str, span: Span, kind: str = "warning") -> None:
-        self.items.append(Diagnostic(kind, message, span, "warning"))
-
-    @property
-    def errors(self) -> list[Diagnostic]:
-        return [d for d in self.items if d.severity == "error"]
-
-    @property
-    def warnings(self) -> list[Diagnostic]:
-        return sorted((d for d in self.items if d.severity == "warning"), key=Diagnostic.sort_key)
-
-    def raise_if_errors(self) -> None:
-        from ..errors import SpecErrors  # errors.py builds on this module
-
-        if self.errors:
-            raise SpecErrors(sorted(self.items, key=Diagnostic.sort_key))
 
 
 def did_you_mean(name: str, candidates: Iterable[str]) -> str:

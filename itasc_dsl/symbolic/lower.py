@@ -19,10 +19,10 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from .. import __version__
 from ..errors import ModelProblem, SpecErrors, Unsupported
 from ..front import ir
 from ..model.robot import RobotLoadError, load_robot
+from ..version import __version__
 from .features import UnsupportedChain, chain_type
 from .indices import INDICES
 from .kinematics import build_scene, pose_from_position_quaternion, pose_inverse, twist_jacobian

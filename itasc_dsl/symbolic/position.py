@@ -25,7 +25,7 @@ import numpy as np
 
 from ..front import ir
 from ..model.chains import CHAIN_KINDS
-from ..symbolic.lower import lower
+from .lower import lower
 
 FEASIBLE_TOL = 1e-8  # a level's sum of squared violations below this counts as met
 
@@ -163,22 +163,3 @@ def solve(program: ir.TaskProgram, phase: str | None = None,
     return Solution(ph.name, tuple(float(v) for v in x), problem.joint_names,
                     tuple(zip(problem.output_names, (float(v) for v in yv), strict=True)),
                     tuple(results), tuple(statuses))
-
-
-def report(sol: Solution) -> str:
-    """Human-readable text of a solution."""
-    lines = [f"phase `{sol.phase}`: position-level solution (IPOPT, lexicographic)"]
-    for lv, status in zip(sol.levels, sol.ipopt_status, strict=True):
-        verdict = "met" if lv.met else "NOT met"
-        lines.append(f"  level {lv.level}: {verdict} (sum of squared violations "
-                     f"{lv.objective:.3g}; IPOPT: {status})")
-        for name, v in lv.violations:
-            mark = "" if v <= 1e-6 else "   <- violated"
-            lines.append(f"    {name:<24} max |violation| {v:.3g}{mark}")
-    lines.append("  outputs:")
-    for name, v in sol.outputs:
-        lines.append(f"    {name:<24} {v: .6g}")
-    lines.append("  configuration:")
-    for name, v in zip(sol.joint_names, sol.q, strict=True):
-        lines.append(f"    {name:<24} {v: .6f} rad ({math.degrees(v): .2f} deg)")
-    return "\n".join(lines)

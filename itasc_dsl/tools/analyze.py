@@ -39,13 +39,13 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-import casadi as ca
 import numpy as np
 
 from ..front import ir
 from ..model.chains import CHAIN_KINDS, UnsupportedChain
 from ..model.chains import resolve as resolve_chain
-from ..symbolic.problem import BIG, SymbolicProblem
+from ..symbolic.numeric import evaluate, index_jacobians
+from ..symbolic.problem import SymbolicProblem
 from .configuration import BadConfiguration
 
 #: singular values of unit-norm rows at or below this count as zero (rank decisions)
@@ -182,13 +182,10 @@ def analyze(program: ir.TaskProgram, q: Sequence[float] | None = None, tau: floa
     """Analyse ``program`` at ``q`` (n,) SI (default: its initial configuration), ``tau``
     seconds into each phase (default every phase), at the default parameters. ``y0`` (the
     outputs at the phase start, for ``hold`` and ``by`` targets) is y(q)."""
-    from ..symbolic.lower import _Lowering  # the lowering's frames give the indices' Jacobians
+    from ..symbolic.lower import lower
 
-    lowering = None
-    if problem is None or program.indices:
-        lowering = _Lowering(program)
-        lowered = lowering.run()
-        problem = problem or lowered
+    if problem is None:
+        problem = lower(program)
     n = program.nq
     qv = (np.array([j.initial for j in program.joints], float) if q is None
           else np.asarray(q, float).reshape(-1))
@@ -201,7 +198,7 @@ def analyze(program: ir.TaskProgram, q: Sequence[float] | None = None, tau: floa
         if name not in names:
             raise BadConfiguration(f"no phase `{name}`")
     chains = _chain_singularities(program, ev)
-    indices = _index_conditions(program, lowering, qv, ev.p)
+    indices = _index_conditions(program, index_jacobians(program, qv, ev.p))
     near_indices = tuple(c for c in indices if c.near_singular)
     quantity = {o.name: o.quantity for o in program.outputs}
     by_name = {c.name: c for c in program.constraints}
@@ -238,36 +235,15 @@ def analyze(program: ir.TaskProgram, q: Sequence[float] | None = None, tau: floa
 
 
 class _Evaluator:
-    """Every constraint's A (m, n), lb, ub (m,), y (ny,), dy/dq (ny, n) and the hard
-    bounds (n,), at one (q, p, tau, y0); p the defaults, y0 = y(q)."""
+    """The problem's values at one configuration (``symbolic.numeric.evaluate``) and the
+    position part of the hard bounds."""
 
     def __init__(self, problem: SymbolicProblem, program: ir.TaskProgram, q: np.ndarray,
                  tau: float) -> None:
-        pr = problem
-        self.p = np.array(pr.param_defaults, float)
-        args, vals = [pr.q, pr.p, pr.tau], [q, self.p, float(tau)]
-        y = ca.densify(ca.SX(pr.y))
-        if pr.y0 is not None and pr.y0.numel():
-            args.append(pr.y0)
-            vals.append(np.array(ca.Function("y", [pr.q, pr.p], [y])(q, self.p)).ravel())
-        outs = [y, ca.densify(ca.jacobian(y, pr.q)) if y.numel() else ca.SX(0, pr.q.numel())]
-        for c in pr.constraints:
-            m = c.A.shape[0]
-            outs += [ca.densify(ca.SX(c.A)), ca.densify(_column(c.lb, m)),
-                     ca.densify(_column(c.ub, m))]
-        outs += [ca.densify(ca.SX(pr.qdot_lo)), ca.densify(ca.SX(pr.qdot_hi))]
-        res = [np.array(v) for v in ca.Function("analyze", args, outs)(*vals)]
-        self.y = res[0].reshape(-1)
-        self.dy_dq = res[1].reshape(self.y.size, pr.q.numel())
-        self.rows = []
-        for k, c in enumerate(pr.constraints):
-            m = c.A.shape[0]
-            A, lb, ub = res[2 + 3 * k: 5 + 3 * k]
-            lb, ub = lb.reshape(-1), ub.reshape(-1)
-            lb = np.where(lb <= -BIG, -np.inf, lb)
-            ub = np.where(ub >= BIG, np.inf, ub)
-            self.rows.append((A.reshape(m, -1), lb, ub))
-        self.lo, self.hi = res[-2].reshape(-1), res[-1].reshape(-1)
+        values = evaluate(problem, q, tau)
+        self.p, self.y, self.dy_dq = values.p, values.y, values.dy_dq
+        self.rows = list(values.rows)
+        self.lo, self.hi = values.lo, values.hi
         # the position part of the hard bounds, K_lim (q_min - q) <= qdot <= K_lim
         # (q_max - q): a joint row it excludes conflicts with the limits (the velocity
         # limits only make a level wait)
@@ -277,12 +253,7 @@ class _Evaluator:
         self.pos_hi = np.array([k * (j.upper - v) if math.isfinite(j.upper) else np.inf
                                 for j, v in zip(program.joints, q, strict=True)])
         self.vmax = np.array([j.velocity for j in program.joints], float)
-        self.output_at = {name: k for k, name in enumerate(pr.output_names)}
-
-
-def _column(x, m: int) -> ca.SX:
-    x = ca.SX(x)
-    return ca.repmat(x, m, 1) if x.numel() == 1 and m != 1 else x
+        self.output_at = {name: k for k, name in enumerate(problem.output_names)}
 
 
 def _rank(M: np.ndarray) -> int:
@@ -497,19 +468,12 @@ def _chain_singularities(program: ir.TaskProgram, ev: _Evaluator,
     return tuple(found)
 
 
-def _index_conditions(program: ir.TaskProgram, lowering, q: np.ndarray, p: np.ndarray,
+def _index_conditions(program: ir.TaskProgram, jacobians: dict[str, np.ndarray],
                       ) -> tuple[IndexCondition, ...]:
-    from ..symbolic.kinematics import twist_jacobian
-
-    joint_at = {j.name: k for k, j in enumerate(program.joints)}
     out = []
     for index in program.indices:
-        J = twist_jacobian(lowering.frames[index.of_frame], lowering.q,
-                           lowering.frames[index.in_frame])
-        cols = [joint_at[j] for j in index.joints]
-        Jn = np.array(ca.Function("J", [lowering.q, lowering.p],
-                                  [ca.densify(J[:, cols])])(q, p))
-        Jw = Jn / np.sqrt(np.asarray(index.weights, float))[None, :]
+        cols = index.joints
+        Jw = jacobians[index.name] / np.sqrt(np.asarray(index.weights, float))[None, :]
         u, s, _vt = np.linalg.svd(Jw)
         r = min(6, len(cols))  # the rank the Jacobian has away from singularities
         weakest = u[:, r - 1]

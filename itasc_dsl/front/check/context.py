@@ -12,9 +12,9 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from ...errors import BadValue, DuplicateDefinition, SpecError, UnknownName, WrongType
+from ...errors import BadValue, Collector, DuplicateDefinition, SpecError, UnknownName, WrongType
 from .. import ir, syntax
-from ..diagnostics import Collector, Note, did_you_mean
+from ..diagnostics import Note, did_you_mean
 from ..source import Source, Span
 from ..units import ANGLE, FUNCTIONS, LENGTH, PLAIN, Dims
 from .evaluate import Evaluator

@@ -29,7 +29,7 @@ from pygls.exceptions import JsonRpcException
 from pygls.lsp.server import LanguageServer
 from pygls.uris import to_fs_path
 
-from ... import __version__
+from ...version import __version__
 from ...front.diagnostics import Diagnostic
 from .analysis import Checked, Parsed, check_document
 from .complete import Entry, complete
