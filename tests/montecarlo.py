@@ -300,15 +300,13 @@ def main(argv=None) -> int:
                        for d in loaded])
         print(fig)
         return 0
-    from itasc_dsl.backend.build import compile_problem
-    from itasc_dsl.pipeline import check_file
-    from itasc_dsl.symbolic.lower import lower
+    from itasc_dsl.pipeline import Pipeline, check_file
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     build = out / "build"
     program, _ = check_file(SPEC)
-    compile_problem(lower(program), build)
+    Pipeline().compile_program(program, build)
     poses = sample_poses(args.n, args.seed, args.dx, args.dy)
     work = tempfile.mkdtemp(prefix="itasc_mc_")
     jobs = [(i, pose, str(build), work) for i, pose in enumerate(poses)]

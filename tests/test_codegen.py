@@ -7,20 +7,23 @@ import textwrap
 from pathlib import Path
 
 import numpy as np
+import pytest
 import yaml
 from test_controller import arm_level1, random_problem
 
 from itasc_dsl import runtime
 from itasc_dsl.backend import build, emit
+from itasc_dsl.pipeline import Pipeline
 from itasc_dsl.symbolic.synthesis import synthesize
 
 REPO = Path(__file__).resolve().parent.parent
 
 
+@pytest.mark.slow
 def test_deterministic_bytes(tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
-    build.compile_problem(random_problem(), a)
-    build.compile_problem(random_problem(), b)
+    Pipeline().compile_problem(random_problem(), a)
+    Pipeline().compile_problem(random_problem(), b)
     for ext in ("c", "h", "yaml"):
         assert (a / f"rand15.{ext}").read_bytes() == (b / f"rand15.{ext}").read_bytes()
     text = (a / "rand15.c").read_text()
@@ -28,7 +31,7 @@ def test_deterministic_bytes(tmp_path):
 
 
 def test_manifest_keys_and_symbols_prefixed(tmp_path):
-    res = build.compile_problem(arm_level1(), tmp_path)
+    res = Pipeline().compile_problem(arm_level1(), tmp_path)
     m = yaml.safe_load(res.manifest_file.read_text())
     for key in ("name", "joints", "parameters", "outputs", "constraints", "phases",
                 "status_codes", "versions", "NQ", "NP", "NY"):
@@ -46,9 +49,10 @@ def test_manifest_keys_and_symbols_prefixed(tmp_path):
     assert "int arm1_step(" in gen
 
 
+@pytest.mark.slow
 def test_wrapper_passes_werror(tmp_path):
     """build.py compiles with -Wall -Wextra -Werror -std=c99 already; check the header too."""
-    res = build.compile_problem(arm_level1(), tmp_path)
+    res = Pipeline().compile_problem(arm_level1(), tmp_path)
     src = tmp_path / "use.c"
     src.write_text('#include "arm1.h"\nint main(void) { return (int)arm1_work_size() == 0; }\n')
     subprocess.run(["gcc", *build.CFLAGS, "-I", str(tmp_path), "-c", str(src), "-o",
@@ -56,8 +60,9 @@ def test_wrapper_passes_werror(tmp_path):
     assert res.seconds < 10
 
 
+@pytest.mark.slow
 def test_embed_loop_example(tmp_path):
-    build.compile_problem(arm_level1(), tmp_path)
+    Pipeline().compile_problem(arm_level1(), tmp_path)
     exe = tmp_path / "embed_loop"
     subprocess.run(["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-O2",
                     '-DCTL_HEADER="arm1.h"', "-DCTL_NAME=arm1", "-DCTL_UNAME=ARM1",
@@ -69,9 +74,10 @@ def test_embed_loop_example(tmp_path):
     assert "solver_failed=0" in out
 
 
+@pytest.mark.slow
 def test_step_does_not_call_malloc(tmp_path):
     """An LD_PRELOAD malloc counter around 1000 steps of a C loop."""
-    build.compile_problem(random_problem(), tmp_path)
+    Pipeline().compile_problem(random_problem(), tmp_path)
     hook = tmp_path / "count.c"
     hook.write_text(textwrap.dedent("""
         #define _GNU_SOURCE
@@ -111,7 +117,7 @@ def test_step_does_not_call_malloc(tmp_path):
 
 
 def test_runtime_shapes(tmp_path):
-    build.compile_problem(arm_level1(), tmp_path)
+    Pipeline().compile_problem(arm_level1(), tmp_path)
     ctl = runtime.load_controller(tmp_path)
     r = ctl.step(np.zeros(3), 0.0)
     assert r.qdot.shape == (3,) and r.y.shape == (5,)

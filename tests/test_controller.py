@@ -12,7 +12,7 @@ import pytest
 import qp_oracle
 
 from itasc_dsl import runtime
-from itasc_dsl.backend import build
+from itasc_dsl.pipeline import Pipeline
 from itasc_dsl.symbolic import synthesis as controller
 from itasc_dsl.symbolic.synthesis import Phase, Rows, SymbolicProblem
 
@@ -148,7 +148,7 @@ def built(tmp_path_factory):
     out = {}
     for prob in (planar_arm(), arm_level1(), random_problem()):
         d = tmp_path_factory.mktemp(prob.name)
-        build.compile_problem(prob, d)
+        Pipeline().compile_problem(prob, d)
         out[prob.name] = (prob, runtime.load_controller(d))
     return out
 

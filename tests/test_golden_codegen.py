@@ -11,9 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from itasc_dsl.backend.build import compile_problem
-from itasc_dsl.pipeline import check_file
-from itasc_dsl.symbolic.lower import lower
+from itasc_dsl.pipeline import Pipeline, check_file
 
 ROOT = Path(__file__).resolve().parent.parent
 WRAPPER_START = "/* ---- problem constants and tables ---- */"
@@ -27,7 +25,7 @@ def _normalise(text: str) -> str:
 def built(tmp_path_factory):
     out = tmp_path_factory.mktemp("golden_codegen")
     program, _ = check_file(ROOT / "specs" / "pinch_grasp.itasc")
-    compile_problem(lower(program), out)
+    Pipeline().compile_program(program, out)
     return out
 
 

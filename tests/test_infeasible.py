@@ -29,10 +29,9 @@ import qp_oracle
 from cli_helpers import ROOT, itascc
 
 from itasc_dsl import runtime
-from itasc_dsl.backend import build
 from itasc_dsl.front.check import check
 from itasc_dsl.front.parser import parse, source_from_bytes
-from itasc_dsl.pipeline import check_file
+from itasc_dsl.pipeline import Pipeline, check_file
 from itasc_dsl.symbolic.lower import lower
 from itasc_dsl.tools.analyze import analyze
 
@@ -158,7 +157,7 @@ def infeasible(tmp_path_factory):
     program, warnings = check_file(spec)
     assert {w.kind for w in warnings} == {"conflict", "unreachable-target"}
     problem = lower(program)
-    build.compile_problem(problem, d / "out")
+    Pipeline().compile_problem(problem, d / "out")
     return program, problem, runtime.load_controller(d / "out")
 
 

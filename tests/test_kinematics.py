@@ -131,7 +131,9 @@ def _tree_frames(tree):
 # --------------------------------------------------------------------------- random trees
 
 
-@pytest.mark.parametrize("seed", range(50))
+# a few random trees in the fast lane, the rest in the slow one
+@pytest.mark.parametrize("seed", [s if s < 3 else pytest.param(s, marks=pytest.mark.slow)
+                                  for s in range(50)])
 def test_random_mjcf_tree_vs_mujoco_and_pinocchio(seed, tmp_path):
     tree = random_tree(seed, joint_pos=True, roots=1 + seed % 3)
     path = tmp_path / "tree.xml"
@@ -158,7 +160,8 @@ def test_random_mjcf_tree_vs_mujoco_and_pinocchio(seed, tmp_path):
     _check_against_pinocchio(robot, pin.buildModelFromMJCF(str(wpath)), pin_frames, qs)
 
 
-@pytest.mark.parametrize("seed", range(100, 150))
+@pytest.mark.parametrize("seed", [s if s < 103 else pytest.param(s, marks=pytest.mark.slow)
+                                  for s in range(100, 150)])
 def test_random_urdf_tree_vs_pinocchio_and_mujoco(seed, tmp_path):
     tree = random_tree(seed, joint_pos=False)
     upath = tmp_path / "tree.urdf"

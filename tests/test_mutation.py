@@ -13,11 +13,15 @@ import time
 import traceback
 from pathlib import Path
 
+import pytest
 from mutate import mutate
 
 from itasc_dsl.errors import SpecErrors
 from itasc_dsl.front.check import check
 from itasc_dsl.front.parser import parse, source_from_bytes
+
+# 2,000 mutants through the checker: the slow lane (test_fuzz keeps a short campaign fast)
+pytestmark = pytest.mark.slow
 
 ROOT = Path(__file__).resolve().parent.parent
 N_MUTANTS = 2000

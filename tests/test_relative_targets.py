@@ -16,11 +16,10 @@ import pytest
 import qp_oracle
 
 from itasc_dsl import runtime
-from itasc_dsl.backend import build
 from itasc_dsl.errors import SpecErrors
 from itasc_dsl.front.fmt import format_spec
 from itasc_dsl.front.parser import parse, source_from_bytes
-from itasc_dsl.pipeline import check_file
+from itasc_dsl.pipeline import Pipeline, check_file
 from itasc_dsl.symbolic.lower import lower
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -98,7 +97,7 @@ def compiled(tmp_path_factory):
     program, _ = check_text(SPEC, tmp_path_factory.mktemp("spec"))
     problem = lower(program)
     out = tmp_path_factory.mktemp("relative")
-    build.compile_problem(problem, out)
+    Pipeline().compile_problem(problem, out)
     return program, problem, runtime.load_controller(out)
 
 

@@ -39,9 +39,10 @@ if str(ROOT) not in sys.path:
 from rebuild import rebuilt  # noqa: E402
 
 from itasc_dsl import runtime  # noqa: E402
-from itasc_dsl.backend import build  # noqa: E402
-from itasc_dsl.pipeline import check_file  # noqa: E402
-from itasc_dsl.symbolic.lower import lower  # noqa: E402
+from itasc_dsl.pipeline import Pipeline, check_file  # noqa: E402
+
+# the reference controller built and fed bad input: the slow lane
+pytestmark = pytest.mark.slow
 
 SPEC = ROOT / "specs" / "pinch_grasp.itasc"
 
@@ -59,7 +60,7 @@ J_ARM1, J_ARM2, J_ARM7, J_F3_DISTAL = 0, 1, 6, 14
 
 def compile_reference(out: Path):
     program, _ = check_file(SPEC)
-    build.compile_problem(lower(program), out)
+    Pipeline().compile_program(program, out)
     return runtime.load_controller(out)
 
 
@@ -417,7 +418,7 @@ def test_reading_window_of_prismatic_and_unlimited_joints(tmp_path):
     (tmp_path / "toy.xml").write_text(TOY_MODEL)
     (tmp_path / "toy.itasc").write_text(TOY_SPEC)
     program, _ = check_file(tmp_path / "toy.itasc")
-    build.compile_problem(lower(program), tmp_path / "out")
+    Pipeline().compile_program(program, tmp_path / "out")
     toy = runtime.load_controller(tmp_path / "out")
     names = list(toy.joint_names)
     windows = {"rail": (-0.2 - 1.0, 0.3 + 1.0), "turn": (-1e9, 1e9),

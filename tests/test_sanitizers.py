@@ -46,8 +46,11 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from itasc_dsl.backend import build  # noqa: E402
-from itasc_dsl.pipeline import check_file  # noqa: E402
+from itasc_dsl.pipeline import Pipeline, check_file  # noqa: E402
 from itasc_dsl.symbolic.lower import lower  # noqa: E402
+
+# sanitizer builds and runs of every spec: the slow lane
+pytestmark = pytest.mark.slow
 
 SPECS = sorted((ROOT / "specs").glob("*.itasc"))
 STEPS = int(os.environ.get("SANITIZE_STEPS", "3000"))
@@ -174,7 +177,7 @@ def generate(spec: Path, folder: Path) -> tuple[Path, Path, str]:
     """Compile the spec's controller into ``folder``; write the driver. -> (c, driver, name)"""
     program, _ = check_file(spec)
     problem = lower(program)
-    res = build.compile_problem(problem, folder)
+    res = Pipeline().compile_problem(problem, folder)
     name = res.name
     lims = res.manifest_file.read_text(encoding="utf-8")
     import yaml

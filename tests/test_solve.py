@@ -9,9 +9,7 @@ import numpy as np
 import pytest
 
 from itasc_dsl import runtime
-from itasc_dsl.backend import build
-from itasc_dsl.pipeline import check_file
-from itasc_dsl.symbolic.lower import lower
+from itasc_dsl.pipeline import Pipeline, check_file
 from itasc_dsl.tools.position import SINGULAR_OFFSET, solve
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -38,12 +36,13 @@ def test_ipopt_meets_level_one_of_the_approach(program):
     assert np.all(q >= lo - 1e-9) and np.all(q <= hi + 1e-9)
 
 
+@pytest.mark.slow
 def test_closed_loop_converges_to_the_ipopt_optimum(program, tmp_path):
     """Integrate the generated controller's qdot (no physics) through the approach: the
     constraints hold and the index ends within 1 % of the position-level optimum."""
     sol = solve(program, "approach")
     iz_ipopt = dict(sol.outputs)["i_z"]
-    build.compile_problem(lower(program), tmp_path)
+    Pipeline().compile_program(program, tmp_path)
     ctl = runtime.load_controller(tmp_path)
     q = np.array([j.initial for j in program.joints])
     dt, t = 1e-3, 0.0

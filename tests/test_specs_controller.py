@@ -18,9 +18,11 @@ import qp_oracle
 from rebuild import rebuilt
 
 from itasc_dsl import runtime
-from itasc_dsl.backend import build
-from itasc_dsl.pipeline import check_file
+from itasc_dsl.pipeline import Pipeline, check_file
 from itasc_dsl.symbolic.lower import lower
+
+# every spec built and stepped against the oracle: the slow lane
+pytestmark = pytest.mark.slow
 
 ROOT = Path(__file__).resolve().parent.parent
 # specs/ and, for what they leave out (a robot base, a custom chain, arithmetic, `ramp by`,
@@ -62,7 +64,7 @@ def compiled(request, tmp_path_factory):
     program, _ = check_file(spec, overrides)
     problem = lower(program)
     out = tmp_path_factory.mktemp(spec.stem)
-    build.compile_problem(problem, out)
+    Pipeline().compile_problem(problem, out)
     return program, problem, runtime.load_controller(out)
 
 
@@ -232,7 +234,7 @@ def test_fast_path_solves_the_common_problem(tmp_path):
     spec = ROOT / "benchmarks" / "specs" / "common_arm.itasc"
     program, _ = check_file(spec)
     problem = lower(program)
-    build.compile_problem(problem, tmp_path / "fast")
+    Pipeline().compile_problem(problem, tmp_path / "fast")
     fast = runtime.load_controller(tmp_path / "fast")
     daqp_only = rebuilt(fast, tmp_path / "daqp", defines=["ITASC_NO_FAST_PATH"])
     p = np.array(problem.param_defaults)
