@@ -1,7 +1,9 @@
 """Shared test fixtures: the repository root and golden-file comparison.
 
 Golden files are compared byte for byte and rewritten only with ``--update-golden``
-(or ``make golden``); read the diff before committing it.
+(or ``make golden``); read the diff before committing it. They live in tests/golden/
+(IR dumps, generated code) and, for the ui cases, beside their spec: tests/ui/NAME.itasc
+and its expected stderr tests/ui/NAME.stderr (rustc's tests/ui layout).
 """
 
 from __future__ import annotations
@@ -29,8 +31,9 @@ def pytest_addoption(parser: pytest.Parser) -> None:
 def golden(request: pytest.FixtureRequest):
     update = request.config.getoption("--update-golden")
 
-    def compare(relative: str, text: str) -> None:
-        path = GOLDEN / relative
+    def compare(relative: str | Path, text: str) -> None:
+        """``relative`` to tests/golden/, or a path (a ui case's expected output)."""
+        path = relative if isinstance(relative, Path) else GOLDEN / relative
         if update:
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(text, encoding="utf-8")

@@ -3,7 +3,7 @@
     python tests/fuzz_front.py -n 50000 --seed 1          # the long run (`make fuzz`)
     python tests/fuzz_front.py --replay                   # re-run tests/fuzz_regressions/
 
-Every input is a mutant of a spec in ``specs/`` or ``tests/broken/``: the token, line and
+Every input is a mutant of a spec in ``specs/`` or ``tests/ui/``: the token, line and
 byte edits of ``tests/mutate.py`` plus grammar-aware operators (insertion of random but
 well-formed statements, deep nesting of expressions and blocks, very long lines, many
 statements, unicode identifiers). Each goes through :func:`run_one` (the same oracle as
@@ -193,7 +193,7 @@ def generate(text: str, rng: random.Random) -> str:
 
 def seeds() -> list[tuple[Path, str]]:
     out = []
-    for folder in (ROOT / "specs", ROOT / "tests" / "broken"):
+    for folder in (ROOT / "specs", ROOT / "tests" / "ui"):
         for f in sorted(folder.glob("*.itasc")):
             try:
                 out.append((f, f.read_text(encoding="utf-8")))

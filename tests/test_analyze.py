@@ -434,7 +434,7 @@ def test_joint_band_against_the_limits_block(tmp_path):
     assert "depends on the limits of joint `arm_j4` (level 0)" in render_text(a)
 
 
-@pytest.mark.parametrize("spec", sorted((ROOT / "tests" / "broken" / "warnings").glob("*.itasc")),
+@pytest.mark.parametrize("spec", sorted((ROOT / "tests" / "ui" / "warnings").glob("*.itasc")),
                          ids=lambda p: p.stem)
 def test_cli_on_the_warnings_corpus(spec):
     """Specs with warnings (and, without `initial`, the straight singular arm): a report,
@@ -490,7 +490,7 @@ def test_where_the_approach_converges():
 def test_static_conflicts_are_conflicts_at_a_configuration(stem, phase, constraint):
     """What `check` says from the constant targets, `analyze` finds in the rows at a
     regular configuration (the arm bent; these specs have no `initial`)."""
-    program = check_file(ROOT / "tests" / "broken" / "warnings" / f"{stem}.itasc")[0]
+    program = check_file(ROOT / "tests" / "ui" / "warnings" / f"{stem}.itasc")[0]
     q = parse_configuration("arm_j2=30deg,arm_j4=-90deg,arm_j6=60deg", program)
     a = analyze(program, q, phases=[phase])
     conflicts = {d.constraint for d in a.phases[0].conflicts}

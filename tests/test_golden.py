@@ -1,5 +1,5 @@
 """Golden files: the IR dump of every spec in specs/ and the diagnostics of every broken
-spec in tests/broken/. Regenerate with `make golden` and read the diff."""
+spec in tests/ui/ (NAME.itasc beside its expected NAME.stderr). Regenerate with `make golden` and read the diff."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import pytest
 from cli_helpers import ROOT, itascc
 
 SPEC_FILES = sorted((ROOT / "specs").glob("*.itasc"))
-BROKEN_FILES = sorted((ROOT / "tests" / "broken").glob("*.itasc"))
+BROKEN_FILES = sorted((ROOT / "tests" / "ui").glob("*.itasc"))
 
 
 @pytest.mark.parametrize("spec", SPEC_FILES, ids=lambda p: p.stem)
@@ -28,4 +28,4 @@ def test_diagnostics(spec, golden):
     assert "Traceback" not in run.err and "internal error" not in run.err
     first = run.err.splitlines()[0]
     assert first.startswith(f"{spec.relative_to(ROOT)}:"), first
-    golden(f"diagnostics/{spec.stem}.txt", run.err)
+    golden(spec.with_suffix(".stderr"), run.err)

@@ -1,7 +1,7 @@
 """Infeasible specs: what `itascc check` says statically, and what the controller does.
 
-Static part: every spec in tests/broken/warnings/ checks (exit 0) with warnings whose
-text is golden (tests/golden/diagnostics/warnings/), and the specs in specs/ stay free of
+Static part: every spec in tests/ui/warnings/ checks (exit 0) with warnings whose
+text is golden (tests/ui/warnings/NAME.stderr), and the specs in specs/ stay free of
 them. Dynamic part: one compiled spec whose phases are each infeasible in another way,
 stepped from Python, against an independent expectation: the oracle's lexicographic solve
 (tests/qp_oracle.py), least-squares arithmetic, and the arm's geometry from MuJoCo.
@@ -35,7 +35,7 @@ from itasc_dsl.pipeline import Pipeline, check_file
 from itasc_dsl.symbolic.lower import lower
 from itasc_dsl.tools.analyze import analyze
 
-WARNING_FILES = sorted((ROOT / "tests" / "broken" / "warnings").glob("*.itasc"))
+WARNING_FILES = sorted((ROOT / "tests" / "ui" / "warnings").glob("*.itasc"))
 MODEL = ROOT / "specs" / "models" / "lwr_sdh.xml"
 
 
@@ -49,7 +49,7 @@ def test_warnings(spec, golden):
     assert "error:" not in run.err and "Traceback" not in run.err
     assert run.err.splitlines()[0].startswith(f"{spec.relative_to(ROOT)}:")
     assert "warning:" in run.err
-    golden(f"diagnostics/warnings/{spec.stem}.txt", run.err)
+    golden(spec.with_suffix(".stderr"), run.err)
     assert itascc("check", "-W", str(spec.relative_to(ROOT))).err == ""
 
 

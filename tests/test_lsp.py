@@ -28,8 +28,8 @@ from itasc_dsl import cli
 ROOT = Path(__file__).resolve().parent.parent
 REFERENCE = ROOT / "specs" / "pinch_grasp.itasc"
 MODEL = ROOT / "specs" / "models" / "lwr_sdh.xml"
-BROKEN = sorted((ROOT / "tests" / "broken").glob("*.itasc"))
-WARNINGS = sorted((ROOT / "tests" / "broken" / "warnings").glob("*.itasc"))
+BROKEN = sorted((ROOT / "tests" / "ui").glob("*.itasc"))
+WARNINGS = sorted((ROOT / "tests" / "ui" / "warnings").glob("*.itasc"))
 GOOD = sorted((ROOT / "specs").glob("*.itasc")) + sorted((ROOT / "tests" / "specs").glob(
     "*.itasc"))
 
@@ -183,7 +183,7 @@ async def test_diagnostics_equal_itascc_check_for_every_spec(client: LanguageCli
 async def test_missing_or_broken_robot_file_is_reported_on_the_robot_line(client):
     for name in ("missing_robot_file", "robot_not_xml", "robot_empty_file",
                  "robot_no_joints", "robot_is_directory"):
-        path = ROOT / "tests" / "broken" / f"{name}.itasc"
+        path = ROOT / "tests" / "ui" / f"{name}.itasc"
         text = path.read_text()
         robot_line = next(i for i, ln in enumerate(text.split("\n")) if ln.startswith("robot"))
         uri = open_doc(client, path)

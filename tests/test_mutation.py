@@ -59,7 +59,7 @@ def run_one(path: Path, text: str) -> str | None:
 def test_mutants_never_crash_the_checker():
     rng = random.Random(20261212)
     # Half the mutants come from the valid specs, which reach deeper into the checker.
-    valid, broken = _seeds(ROOT / "specs"), _seeds(ROOT / "tests" / "broken")
+    valid, broken = _seeds(ROOT / "specs"), _seeds(ROOT / "tests" / "ui")
     failures: list[str] = []
     slow: list[tuple[float, str]] = []
     for i in range(N_MUTANTS):
