@@ -4,7 +4,7 @@ This module turns the problem that ``lower`` builds into
 
 * :func:`synthesize` -> :class:`Synthesis`: the CasADi functions that the generated C
   evaluates (QP data, hard bounds, outputs) and the static row/phase tables that the
-  hand-written C cascade (``codegen/cascade.c.in``) reads;
+  hand-written C runtime (``codegen/*.c.in``) reads;
 * :func:`reference_step_function`: the whole step of one phase (all QPs of the cascade)
   as one CasADi function calling qpOASES through ``ca.conic``, for evaluation from Python.
 

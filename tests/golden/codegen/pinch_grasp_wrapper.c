@@ -77,7 +77,8 @@ static const int pinch_grasp_trans[4][1][2] = {
 };
 
 /* ---- itasc-dsl runtime: phase machine and lexicographic QP cascade ----------------
- * Hand-written (codegen/cascade.c.in), instantiated for pinch_grasp.  The formulation is
+ * Hand-written (the codegen/ templates listed in backend/emit.py, RUNTIME_PARTS),
+ * instantiated for pinch_grasp.  The formulation is
  * docs/abi.md, "The QP cascade".  Every QP is handed to DAQP as a least-distance
  * problem (min 0.5 |z|^2, H = I) after a diagonal change of variables, so DAQP needs
  * no factorisation and no memory of its own: its workspace points into the caller's
@@ -287,6 +288,8 @@ static void pinch_grasp_safe_qdot(pinch_grasp_work_t *w, const double *q, const 
         if (isfinite(w->lo[i]) && isfinite(w->hi[i]) && w->lo[i] <= w->hi[i])
             qdot[i] = pinch_grasp_clip(0.0, w->lo[i], w->hi[i]);
 }
+
+/* ---- null-space elimination of pinned rows; the primal LDP fallback (codegen/nullspace_ldp.c.in) ---- */
 
 /* The cascade works in scaled joint velocities u = sqrt(Wq) qdot, so that the final
  * stage's cost qdot' Wq qdot is |u|^2.  Rows pinned as equalities by the levels solved so
@@ -682,6 +685,8 @@ static int pinch_grasp_fallback(pinch_grasp_work_t *w, int stage, int nn, int nv
     return pinch_grasp_primal_ldp(w, nv, ng, iters);
 }
 
+/* ---- the QP cascade: level slacks, the fast path, DAQP stages, pinning a level (codegen/cascade.c.in) ---- */
+
 /* Bounds [l, h] of a band row r of a level above that was met, as a stage inherits it:
  * its own bounds widened to hold its value v at the last solution, with a margin (a row
  * met only to FIX_TOL would otherwise sit exactly on its bound, where DAQP may call the QP
@@ -960,6 +965,8 @@ static int pinch_grasp_solve_level(pinch_grasp_work_t *w, int stage) {
     }
     return flag;
 }
+
+/* ---- the entry points step and outputs (codegen/step.c.in) ---- */
 
 static int pinch_grasp_fail(pinch_grasp_work_t *w, const double *q, const double *p, double *qdot, int status) {
     pinch_grasp_safe_qdot(w, q, p, qdot);
