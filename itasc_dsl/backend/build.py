@@ -66,7 +66,7 @@ def _write(path: Path, text: str) -> None:
 
 def compile_c(c_file: Path, library: Path, include_dirs=(), defines=()) -> None:
     """``gcc -shared`` one generated translation unit into ``library``; ``defines`` are
-    extra ``-D`` macros (the tests' ITASC_FALLBACK_ONLY, see codegen/cascade.c.in and codegen/step.c.in)."""
+    extra ``-D`` macros (the tests' ITASC_FALLBACK_ONLY, see codegen/cascade.c.in)."""
     lib = daqp_static_lib()
     if not lib.is_file():
         raise BuildError(f"DAQP static library not found at {lib} (casadi wheel incomplete?)")

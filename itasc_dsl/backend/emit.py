@@ -1,8 +1,8 @@
 """CasADi functions + tables -> C source, C header and manifest text (no I/O).
 
 ``<name>.c`` is one translation unit: CasADi's generated body (QP data, hard bounds,
-outputs), the static tables of the problem, then the hand-written cascade of
-the hand-written runtime of ``codegen/`` (``RUNTIME_PARTS``) instantiated for the problem's prefix.  CasADi's part is
+outputs), the static tables of the problem, then the hand-written runtime of
+``codegen/`` (``RUNTIME_PARTS``) instantiated for the problem's prefix.  CasADi's part is
 compiled with a few warnings switched off by ``#pragma GCC diagnostic`` around it (it
 has unused parameters); the project's own code passes ``-Wall -Wextra -Werror``.
 

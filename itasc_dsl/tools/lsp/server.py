@@ -29,8 +29,8 @@ from pygls.exceptions import JsonRpcException
 from pygls.lsp.server import LanguageServer
 from pygls.uris import to_fs_path
 
-from ...version import __version__
 from ...front.diagnostics import Diagnostic
+from ...version import __version__
 from .analysis import Checked, Parsed, check_document
 from .complete import Entry, complete
 from .document import Snapshot, make_snapshot
