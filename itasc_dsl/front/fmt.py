@@ -154,7 +154,7 @@ def _item(item: syntax.Item, lines: list[_Line]) -> None:
             body = f"-> {_target(item.target)}"
         else:
             assert item.band is not None
-            body = f"in {expr(item.band)}"
+            body = f"{item.side} {expr(item.band)}" if item.side else f"in {expr(item.band)}"
         opts = "".join(f" {o.key} {_option_value(o)}" for o in item.options)
         _add(lines, f"constraint {item.name.name}: {item.ref.text} {body}{opts}", item)
     elif isinstance(item, syntax.Limits):

@@ -370,6 +370,10 @@ class _Builder:
         if body.data == "equality":
             return syntax.Constraint(name, ref, "equality", self.visit(body.children[0]), None,
                                   options, s)
+        if body.data == "bound":
+            side, bound = body.children
+            return syntax.Constraint(name, ref, "band", None, self.visit(bound), options, s,
+                                     side=str(side.children[0]))
         return syntax.Constraint(name, ref, "band", None, self.visit(body.children[0]), options, s)
 
     def r_constant(self, n: Any, s: Span) -> syntax.Constant:

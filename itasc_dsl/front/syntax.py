@@ -288,9 +288,10 @@ class Constraint:
     ref: Ref
     kind: str  # "equality" | "band"
     target: Target | None  # equality
-    band: Expr | None  # band: a 2-vector [lower, upper]
+    band: Expr | None  # band: a 2-vector [lower, upper], or its one bound when `side` is set
     options: tuple[Option, ...]  # gain, priority, weight, if
     span: Span
+    side: str | None = None  # ">=" or "<=": a one-sided band (`y >= b`, `y <= b`)
 
 
 @dataclass(frozen=True)

@@ -36,6 +36,11 @@ def lower(program: ir.TaskProgram) -> SymbolicProblem:
     return _Lowering(program).run()
 
 
+def _infinite(e: ir.Expr) -> bool:
+    v = ir.constant_value(e)
+    return v is not None and not np.isfinite(v)
+
+
 def _pose(position: tuple[float, ...], quaternion: tuple[float, ...]) -> ca.SX:
     return pose_from_position_quaternion(ca.DM(position), ca.DM(quaternion))
 
@@ -243,9 +248,12 @@ class _Lowering:
             lb = ub = b
         else:
             assert c.lower is not None and c.upper is not None
-            lo = ca.vertcat(*[self.value(v) for v in c.lower])
-            hi = ca.vertcat(*[self.value(v) for v in c.upper])
-            lb, ub = gain * (lo - y), gain * (hi - y)
+            # an absent bound (a one-sided band's other side) stays infinite, whatever
+            # the gain (a runtime gain of 0 must not make it NaN)
+            lb = ca.vertcat(*[-ca.inf if _infinite(v) else gain * (self.value(v) - y[k])
+                              for k, v in enumerate(c.lower)])
+            ub = ca.vertcat(*[ca.inf if _infinite(v) else gain * (self.value(v) - y[k])
+                              for k, v in enumerate(c.upper)])
         return Rows(c.name, c.level, c.kind, A, lb, ub, self.value(c.weight), c.damping)
 
     def _joint_bounds(self) -> tuple[ca.SX, ca.SX]:

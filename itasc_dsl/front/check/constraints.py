@@ -3,6 +3,8 @@ bands, gains, weights, damping, priorities and `if` flags; then the levels."""
 
 from __future__ import annotations
 
+import math
+
 from ...errors import BadValue, DimensionMismatch, WrongType
 from .. import ir, syntax
 from ..units import (
@@ -56,14 +58,21 @@ def constraint(ck: Context, item: syntax.Constraint) -> ir.Constraint | None:
         assert item.band is not None
         if synergy is not None:
             raise WrongType("a band applies to outputs, not to a synergy", item.ref.span)
-        v = ck.expect(ck.eval(item.band), dims, "a band")
-        if not v.vector or len(v.items) != 2:
-            raise DimensionMismatch("a band is `[lower, upper]`", item.band.span)
-        lo, hi = v.items
-        if isinstance(lo, ir.Num) and isinstance(hi, ir.Num) and not lo.value < hi.value:
-            raise BadValue(f"the band's lower bound ({show(lo.value)}) must be below "
-                           f"its upper bound ({show(hi.value)})", item.band.span)
-        lower, upper = (lo,) * len(outputs), (hi,) * len(outputs)
+        if item.side is not None:
+            # one-sided: `y >= b` is the band [b, inf), `y <= b` the band (-inf, b]; one
+            # bound per output (a scalar applies to all)
+            bound = ck.sized(item.band, len(outputs), dims, "a bound", runtime=True)
+            free = (ir.Num(math.inf if item.side == ">=" else -math.inf),) * len(outputs)
+            lower, upper = (bound, free) if item.side == ">=" else (free, bound)
+        else:
+            v = ck.expect(ck.eval(item.band), dims, "a band")
+            if not v.vector or len(v.items) != 2:
+                raise DimensionMismatch("a band is `[lower, upper]`", item.band.span)
+            lo, hi = v.items
+            if isinstance(lo, ir.Num) and isinstance(hi, ir.Num) and not lo.value < hi.value:
+                raise BadValue(f"the band's lower bound ({show(lo.value)}) must be below "
+                               f"its upper bound ({show(hi.value)})", item.band.span)
+            lower, upper = (lo,) * len(outputs), (hi,) * len(outputs)
         ck.band_spans[item.name.name] = item.band.span
     gain: ir.Expr = ir.Num(1.0)
     if "gain" in opts:
