@@ -1,5 +1,5 @@
 <!--
-  Scene of the reference scenario (docs/models.md, /work/shared/design/scenario.md):
+  Scene of the reference scenario (docs/models.md, docs/scenario.md):
   the LWR4+ + SDH robot (lwr_sdh.xml) with its base at the world origin, standing at
   table level (table top at z = 0), and the glass: a tall cylinder (r = 0.034 m,
   h = 0.30 m) whose frame {o1} is at its centre, z along the axis, default pose
