@@ -1,0 +1,390 @@
+"""Signed distances between collision shapes as CasADi expressions (docs/collision.md).
+
+``distance(a, b)`` gives ``(d, p_a, p_b)``: the signed distance between two placed
+shapes (> 0 apart, < 0 overlapping) and the witness points on each (world frame, (3, 1)),
+``p_b - p_a = d n`` where they are apart. Every distance is the minimum of closed-form
+candidates (point-segment, segment-segment, point-box, ...) in which the inner closest
+points are either stationary or clamped, so the derivative CasADi takes of ``d`` is the
+envelope-theorem gradient ``n' (dp_b/dq - dp_a/dq)`` with the witness points held on their
+bodies: exact wherever the closest pair is unique.
+
+Pairs (``METHODS`` says which are exact):
+
+- sphere, capsule (a point or a segment swept by a radius) with sphere and capsule:
+  exact, segment-segment with the parallel case taken by its limit (no division by the
+  vanishing determinant);
+- sphere and capsule with box: exact apart (a segment's closest approach to a box is at
+  an end point or at one of the box's 12 edges); overlapping, minus the depth along the
+  separating axes (box faces and their crosses with the segment), which is exact for a
+  point and a lower bound of the depth for a segment;
+- box with box: exact apart (16 vertex-box and 144 edge-edge candidates); overlapping,
+  minus the smallest overlap over the 15 separating axes;
+- sphere with cylinder: exact (radial and axial excess);
+- cylinder with capsule, box or cylinder: the cylinder as its enclosing capsule (same
+  radius and half length), a conservative approximation that is exact when the closest
+  point is on the cylinder's side and short by at most r (1 - 1/sqrt 2) ... r at its caps;
+- anything with a plane (the half space z <= 0 of its frame): exact, by the support
+  function of the other shape.
+
+Nothing divides by a quantity that can vanish without a guard, so values and derivatives
+stay finite at touching, parallel and deeply penetrating configurations.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+__all__ = ["Placed", "place", "distance", "METHODS", "method", "distance_function"]
+
+#: a squared length below this (m^2) counts as zero in guards (1e-12 m)
+_TINY2 = 1e-24
+#: relative determinant below which two segments are treated as parallel
+_PARALLEL = 1e-10
+
+
+@dataclass(frozen=True)
+class Placed:
+    """A shape in the world: kind, size (as model.shapes.Shape), rotation R (3, 3) and
+    position p (3, 1) of its own frame, CasADi SX of q and p."""
+
+    kind: str
+    size: tuple[float, ...]
+    R: ca.SX
+    p: ca.SX
+
+
+def place(kind: str, size: tuple[float, ...], T: ca.SX) -> Placed:
+    """The shape whose frame has pose T (4, 4) in the world."""
+    return Placed(kind, tuple(size), T[:3, :3], T[:3, 3])
+
+
+def _dot(a, b):
+    return ca.dot(a, b)
+
+
+def _norm(v):
+    # sqrt(|v|^2 + 1e-24): 1e-12 m of bias at 0, a finite derivative everywhere
+    return ca.sqrt(ca.dot(v, v) + _TINY2)
+
+
+def _clamp(x, lo, hi):
+    return ca.fmin(ca.fmax(x, lo), hi)
+
+
+def _pick(cond, a, b):
+    return ca.if_else(cond, a, b)
+
+
+def _core(s: Placed) -> tuple[ca.SX, ca.SX, float]:
+    """(a, b, radius): the segment (or point) that, swept by radius, is the shape."""
+    if s.kind == "sphere":
+        return s.p, s.p, s.size[0]
+    # capsules, and cylinders approximated by their enclosing capsule
+    axis = s.R[:, 2] * s.size[1]
+    return s.p - axis, s.p + axis, s.size[0]
+
+
+# ------------------------------------------------------------------ segment primitives
+
+
+def _segment_segment(p1, q1, p2, q2):
+    """Closest points c1 on [p1, q1] and c2 on [p2, q2] (Ericson's clamped solution; where
+    the segments are parallel s = 0 and the clamps pick the overlap's end)."""
+    d1, d2, r = q1 - p1, q2 - p2, p1 - p2
+    a = _dot(d1, d1) + _TINY2
+    e = _dot(d2, d2) + _TINY2
+    f = _dot(d2, r)
+    c = _dot(d1, r)
+    b = _dot(d1, d2)
+    den = a * e - b * b
+    regular = den > _PARALLEL * a * e
+    s = _pick(regular, _clamp((b * f - c * e) / _pick(regular, den, 1.0), 0, 1), 0.0)
+    t = (b * s + f) / e
+    s = _pick(t < 0, _clamp(-c / a, 0, 1), _pick(t > 1, _clamp((b - c) / a, 0, 1), s))
+    t = _clamp(t, 0, 1)
+    return p1 + s * d1, p2 + t * d2
+
+
+def _point_segment(x, a, b):
+    d = b - a
+    t = _clamp(_dot(x - a, d) / (_dot(d, d) + _TINY2), 0, 1)
+    return a + t * d
+
+
+def _rounded(c1, c2, r1, r2):
+    """Signed distance and witnesses of two cores' closest points swept by radii."""
+    v = c2 - c1
+    n = _norm(v)
+    u = v / n
+    return n - r1 - r2, c1 + r1 * u, c2 - r2 * u
+
+
+# ----------------------------------------------------------------------- boxes
+
+
+def _point_box_local(x, h):
+    """Signed distance of a point x (box frame) to the box of half sizes h, and the
+    closest point on the box's surface (box frame)."""
+    cl = ca.vertcat(*[_clamp(x[i], -h[i], h[i]) for i in range(3)])
+    out = _norm(x - cl)
+    # inside: distance to the nearest face, witness projected on it
+    depth = [h[i] - ca.fabs(x[i]) for i in range(3)]
+    k01 = depth[0] <= depth[1]
+    kmin = _pick(k01, _pick(depth[0] <= depth[2], 0, 2), _pick(depth[1] <= depth[2], 1, 2))
+    dmin = ca.fmin(ca.fmin(depth[0], depth[1]), depth[2])
+    face = ca.vertcat(*[_pick(kmin == i, ca.sign(x[i]) * h[i] + (x[i] == 0) * h[i], x[i])
+                        for i in range(3)])
+    inside = dmin > 0
+    return _pick(inside, -dmin, out), _pick(inside, face, cl)
+
+
+def _box_edges(h):
+    """The 12 edges of the box of half sizes h, in its frame, as (start, end) pairs."""
+    edges = []
+    for i in range(3):
+        j, k = (i + 1) % 3, (i + 2) % 3
+        for sj in (-1, 1):
+            for sk in (-1, 1):
+                a = [0.0, 0.0, 0.0]
+                a[j], a[k] = sj * h[j], sk * h[k]
+                b = list(a)
+                a[i], b[i] = -h[i], h[i]
+                edges.append((ca.DM(a), ca.DM(b)))
+    return edges
+
+
+def _box_vertices(h):
+    return [ca.DM([sx * h[0], sy * h[1], sz * h[2]])
+            for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]
+
+
+def _best(cands):
+    """The candidate (d, pa, pb) of smallest d."""
+    d, pa, pb = cands[0]
+    for dk, pak, pbk in cands[1:]:
+        better = dk < d
+        d, pa, pb = _pick(better, dk, d), _pick(better, pak, pa), _pick(better, pbk, pb)
+    return d, pa, pb
+
+
+def _sat_overlap(axes, centre_gap, radius_a, radius_b):
+    """Smallest overlap over candidate separating axes (> 0 on every axis: the convex
+    sets overlap; the smallest is the depth along the best axis). Axes of (nearly) zero
+    length are skipped (they separate nothing)."""
+    best = None
+    for L, ra, rb in zip(axes, radius_a, radius_b, strict=True):
+        n2 = _dot(L, L)
+        ok = n2 > 1e-12
+        nl = ca.sqrt(_pick(ok, n2, 1.0))
+        ov = _pick(ok, (ra(L) + rb(L) - ca.fabs(_dot(L, centre_gap))) / nl, 1e9)
+        best = ov if best is None else ca.fmin(best, ov)
+    return best
+
+
+def _segment_box(a, b, r, box: Placed):
+    """Swept segment [a, b] (world) of radius r against a box."""
+    h = box.size
+    Rt = box.R.T
+    la, lb = ca.mtimes(Rt, a - box.p), ca.mtimes(Rt, b - box.p)
+    cands = []
+    for x in (la, lb):
+        d, w = _point_box_local(x, h)
+        cands.append((d, x, w))
+    for e0, e1 in _box_edges(h):
+        c1, c2 = _segment_segment(la, lb, e0, e1)
+        cands.append((_norm(c2 - c1), c1, c2))
+    d, cs, cb = _best(cands)
+    # cs on the segment, cb on the box (box frame); the separating-axis depth when the
+    # segment itself enters the box (then every candidate above is 0 or an end's depth)
+    seg = lb - la
+    mid = 0.5 * (la + lb)
+    half = 0.5 * seg
+    axes = [ca.DM([1.0 if i == k else 0.0 for i in range(3)]) for k in range(3)]
+    axes += [ca.cross(ax, seg) for ax in axes[:3]]
+    ra = [lambda L: ca.fabs(_dot(L, half)) for _ in axes]
+    rb = [lambda L: sum(h[i] * ca.fabs(L[i]) for i in range(3)) for _ in axes]
+    depth = _sat_overlap(axes, mid, ra, rb)
+    core = _pick(depth > 0, -depth, d)
+    # witnesses: the core pair moved out by the radius along the core normal
+    v = cb - cs
+    u = v / _norm(v)
+    pw_seg = box.p + ca.mtimes(box.R, cs + r * _pick(core > 0, u, -u))
+    pw_box = box.p + ca.mtimes(box.R, cb)
+    return core - r, pw_seg, pw_box
+
+
+def _box_box(A: Placed, B: Placed):
+    ha, hb = A.size, B.size
+    RtA, RtB = A.R.T, B.R.T
+    cands = []
+    # vertices of A against B (B's frame), and of B against A (A's frame)
+    for v in _box_vertices(ha):
+        x = ca.mtimes(RtB, A.p + ca.mtimes(A.R, v) - B.p)
+        d, w = _point_box_local(x, hb)
+        cands.append((d, B.p + ca.mtimes(B.R, x), B.p + ca.mtimes(B.R, w)))
+    for v in _box_vertices(hb):
+        x = ca.mtimes(RtA, B.p + ca.mtimes(B.R, v) - A.p)
+        d, w = _point_box_local(x, ha)
+        cands.append((d, A.p + ca.mtimes(A.R, w), A.p + ca.mtimes(A.R, x)))
+    # edges of A (in B's frame) against the axis-aligned edges of B
+    for e0, e1 in _box_edges(ha):
+        s0 = ca.mtimes(RtB, A.p + ca.mtimes(A.R, e0) - B.p)
+        s1 = ca.mtimes(RtB, A.p + ca.mtimes(A.R, e1) - B.p)
+        for f0, f1 in _box_edges(hb):
+            c1, c2 = _segment_segment(s0, s1, f0, f1)
+            cands.append((_norm(c2 - c1), B.p + ca.mtimes(B.R, c1),
+                          B.p + ca.mtimes(B.R, c2)))
+    d, pa, pb = _best(cands)
+    # overlap: separating-axis depth over the 3 + 3 face normals and 9 edge crosses
+    gap = B.p - A.p
+    axes = [A.R[:, i] for i in range(3)] + [B.R[:, i] for i in range(3)]
+    axes += [ca.cross(A.R[:, i], B.R[:, j]) for i in range(3) for j in range(3)]
+    ra = [lambda L: sum(ha[i] * ca.fabs(_dot(L, A.R[:, i])) for i in range(3))] * 15
+    rb = [lambda L: sum(hb[i] * ca.fabs(_dot(L, B.R[:, i])) for i in range(3))] * 15
+    depth = _sat_overlap(axes, gap, ra, rb)
+    return _pick(depth > 0, -depth, d), pa, pb
+
+
+# ------------------------------------------------------------------------ cylinders
+
+
+def _point_cylinder(x, cyl: Placed):
+    """Signed distance of a world point to a cylinder, and the closest surface point."""
+    r, h = cyl.size
+    lx = ca.mtimes(cyl.R.T, x - cyl.p)
+    rho = ca.sqrt(lx[0] ** 2 + lx[1] ** 2 + _TINY2)
+    ux, uy = lx[0] / rho, lx[1] / rho
+    dr, dz = rho - r, ca.fabs(lx[2]) - h
+    out = ca.sqrt(ca.fmax(dr, 0) ** 2 + ca.fmax(dz, 0) ** 2 + _TINY2)
+    inside = ca.logic_and(dr < 0, dz < 0)
+    # closest point: clamp radially and axially; inside, onto the nearer of side and cap
+    rc = ca.fmin(rho, r)
+    zc = _clamp(lx[2], -h, h)
+    side = dr >= dz
+    rho_w = _pick(inside, _pick(side, r, rho), rc)
+    z_w = _pick(inside, _pick(side, lx[2], ca.sign(lx[2]) * h + (lx[2] == 0) * h), zc)
+    w = cyl.p + ca.mtimes(cyl.R, ca.vertcat(ux * rho_w, uy * rho_w, z_w))
+    return _pick(inside, ca.fmax(dr, dz), out), w
+
+
+# -------------------------------------------------------------------------- planes
+
+
+def _plane(s: Placed, plane: Placed):
+    """Signed distance of shape s from the half space z <= 0 of the plane's frame and the
+    witnesses (s's support point, its projection on the plane)."""
+    n = plane.R[:, 2]
+    height = lambda x: _dot(n, x - plane.p)  # noqa: E731
+    if s.kind == "sphere":
+        deep = s.p - s.size[0] * n
+    elif s.kind == "capsule":
+        a, b, _r = _core(s)
+        deep = _pick(height(a) <= height(b), a, b) - s.size[0] * n
+    elif s.kind == "box":
+        deep = s.p
+        for i in range(3):
+            ax = s.R[:, i]
+            deep = deep - s.size[i] * ca.sign(_dot(n, ax)) * ax
+    elif s.kind == "cylinder":
+        r, h = s.size
+        ax = s.R[:, 2]
+        c = _dot(n, ax)
+        # the rim's lowest point: along -(n - c ax) / |n - c ax|; at c = +-1 any rim
+        # point is lowest, and the guard makes the radial term vanish smoothly
+        radial = n - c * ax
+        k2 = ca.fmax(1 - c * c, 0)
+        scale = 1.0 / ca.sqrt(k2 + 1e-12)
+        deep = s.p - h * ca.sign(c) * ax - r * scale * radial
+    else:
+        raise ValueError(f"no distance between a plane and a {s.kind}")
+    d = height(deep)
+    return d, deep, deep - d * n
+
+
+# ---------------------------------------------------------------------------- entry
+
+_EXACT = "exact"
+_CYL = "cylinder as its enclosing capsule"
+
+#: how each unordered pair of kinds is computed (docs/collision.md)
+METHODS: dict[frozenset[str], str] = {
+    frozenset({"sphere"}): _EXACT,
+    frozenset({"sphere", "capsule"}): _EXACT,
+    frozenset({"capsule"}): _EXACT,
+    frozenset({"sphere", "box"}): _EXACT,
+    frozenset({"capsule", "box"}): _EXACT + " apart; separating-axis depth overlapping",
+    frozenset({"box"}): _EXACT + " apart; separating-axis depth overlapping",
+    frozenset({"sphere", "cylinder"}): _EXACT,
+    frozenset({"capsule", "cylinder"}): _CYL,
+    frozenset({"box", "cylinder"}): _CYL,
+    frozenset({"cylinder"}): _CYL,
+    frozenset({"sphere", "plane"}): _EXACT,
+    frozenset({"capsule", "plane"}): _EXACT,
+    frozenset({"box", "plane"}): _EXACT,
+    frozenset({"cylinder", "plane"}): _EXACT,
+}
+
+
+def method(kind_a: str, kind_b: str) -> str | None:
+    """How the distance between the two kinds is computed; None: not supported."""
+    return METHODS.get(frozenset({kind_a, kind_b}))
+
+
+def distance(a: Placed, b: Placed) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """(d, p_a, p_b): signed distance and witness points (world, (3, 1) each)."""
+    if method(a.kind, b.kind) is None:
+        raise ValueError(f"no distance between a {a.kind} and a {b.kind}")
+    if b.kind == "plane":
+        d, pa, pb = _plane(a, b)
+        return d, pa, pb
+    if a.kind == "plane":
+        d, pb, pa = _plane(b, a)
+        return d, pa, pb
+    if a.kind == "box" and b.kind == "box":
+        return _box_box(a, b)
+    if b.kind == "box" or a.kind == "box":
+        swap = a.kind == "box"
+        s, box = (b, a) if swap else (a, b)
+        if s.kind == "sphere":
+            x = ca.mtimes(box.R.T, s.p - box.p)
+            dc, w = _point_box_local(x, box.size)
+            wb = box.p + ca.mtimes(box.R, w)
+            v = s.p - wb
+            u = v / _norm(v)
+            ps = s.p - s.size[0] * _pick(dc > 0, u, -u)
+            d = dc - s.size[0]
+            pa, pb = (wb, ps) if swap else (ps, wb)
+            return d, pa, pb
+        sa, sb, r = _core(s)
+        d, ps, pbx = _segment_box(sa, sb, r, box)
+        return (d, pbx, ps) if swap else (d, ps, pbx)
+    if "cylinder" in (a.kind, b.kind) and "sphere" in (a.kind, b.kind):
+        swap = a.kind == "cylinder"
+        s, cyl = (b, a) if swap else (a, b)
+        dc, w = _point_cylinder(s.p, cyl)
+        v = s.p - w
+        u = v / _norm(v)
+        ps = s.p - s.size[0] * _pick(dc > 0, u, -u)
+        d = dc - s.size[0]
+        return (d, w, ps) if swap else (d, ps, w)
+    # point/segment cores swept by radii (cylinders as enclosing capsules)
+    a0, a1, ra = _core(a)
+    b0, b1, rb = _core(b)
+    if a.kind == "sphere" and b.kind == "sphere":
+        c1, c2 = a0, b0
+    elif a.kind == "sphere":
+        c1, c2 = a0, _point_segment(a0, b0, b1)
+    elif b.kind == "sphere":
+        c1, c2 = _point_segment(b0, a0, a1), b0
+    else:
+        c1, c2 = _segment_segment(a0, a1, b0, b1)
+    return _rounded(c1, c2, ra, rb)
+
+
+def distance_function(kind_a: str, size_a, kind_b: str, size_b) -> ca.Function:
+    """(Ta (4, 4), Tb (4, 4)) -> (d, p_a, p_b) for two shapes; for tests and tools."""
+    Ta, Tb = ca.SX.sym("Ta", 4, 4), ca.SX.sym("Tb", 4, 4)
+    d, pa, pb = distance(place(kind_a, tuple(size_a), Ta), place(kind_b, tuple(size_b), Tb))
+    return ca.Function("distance", [Ta, Tb], [d, pa, pb], ["Ta", "Tb"], ["d", "pa", "pb"])
