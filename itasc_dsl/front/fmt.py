@@ -167,6 +167,17 @@ def _item(item: syntax.Item, lines: list[_Line]) -> None:
             else:
                 body.append((f"next {s.target.name} when {condition(s.condition)}", s))
         _block(lines, f"phase {item.name.name}", item, body)
+    elif isinstance(item, syntax.Avoid):
+        text = "avoid " + ", ".join(n.name for n in item.left)
+        if item.right:
+            text += " with " + ", ".join(n.name for n in item.right)
+        text += "".join(f" {o.key} {_option_value(o)}" for o in item.options)
+        if item.excepted:
+            text += " except in " + ", ".join(n.name for n in item.excepted)
+        _add(lines, text, item)
+    elif isinstance(item, syntax.Clearance):
+        _add(lines, f"clearance {item.name.name}: {', '.join(n.name for n in item.left)} "
+                    f"with {', '.join(n.name for n in item.right)}", item)
     else:  # pragma: no cover - every item type is handled above
         raise AssertionError(type(item))
 

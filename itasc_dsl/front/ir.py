@@ -244,6 +244,52 @@ class Phase:
     span: Span
 
 
+# ---- collision avoidance (docs/collision.md) ----------------------------------------
+
+
+@dataclass(frozen=True)
+class CollisionShape:
+    """A convex collision primitive (model.shapes kinds and sizes, metres) placed in the
+    frame of its owner: a robot link (`owner` "robot", `owner_name` the robot, `link`),
+    a spec object (`owner` "object": the object's frame) or the world ("world")."""
+
+    name: str
+    kind: str  # sphere | capsule | cylinder | box | plane
+    size: tuple[float, ...]
+    owner: str  # "robot" | "object" | "world"
+    owner_name: str
+    link: str | None
+    position: tuple[float, float, float]
+    quaternion: tuple[float, float, float, float]
+    origin: str  # "capsule", "mesh arm.stl (fitted capsule)", ...
+
+
+@dataclass(frozen=True)
+class Avoidance:
+    """An `avoid` statement: hard velocity-damper rows on its pairs of shapes, in every
+    phase but `excepted`. `excluded` lists (shape, shape, reason) left out."""
+
+    name: str
+    pairs: tuple[tuple[str, str], ...]
+    excluded: tuple[tuple[str, str, str], ...]
+    margin: float  # m
+    activation: float  # m, > margin
+    gain: float  # 1/s
+    excepted: tuple[str, ...]  # phases without these rows
+    enabled: bool
+    guard: str | None
+    span: Span
+
+
+@dataclass(frozen=True)
+class Clearance:
+    """A `clearance` output: the smallest signed distance over `pairs` (m)."""
+
+    name: str
+    pairs: tuple[tuple[str, str], ...]
+    span: Span
+
+
 @dataclass(frozen=True)
 class TaskProgram:
     name: str
@@ -269,6 +315,10 @@ class TaskProgram:
     # the loaded robot models (model.robot.RobotModel), one per robot in order, so that
     # later stages never reread the files; not dumped
     models: tuple[Any, ...] = field(default=(), compare=False, repr=False)
+    # collision avoidance (docs/collision.md); not dumped while empty
+    shapes: tuple[CollisionShape, ...] = ()
+    avoidances: tuple[Avoidance, ...] = ()
+    clearances: tuple[Clearance, ...] = ()
 
     @property
     def nq(self) -> int:
@@ -299,6 +349,11 @@ def _fmt(x: float) -> str:
     return r[:-2] if r.endswith(".0") else r
 
 
+#: fields of TaskProgram left out of the dump while empty (specs without them dump as
+#: before)
+_OMITTED_WHEN_EMPTY = ("shapes", "avoidances", "clearances")
+
+
 def to_plain(node: Any) -> Any:
     """IR -> nested dicts/lists of str, int, float, bool; field order kept, spans short."""
     if isinstance(node, Span):
@@ -313,6 +368,8 @@ def to_plain(node: Any) -> Any:
             if f.name in ("spec_dir", "models"):
                 continue
             value = getattr(node, f.name)
+            if f.name in _OMITTED_WHEN_EMPTY and not value:
+                continue
             out["at" if f.name == "span" else f.name] = to_plain(value)
         return out
     if isinstance(node, tuple):

@@ -386,9 +386,36 @@ class Phase:
     span: Span
 
 
+# ---- collision avoidance (docs/collision.md) ----------------------------------------
+
+
+@dataclass(frozen=True)
+class Avoid:
+    """`avoid A, B with C, D margin 2 cm ...`; `avoid self ...` has `right == ()`.
+    Options: margin, activation, gain (expressions), if (a flag's Ident); `except in`
+    phases are in `excepted`."""
+
+    left: tuple[Ident, ...]
+    right: tuple[Ident, ...]
+    options: tuple[Option, ...]
+    excepted: tuple[Ident, ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class Clearance:
+    """`clearance NAME: A, B with C, D`: an output, the smallest signed distance between
+    the two sets of shapes."""
+
+    name: Ident
+    left: tuple[Ident, ...]
+    right: tuple[Ident, ...]
+    span: Span
+
+
 Item = Union[
     Task, Flag, Const, Param, Robot, Scene, Object, Frame, Chain, Output, Index, Synergy,
-    Constraint, Limits, Phase,
+    Constraint, Limits, Phase, Avoid, Clearance,
 ]
 
 

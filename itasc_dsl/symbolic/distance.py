@@ -140,19 +140,26 @@ def _point_box_local(x, h):
     return _pick(inside, -dmin, out), _pick(inside, face, cl)
 
 
-def _box_edges(h):
-    """The 12 edges of the box of half sizes h, in its frame, as (start, end) pairs."""
-    edges = []
-    for i in range(3):
-        j, k = (i + 1) % 3, (i + 2) % 3
-        for sj in (-1, 1):
-            for sk in (-1, 1):
-                a = [0.0, 0.0, 0.0]
-                a[j], a[k] = sj * h[j], sk * h[k]
-                b = list(a)
-                a[i], b[i] = -h[i], h[i]
-                edges.append((ca.DM(a), ca.DM(b)))
-    return edges
+def _extreme_edge(R, c, h, i, n):
+    """The edge of the box (frame R, centre c, half sizes h; world or any common frame)
+    parallel to its axis i that is farthest along direction n: the other two axes' signs
+    follow n (sign 0 where n is perpendicular to an axis: the middle line of a face, which
+    is inside the box and as near as its edges there)."""
+    off = c
+    for k in range(3):
+        if k != i:
+            off = off + ca.sign(_dot(n, R[:, k])) * h[k] * R[:, k]
+    return off - h[i] * R[:, i], off + h[i] * R[:, i]
+
+
+def _edge_normal(u, v, gap):
+    """The direction from one convex set to the other that is perpendicular to edge
+    directions u and v: +-(u x v), signed along gap; for parallel edges the part of gap
+    perpendicular to u."""
+    c = ca.cross(u, v)
+    par = _dot(c, c) < 1e-12 * (_dot(u, u) * _dot(v, v) + _TINY2)
+    c = _pick(par, gap - _dot(gap, u) / (_dot(u, u) + _TINY2) * u, c)
+    return ca.sign(_dot(c, gap)) * c
 
 
 def _box_vertices(h):
@@ -192,7 +199,13 @@ def _segment_box(a, b, r, box: Placed):
     for x in (la, lb):
         d, w = _point_box_local(x, h)
         cands.append((d, x, w))
-    for e0, e1 in _box_edges(h):
+    # where the closest points are inside the segment and on an edge of the box, that
+    # edge is the box's farthest towards the segment among those parallel to it
+    I3 = ca.DM.eye(3)
+    mid0 = 0.5 * (la + lb)
+    for j in range(3):
+        n = _edge_normal(lb - la, I3[:, j], mid0)
+        e0, e1 = _extreme_edge(I3, ca.DM.zeros(3), h, j, n)
         c1, c2 = _segment_segment(la, lb, e0, e1)
         cands.append((_norm(c2 - c1), c1, c2))
     d, cs, cb = _best(cands)
@@ -228,17 +241,18 @@ def _box_box(A: Placed, B: Placed):
         x = ca.mtimes(RtA, B.p + ca.mtimes(B.R, v) - A.p)
         d, w = _point_box_local(x, ha)
         cands.append((d, A.p + ca.mtimes(A.R, w), A.p + ca.mtimes(A.R, x)))
-    # edges of A (in B's frame) against the axis-aligned edges of B
-    for e0, e1 in _box_edges(ha):
-        s0 = ca.mtimes(RtB, A.p + ca.mtimes(A.R, e0) - B.p)
-        s1 = ca.mtimes(RtB, A.p + ca.mtimes(A.R, e1) - B.p)
-        for f0, f1 in _box_edges(hb):
-            c1, c2 = _segment_segment(s0, s1, f0, f1)
-            cands.append((_norm(c2 - c1), B.p + ca.mtimes(B.R, c1),
-                          B.p + ca.mtimes(B.R, c2)))
+    # edge against edge: for each pair of edge directions, the edge of A farthest towards
+    # B and the edge of B farthest towards A (_extreme_edge), 9 pairs instead of 144
+    gap = B.p - A.p
+    for i in range(3):
+        for j in range(3):
+            n = _edge_normal(A.R[:, i], B.R[:, j], gap)
+            a0, a1 = _extreme_edge(A.R, A.p, ha, i, n)
+            b0, b1 = _extreme_edge(B.R, B.p, hb, j, -n)
+            c1, c2 = _segment_segment(a0, a1, b0, b1)
+            cands.append((_norm(c2 - c1), c1, c2))
     d, pa, pb = _best(cands)
     # overlap: separating-axis depth over the 3 + 3 face normals and 9 edge crosses
-    gap = B.p - A.p
     axes = [A.R[:, i] for i in range(3)] + [B.R[:, i] for i in range(3)]
     axes += [ca.cross(A.R[:, i], B.R[:, j]) for i in range(3) for j in range(3)]
     ra = [lambda L: sum(ha[i] * ca.fabs(_dot(L, A.R[:, i])) for i in range(3))] * 15

@@ -23,6 +23,7 @@ from ..errors import ModelProblem, SpecErrors, Unsupported
 from ..front import ir
 from ..model.robot import RobotLoadError, load_robot
 from ..version import __version__
+from . import avoidance
 from .features import UnsupportedChain, chain_type
 from .indices import INDICES
 from .kinematics import build_scene, pose_from_position_quaternion, pose_inverse, twist_jacobian
@@ -69,12 +70,16 @@ class _Lowering:
         chi = {c.name: self._chain(c) for c in pr.chains}
         index = {i.name: self._index(i) for i in pr.indices}
         joint_at = {j.name: k for k, j in enumerate(pr.joints)}
+        self.geometry = avoidance.Geometry(self)
+        clear = {c.name: c for c in pr.clearances}
         y_items = []
         for out in pr.outputs:
             if out.kind == "feature":
                 y_items.append(chi[out.source][out.coordinate])
             elif out.kind == "index":
                 y_items.append(index[out.source])
+            elif out.kind == "clearance":
+                y_items.append(avoidance.clearance(self.geometry, clear[out.source]))
             else:
                 y_items.append(self.q[joint_at[out.source]])
         y = ca.vertcat(*y_items) if y_items else ca.SX(0, 1)
@@ -100,6 +105,7 @@ class _Lowering:
         lo, hi = self._joint_bounds()
         meta = tuple({"name": c.name, "level": c.level, "kind": c.kind,
                       "outputs": list(c.outputs)} for c in enabled)
+        rows, meta, phases, collision = self._avoidance(rows, meta, phases)
         param_names: list[str] = []
         groups = []
         for prm in pr.parameters:
@@ -120,6 +126,8 @@ class _Lowering:
             "disabled_constraints": [c.name for c in pr.constraints if not c.enabled],
             "flags": {name: value for name, value in pr.flags},
         }
+        if collision:
+            extra["collision"] = collision
         return SymbolicProblem(
             name=pr.name, q=self.q, p=self.p, tau=self.tau, y0=self.y0,
             joint_names=tuple(j.name for j in pr.joints),
@@ -134,6 +142,23 @@ class _Lowering:
             phases=tuple(phases),
             conditions=ca.vertcat(*conditions) if conditions else ca.SX(0, 1),
             constraint_meta=meta, spec_source=pr.source, extra_manifest=extra)
+
+    def _avoidance(self, rows, meta, phases):
+        """Append the rows of every enabled `avoid` statement (level 0, each active in
+        every phase but its `except in` ones); docs/collision.md."""
+        summary = {}
+        rows, meta = list(rows), list(meta)
+        for av in self.program.avoidances:
+            if not av.enabled:
+                continue
+            new, new_meta, summary[av.name] = avoidance.avoidance_rows(self.geometry, av)
+            start = len(rows)
+            rows += new
+            meta += new_meta
+            idx = tuple(range(start, len(rows)))
+            phases = [ph if ph.name in av.excepted else
+                      dataclasses.replace(ph, active=ph.active + idx) for ph in phases]
+        return tuple(rows), tuple(meta), phases, summary
 
     # -- scene
 

@@ -149,8 +149,9 @@ def validate(problem: SymbolicProblem) -> None:
         m = c.A.shape[0]
         if c.A.shape[1] != n:
             raise ControllerError(f"constraint {c.name!r}: A has {c.A.shape[1]} columns, not {n}")
-        if c.level < 1:
-            raise ControllerError(f"constraint {c.name!r}: level must be >= 1 (0 is the bounds)")
+        if c.level < 0:
+            # level 0: the hard rows of collision avoidance, solved before level 1
+            raise ControllerError(f"constraint {c.name!r}: level must be >= 0")
         _col(c.lb, m, f"constraint {c.name!r} lb")
         _col(c.ub, m, f"constraint {c.name!r} ub")
         w = c.weight

@@ -15,6 +15,7 @@ refer to) or in ``check`` below (statements that only use declarations).
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -22,7 +23,19 @@ from .. import ir, syntax
 from ..diagnostics import Diagnostic
 from ..feasibility import feasibility_warnings
 from ..source import Source
-from . import chains, constraints, declare, frames, limits, outputs, phases, program, robots, values
+from . import (
+    chains,
+    collisions,
+    constraints,
+    declare,
+    frames,
+    limits,
+    outputs,
+    phases,
+    program,
+    robots,
+    values,
+)
 from .context import Context
 
 __all__ = ["check", "DECLARATION_PASSES"]
@@ -39,6 +52,7 @@ DECLARATION_PASSES: tuple[dict[type, Handler], ...] = (
     {syntax.Frame: frames.frame},
     {syntax.Chain: chains.chain, syntax.Index: chains.index, syntax.Synergy: chains.synergy},
     {syntax.Output: outputs.output},
+    {syntax.Clearance: collisions.clearance},
 )
 
 
@@ -66,8 +80,11 @@ def check(spec: syntax.Spec, source: Source, overrides: Mapping[str, str] | None
     checked = constraints.levels(ck, checked)
     phase_list = phases.phases(ck, checked)
     scene = frames.scene(ck)
+    collision_fields = collisions.program_fields(ck)
     ck.out.raise_if_errors()
     result = program.program(ck, joints, checked, phase_list, scene)
+    if any(collision_fields.values()):
+        result = dataclasses.replace(result, **collision_fields)
     # Only a spec without errors is complete enough to say what cannot hold together.
     ck.out.items.extend(feasibility_warnings(result, ck.band_spans, ck.robot_models))
     return result, ck.out.warnings

@@ -69,7 +69,7 @@ def resolve(ck: Context, ref: syntax.Ref) -> tuple[str, ...] | None:
     if len(ref.parts) != 1:
         raise WrongType(f"`{first.name}` is {KIND_WORDS[decl.kind]}; it has no parts",
                         ref.span)
-    if decl.kind == "index":
+    if decl.kind in ("index", "clearance"):
         return (first.name,)
     if decl.kind == "output":
         return (decl.value,)
@@ -82,5 +82,6 @@ def resolve(ck: Context, ref: syntax.Ref) -> tuple[str, ...] | None:
 
 def output_names(ck: Context, chains: list[str]) -> list[str]:
     names = list(ck.outputs)
-    names += [n for n, d in ck.decls.items() if d.kind in ("index", "output", "synergy")]
+    names += [n for n, d in ck.decls.items()
+              if d.kind in ("index", "output", "synergy", "clearance")]
     return names

@@ -42,7 +42,8 @@ def program(ck: Context, joints: tuple[ir.Joint, ...], constraints: list[ir.Cons
     indices = [o for o in ck.outputs.values() if o.kind == "index"]
     joint_outputs = sorted((o for o in ck.outputs.values() if o.kind == "joint"),
                            key=lambda o: joint_index[o.source])
-    outputs = tuple(features + indices + joint_outputs)
+    clearances = [o for o in ck.outputs.values() if o.kind == "clearance"]
+    outputs = tuple(features + indices + clearances + joint_outputs)
     levels = max((c.level for c in constraints if c.enabled), default=0)
     aliases = tuple((n, values[n]) for n in ck.decls if kinds[n] == "output" and values[n])
     flags = tuple((n, bool(values[n])) for n in ck.decls if kinds[n] == "flag")

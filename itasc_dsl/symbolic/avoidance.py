@@ -1,0 +1,141 @@
+"""Collision avoidance rows and clearance outputs (docs/collision.md).
+
+For every pair (a, b) of an `avoid` statement, with ``d(q, p)`` their signed distance
+(symbolic/distance.py) and ``A = dd/dq``, one hard one-sided row of the velocity-damper
+form (Faverjon and Tournassoud):
+
+    A qdot >= -K (d - d_s)    while d < d_i;   no bound (the row is absent) beyond
+
+``d_s`` the margin, ``d_i`` the activation distance, ``K`` the gain (1/s): the distance
+may shrink no faster than a first-order approach to the margin, and the QP sees the row
+only while the pair is nearer than ``d_i`` (the cascade leaves out rows whose bounds are
+both absent, docs/abi.md). The rows are at level 0, solved before every priority level;
+qdot = 0 meets them wherever ``d >= d_s``, so that level keeps them met and every level
+below inherits them as inequalities: they are hard as long as the joint limits allow it.
+
+Self pairs (both shapes on one robot) that cannot come within the activation distance
+anywhere in the joint limits, or that are within the margin everywhere, are left out
+here: that is decided on ``SAMPLES`` configurations drawn uniformly inside the limits
+(deterministic seed), with a ``SAMPLE_SLACK`` safety distance for the first test.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from ..front import ir
+from .distance import distance, method, place
+from .kinematics import pose_from_position_quaternion
+from .problem import Rows
+
+#: configurations sampled to decide which self pairs can meet
+SAMPLES = 2000
+#: a self pair is left out when every sample keeps it farther than activation + this (m)
+SAMPLE_SLACK = 0.05
+
+
+def shape_pose(low, shape: ir.CollisionShape) -> ca.SX:
+    """(4, 4) world pose of a shape's frame, SX of q and p. `low` is the lowering (its
+    scene kinematics, objects and parameter offsets)."""
+    local = pose_from_position_quaternion(ca.DM(shape.position), ca.DM(shape.quaternion))
+    if shape.owner == "robot":
+        return ca.mtimes(low.scene.frame_pose(shape.owner_name, shape.link), local)
+    if shape.owner == "object":
+        obj = next(o for o in low.program.objects if o.name == shape.owner_name)
+        if obj.parameter is not None:
+            k = low.param_at[obj.parameter]
+            base = pose_from_position_quaternion(low.p[k:k + 3], low.p[k + 3:k + 7])
+        else:
+            base = pose_from_position_quaternion(ca.DM(obj.position), ca.DM(obj.quaternion))
+        return ca.mtimes(base, local)
+    return ca.SX(local)
+
+
+class Geometry:
+    """The placed shapes of a program and the distances between them, built once."""
+
+    def __init__(self, low) -> None:
+        self.low = low
+        self.by_name = {s.name: s for s in low.program.shapes}
+        self._placed: dict[str, object] = {}
+        self._d: dict[tuple[str, str], ca.SX] = {}
+
+    def placed(self, name: str):
+        if name not in self._placed:
+            s = self.by_name[name]
+            self._placed[name] = place(s.kind, s.size, shape_pose(self.low, s))
+        return self._placed[name]
+
+    def distance(self, a: str, b: str) -> ca.SX:
+        key = (a, b)
+        if key not in self._d:
+            self._d[key] = distance(self.placed(a), self.placed(b))[0]
+        return self._d[key]
+
+
+def clearance(geo: Geometry, c: ir.Clearance) -> ca.SX:
+    """The smallest signed distance over the clearance's pairs (its derivative: that of
+    the nearest pair)."""
+    out = None
+    for a, b in c.pairs:
+        d = geo.distance(a, b)
+        out = d if out is None else ca.fmin(out, d)
+    return out
+
+
+def _never_meet(geo: Geometry, av: ir.Avoidance, pairs) -> dict[tuple[str, str], str]:
+    """Self pairs left out by sampling the joint limits, with the reason."""
+    low = geo.low
+    selfish = [(a, b) for a, b in pairs
+               if geo.by_name[a].owner == "robot" and geo.by_name[b].owner == "robot"
+               and geo.by_name[a].owner_name == geo.by_name[b].owner_name]
+    if not selfish:
+        return {}
+    f = ca.Function("self_pairs", [low.q, low.p],
+                    [ca.vertcat(*[geo.distance(a, b) for a, b in selfish])])
+    rng = np.random.default_rng(17)
+    lo = np.array([max(j.lower, -np.pi) for j in low.program.joints])
+    hi = np.array([min(j.upper, np.pi) for j in low.program.joints])
+    qs = lo[:, None] + (hi - lo)[:, None] * rng.random((len(lo), SAMPLES))
+    pdef = np.array([v for prm in low.program.parameters for v in prm.default])
+    fm = f.map(SAMPLES)
+    d = np.array(fm(qs, np.repeat(pdef[:, None], SAMPLES, axis=1) if pdef.size else
+                    np.zeros((0, SAMPLES))))
+    out = {}
+    for k, pair in enumerate(selfish):
+        lo_d, hi_d = float(d[k].min()), float(d[k].max())
+        if lo_d > av.activation + SAMPLE_SLACK:
+            out[pair] = (f"never nearer than {lo_d:.3f} m on {SAMPLES} configurations "
+                         "within the joint limits")
+        elif hi_d < av.margin:
+            out[pair] = (f"always within the margin (at most {hi_d:.3f} m on {SAMPLES} "
+                         "configurations)")
+    return out
+
+
+def avoidance_rows(geo: Geometry, av: ir.Avoidance) -> tuple[list[Rows], list[dict], dict]:
+    """The rows of one `avoid` statement (one Rows per pair, level 0), their manifest
+    entries, and the statement's summary for the manifest."""
+    low = geo.low
+    dropped = _never_meet(geo, av, av.pairs)
+    rows, meta = [], []
+    for a, b in av.pairs:
+        if (a, b) in dropped:
+            continue
+        d = geo.distance(a, b)
+        A = ca.jacobian(d, low.q)
+        lb = ca.if_else(d < av.activation, -av.gain * (d - av.margin), -ca.inf)
+        name = f"{av.name}[{a}, {b}]"
+        rows.append(Rows(name, 0, "band", A, lb, ca.SX(ca.inf), 1.0, 0.0))
+        meta.append({"name": name, "level": 0, "kind": "avoidance", "outputs": [],
+                     "pair": [a, b],
+                     "method": method(geo.by_name[a].kind, geo.by_name[b].kind)})
+    summary = {
+        "margin": av.margin, "activation": av.activation, "gain": av.gain,
+        "pairs": [[a, b] for a, b in av.pairs if (a, b) not in dropped],
+        "excluded": [[a, b, r] for a, b, r in av.excluded]
+        + [[a, b, r] for (a, b), r in dropped.items()],
+        "except_phases": list(av.excepted),
+    }
+    return rows, meta, summary
