@@ -121,6 +121,10 @@ struct pinch_grasp_work_s {
     double slack[PINCH_GRASP_NR1];     /* found slack of each active row */
     double vrow[PINCH_GRASP_NR1];      /* A qdot of each row at its level's solution */
     int pin_ineq[PINCH_GRASP_NR1];     /* row met by its level: an inequality in the levels below */
+    /* the rows of each level of the current phase that bound something, at this step
+     * (active_rows): level k's are arow[astart[k] .. astart[k + 1]) */
+    int arow[PINCH_GRASP_NR1];
+    int astart[PINCH_GRASP_NL1 + 1];
     double qdot_ok[PINCH_GRASP_NQ];    /* solution of the last QP that succeeded */
     /* null-space elimination of the pinned equalities, in u = sqrt(Wq) qdot */
     double sw[PINCH_GRASP_NQ];         /* sqrt of the joint weights */
@@ -154,6 +158,10 @@ struct pinch_grasp_work_s {
 };
 
 typedef struct pinch_grasp_work_s pinch_grasp_work_t;
+
+/* Level k's rows at this step (active_rows, codegen/cascade.c.in), and the i-th of them */
+#define pinch_grasp_NROWS(w, k) ((w)->astart[(k) + 1] - (w)->astart[(k)])
+#define pinch_grasp_ROW(w, k, i) ((w)->arow[(w)->astart[(k)] + (i)])
 
 size_t pinch_grasp_work_size(void) { return sizeof(pinch_grasp_work_t); }
 
@@ -654,7 +662,6 @@ static int pinch_grasp_primal_ldp(pinch_grasp_work_t *w, int nv, int ng, int *it
  * start may miss a row by rounding only; its bound is widened by that much (up to
  * RETRY_TOL), anything more means the stage really is infeasible. */
 static int pinch_grasp_fallback(pinch_grasp_work_t *w, int stage, int nn, int nv, int ng, double sz, int *iters) {
-    const int ph = w->phase;
     const int mk = nv - nn;
     int i, j, r;
     for (i = 0; i < nn; ++i) {
@@ -664,7 +671,7 @@ static int pinch_grasp_fallback(pinch_grasp_work_t *w, int stage, int nn, int nv
     }
     for (i = 0; i < mk; ++i) {
         double v = 0.0, cl;
-        r = pinch_grasp_rows[ph][stage][i];
+        r = pinch_grasp_ROW(w, stage, i);
         for (j = 0; j < PINCH_GRASP_NQ; ++j) v += w->at[(size_t)r * PINCH_GRASP_NQ + j] * w->isw[j] * w->u[j];
         cl = v < w->lb[r] ? w->lb[r] : v > w->ub[r] ? w->ub[r] : v;
         w->zeta[nn + i] = (cl - v) * sqrt(w->w[r]);
@@ -687,6 +694,26 @@ static int pinch_grasp_fallback(pinch_grasp_work_t *w, int stage, int nn, int nv
 
 /* ---- the QP cascade: level slacks, the fast path, DAQP stages, pinning a level (codegen/cascade.c.in) ---- */
 
+/* The rows of the current phase that bound something: a row whose bounds are both absent
+ * (|b| >= BIG) constrains nothing -- a collision pair beyond its activation distance --
+ * so it is left out of every QP of this step, its slack 0 (docs/abi.md). */
+static void pinch_grasp_active_rows(pinch_grasp_work_t *w) {
+    int k, i, n = 0;
+    for (k = 0; k < PINCH_GRASP_NLEVELS; ++k) {
+        w->astart[k] = n;
+        for (i = 0; i < pinch_grasp_nrows[w->phase][k]; ++i) {
+            const int r = pinch_grasp_rows[w->phase][k][i];
+            if (w->lb[r] > -PINCH_GRASP_BIG || w->ub[r] < PINCH_GRASP_BIG) {
+                w->arow[n++] = r;
+            } else {
+                w->slack[r] = 0.0;
+                w->pin_ineq[r] = 0;
+            }
+        }
+    }
+    w->astart[PINCH_GRASP_NLEVELS] = n;
+}
+
 /* Bounds [l, h] of a band row r of a level above that was met, as a stage inherits it:
  * its own bounds widened to hold its value v at the last solution, with a margin (a row
  * met only to FIX_TOL would otherwise sit exactly on its bound, where DAQP may call the QP
@@ -702,12 +729,11 @@ static void pinch_grasp_met_row_bounds(const pinch_grasp_work_t *w, int r, doubl
  * v = A qdot: consistent with qdot to rounding, where DAQP's own s is only as accurate as
  * the solve. */
 static void pinch_grasp_level_slacks(pinch_grasp_work_t *w, int stage) {
-    const int ph = w->phase;
-    const int mk = stage < PINCH_GRASP_NLEVELS ? pinch_grasp_nrows[ph][stage] : 0;
+    const int mk = stage < PINCH_GRASP_NLEVELS ? pinch_grasp_NROWS(w, stage) : 0;
     int i, j, r;
     for (i = 0; i < mk; ++i) {
         double v = 0.0, c;
-        r = pinch_grasp_rows[ph][stage][i];
+        r = pinch_grasp_ROW(w, stage, i);
         for (j = 0; j < PINCH_GRASP_NQ; ++j) v += w->at[(size_t)r * PINCH_GRASP_NQ + j] * w->x[j];
         c = v;
         if (c < w->lb[r]) c = w->lb[r];
@@ -731,19 +757,18 @@ static void pinch_grasp_level_slacks(pinch_grasp_work_t *w, int stage) {
 #define pinch_grasp_FAST_PATH 1
 #endif
 static int pinch_grasp_fast_path(pinch_grasp_work_t *w, int stage, int nn, int mk) {
-    const int ph = w->phase;
     const double mu = stage < PINCH_GRASP_NLEVELS ? w->mu : 1.0;
     double *G = w->qw, *g = w->bw, *m = w->dz, *z = w->zr, *ut = w->hv, *a = w->ha;
     int i, j, c, e, r, k;
     for (i = 0; i < mk; ++i) {
-        r = pinch_grasp_rows[ph][stage][i];
+        r = pinch_grasp_ROW(w, stage, i);
         if (w->lb[r] != w->ub[r] || !(fabs(w->lb[r]) < PINCH_GRASP_BIG)) return 0;
     }
     for (c = 0; c < nn * nn && mk > 0; ++c) G[c] = 0.0;
     for (c = 0; c < nn; ++c) g[c] = 0.0;
     for (i = 0; i < mk; ++i) {
         double cc, ww;
-        r = pinch_grasp_rows[ph][stage][i];
+        r = pinch_grasp_ROW(w, stage, i);
         ww = w->w[r];
         cc = w->lb[r];
         for (j = 0; j < PINCH_GRASP_NQ; ++j) {
@@ -803,9 +828,9 @@ static int pinch_grasp_fast_path(pinch_grasp_work_t *w, int stage, int nn, int m
             return 0;
     }
     for (k = 0; k < stage && k < PINCH_GRASP_NLEVELS; ++k) {
-        for (i = 0; i < pinch_grasp_nrows[ph][k]; ++i) {
+        for (i = 0; i < pinch_grasp_NROWS(w, k); ++i) {
             double l, h, v = 0.0, vn = 0.0;
-            r = pinch_grasp_rows[ph][k][i];
+            r = pinch_grasp_ROW(w, k, i);
             if (!w->pin_ineq[r]) continue;
             for (j = 0; j < PINCH_GRASP_NQ; ++j) {
                 const double aj = w->at[(size_t)r * PINCH_GRASP_NQ + j] * w->isw[j];
@@ -828,8 +853,7 @@ static int pinch_grasp_fast_path(pinch_grasp_work_t *w, int stage, int nn, int m
  * final stage, cost |u|^2.  On success w->x holds qdot and w->slack the level's slacks.
  * Returns the DAQP exit flag (> 0 success). */
 static int pinch_grasp_solve_stage(pinch_grasp_work_t *w, int stage, int *iters) {
-    const int ph = w->phase;
-    const int mk = stage < PINCH_GRASP_NLEVELS ? pinch_grasp_nrows[ph][stage] : 0;
+    const int mk = stage < PINCH_GRASP_NLEVELS ? pinch_grasp_NROWS(w, stage) : 0;
     const int nn = PINCH_GRASP_NQ - w->rE;
     const int nv = nn + mk;
     const double sz = stage < PINCH_GRASP_NLEVELS ? 1.0 / sqrt(w->mu) : 1.0;
@@ -853,9 +877,9 @@ static int pinch_grasp_solve_stage(pinch_grasp_work_t *w, int stage, int *iters)
     }
     /* rows of the levels above that were met: inequalities (met_row_bounds) */
     for (k = 0; k < stage && k < PINCH_GRASP_NLEVELS; ++k) {
-        for (i = 0; i < pinch_grasp_nrows[ph][k]; ++i) {
+        for (i = 0; i < pinch_grasp_NROWS(w, k); ++i) {
             double l, h, v;
-            r = pinch_grasp_rows[ph][k][i];
+            r = pinch_grasp_ROW(w, k, i);
             if (!w->pin_ineq[r]) continue;
             for (j = 0, v = 0.0; j < PINCH_GRASP_NQ; ++j) {
                 a[j] = w->at[(size_t)r * PINCH_GRASP_NQ + j] * w->isw[j];
@@ -867,7 +891,7 @@ static int pinch_grasp_solve_stage(pinch_grasp_work_t *w, int stage, int *iters)
     }
     /* this level's rows, each with its slack s_i = ss_i * zeta_i, ss_i = 1 / sqrt(w_i) */
     for (i = 0; i < mk; ++i) {
-        r = pinch_grasp_rows[ph][stage][i];
+        r = pinch_grasp_ROW(w, stage, i);
         for (j = 0; j < PINCH_GRASP_NQ; ++j) a[j] = w->at[(size_t)r * PINCH_GRASP_NQ + j] * w->isw[j];
         ng = pinch_grasp_add_row(w, ng, nv, a, -1, pinch_grasp_bound(w->lb[r]), pinch_grasp_bound(w->ub[r]), i,
                         1.0 / sqrt(w->w[r]), sz, w->lb[r] == w->ub[r]);
@@ -936,10 +960,9 @@ static int pinch_grasp_solve_stage(pinch_grasp_work_t *w, int stage, int *iters)
  * the value they reached (pinned equalities, eliminated from the stages below); the band
  * rows it met stay inequalities at their own bounds. */
 static void pinch_grasp_pin_level(pinch_grasp_work_t *w, int stage) {
-    const int ph = w->phase;
     int i, j, r;
-    for (i = 0; i < pinch_grasp_nrows[ph][stage]; ++i) {
-        r = pinch_grasp_rows[ph][stage][i];
+    for (i = 0; i < pinch_grasp_NROWS(w, stage); ++i) {
+        r = pinch_grasp_ROW(w, stage, i);
         w->pin_ineq[r] = 0;
         if (w->lb[r] != w->ub[r] && fabs(w->slack[r]) <= PINCH_GRASP_MET_TOL) {
             w->slack[r] = 0.0;
@@ -1039,6 +1062,7 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
         w->level_slack[k] = 0.0;
         w->need_new[k] = 0.0;
     }
+    pinch_grasp_active_rows(w);
     w->solved_any = 0;
     /* start of the cascade: nothing pinned but joints whose bounds coincide */
     w->rE = 0;
@@ -1060,7 +1084,7 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
     }
     pinch_grasp_project(w, w->u);
     for (k = 0; k <= PINCH_GRASP_NLEVELS; ++k) {
-        if (k < PINCH_GRASP_NLEVELS && pinch_grasp_nrows[w->phase][k] == 0) continue;
+        if (k < PINCH_GRASP_NLEVELS && pinch_grasp_NROWS(w, k) == 0) continue;
         w->mu = k < PINCH_GRASP_NLEVELS ? pinch_grasp_level_eps[w->phase][k] : 1.0;
         if (k < PINCH_GRASP_NLEVELS && w->need_phase == w->phase) {
             /* Step damping (docs/abi.md): mu >= STEP_DAMPING h max w |s| over the level's
@@ -1090,15 +1114,15 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
         if (k < PINCH_GRASP_NLEVELS) {
             double smax = 0.0, need = 0.0;
             int worst = -1;
-            for (i = 0; i < pinch_grasp_nrows[w->phase][k]; ++i) {
-                const int r = pinch_grasp_rows[w->phase][k][i];
+            for (i = 0; i < pinch_grasp_NROWS(w, k); ++i) {
+                const int r = pinch_grasp_ROW(w, k, i);
                 const double s = fabs(w->slack[r]);
                 if (pinch_grasp_row_curved[r] && w->w[r] * s > need) need = w->w[r] * s;
             }
             w->need_new[k] = need;
             pinch_grasp_pin_level(w, k);
-            for (i = 0; i < pinch_grasp_nrows[w->phase][k]; ++i) {
-                const int r = pinch_grasp_rows[w->phase][k][i];
+            for (i = 0; i < pinch_grasp_NROWS(w, k); ++i) {
+                const int r = pinch_grasp_ROW(w, k, i);
                 const double s = fabs(w->slack[r]);
                 if (s > smax) {
                     smax = s;
