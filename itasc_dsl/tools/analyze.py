@@ -168,6 +168,9 @@ class Analysis:
     indices: tuple[IndexCondition, ...]  # every index
     joints_at_limits: tuple[tuple[str, str], ...]  # (joint, "lower" | "upper" | "outside")
     tolerances: dict = field(default_factory=dict)
+    # `avoid` statements: the pairs monitored and those left out, with the reason
+    # (the manifest's `collision` block, docs/collision.md)
+    collision: dict = field(default_factory=dict)
 
     @property
     def nq(self) -> int:
@@ -206,8 +209,12 @@ def analyze(program: ir.TaskProgram, q: Sequence[float] | None = None, tau: floa
     for ph_ir, ph in zip(program.phases, problem.phases, strict=True):
         if ph_ir.name not in chosen:
             continue
-        levels = _phase_levels(problem, ph.active, ev, n, quantity)
-        used = {o for ci in ph.active for o in by_name[problem.constraints[ci].name].outputs}
+        # the avoidance rows (level 0) are reported apart (Analysis.collision)
+        levels = _phase_levels(problem, tuple(ci for ci in ph.active
+                                              if problem.constraints[ci].name in by_name),
+                               ev, n, quantity)
+        used = {o for ci in ph.active if problem.constraints[ci].name in by_name
+                for o in by_name[problem.constraints[ci].name].outputs}
         results.append(PhaseAnalysis(
             ph_ir.name, levels,
             tuple(c for c in chains if (set(c.undefined) | {c.kink}) & used),
@@ -231,7 +238,8 @@ def analyze(program: ir.TaskProgram, q: Sequence[float] | None = None, tau: floa
         joints_at_limits=tuple(at_limits),
         tolerances={"rank": RANK_TOL, "conflict": CONFLICT_TOL,
                     "ill_conditioned": ILL_CONDITIONED, "near_distance_m": NEAR_DISTANCE,
-                    "near_lock_rad": NEAR_LOCK, "near_singular_index": NEAR_SINGULAR_INDEX})
+                    "near_lock_rad": NEAR_LOCK, "near_singular_index": NEAR_SINGULAR_INDEX},
+        collision=dict(problem.extra_manifest.get("collision") or {}))
 
 
 class _Evaluator:

@@ -87,6 +87,7 @@ def render_text(a: Analysis) -> str:
         lines.append("")
         lines.append("configuration")
         lines += [f"  - {n}" for n in about]
+    lines += _collision_lines(a.collision)
     for ph in a.phases:
         lines.append("")
         lines.append(f"phase `{ph.name}`")
@@ -197,3 +198,15 @@ def to_plain(a: Analysis) -> dict:
                     for c in a.indices],
         "summary": summary(a),
     }
+
+
+def _collision_lines(collision: dict) -> list[str]:
+    """The `avoid` statements: margin, activation, gain, pairs monitored, pairs left out."""
+    out = []
+    for name, c in collision.items():
+        out.append("")
+        out.append(f"{name}: {len(c['pairs'])} pairs monitored (margin {c['margin']:g} m, "
+                   f"activation {c['activation']:g} m, gain {c['gain']:g} 1/s); "
+                   f"{len(c['excluded'])} left out")
+        out += [f"  - {a} / {b}: {why}" for a, b, why in c["excluded"]]
+    return out

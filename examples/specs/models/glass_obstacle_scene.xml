@@ -31,7 +31,7 @@
       <geom name="table_top" type="box" size="0.65 0.6 0.02" pos="0 0 -0.02" material="table_mat"/>
     </body>
     <!-- The obstacle: a tall glass, r = 0.04 m, 0.36 m high, standing on the table. -->
-    <body name="obstacle" pos="0.50 0.0 0.18">
+    <body name="obstacle" pos="0.45 0.0 0.18">
       <geom name="obstacle_geom" type="cylinder" size="0.04 0.18" material="glass_mat"/>
     </body>
     <camera name="overview" pos="1.3 -0.95 0.85" xyaxes="0.7250 0.6887 0 -0.2551 0.2685 0.9289" fovy="45"/>
