@@ -36,7 +36,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "examples/specs/avoid_glass.itasc"
 SCENE = ROOT / "examples/specs/models/glass_obstacle_scene.xml"
 OBSTACLE_Z = 0.18
-DURATION = 8.0
+DURATION = 12.0
 #: reached: the pinch point within this of the goal at the end (m)
 REACHED_TOL = 0.005
 #: the study's placements: x, y of the obstacle's axis (m)
