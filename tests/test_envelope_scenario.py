@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 pytest.importorskip("mujoco")
+pytestmark = pytest.mark.slow
 
 import mujoco  # noqa: E402
 import yaml  # noqa: E402

@@ -20,15 +20,21 @@ import pytest
 
 pytest.importorskip("mujoco")
 
+from itasc_dsl.runtime import load_controller  # noqa: E402
+from itasc_dsl.sim.kinematic import integrate  # noqa: E402
 from itasc_dsl.sim.loop import load_trace, run_spec  # noqa: E402
-from scenarios import demo  # noqa: E402
+from scenarios import paper as demo  # noqa: E402
+from scenarios.common import fit_rate  # noqa: E402
+
+pytestmark = pytest.mark.slow
 
 ROOT = Path(__file__).resolve().parent.parent
 SPEC = ROOT / "specs" / "pinch_grasp.itasc"
 
 STARTUP = ("physics: the servos start from rest under a velocity step; the two runs' "
            "different null-space motions make them lag differently for ~0.5 s (measured "
-           "max |r_A - r_B| 1.8 mm at t = 0.2 s, 0.15 mm after 1 s)")
+           "max |r_A - r_B| 1.8 mm at t = 0.2 s, 0.15 mm after 1 s); in the kinematic "
+           "simulation they agree (test_r_identical_kinematic)")
 GEOMETRY = ("geometry: with this robot and glass pose, i_z is smallest at the band's upper "
             "limit h = 0.1 m, where run B also stops (paper: run A goes to h = -0.1)")
 
@@ -116,6 +122,57 @@ def test_r_identical_in_both_runs_after_startup(run_a, run_b, facts):
     ta, tb = run_a[1], run_b[1]
     t_max = min(ta.t[demo.approach_end(ta, facts)], tb.t[demo.approach_end(tb, facts)])
     assert demo.r_difference(ta, tb, t_max, demo.STARTUP_S) <= 1e-3
+
+
+# ---- claim 1 in the kinematic simulation (the paper's) ----------------------------------
+
+
+def _kinematic_r(run, rate_hz):
+    """r over the approach of a run's controller in the kinematic simulation (the
+    controller the MuJoCo run built, so no extra compile)."""
+    kt = integrate(load_controller(run[0].build_dir), rate_hz=rate_hz, until_phase="close",
+                   duration=30.0)
+    return kt.t, kt.column("grasp.r")
+
+
+@pytest.fixture(scope="module")
+def kinematic(run_a, run_b):
+    return {rate: (_kinematic_r(run_a, rate), _kinematic_r(run_b, rate))
+            for rate in (1000.0, 4000.0)}
+
+
+def test_r_first_order_kinematic(kinematic, facts):
+    """Both runs' r follow Euler's discrete first-order law at the gain: the fitted rate
+    of log r is Euler's exact rate -log(1 - k h) / h to 0.1 % (measured: 0.02 %, 0.01 %),
+    and run B (no null-space motion) is r(0) (1 - k h)^n to 0.1 % (measured 0.02 %)."""
+    (ta, ra), (tb, rb) = kinematic[1000.0]
+    k, h = facts.gain_r, 1e-3
+    euler = -np.log(1 - k * h) / h
+    for t, r in ((ta, ra), (tb, rb)):
+        m = t <= 3.0
+        rate, resid = fit_rate(t[m], r[m])
+        assert abs(rate / euler - 1) < 1e-3, rate
+        assert resid < 2e-3
+    law = rb[0] * (1 - k * h) ** np.arange(rb.size)
+    assert np.max(np.abs(rb / law - 1)) < 1e-3
+
+
+def test_r_identical_kinematic(kinematic):
+    """Claim 1 as the paper states it: in the kinematic simulation the two runs' r differ
+    only by Euler's O(h) term: < 5e-4 of r(0) at 1 kHz (measured 2.3e-4, 0.049 mm) and
+    at least 3x less at 4 kHz (measured 4.00x: first order), so r_A = r_B as h -> 0."""
+    d = {}
+    for rate, ((_, ra), (_, rb)) in kinematic.items():
+        n = min(ra.size, rb.size)
+        d[rate] = float(np.max(np.abs(ra[:n] - rb[:n])))
+    r0 = kinematic[1000.0][0][1][0]
+    assert d[1000.0] < 5e-4 * r0, d
+    assert d[4000.0] < d[1000.0] / 3.0, d
+
+
+def test_kinematic_and_physics_start_identical(run_a, kinematic):
+    """Both simulations start from the spec's state: same r(0) to the settle sag."""
+    assert kinematic[1000.0][0][1][0] == pytest.approx(run_a[1]["grasp.r"][0], abs=2e-3)
 
 
 # ---- claims 2 and 3: h and m_z (depend on the level-2 solve) ---------------------------
