@@ -6,7 +6,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: demo test golden lint fmt bench fuzz sanitize montecarlo robustness clean setup
+.PHONY: demo contacts claim2-map test golden lint fmt bench fuzz sanitize montecarlo robustness clean setup
 
 setup: $(STAMP)
 
@@ -19,6 +19,14 @@ $(STAMP): pyproject.toml
 
 demo: $(STAMP)
 	$(BIN)/python -m scenarios.demo --out out
+
+# The grasp by contact points against the synergy grasp (docs/contacts.md), ~30 s.
+contacts: $(STAMP)
+	$(BIN)/python -m scenarios.contacts --out out/contacts
+
+# Claim 2 mapped over the table (docs/scenario.md), ~20 min; --doc refreshes docs/.
+claim2-map: $(STAMP)
+	$(BIN)/python -m scenarios.claim2_map --out out/claim2_map
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

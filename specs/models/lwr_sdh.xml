@@ -105,6 +105,10 @@
                             <joint name="f1_distal" class="hand_joint" type="hinge" axis="0 -1 0" range="-1.5708 1.5708"/>
                             <inertial pos="0 0 0.03" mass="0.08" diaginertia="3.2e-5 3.2e-5 5.0e-6"/>
                             <geom name="f1_distal_geom" class="finger_pad" type="capsule" size="0.011 0.02875" pos="0 0 0.02875"/>
+                            <!-- f1_tip: on the pad (the side that closes onto an object), at the
+                                 height of the pinch point along the segment; z the pad's
+                                 outward normal, x along the finger. -->
+                            <site name="f1_tip" pos="-0.011 0 0.0475" xyaxes="0 0 1 0 1 0"/>
                           </body>
                         </body>
                       </body>
@@ -121,6 +125,10 @@
                             <joint name="f2_distal" class="hand_joint" type="hinge" axis="0 -1 0" range="-1.5708 1.5708"/>
                             <inertial pos="0 0 0.03" mass="0.08" diaginertia="3.2e-5 3.2e-5 5.0e-6"/>
                             <geom name="f2_distal_geom" class="finger_pad" type="capsule" size="0.011 0.02875" pos="0 0 0.02875"/>
+                            <!-- f2_tip: on the pad (the side that closes onto an object), at the
+                                 height of the pinch point along the segment; z the pad's
+                                 outward normal, x along the finger. -->
+                            <site name="f2_tip" pos="-0.011 0 0.0475" xyaxes="0 0 1 0 1 0"/>
                           </body>
                         </body>
                       </body>
@@ -134,6 +142,8 @@
                           <joint name="f3_distal" class="hand_joint" type="hinge" axis="0 1 0" range="-1.5708 1.5708"/>
                           <inertial pos="0 0 0.03" mass="0.08" diaginertia="3.2e-5 3.2e-5 5.0e-6"/>
                           <geom name="f3_distal_geom" class="finger_pad" type="capsule" size="0.011 0.02875" pos="0 0 0.02875"/>
+                          <!-- f3_tip: as f1_tip, on the thumb's pad (it closes towards +x). -->
+                          <site name="f3_tip" pos="0.011 0 0.0475" xyaxes="0 0 1 0 -1 0"/>
                         </body>
                       </body>
                     </body>
