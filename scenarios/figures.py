@@ -201,7 +201,7 @@ def fig6a_claim1(physics: dict, kinematic: dict, path, gain: float = 1.0,
         b.semilogy(A.t[:n], 1000 * np.maximum(d, 1e-9), color=color, linewidth=1.4,
                    label=f"{sim}: |r_A - r_B|")
     b.axhline(1.0, color="k", linestyle="--", linewidth=1.0)
-    b.text(0.99, 1.0, "tolerance 1 mm", transform=b.get_yaxis_transform(), ha="right",
+    b.text(0.35, 1.0, "tolerance 1 mm", transform=b.get_yaxis_transform(), ha="left",
            va="bottom", fontsize=8)
     if rs:
         shade_phases(a, rs[0][1])
@@ -214,9 +214,9 @@ def fig6a_claim1(physics: dict, kinematic: dict, path, gain: float = 1.0,
     b.set_xlabel("time [s]")
     b.set_title("(b) the difference between the runs: physics (servos) vs kinematic (Euler)",
                 fontsize=10)
-    for ax in (a, b):
+    for ax, loc in ((a, "upper right"), (b, "lower left")):
         ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=7, loc="upper right")
+        ax.legend(fontsize=7, loc=loc)
         ax.set_xlim(0, t_max if t_max else (rs[0][1].t[-1] if rs else None))
     fig.suptitle("Claim 1 (Fig. 6a): r identical in both runs?", fontsize=11)
     fig.tight_layout()
@@ -241,9 +241,8 @@ def comparison_figures(with_dir, without_dir, out_dir, band=(-0.1, 0.1),
         kin = {k: load_trace(Path(d) / "trace.csv") for k, d in kinematic.items()}
         figs["fig6_kinematic"] = fig6_r_h(kin, out_dir / "fig6_kinematic.png", band=band,
                                           simulation="kinematic simulation, no physics")
-        t_cmp = min(tr.phase_start(tr.phase[-1]) or tr.t[-1] for tr in runs.values())
         figs["fig6a_claim1"] = fig6a_claim1(runs, kin, out_dir / "fig6a_claim1.png",
-                                            gain=gain, t_max=min(t_cmp, 20.0))
+                                            gain=gain)
     try:
         figs["fig7"] = fig7_final_poses({"with": with_dir / "run.json",
                                          "without": without_dir / "run.json"},
