@@ -109,10 +109,3 @@ def build(sources: em.EmittedSources, out_dir: Path, defines=()) -> BuildResult:
     compile_c(c_file, library, defines=defines)
     return BuildResult(sources.name, out_dir, c_file, h_file, m_file, library,
                        time.perf_counter() - t0)
-
-
-def compile_problem(problem, out_dir) -> BuildResult:
-    """Synthesize, emit and build ``problem`` into ``out_dir`` (``Pipeline.compile_problem``)."""
-    from ..pipeline import Pipeline
-
-    return Pipeline().compile_problem(problem, out_dir)

@@ -47,13 +47,10 @@ or N) and the quantity of every output (``output_quantities``).
 
 from __future__ import annotations
 
-import csv
 import math
 import os
 import sys
 import time
-from collections import Counter
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -65,34 +62,19 @@ if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
 import mujoco  # noqa: E402
 
 from ..errors import SceneError  # noqa: E402
+from .defaults import HOLD_TIME_S, MAX_DURATION_S, run_end  # noqa: E402,F401
 from .progress import Progress  # noqa: E402
-from .trace import Trace, load_state, load_trace, write_state  # noqa: E402
+from .trace import (  # noqa: E402
+    RunResult,
+    Trace,
+    common_summary,
+    load_state,
+    load_trace,
+    write_state,
+    write_trace,
+)
 
 __all__ = ["RunResult", "run_spec", "simulate", "Trace", "load_trace", "load_state"]
-
-# time the last phase runs before the default duration ends
-HOLD_TIME_S = 6.0  # the last phase (lift: a 4 s move, then holding) runs this long
-# default duration if the last phase is never reached (a stalled controller)
-MAX_DURATION_S = 40.0
-
-
-@dataclass
-class RunResult:
-    """What :func:`run_spec` wrote and measured."""
-
-    out_dir: Path
-    build_dir: Path
-    trace_path: Path
-    state_path: Path  # run.json: scene, final qpos, summary (used for renders)
-    figures: dict[str, Path] = field(default_factory=dict)
-    summary: dict = field(default_factory=dict)
-
-    def __str__(self) -> str:
-        s = self.summary
-        return (f"{s.get('steps', 0)} steps, {s.get('duration_s', 0):.2f} s simulated in "
-                f"{s.get('wall_s', 0):.1f} s ({s.get('speed', 0):.1f}x real time); "
-                f"final phase {s.get('final_phase')}; trace {self.trace_path}")
-
 
 # ---- the run ---------------------------------------------------------------------------
 
@@ -300,7 +282,7 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
         if phase_now == last and last_start is None:
             last_start = t
             if not fixed:
-                t_end = min(MAX_DURATION_S, t + HOLD_TIME_S)
+                t_end = run_end(t)
                 bar.total = t_end
         if t >= t_end - 1e-9:
             break
@@ -325,51 +307,23 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
         viewer.close()
     mujoco.mj_forward(model, data)
 
-    # --- write the trace
-    trace_path = out_dir / "trace.csv"
-    status_names = ctl.status_names
-    # an output named like a joint column (`q.f1_base`, the joint itself as an output)
-    # is that joint's position: written once, as the joint column
-    jcols = {f"q.{j}" for j in joints}
-    yk = [i for i, name in enumerate(ctl.output_names) if name not in jcols]
-    header = (["t", "phase"] + [ctl.output_names[i] for i in yk] + [f"q.{j}" for j in joints]
-              + [f"qdot.{j}" for j in joints] + ["status"]
-              + [f"{b}.{c}" for b, _ in free for c in "xyz"])
-    with open(trace_path, "w", newline="", encoding="utf-8") as f:
-        w = csv.writer(f)
-        w.writerow(header)
-        for i in range(0, n, max(1, int(decimate))):
-            w.writerow([f"{T[i]:.6f}", phases[PH[i]]]
-                       + [repr(float(v)) for v in Y[i, yk]] + [repr(float(v)) for v in Q[i]]
-                       + [repr(float(v)) for v in QD[i]] + [status_names.get(ST[i], ST[i])]
-                       + [repr(float(v)) for v in FB[i]])
-
-    # --- summary numbers
-    jl = man["extra"]["joint_limits"]
-    jlo = np.array([next(x["lower"] for x in jl if x["joint"] == j) for j in joints])
-    jhi = np.array([next(x["upper"] for x in jl if x["joint"] == j) for j in joints])
-    over = np.maximum(Q[:n] - jhi, jlo - Q[:n])  # > 0: outside
-    phase_start = {}
-    for i in range(n):
-        phase_start.setdefault(phases[PH[i]], float(T[i]))
-    summary = {
+    # --- write the trace and the summary
+    trace_path = write_trace(
+        out_dir / "trace.csv", output_names=ctl.output_names, joints=joints, phases=phases,
+        status_names=ctl.status_names, t=T[:n], phase=PH[:n], y=Y[:n], q=Q[:n], qdot=QD[:n],
+        status=ST[:n], bodies=[b for b, _ in free], body_xyz=FB[:n], decimate=decimate)
+    summary = common_summary(
+        output_names=ctl.output_names, joints=joints, phases=phases,
+        status_names=ctl.status_names, joint_limits=man["extra"]["joint_limits"], t=T[:n],
+        phase=PH[:n], y=Y[:n], q=Q[:n], status=ST[:n])
+    summary.update({
         "scene": str(Path(scene).resolve()),
-        "steps": n,
-        "duration_s": float(T[n - 1]),
         "control_rate_hz": 1.0 / ctrl_dt,
         "physics_timestep_s": float(model.opt.timestep),
         "substeps": n_sub,
         "wall_s": wall,
         "speed": float(T[n - 1]) / wall if wall > 0 else float("inf"),
         "controller_step_us": 1e6 * ctl_time / n,
-        "final_phase": phases[PH[n - 1]],
-        "phase_start_s": phase_start,
-        "status_counts": {status_names.get(int(s), str(s)): int(c)
-                          for s, c in sorted(Counter(ST[:n].tolist()).items())},
-        "joint_limit_violations": int(np.sum(over > 0)),
-        "joint_limit_max_excess_rad": float(max(0.0, over.max())),
-        "final_outputs": {name: float(Y[n - 1, i]) for i, name in enumerate(ctl.output_names)},
-        "final_q": {j: float(Q[n - 1, i]) for i, j in enumerate(joints)},
         "final_free_bodies": {b: [float(v) for v in data.xpos[bid]] for b, bid in free},
         "final_qpos": [float(v) for v in data.qpos],
         "phase_start_qpos": phase_qpos,
@@ -381,7 +335,7 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
         "servo_kv": {j: float(v) for j, v in zip(joints, kv, strict=True)},
         "servo_kv_added": bool(added_kv),
         "servo_damping_ratio": float(servo_damping),
-    }
+    })
     out = RunResult(out_dir=out_dir, build_dir=Path(), trace_path=trace_path,
                     state_path=out_dir / "run.json", summary=summary)
     write_state(out.state_path, out.summary)
