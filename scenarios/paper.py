@@ -36,7 +36,7 @@ RUNS = {"with": ("with_manipulability", None),
         "without": ("without_manipulability", {"manipulability": "off"})}
 KINEMATIC = "kinematic"  # out/kinematic/<run>/: the kinematic runs
 
-# tolerances of the claims (scenario.md, the brief): not tuned to the results
+# tolerances of the claims (docs/scenario.md): not tuned to the results
 RATE_TOL = 0.05  # claim 1: fitted decay rate within 5 % of the gain
 R_SAME_TOL = 1e-3  # claim 1: r of both runs agree to 1 mm during the approach
 LIMIT_TOL = 0.005  # claim 2: "at a band limit" = within 5 mm of it
