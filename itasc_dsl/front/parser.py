@@ -221,7 +221,32 @@ def _describe(e: Any, source: Source, parser: Any) -> tuple[str, Span]:
 # ---- tree -> AST ------------------------------------------------------------------------
 
 
-class _Builder:
+class _CollisionRules:
+    """The builder's methods for `avoid` and `clearance` (docs/collision.md), kept apart so
+    that `_Builder` stays one readable unit; they use `_Builder`'s helpers."""
+
+    def r_avoid(self, n: Any, s: Span) -> syntax.Avoid:
+        ch = n.children
+        left = self._names(ch[0])
+        rest = ch[1:]
+        right: tuple[syntax.Ident, ...] = ()
+        if rest and getattr(rest[0], "data", None) == "name_list":
+            right, rest = self._names(rest[0]), rest[1:]
+        options, excepted = [], ()
+        for c in rest:
+            if c.data == "avoid_except":
+                excepted = excepted + self._names(c.children[0])
+            else:
+                options.append(self._constraint_option(c.data[len("avoid_"):].replace(
+                    "guard", "if"), c, self._span(c.meta)))
+        return syntax.Avoid(left, right, tuple(options), excepted, s)
+
+    def r_clearance(self, n: Any, s: Span) -> syntax.Clearance:
+        ch = n.children
+        return syntax.Clearance(self.ident(ch[0]), self._names(ch[1]), self._names(ch[2]), s)
+
+
+class _Builder(_CollisionRules):
     """Turns Lark's tree into AST nodes; one method per grammar rule."""
 
     def __init__(self, file: str, comments: list, keywords: frozenset[str]) -> None:
@@ -420,28 +445,6 @@ class _Builder:
 
     def r_guard(self, n: Any, s: Span) -> syntax.Option:
         return self._constraint_option("if", n, s)
-
-    # -- collision avoidance
-
-    def r_avoid(self, n: Any, s: Span) -> syntax.Avoid:
-        ch = n.children
-        left = self._names(ch[0])
-        rest = ch[1:]
-        right: tuple[syntax.Ident, ...] = ()
-        if rest and getattr(rest[0], "data", None) == "name_list":
-            right, rest = self._names(rest[0]), rest[1:]
-        options, excepted = [], ()
-        for c in rest:
-            if c.data == "avoid_except":
-                excepted = excepted + self._names(c.children[0])
-            else:
-                options.append(self._constraint_option(c.data[len("avoid_"):].replace(
-                    "guard", "if"), c, self._span(c.meta)))
-        return syntax.Avoid(left, right, tuple(options), excepted, s)
-
-    def r_clearance(self, n: Any, s: Span) -> syntax.Clearance:
-        ch = n.children
-        return syntax.Clearance(self.ident(ch[0]), self._names(ch[1]), self._names(ch[2]), s)
 
     def r_limits(self, n: Any, s: Span) -> syntax.Limits:
         return syntax.Limits(tuple(self.kids(n)), s)
