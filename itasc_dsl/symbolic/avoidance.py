@@ -27,7 +27,7 @@ import numpy as np
 from ..front import ir
 from .distance import distance, method, place
 from .kinematics import pose_from_position_quaternion
-from .problem import Rows
+from .problem import CollisionPair, CollisionProblem, Rows
 
 #: configurations sampled to decide which self pairs can meet
 SAMPLES = 2000
@@ -139,3 +139,46 @@ def avoidance_rows(geo: Geometry, av: ir.Avoidance) -> tuple[list[Rows], list[di
         "except_phases": list(av.excepted),
     }
     return rows, meta, summary
+
+
+def collision_problem(geo: Geometry, rows: list[tuple[int, str, str, ir.Avoidance]],
+                      clearances: list[tuple[int, ir.Clearance]]) -> CollisionProblem:
+    """The generated C's view of the avoidance rows and clearance outputs: ``rows`` are
+    (constraint index, shape, shape, statement), ``clearances`` (output index, clearance)."""
+    low = geo.low
+    used: list[str] = []
+    for _, a, b, _av in rows:
+        used += [s for s in (a, b) if s not in used]
+    for _, c in clearances:
+        for a, b in c.pairs:
+            used += [s for s in (a, b) if s not in used]
+    order = [s.name for s in low.program.shapes if s.name in used]
+    at = {n: k for k, n in enumerate(order)}
+    poses, jacs, moves = [], [], []
+    n = low.q.numel()
+    for name in order:
+        s = geo.by_name[name]
+        T = shape_pose(low, s)
+        poses.append(ca.vertcat(ca.vec(T[:3, :3]), T[:3, 3]))
+        if s.owner == "robot":
+            J = low.scene.frame_twist_jacobian(s.owner_name, s.link, T[:3, 3])
+            moves.append(not J.is_zero())  # a shape on the base: no joint moves it
+        else:
+            J = ca.SX.zeros(6, n)
+            moves.append(False)
+        jacs.append(J)
+    pairs = [CollisionPair(at[a], at[b], ci, av.margin, av.activation, av.gain)
+             for ci, a, b, av in rows]
+    clr = []
+    for k, c in clearances:
+        idx = []
+        for a, b in c.pairs:
+            idx.append(len(pairs))
+            pairs.append(CollisionPair(at[a], at[b]))
+        clr.append((k, tuple(idx)))
+    return CollisionProblem(
+        names=tuple(order), kinds=tuple(geo.by_name[s].kind for s in order),
+        sizes=tuple(tuple(geo.by_name[s].size) for s in order), moves=tuple(moves),
+        poses=ca.horzcat(*poses) if poses else ca.SX(12, 0),
+        jacobians=ca.horzcat(*jacs) if jacs else ca.SX(6, 0),
+        pairs=tuple(pairs), clearances=tuple(clr))

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-__all__ = ["Placed", "place", "distance", "METHODS", "method", "distance_function"]
+__all__ = ["Placed", "place", "distance", "box_parts", "METHODS", "method", "distance_function"]
 
 #: a squared length below this (m^2) counts as zero in guards (1e-12 m)
 _TINY2 = 1e-24
@@ -163,7 +163,9 @@ def _edge_normal(u, v, gap):
 
 
 def _box_vertices(h):
-    return [ca.DM([sx * h[0], sy * h[1], sz * h[2]])
+    # vertcat, not DM: the half sizes may be symbols (the generated C's distance
+    # functions take the sizes as inputs), and DM() of symbols is silently NaN
+    return [ca.vertcat(sx * h[0], sy * h[1], sz * h[2])
             for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]
 
 
@@ -190,8 +192,11 @@ def _sat_overlap(axes, centre_gap, radius_a, radius_b):
     return best
 
 
-def _segment_box(a, b, r, box: Placed):
-    """Swept segment [a, b] (world) of radius r against a box."""
+def _segment_box_apart(a, b, box: Placed):
+    """Segment [a, b] (world) against a box, ignoring any overlap: the distance between
+    the segment and the box and the closest points on each (world). Where the segment
+    enters the box this is 0 (an end point's depth where an end is inside): the
+    separating-axis depth (``_segment_box_depth``) takes over there."""
     h = box.size
     Rt = box.R.T
     la, lb = ca.mtimes(Rt, a - box.p), ca.mtimes(Rt, b - box.p)
@@ -209,8 +214,15 @@ def _segment_box(a, b, r, box: Placed):
         c1, c2 = _segment_segment(la, lb, e0, e1)
         cands.append((_norm(c2 - c1), c1, c2))
     d, cs, cb = _best(cands)
-    # cs on the segment, cb on the box (box frame); the separating-axis depth when the
-    # segment itself enters the box (then every candidate above is 0 or an end's depth)
+    return d, box.p + ca.mtimes(box.R, cs), box.p + ca.mtimes(box.R, cb)
+
+
+def _segment_box_depth(a, b, box: Placed):
+    """How deep segment [a, b] (world) is in the box along the best separating axis (box
+    faces, their crosses with the segment); <= 0 where it is outside."""
+    h = box.size
+    Rt = box.R.T
+    la, lb = ca.mtimes(Rt, a - box.p), ca.mtimes(Rt, b - box.p)
     seg = lb - la
     mid = 0.5 * (la + lb)
     half = 0.5 * seg
@@ -218,17 +230,22 @@ def _segment_box(a, b, r, box: Placed):
     axes += [ca.cross(ax, seg) for ax in axes[:3]]
     ra = [lambda L: ca.fabs(_dot(L, half)) for _ in axes]
     rb = [lambda L: sum(h[i] * ca.fabs(L[i]) for i in range(3)) for _ in axes]
-    depth = _sat_overlap(axes, mid, ra, rb)
+    return _sat_overlap(axes, mid, ra, rb)
+
+
+def _segment_box(a, b, r, box: Placed):
+    """Swept segment [a, b] (world) of radius r against a box."""
+    d, cs, cb = _segment_box_apart(a, b, box)
+    depth = _segment_box_depth(a, b, box)
     core = _pick(depth > 0, -depth, d)
     # witnesses: the core pair moved out by the radius along the core normal
     v = cb - cs
     u = v / _norm(v)
-    pw_seg = box.p + ca.mtimes(box.R, cs + r * _pick(core > 0, u, -u))
-    pw_box = box.p + ca.mtimes(box.R, cb)
-    return core - r, pw_seg, pw_box
+    return core - r, cs + r * _pick(core > 0, u, -u), cb
 
 
-def _box_box(A: Placed, B: Placed):
+def _box_box_apart(A: Placed, B: Placed):
+    """Two boxes, ignoring any overlap: their distance and closest points (world)."""
     ha, hb = A.size, B.size
     RtA, RtB = A.R.T, B.R.T
     cands = []
@@ -251,13 +268,24 @@ def _box_box(A: Placed, B: Placed):
             b0, b1 = _extreme_edge(B.R, B.p, hb, j, -n)
             c1, c2 = _segment_segment(a0, a1, b0, b1)
             cands.append((_norm(c2 - c1), c1, c2))
-    d, pa, pb = _best(cands)
-    # overlap: separating-axis depth over the 3 + 3 face normals and 9 edge crosses
+    return _best(cands)
+
+
+def _box_box_depth(A: Placed, B: Placed):
+    """Overlap of two boxes: the smallest over the 3 + 3 face normals and 9 edge crosses
+    (> 0 overlapping, the depth along the best axis)."""
+    ha, hb = A.size, B.size
+    gap = B.p - A.p
     axes = [A.R[:, i] for i in range(3)] + [B.R[:, i] for i in range(3)]
     axes += [ca.cross(A.R[:, i], B.R[:, j]) for i in range(3) for j in range(3)]
     ra = [lambda L: sum(ha[i] * ca.fabs(_dot(L, A.R[:, i])) for i in range(3))] * 15
     rb = [lambda L: sum(hb[i] * ca.fabs(_dot(L, B.R[:, i])) for i in range(3))] * 15
-    depth = _sat_overlap(axes, gap, ra, rb)
+    return _sat_overlap(axes, gap, ra, rb)
+
+
+def _box_box(A: Placed, B: Placed):
+    d, pa, pb = _box_box_apart(A, B)
+    depth = _box_box_depth(A, B)
     return _pick(depth > 0, -depth, d), pa, pb
 
 
@@ -395,6 +423,22 @@ def distance(a: Placed, b: Placed) -> tuple[ca.SX, ca.SX, ca.SX]:
     else:
         c1, c2 = _segment_segment(a0, a1, b0, b1)
     return _rounded(c1, c2, ra, rb)
+
+
+def box_parts(a: Placed, b: Placed) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX, ca.SX]:
+    """The pieces of ``distance`` for a capsule (or a cylinder as its enclosing capsule)
+    or a box ``a`` against a box ``b``: ``(d_apart, c_a, c_b, depth, r)`` with the
+    distance ``d = (-depth if depth > 0 else d_apart) - r``; ``c_a``, ``c_b`` the closest
+    points of the cores (the segment, or box a, and box b; world), ``depth`` the
+    separating-axis overlap of the cores, ``r`` a's radius (0 for a box). Lets the
+    generated C's distance functions take the gradient from the witness points where the
+    cores are apart (symbolic/collision_code.py)."""
+    if a.kind == "box":
+        d, pa, pb = _box_box_apart(a, b)
+        return d, pa, pb, _box_box_depth(a, b), ca.SX(0)
+    a0, a1, r = _core(a)
+    d, cs, cb = _segment_box_apart(a0, a1, b)
+    return d, cs, cb, _segment_box_depth(a0, a1, b), ca.SX(r)
 
 
 def distance_function(kind_a: str, size_a, kind_b: str, size_b) -> ca.Function:

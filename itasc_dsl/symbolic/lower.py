@@ -141,13 +141,24 @@ class _Lowering:
                                   for j in pr.joints),
             phases=tuple(phases),
             conditions=ca.vertcat(*conditions) if conditions else ca.SX(0, 1),
-            constraint_meta=meta, spec_source=pr.source, extra_manifest=extra)
+            constraint_meta=meta, spec_source=pr.source, extra_manifest=extra,
+            collision=self._collision_problem())
+
+    def _collision_problem(self):
+        """The C's view of the avoidance rows and clearance outputs (None if neither)."""
+        clear = {c.name: c for c in self.program.clearances}
+        outs = [(k, clear[o.source]) for k, o in enumerate(self.program.outputs)
+                if o.kind == "clearance"]
+        if not self.collision_rows and not outs:
+            return None
+        return avoidance.collision_problem(self.geometry, self.collision_rows, outs)
 
     def _avoidance(self, rows, meta, phases):
         """Append the rows of every enabled `avoid` statement (level 0, each active in
         every phase but its `except in` ones); docs/collision.md."""
         summary = {}
         rows, meta = list(rows), list(meta)
+        self.collision_rows = []
         for av in self.program.avoidances:
             if not av.enabled:
                 continue
@@ -155,6 +166,7 @@ class _Lowering:
             start = len(rows)
             rows += new
             meta += new_meta
+            self.collision_rows += [(start + i, *m["pair"], av) for i, m in enumerate(new_meta)]
             idx = tuple(range(start, len(rows)))
             phases = [ph if ph.name in av.excepted else
                       dataclasses.replace(ph, active=ph.active + idx) for ph in phases]

@@ -97,6 +97,45 @@ class Phase:
 
 
 @dataclass(frozen=True)
+class CollisionPair:
+    """A pair of collision shapes (indices into CollisionProblem's shapes) whose distance
+    the generated C evaluates: the avoidance row ``row`` (index into the constraints;
+    -1 for a pair that only a clearance output uses) with its margin, activation distance
+    (m) and gain (1/s)."""
+
+    a: int
+    b: int
+    row: int = -1
+    margin: float = 0.0
+    activation: float = 0.0
+    gain: float = 0.0
+
+
+@dataclass(frozen=True)
+class CollisionProblem:
+    """What the generated C needs to evaluate distances only for the pairs that are near
+    (docs/collision.md, "In the generated C"): the shapes' kinds and sizes, their world
+    poses ``poses`` (12, ns: column s is R (column-major) then p of shape s's frame, SX of
+    q and p) and twist Jacobians ``jacobians`` (6, n ns: columns s n .. s n + n - 1 are
+    shape s's [v of its frame's origin; w], zero for a shape no joint moves), the pairs,
+    and the clearance outputs as (output index, pair indices).
+
+    The constraints of the avoidance rows and the clearance entries of ``y`` keep their
+    full CasADi expressions in the SymbolicProblem (for Python-side evaluation: analyze,
+    the reference step, the tests); synthesis leaves them out of the generated CasADi
+    functions and the C fills them from these."""
+
+    names: tuple[str, ...]
+    kinds: tuple[str, ...]
+    sizes: tuple[tuple[float, ...], ...]
+    moves: tuple[bool, ...]
+    poses: ca.SX
+    jacobians: ca.SX
+    pairs: tuple[CollisionPair, ...]
+    clearances: tuple[tuple[int, tuple[int, ...]], ...]
+
+
+@dataclass(frozen=True)
 class SymbolicProblem:
     name: str
     q: ca.SX  # (n, 1)
@@ -122,3 +161,5 @@ class SymbolicProblem:
     y0: ca.SX | None = None
     # (n,) accepted joint readings [lo, hi] (reading_window); empty: +-READING_MAX
     reading_windows: tuple[tuple[float, float], ...] = ()
+    # collision avoidance rows and clearance outputs, evaluated by the C (docs/collision.md)
+    collision: CollisionProblem | None = None

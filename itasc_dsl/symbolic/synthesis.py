@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
+from .collision_code import CollisionSynthesis, synthesize_collision
 from .problem import (  # noqa: F401 - the formulation's constants, re-exported
     BIG,
     DEP_TOL,
@@ -66,6 +67,8 @@ class Synthesis:
     # row r's A depends on q (a chain, frame or index row; a joint row's A is constant):
     # the rows that take part in the step damping
     row_curved: tuple[bool, ...] = ()
+    # the collision part of the C (docs/collision.md); None without avoid or clearance
+    collision: CollisionSynthesis | None = None
 
     @property
     def nq(self) -> int:
@@ -177,46 +180,23 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
     """Build the per-step CasADi functions and the row/phase tables."""
     validate(problem)
     pr = problem
-    n = pr.q.numel()
-    q, p, tau = pr.q, pr.p, pr.tau
+    q, p = pr.q, pr.p
     levels = tuple(sorted({c.level for c in pr.constraints}))
     row_c, row_i, row_l = [], [], []
-    a_blocks, lb_blocks, ub_blocks, w_blocks = [], [], [], []
     for ci, c in enumerate(pr.constraints):
         m = c.A.shape[0]
         row_c += [ci] * m
         row_i += list(range(m))
         row_l += [levels.index(c.level)] * m
-        a_blocks.append(ca.SX(c.A))
-        lb_blocks.append(_col(c.lb, m, "lb"))
-        ub_blocks.append(_col(c.ub, m, "ub"))
-        w_blocks.append(_col(c.weight, m, "weight"))
     nr = len(row_c)
-    if nr:
-        a_all = ca.vertcat(*a_blocks)
-        lb_all, ub_all, w_all = (ca.vertcat(*b) for b in (lb_blocks, ub_blocks, w_blocks))
-    else:
-        a_all, lb_all, ub_all, w_all = ca.SX(0, n), ca.SX(0, 1), ca.SX(0, 1), ca.SX(0, 1)
+    # the rows and outputs that the C fills (collision avoidance, docs/collision.md) are
+    # left out of the CasADi functions: placeholders (no bound, no output) stand for them
+    cp = pr.collision
+    c_rows = {pair.row for pair in cp.pairs if pair.row >= 0} if cp else set()
+    c_outs = {k for k, _ in cp.clearances} if cp else set()
+    data, a_all, y, uses_y0 = _data_function(pr, c_rows, c_outs)
     lo, hi = repaired_bounds(ca.SX(pr.qdot_lo), ca.SX(pr.qdot_hi))
-    cond = ca.SX(pr.conditions) if pr.conditions.numel() else ca.SX(0, 1)
-    y = ca.SX(pr.y)
     name = pr.name
-    uses_y0 = pr.y0 is not None and pr.y0.numel() > 0 and bool(
-        ca.depends_on(ca.vertcat(lb_all, ub_all, cond), pr.y0))
-    ins, in_names = [q, p, tau], ["q", "p", "tau"]
-    if uses_y0:
-        ins, in_names = ins + [pr.y0], in_names + ["y0"]
-    # ca.cse merges the structurally identical subexpressions that building the rows
-    # separately leaves (the same kinematics in several chains, the index and its
-    # gradient): the same values with fewer operations, and less C for gcc to compile.
-    data = ca.Function(
-        f"{name}_data",
-        ins,
-        ca.cse([ca.densify(a_all.T), ca.densify(lb_all), ca.densify(ub_all), ca.densify(w_all),
-                ca.densify(lo), ca.densify(hi), ca.densify(y), ca.densify(cond)]),
-        in_names,
-        ["At", "lb", "ub", "w", "lo", "hi", "y", "cond"],
-    )
     bounds = ca.Function(f"{name}_bounds", [q, p], ca.cse([ca.densify(lo), ca.densify(hi)]),
                          ["q", "p"], ["lo", "hi"])
     outputs = ca.Function(f"{name}_outputs_cg", [q, p],
@@ -228,9 +208,57 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
         phase_rows.append(tuple(
             tuple(r for r in range(nr) if row_l[r] == li and row_c[r] in act)
             for li in range(len(levels))))
-    curved = tuple(bool(ca.depends_on(a_all[r, :], q)) for r in range(nr))
+    curved = tuple(row_c[r] in c_rows or bool(ca.depends_on(a_all[r, :], q))
+                   for r in range(nr))
+    collision = None if cp is None else synthesize_collision(name, cp, q, p)
     return Synthesis(pr, data, bounds, outputs, levels, tuple(row_c), tuple(row_i),
-                     tuple(row_l), tuple(phase_rows), uses_y0, curved)
+                     tuple(row_l), tuple(phase_rows), uses_y0, curved, collision)
+
+
+def _data_function(pr: SymbolicProblem, c_rows=frozenset(), c_outs=frozenset()):
+    """``(q, p, tau[, y0]) -> (At, lb, ub, w, lo, hi, y, cond)`` of a problem, with the
+    constraints ``c_rows`` and the outputs ``c_outs`` as placeholders (A = 0, no bounds;
+    y = 0) that the C fills. Returns (function, A (NR, n), y, uses_y0)."""
+    n = pr.q.numel()
+    a_blocks, lb_blocks, ub_blocks, w_blocks = [], [], [], []
+    for ci, c in enumerate(pr.constraints):
+        m = c.A.shape[0]
+        if ci in c_rows:
+            a_blocks.append(ca.SX.zeros(m, n))
+            lb_blocks.append(ca.repmat(ca.SX(-ca.inf), m, 1))
+            ub_blocks.append(ca.repmat(ca.SX(ca.inf), m, 1))
+        else:
+            a_blocks.append(ca.SX(c.A))
+            lb_blocks.append(_col(c.lb, m, "lb"))
+            ub_blocks.append(_col(c.ub, m, "ub"))
+        w_blocks.append(_col(c.weight, m, "weight"))
+    if a_blocks:
+        a_all = ca.vertcat(*a_blocks)
+        lb_all, ub_all, w_all = (ca.vertcat(*b) for b in (lb_blocks, ub_blocks, w_blocks))
+    else:
+        a_all, lb_all, ub_all, w_all = ca.SX(0, n), ca.SX(0, 1), ca.SX(0, 1), ca.SX(0, 1)
+    lo, hi = repaired_bounds(ca.SX(pr.qdot_lo), ca.SX(pr.qdot_hi))
+    cond = ca.SX(pr.conditions) if pr.conditions.numel() else ca.SX(0, 1)
+    y = ca.SX(pr.y)
+    if c_outs:
+        y = ca.vertcat(*[ca.SX(0) if k in c_outs else y[k] for k in range(y.numel())])
+    uses_y0 = pr.y0 is not None and pr.y0.numel() > 0 and bool(
+        ca.depends_on(ca.vertcat(lb_all, ub_all, cond), pr.y0))
+    ins, in_names = [pr.q, pr.p, pr.tau], ["q", "p", "tau"]
+    if uses_y0:
+        ins, in_names = ins + [pr.y0], in_names + ["y0"]
+    # ca.cse merges the structurally identical subexpressions that building the rows
+    # separately leaves (the same kinematics in several chains, the index and its
+    # gradient): the same values with fewer operations, and less C for gcc to compile.
+    data = ca.Function(
+        f"{pr.name}_data",
+        ins,
+        ca.cse([ca.densify(a_all.T), ca.densify(lb_all), ca.densify(ub_all), ca.densify(w_all),
+                ca.densify(lo), ca.densify(hi), ca.densify(y), ca.densify(cond)]),
+        in_names,
+        ["At", "lb", "ub", "w", "lo", "hi", "y", "cond"],
+    )
+    return data, a_all, y, uses_y0
 
 
 def _finite_or_inf(x: ca.MX) -> ca.MX:
@@ -262,7 +290,9 @@ def reference_step_function(syn: Synthesis, phase: int) -> ca.Function:
     hm = ca.MX.sym("h")
     nm = ca.MX.sym("need", len(syn.levels))
     extra = [ym] if syn.uses_y0 else []
-    at, lb, ub, w, lo, hi, _y, _c = syn.data(qm, pm, tm, *extra)
+    # the collision rows with their CasADi expressions (the C's data leaves them out)
+    data = syn.data if syn.collision is None else _data_function(pr)[0]
+    at, lb, ub, w, lo, hi, _y, _c = data(qm, pm, tm, *extra)
     lb, ub = _finite_or_inf(lb), _finite_or_inf(ub)
     h_eff = ca.fmin(ca.fmax(hm, 0), STEP_H_MAX)
     opts = {"error_on_fail": False, "printLevel": "none"}
