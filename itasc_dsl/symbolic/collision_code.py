@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from .distance import Placed, box_parts, distance
+from .distance import Placed, box_parts, distance, slab_gap
 from .problem import CollisionProblem
 
 #: kinds in the order a distance function takes them (a pair is stored in this order)
@@ -55,13 +55,8 @@ class CollisionSynthesis:
 
 def function_kinds(kind_a: str, kind_b: str) -> tuple[str, str]:
     """The kinds of the distance function that computes a pair of these kinds, in its
-    argument order: a cylinder is computed as its enclosing capsule except against a
-    sphere or a plane (symbolic/distance.py, METHODS), which share one function."""
+    argument order."""
     ka, kb = sorted((kind_a, kind_b), key=_RANK.__getitem__)
-    exact_cylinder = {ka, kb} & {"sphere", "plane"}
-    if not exact_cylinder:
-        ka, kb = ("capsule" if k == "cylinder" else k for k in (ka, kb))
-        ka, kb = sorted((ka, kb), key=_RANK.__getitem__)
     return ka, kb
 
 
@@ -83,8 +78,13 @@ def distance_function(prefix: str, kind_a: str, kind_b: str) -> ca.Function:
         dv, dw = dt[6 * i: 6 * i + 3], dt[6 * i + 3: 6 * i + 6]
         placed.append(Placed(kind, tuple(S[i][k] for k in range(_NSIZE[kind])),
                              R + ca.mtimes(_skew(dw), R), T[i][9:12] + dv))
-    if kind_b == "box" and kind_a in ("capsule", "box"):
+    if kind_b == "box" and kind_a in ("capsule", "cylinder", "box"):
         d0, g0 = _box_pair(T, placed, dt)
+        if kind_a == "cylinder":  # raised to the cylinder's slab gap (distance.py)
+            slab = slab_gap(placed[0], placed[1])
+            g_slab = ca.jacobian(slab, dt).T
+            slab, g_slab = ca.substitute([slab, g_slab], [dt], [ca.DM.zeros(12)])
+            d0, g0 = ca.fmax(d0, slab), ca.if_else(slab > d0, g_slab, g0)
     else:
         d = distance(placed[0], placed[1])[0]
         g = ca.jacobian(d, dt).T
@@ -112,13 +112,13 @@ def _box_pair(T: list[ca.SX], placed: list[Placed], dt: ca.SX) -> tuple[ca.SX, c
     return ca.if_else(inside, -depth0, d_apart) - r, ca.if_else(inside, g_in, g_out)
 
 
-def _bound(kind: str, size: tuple[float, ...], as_capsule: bool) -> float:
+def _bound(kind: str, size: tuple[float, ...]) -> float:
+    """Radius about the frame's origin of a sphere that holds the shape; a cylinder's is
+    its enclosing capsule's, which holds whatever its distance functions see."""
     if kind == "sphere":
         return size[0]
-    if kind == "capsule" or (kind == "cylinder" and as_capsule):
+    if kind in ("capsule", "cylinder"):
         return size[0] + size[1]
-    if kind == "cylinder":
-        return (size[0] ** 2 + size[1] ** 2) ** 0.5
     if kind == "box":
         return (size[0] ** 2 + size[1] ** 2 + size[2] ** 2) ** 0.5
     return 0.0  # a plane: the C tests the other shape's sphere against it
@@ -137,23 +137,8 @@ def synthesize_collision(name: str, cp: CollisionProblem, q: ca.SX, p: ca.SX
         key = function_kinds(ka, kb)
         if key not in keys:
             keys.append(key)
-        a, b = pr.a, pr.b
-        # the pair in the function's order (a cylinder taken as a capsule ranks as one)
-        if _RANK[_as(ka, key)] > _RANK[_as(kb, key)]:
-            a, b = b, a
+        a, b = (pr.a, pr.b) if _RANK[ka] <= _RANK[kb] else (pr.b, pr.a)
         pairs.append((a, b, keys.index(key)))
     functions = tuple(distance_function(f"{name}_", ka, kb) for ka, kb in keys)
-    # a cylinder's bound: as its enclosing capsule wherever a function treats it so
-    capsule_cyl = set()
-    for (a, b, f) in pairs:
-        for s in (a, b):
-            if cp.kinds[s] == "cylinder" and "cylinder" not in keys[f]:
-                capsule_cyl.add(s)
-    bound = tuple(_bound(k, sz, s in capsule_cyl)
-                  for s, (k, sz) in enumerate(zip(cp.kinds, cp.sizes, strict=True)))
+    bound = tuple(_bound(k, sz) for k, sz in zip(cp.kinds, cp.sizes, strict=True))
     return CollisionSynthesis(cp, shapes, functions, tuple(pairs), bound)
-
-
-def _as(kind: str, key: tuple[str, str]) -> str:
-    """A shape's kind as the function of ``key`` sees it."""
-    return "capsule" if kind == "cylinder" and "cylinder" not in key else kind

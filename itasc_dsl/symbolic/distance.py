@@ -20,9 +20,11 @@ Pairs (``METHODS`` says which are exact):
 - box with box: exact apart (16 vertex-box and 144 edge-edge candidates); overlapping,
   minus the smallest overlap over the 15 separating axes;
 - sphere with cylinder: exact (radial and axial excess);
-- cylinder with capsule, box or cylinder: the cylinder as its enclosing capsule (same
-  radius and half length), a conservative approximation that is exact when the closest
-  point is on the cylinder's side and short by at most r (1 - 1/sqrt 2) ... r at its caps;
+- cylinder with capsule, box or cylinder: the larger of the distance to the cylinder's
+  enclosing capsule (same radius and half length) and the gap to its slab (between the
+  planes of its caps; ``slab_gap``): a lower bound (the cylinder is that capsule
+  intersected with that slab), exact where the closest point is on the cylinder's side
+  or inside a cap's face, short near the rims;
 - anything with a plane (the half space z <= 0 of its frame): exact, by the support
   function of the other shape.
 
@@ -36,7 +38,8 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-__all__ = ["Placed", "place", "distance", "box_parts", "METHODS", "method", "distance_function"]
+__all__ = ["Placed", "place", "distance", "box_parts", "slab_gap", "METHODS", "method",
+           "distance_function"]
 
 #: a squared length below this (m^2) counts as zero in guards (1e-12 m)
 _TINY2 = 1e-24
@@ -348,7 +351,7 @@ def _plane(s: Placed, plane: Placed):
 # ---------------------------------------------------------------------------- entry
 
 _EXACT = "exact"
-_CYL = "cylinder as its enclosing capsule"
+_CYL = "cylinder as its enclosing capsule intersected with its slab (a lower bound)"
 
 #: how each unordered pair of kinds is computed (docs/collision.md)
 METHODS: dict[frozenset[str], str] = {
@@ -374,8 +377,45 @@ def method(kind_a: str, kind_b: str) -> str | None:
     return METHODS.get(frozenset({kind_a, kind_b}))
 
 
+def slab_gap(cyl: Placed, other: Placed) -> ca.SX:
+    """How far ``other`` is from the slab of cylinder ``cyl`` (the space between the
+    planes of its caps) along the cylinder's axis: a lower bound of their distance
+    (< 0 where ``other`` reaches into the slab). A cylinder is its enclosing capsule
+    intersected with its slab, so the larger of the capsule's distance and this gap is
+    a lower bound of the distance to the cylinder, exact where the closest point is on
+    the cylinder's side or inside a cap's face."""
+    u = cyl.R[:, 2]
+    if other.kind == "sphere":
+        reach = other.size[0]
+    elif other.kind == "capsule":
+        reach = other.size[1] * ca.fabs(_dot(u, other.R[:, 2])) + other.size[0]
+    elif other.kind == "cylinder":
+        c = _dot(u, other.R[:, 2])
+        # the rim's reach along u; the guard keeps the derivative finite at c = +-1 (it
+        # adds at most 1e-6 r: the bound stays on the safe side)
+        reach = other.size[1] * ca.fabs(c) + other.size[0] * ca.sqrt(
+            ca.fmax(1 - c * c, 0) + 1e-12)
+    elif other.kind == "box":
+        reach = sum(other.size[i] * ca.fabs(_dot(u, other.R[:, i])) for i in range(3))
+    else:
+        raise ValueError(f"no slab gap for a {other.kind}")
+    return ca.fabs(_dot(u, other.p - cyl.p)) - cyl.size[1] - reach
+
+
 def distance(a: Placed, b: Placed) -> tuple[ca.SX, ca.SX, ca.SX]:
     """(d, p_a, p_b): signed distance and witness points (world, (3, 1) each)."""
+    d, pa, pb = _distance(a, b)
+    if {a.kind, b.kind} & {"sphere", "plane"}:
+        return d, pa, pb
+    # a cylinder against a capsule, a box or a cylinder: its enclosing capsule's distance,
+    # raised to the slab gap where that is larger (the witnesses stay the capsule's)
+    for cyl, other in ((a, b), (b, a)):
+        if cyl.kind == "cylinder":
+            d = ca.fmax(d, slab_gap(cyl, other))
+    return d, pa, pb
+
+
+def _distance(a: Placed, b: Placed) -> tuple[ca.SX, ca.SX, ca.SX]:
     if method(a.kind, b.kind) is None:
         raise ValueError(f"no distance between a {a.kind} and a {b.kind}")
     if b.kind == "plane":

@@ -30,9 +30,9 @@
     <body name="table" pos="0.35 0 0">
       <geom name="table_top" type="box" size="0.65 0.6 0.02" pos="0 0 -0.02" material="table_mat"/>
     </body>
-    <!-- The obstacle: a tall glass, r = 0.04 m, 0.36 m high, standing on the table. -->
-    <body name="obstacle" pos="0.45 0.0 0.18">
-      <geom name="obstacle_geom" type="cylinder" size="0.04 0.18" material="glass_mat"/>
+    <!-- The obstacle: a tall glass, r = 0.04 m, 0.30 m high, standing on the table. -->
+    <body name="obstacle" pos="0.45 0.0 0.15">
+      <geom name="obstacle_geom" type="cylinder" size="0.04 0.15" material="glass_mat"/>
     </body>
     <camera name="overview" pos="1.3 -0.95 0.85" xyaxes="0.7250 0.6887 0 -0.2551 0.2685 0.9289" fovy="45"/>
     <camera name="top" pos="0.45 0 1.9" xyaxes="0 -1 0 1 0 0" fovy="45"/>

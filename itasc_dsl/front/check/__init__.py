@@ -51,8 +51,9 @@ DECLARATION_PASSES: tuple[dict[type, Handler], ...] = (
     {syntax.Object: frames.object_},
     {syntax.Frame: frames.frame},
     {syntax.Chain: chains.chain, syntax.Index: chains.index, syntax.Synergy: chains.synergy},
-    {syntax.Output: outputs.output},
+    # before `output`, so that an alias may name a clearance
     {syntax.Clearance: collisions.clearance},
+    {syntax.Output: outputs.output},
 )
 
 

@@ -212,6 +212,12 @@ def _adjacent(ck: Context, cat: _Catalogue, a: str, b: str) -> str | None:
     return None
 
 
+def _moves(cat: _Catalogue, s: str) -> bool:
+    """A joint moves the shape: it is on a robot link below at least one joint (a shape
+    on a robot's base stays where the world's shapes are)."""
+    return cat.shapes[s].owner == "robot" and cat.body[s][1] >= 0
+
+
 def pairs_of(ck: Context, cat: _Catalogue, left: tuple[str, ...], right: tuple[str, ...] | None
              ) -> tuple[tuple[tuple[str, str], ...], tuple[tuple[str, str, str], ...]]:
     """(pairs kept, pairs left out with the reason). `right` None: self pairs of `left`."""
@@ -231,7 +237,7 @@ def pairs_of(ck: Context, cat: _Catalogue, left: tuple[str, ...], right: tuple[s
         seen.add(key)
         sa, sb = cat.shapes[a], cat.shapes[b]
         reason = None
-        if sa.owner != "robot" and sb.owner != "robot":
+        if not _moves(cat, a) and not _moves(cat, b):
             reason = "neither moves with the joints"
         elif sa.kind == "plane" and sb.kind == "plane":
             reason = "two planes"

@@ -17,7 +17,7 @@ from ..units import (
 )
 from .context import Context
 from .evaluate import fold
-from .outputs import resolve
+from .outputs import no_clearance, resolve
 
 
 def rest_of(c: ir.Constraint) -> tuple:
@@ -44,6 +44,7 @@ def constraint(ck: Context, item: syntax.Constraint) -> ir.Constraint | None:
         resolved = resolve(ck, item.ref)
         if resolved is None:
             return None
+        no_clearance(ck, resolved, item.ref, "constrained")
         outputs = resolved
     quantities = [ck.outputs[o].quantity for o in outputs]
     dims = QUANTITY_DIMS[quantities[0]] if len(set(quantities)) == 1 else PLAIN

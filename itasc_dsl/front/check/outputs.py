@@ -3,7 +3,7 @@ declarations."""
 
 from __future__ import annotations
 
-from ...errors import UnknownName, WrongType
+from ...errors import UnknownName, Unsupported, WrongType
 from .. import ir, syntax
 from ..diagnostics import Note, did_you_mean
 from ..units import (
@@ -85,3 +85,15 @@ def output_names(ck: Context, chains: list[str]) -> list[str]:
     names += [n for n, d in ck.decls.items()
               if d.kind in ("index", "output", "synergy", "clearance")]
     return names
+
+
+def no_clearance(ck: Context, names: tuple[str, ...], ref: syntax.Ref, use: str) -> None:
+    """A clearance output is computed by the generated C after the QP data (only the
+    pairs that are near; docs/collision.md), so nothing in that data may depend on it:
+    `use` says what the reference was for ("constrained", "tested in a condition")."""
+    for o in names:
+        out = ck.outputs.get(o)
+        if out is not None and out.kind == "clearance":
+            raise Unsupported(f"`{ref.text}` is a clearance: it can be traced and read, not "
+                              f"{use}; keep shapes apart with `avoid` (docs/collision.md)",
+                              ref.span)

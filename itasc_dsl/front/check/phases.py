@@ -17,7 +17,7 @@ from ..units import (
     TIME,
 )
 from .context import Context
-from .outputs import resolve
+from .outputs import no_clearance, resolve
 from .scope import Quiet
 
 
@@ -97,6 +97,7 @@ def condition(ck: Context, c: syntax.Condition) -> ir.Condition:
     outputs = resolve(ck, c.ref)
     if outputs is None:
         raise Quiet()
+    no_clearance(ck, outputs, c.ref, "tested in a condition")
     if len(outputs) != 1:
         raise WrongType(f"a condition compares one output; `{c.ref.text}` has "
                         f"{len(outputs)}", c.ref.span)
