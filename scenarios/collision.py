@@ -52,6 +52,8 @@ HEAD_ON = (0.45, 0.0)
 X_RANGE = (0.35, 0.55)
 Y_RANGE = (-0.12, 0.12)
 MODES = {"on": {}, "off": {"avoidance": "off"}}
+#: the replay measures clearances up to this (m); beyond, it records NEAR
+NEAR = 0.1
 FIELDS = ["run", "x", "y", "off_contact_steps", "off_min_clearance_m", "off_final_error_m",
           "on_contact_steps", "on_min_clearance_m", "on_min_controller_gap_m",
           "on_final_error_m", "on_reached", "on_reason", "on_controller_step_us"]
@@ -87,7 +89,7 @@ def replay(scene: Path, trace: Path) -> dict:
     robot_root = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "lwr_base")
     robot_bodies = {b for b in range(model.nbody)
                     if model.body_rootid[b] == model.body_rootid[robot_root]}
-    robot_geoms = {g for g in range(model.ngeom) if model.geom_bodyid[g] in robot_bodies}
+    robot_geoms = sorted(g for g in range(model.ngeom) if model.geom_bodyid[g] in robot_bodies)
     rows = list(csv.DictReader(trace.open()))
     qcols = [c for c in rows[0] if c.startswith("q.")]
     adr = [model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, c[2:])]
@@ -100,7 +102,7 @@ def replay(scene: Path, trace: Path) -> dict:
             data.qpos[a] = float(r[c])
         mujoco.mj_kinematics(model, data)
         mujoco.mj_collision(model, data)
-        hit = any({data.contact[k].geom1, data.contact[k].geom2} & robot_geoms
+        hit = any({data.contact[k].geom1, data.contact[k].geom2} & set(robot_geoms)
                   and obstacle in (model.geom_bodyid[data.contact[k].geom1],
                                    model.geom_bodyid[data.contact[k].geom2])
                   for k in range(data.ncon))
@@ -108,8 +110,15 @@ def replay(scene: Path, trace: Path) -> dict:
             contacts += 1
             if first_contact is None:
                 first_contact = float(r["t"])
-        dmin = min(mujoco.mj_geomDistance(model, data, g, o, 0.5, ft)
-                   for g in robot_geoms for o in obs_geoms)
+        # mj_geomDistance only where MuJoCo's own bounding spheres (geom_rbound) are
+        # within NEAR of each other: elsewhere the clearance is at least NEAR
+        dmin = NEAR
+        for g in robot_geoms:
+            for o in obs_geoms:
+                bound = (np.linalg.norm(data.geom_xpos[g] - data.geom_xpos[o])
+                         - model.geom_rbound[g] - model.geom_rbound[o])
+                if bound < NEAR:
+                    dmin = min(dmin, mujoco.mj_geomDistance(model, data, g, o, NEAR, ft))
         t.append(float(r["t"]))
         clearance.append(dmin)
     err = [math.sqrt(sum(float(r[f"to_goal.g{a}"]) ** 2 for a in "xyz")) for r in rows]
@@ -137,13 +146,13 @@ def _reason(m: dict, limits: list[dict]) -> str:
     return f"stuck at the obstacle (clearance {1e3 * m['clearance'][-1]:.1f} mm)"
 
 
-def run_one(ctl_dir: Path, x: float, y: float, out: Path) -> dict:
+def run_one(ctl_dir: Path, x: float, y: float, out: Path, duration: float = DURATION) -> dict:
     """One closed-loop run with the obstacle at (x, y); the measures of one mode."""
     ctl = load_controller(ctl_dir)
     out.mkdir(parents=True, exist_ok=True)
     scene = out / "scene.xml"
     scene.write_text(scene_text(x, y), encoding="utf-8")
-    res = simulate(ctl, scene, out, duration=DURATION, progress=False,
+    res = simulate(ctl, scene, out, duration=duration, progress=False,
                    param_bodies={"obstacle.pose": "obstacle"})
     m = replay(scene, res.trace_path)
     np.savetxt(out / "clearance.csv", np.c_[m["t"], m["clearance"], m["error"]],

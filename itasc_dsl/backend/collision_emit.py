@@ -6,6 +6,7 @@ C is what it was without this part."""
 from __future__ import annotations
 
 from ..symbolic import synthesis as ctl
+from ..symbolic.avoidance import RECOVERY
 
 #: codegen/collision.c.in's shape kinds (a cylinder is bounded as its enclosing capsule)
 _KIND = {"sphere": 0, "capsule": 1, "cylinder": 1, "box": 2, "plane": 3}
@@ -23,14 +24,15 @@ def hooks(syn: ctl.Synthesis, P: str, U: str) -> dict[str, str]:
     return {
         "collision_work": (
             "\n    /* collision avoidance (codegen/collision.c.in): shape poses (12 each),"
-            "\n     * twist Jacobians (6 x NQ each), a clearance's lower bounds */"
+            "\n     * twist Jacobians (6 x NQ each), a clearance's lower bounds, sorted */"
             f"\n    double col_T[12 * {U}_NSHAPES];"
             f"\n    double col_J[6 * {U}_NQ * {U}_NSHAPES];"
-            f"\n    double col_lbd[{U}_NCLRPAIRS1];"),
-        "collision_step": (
-            f"\n    if ({P}col_shapes(w, q, pp) || {P}col_rows(w) ||"
-            f"\n        {P}col_clearances(w, w->y, 0))"
-            f"\n        {fail}"),
+            f"\n    double col_lbd[{U}_NCLRPAIRS1];"
+            f"\n    int col_order[{U}_NCLRPAIRS1];"
+            "\n#ifdef ITASC_COLLISION_TIMING"
+            "\n    double col_ns, col_exact;  /* benchmarks/bench_collision.py */"
+            "\n#endif"),
+        "collision_step": f"\n    if ({P}col_step(w, q, pp)) {fail}",
         "collision_phase_start": (
             f"\n        if ({P}col_shapes(w, q, pp) || {P}col_clearances(w, w->y0, 0))"
             f"\n            {fail}"),
@@ -73,6 +75,7 @@ def tables(syn: ctl.Synthesis, P: str, U: str, num, array) -> str:
         f"#define {U}_NPAIRS {npairs}",
         f"#define {U}_NCLR {len(cp.clearances)}",
         f"#define {U}_NCLRPAIRS1 {max(longest, 1)}",
+        f"#define {U}_COL_RECOVERY {num(RECOVERY)}",
         f"static const int {P}col_kind[{ns}] = {array([_KIND[k] for k in cp.kinds])};",
         f"static const double {P}col_size[{ns}][3] = {{"
         + ", ".join("{" + ", ".join(num(v) for v in s) + "}" for s in sizes) + "};",

@@ -6,6 +6,8 @@ form (Faverjon and Tournassoud):
 
     A qdot >= -K (d - d_s)    while d < d_i;   no bound (the row is absent) beyond
 
+(with RECOVERY K instead of K inside the margin, d < d_s)
+
 ``d_s`` the margin, ``d_i`` the activation distance, ``K`` the gain (1/s): the distance
 may shrink no faster than a first-order approach to the margin, and the QP sees the row
 only while the pair is nearer than ``d_i`` (the cascade leaves out rows whose bounds are
@@ -29,6 +31,12 @@ from .distance import distance, method, place
 from .kinematics import pose_from_position_quaternion
 from .problem import CollisionPair, CollisionProblem, Rows
 
+#: inside the margin (d < d_s) the row asks the distance back at RECOVERY times the gain:
+#: where the distance has a concave kink (two capsules side by side, parallel: which end
+#: is nearest flips from step to step) each step's row holds the nearest end while the
+#: other end closes freely, and the distance settles about (closing speed) / gain below
+#: the margin; a stronger recovery shrinks that (1.6 mm at gain 5 in the study, docs/collision.md)
+RECOVERY = 4.0
 #: configurations sampled to decide which self pairs can meet
 SAMPLES = 2000
 #: a self pair is left out when every sample keeps it farther than activation + this (m)
@@ -125,7 +133,8 @@ def avoidance_rows(geo: Geometry, av: ir.Avoidance) -> tuple[list[Rows], list[di
             continue
         d = geo.distance(a, b)
         A = ca.jacobian(d, low.q)
-        lb = ca.if_else(d < av.activation, -av.gain * (d - av.margin), -ca.inf)
+        gain = ca.if_else(d < av.margin, RECOVERY * av.gain, av.gain)
+        lb = ca.if_else(d < av.activation, -gain * (d - av.margin), -ca.inf)
         name = f"{av.name}[{a}, {b}]"
         rows.append(Rows(name, 0, "band", A, lb, ca.SX(ca.inf), 1.0, 0.0))
         meta.append({"name": name, "level": 0, "kind": "avoidance", "outputs": [],
