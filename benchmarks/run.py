@@ -293,6 +293,7 @@ def main(argv=None) -> int:
         if res.get("scaling"):
             prof["chain_60"] = str(WORK / "chain_60")
         res["profile"] = section_profile(prof, 50 if args.quick else 200)
+    __import__("bench_collision").main(["--quick"] if args.quick else [])  # docs/collision.md
     res["goals"] = goals(res)
     res["environment"]["wall_s"] = time.perf_counter() - t_start
     (HERE / "results.json").write_text(json.dumps(res, indent=1, sort_keys=False) + "\n",

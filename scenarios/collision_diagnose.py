@@ -8,10 +8,10 @@ At every control step the controller's own view (its clearance output `gap`, the
 gap's Jacobian g from `outputs`, the commanded qdot) is set against MuJoCo's (its
 mj_geomDistance between the robot's geoms and the glass at the measured q):
 
-- distance: |gap - d_MuJoCo| where MuJoCo's nearest point on the glass is on its side
-  (there the controller's capsule for the glass is the cylinder itself);
+- distance: gap - d_MuJoCo (<= 0: the controller's is a lower bound for the glass), and
+  |gap - d_MuJoCo| where MuJoCo's nearest point on the glass is on its side;
 - the row's sign and Jacobian: central differences of d_MuJoCo along the commanded qdot
-  against g qdot (same states, side only);
+  against g qdot (side states where no other geom is within 1 mm of the nearest);
 - tracking: the commanded rate g qdot against the executed (gap(k+1) - gap(k)) / h, the
   largest |qdot| and step-to-step jump |qdot(k) - qdot(k-1)|, and the servo lag
   |q_cmd - q| (q_cmd the loop's integrated command).
@@ -33,8 +33,8 @@ from itasc_dsl.sim.loop import simulate
 from .collision import DURATION, HEAD_ON, compile_modes, replay, scene_text
 
 VARIANTS = {"undamped": {"d_go": "0.001"}, "damped": {}}
-#: central-difference step along qdot (s): q +- EPS_T qdot
-EPS_T = 1e-4
+#: central-difference step along the direction of qdot (rad)
+EPS_Q = 1e-6
 
 
 class _Logged:
@@ -71,19 +71,23 @@ class _MuJoCoDistance:
         self.adr = [self.m.jnt_qposadr[mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_JOINT, j)]
                     for j in joints]
 
-    def __call__(self, q) -> tuple[float, bool]:
-        """(distance, the nearest point on the glass is on its side)."""
+    def __call__(self, q) -> tuple[float, bool, float]:
+        """(distance, the nearest point on the glass is on its side, the distance of the
+        second nearest geom)."""
         self.d.qpos[self.adr] = q
         mujoco.mj_kinematics(self.m, self.d)
         ft = np.zeros(6)
-        best, side = np.inf, False
+        best, second, side = np.inf, np.inf, False
         for g in self.robot:
             for o in self.obs:
                 dist = mujoco.mj_geomDistance(self.m, self.d, g, o, 0.5, ft)
                 if dist < best:
                     local = self.d.geom_xmat[o].reshape(3, 3).T @ (ft[3:] - self.d.geom_xpos[o])
-                    best, side = dist, abs(local[2]) < self.m.geom_size[o][1] - 1e-4
-        return best, side
+                    best, second = dist, best
+                    side = abs(local[2]) < self.m.geom_size[o][1] - 1e-4
+                elif dist < second:
+                    second = dist
+        return best, side, second
 
 
 def measure(ctl_dir: Path, out: Path) -> dict:
@@ -99,7 +103,7 @@ def measure(ctl_dir: Path, out: Path) -> dict:
     h = log[1]["t"] - log[0]["t"]
     act = 0.05
     q_cmd = np.array(ctl.manifest["extra"]["initial_configuration"], dtype=float)
-    err_d, err_fd, err_track, lag, jumps = [], [], [], [], []
+    err_d, err_fd, err_track, lag, jumps, below = [], [], [], [], [], []
     for k, e in enumerate(log[:-1]):
         if k:
             jumps.append(float(np.abs(e["qdot"] - log[k - 1]["qdot"]).max()))
@@ -112,13 +116,18 @@ def measure(ctl_dir: Path, out: Path) -> dict:
         err_track.append(abs(commanded - executed))
         if k % 10:
             continue
-        d_mj, side = dist(e["q"])
+        d_mj, side, second = dist(e["q"])
+        below.append(e["gap"] - d_mj)  # the controller's is a lower bound: <= 0
         if not side:
             continue
         err_d.append(abs(e["gap"] - d_mj))
-        up, _ = dist(e["q"] + EPS_T * e["qdot"])
-        down, _ = dist(e["q"] - EPS_T * e["qdot"])
-        err_fd.append(abs((up - down) / (2 * EPS_T) - commanded))
+        speed = float(np.linalg.norm(e["qdot"]))
+        if second - d_mj < 1e-3 or speed < 1e-9:
+            continue  # another geom as near: the difference would cross the switch
+        u = e["qdot"] / speed
+        up, _, _ = dist(e["q"] + EPS_Q * u)
+        down, _, _ = dist(e["q"] - EPS_Q * u)
+        err_fd.append(abs((up - down) / (2 * EPS_Q) * speed - commanded))
     qd = np.array([e["qdot"] for e in log])
     return {
         "contact_steps": contacts["contact_steps"],
@@ -126,7 +135,9 @@ def measure(ctl_dir: Path, out: Path) -> dict:
         "min_gap_controller_m": contacts["min_controller_gap_m"],
         "final_error_m": contacts["final_error_m"],
         "states_compared_side": len(err_d),
-        "max_gap_minus_mujoco_m": max(err_d, default=0.0),
+        "max_abs_gap_minus_mujoco_side_m": max(err_d, default=0.0),
+        "median_abs_gap_minus_mujoco_side_m": float(np.median(err_d)) if err_d else 0.0,
+        "gap_minus_mujoco_range_m": [min(below, default=0.0), max(below, default=0.0)],
         "max_fd_minus_g_qdot_m_per_s": max(err_fd, default=0.0),
         "steps_within_activation": len(err_track),
         "max_commanded_minus_executed_rate_m_per_s": max(err_track, default=0.0),
