@@ -122,7 +122,8 @@ def _item(item: syntax.Item, lines: list[_Line]) -> None:
         else:
             _block(lines, head, item, [(_robot_stmt(s), s) for s in item.body])
     elif isinstance(item, syntax.Object):
-        text = f"object {item.name.name}{' param' if item.is_param else ''} at " \
+        text = f"object {item.name.name}{' param' if item.is_param else ''}" \
+               f"{' twist' if item.has_twist else ''} at " \
                f"{expr(item.position)}{_orientation(item.orientation)}"
         _add(lines, text, item)
     elif isinstance(item, syntax.Frame):
@@ -167,6 +168,14 @@ def _item(item: syntax.Item, lines: list[_Line]) -> None:
             else:
                 body.append((f"next {s.target.name} when {condition(s.condition)}", s))
         _block(lines, f"phase {item.name.name}", item, body)
+    elif isinstance(item, syntax.Uncertain):
+        coords = ", ".join(c.name for c in item.coordinates)
+        _block(lines, f"uncertain {item.name.name}: {coords}", item,
+               [(_uncertain_stmt(s), s) for s in item.body])
+    elif isinstance(item, syntax.Sensor):
+        opts = "".join(f" {o.key} {_option_value(o)}" for o in item.options)
+        _add(lines, f"sensor {item.name.name}: {item.kind.name} of {item.target.name}{opts}",
+             item)
     else:  # pragma: no cover - every item type is handled above
         raise AssertionError(type(item))
 
@@ -179,6 +188,13 @@ def _robot_stmt(s: syntax.RobotStmt) -> str:
     if isinstance(s, syntax.JointWeight):
         return f"weight {s.target.name} = {expr(s.value)}"
     return f"base at {expr(s.position)}{_orientation(s.orientation)}"
+
+
+def _uncertain_stmt(s: syntax.UncertainStmt) -> str:
+    if isinstance(s, syntax.UncertainPrior):
+        return f"{s.kind} {expr(s.mean)} sigma {expr(s.sigma)}"
+    drift = f" drift {expr(s.drift)}" if s.drift is not None else ""
+    return f"motion {s.kind.name}{drift}"
 
 
 def _limit_stmt(s: syntax.LimitStmt) -> str:

@@ -96,6 +96,11 @@ class Parameter:
     span: Span
 
 
+#: a field left out of the IR dump while it has its default (features that most specs do
+#: not use, so that the dumps of the specs that do not are unchanged)
+OMIT_DEFAULT = {"omit_default": True}
+
+
 @dataclass(frozen=True)
 class Object:
     name: str
@@ -103,6 +108,9 @@ class Object:
     quaternion: tuple[float, float, float, float]
     parameter: str | None  # name of the pose parameter when the pose is a runtime input
     span: Span
+    # name of the twist parameter (`object NAME param twist`): vx vy vz wx wy wz, world
+    # frame; the rows compensate it by feed-forward (docs/uncertainty.md)
+    twist: str | None = field(default=None, metadata=OMIT_DEFAULT)
 
 
 @dataclass(frozen=True)
@@ -245,6 +253,49 @@ class Phase:
 
 
 @dataclass(frozen=True)
+class UncertainCoordinate:
+    """One uncertainty coordinate chi_u: a component of an object's position (world frame)
+    that the controller estimates (docs/uncertainty.md). SI units throughout."""
+
+    object: str
+    axis: str  # "x" | "y" | "z"
+    prior: float  # prior mean (m)
+    sigma: float  # prior standard deviation (m)
+    motion: str  # "constant_position" | "constant_velocity"
+    # sqrt of the spectral density of the white noise driving the model's last derivative:
+    # the standard deviation it adds over one second (m, or m/s for constant_velocity)
+    drift: float
+    velocity: float  # prior mean of the rate (m/s; constant_velocity)
+    velocity_sigma: float  # its standard deviation (m/s)
+    span: Span
+
+    @property
+    def name(self) -> str:
+        return f"{self.object}.{self.axis}"
+
+
+@dataclass(frozen=True)
+class Sensor:
+    """A measurement z = h(q, chi_u) + noise (docs/uncertainty.md).
+
+    ``pose``: the object's pose in ``frame`` (7 numbers: x y z qw qx qy qz); the
+    position rows that depend on chi_u are used. ``range``: the distance along the z
+    axis of ``frame`` from its origin to a cylinder of ``radius`` about the object's z
+    axis (1 number)."""
+
+    name: str
+    kind: str  # "pose" | "range"
+    object: str
+    frame: str  # `in` (pose) or `from` (range) frame; "world"
+    noise: tuple[float, ...]  # standard deviation of each modelled row (m)
+    rate: float  # Hz: how often it reads (the simulator, the buffer's size)
+    latency: float  # s: nominal delay from taking a reading to delivering it
+    gate: float  # Mahalanobis distance beyond which a reading is an outlier; 0: default
+    radius: float  # range: the cylinder's radius (m); 0 for pose
+    span: Span
+
+
+@dataclass(frozen=True)
 class TaskProgram:
     name: str
     source: str
@@ -269,6 +320,10 @@ class TaskProgram:
     # the loaded robot models (model.robot.RobotModel), one per robot in order, so that
     # later stages never reread the files; not dumped
     models: tuple[Any, ...] = field(default=(), compare=False, repr=False)
+    # geometric uncertainty (docs/uncertainty.md): the estimated coordinates chi_u, in
+    # the order of the estimator's state, and the sensors that measure them
+    uncertain: tuple[UncertainCoordinate, ...] = field(default=(), metadata=OMIT_DEFAULT)
+    sensors: tuple[Sensor, ...] = field(default=(), metadata=OMIT_DEFAULT)
 
     @property
     def nq(self) -> int:
@@ -313,6 +368,8 @@ def to_plain(node: Any) -> Any:
             if f.name in ("spec_dir", "models"):
                 continue
             value = getattr(node, f.name)
+            if f.metadata.get("omit_default") and value == f.default:
+                continue
             out["at" if f.name == "span" else f.name] = to_plain(value)
         return out
     if isinstance(node, tuple):

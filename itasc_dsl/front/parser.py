@@ -123,6 +123,9 @@ def _keywords() -> frozenset[str]:
 # Words that are keywords only right after `->` or `ramp`/`smooth`, where a name cannot
 # mean anything else useful; elsewhere they stay free for names (a phase called `hold`).
 _SOFT_KEYWORDS = frozenset({"hold", "by"})
+# ... and a sensor's settings, keywords only inside a `sensor` statement: common words
+# (a chain coordinate `radius`, a constant `rate`) that stay free for names elsewhere
+_SOFT_KEYWORDS |= {"radius", "noise", "rate", "latency", "gate"}
 
 
 def _check_nesting(tree: Any, file: str) -> None:
@@ -308,12 +311,13 @@ class _Builder:
     def r_object(self, n: Any, s: Span) -> syntax.Object:
         ch = list(n.children)
         name = self.ident(ch.pop(0))
-        is_param = bool(ch) and not isinstance(ch[0], str) and ch[0].data == "param_flag"
-        if is_param:
-            ch.pop(0)
+        flags = set()
+        while ch and not isinstance(ch[0], str) and ch[0].data in ("param_flag", "twist_flag"):
+            flags.add(ch.pop(0).data)
         position = self.visit(ch.pop(0))
         orient = self.visit(ch[0]) if ch else None
-        return syntax.Object(name, is_param, position, orient, s)
+        return syntax.Object(name, "param_flag" in flags, position, orient, s,
+                             has_twist="twist_flag" in flags)
 
     def r_orientation(self, n: Any, s: Span) -> syntax.Orientation:
         return syntax.Orientation(str(n.children[0].children[0]), self.visit(n.children[1]), s)
@@ -420,6 +424,46 @@ class _Builder:
 
     def r_guard(self, n: Any, s: Span) -> syntax.Option:
         return self._constraint_option("if", n, s)
+
+    # -- geometric uncertainty
+
+    def r_uncertain(self, n: Any, s: Span) -> syntax.Uncertain:
+        ch = n.children
+        return syntax.Uncertain(self.ident(ch[0]), self._names(ch[1]),
+                                tuple(self.visit(c) for c in ch[2:]), s)
+
+    def r_uncertain_prior(self, n: Any, s: Span) -> syntax.UncertainPrior:
+        mean, sigma = self.kids(n)
+        return syntax.UncertainPrior("prior", mean, sigma, s)
+
+    def r_uncertain_velocity(self, n: Any, s: Span) -> syntax.UncertainPrior:
+        mean, sigma = self.kids(n)
+        return syntax.UncertainPrior("velocity", mean, sigma, s)
+
+    def r_uncertain_motion(self, n: Any, s: Span) -> syntax.UncertainMotion:
+        drift = self.visit(n.children[1]) if len(n.children) > 1 else None
+        return syntax.UncertainMotion(self.ident(n.children[0]), drift, s)
+
+    def r_sensor(self, n: Any, s: Span) -> syntax.Sensor:
+        ch = n.children
+        return syntax.Sensor(self.ident(ch[0]), self.ident(ch[1]), self.ident(ch[2]),
+                             tuple(self.visit(c) for c in ch[3:]), s)
+
+    def _sensor_frame(self, key: str, n: Any, s: Span) -> syntax.Option:
+        first = n.meta
+        key_span = Span(first.line, first.column, first.line, first.column + len(key),
+                        self.file)
+        return syntax.Option(key, self.ident(n.children[0]), s, key_span)
+
+    def r_sensor_in(self, n: Any, s: Span) -> syntax.Option:
+        return self._sensor_frame("in", n, s)
+
+    def r_sensor_from(self, n: Any, s: Span) -> syntax.Option:
+        return self._sensor_frame("from", n, s)
+
+    def r_sensor_setting(self, n: Any, s: Span) -> syntax.Option:
+        key = n.children[0].children[0]
+        return syntax.Option(str(key), self.visit(n.children[1]), s, self._tok_span(key))
 
     def r_limits(self, n: Any, s: Span) -> syntax.Limits:
         return syntax.Limits(tuple(self.kids(n)), s)

@@ -190,6 +190,8 @@ class Object:
     position: Expr
     orientation: Orientation | None
     span: Span
+    # `param twist`: its twist is a runtime parameter too, compensated by feed-forward
+    has_twist: bool = False
 
 
 @dataclass(frozen=True)
@@ -323,6 +325,53 @@ class Limits:
     span: Span
 
 
+# ---- geometric uncertainty (docs/uncertainty.md) ------------------------------------
+
+
+@dataclass(frozen=True)
+class UncertainPrior:
+    """``prior MEAN sigma SIGMA`` or ``velocity MEAN sigma SIGMA`` in an ``uncertain`` block."""
+
+    kind: str  # "prior" (the coordinates) | "velocity" (their rates)
+    mean: Expr
+    sigma: Expr
+    span: Span
+
+
+@dataclass(frozen=True)
+class UncertainMotion:
+    """``motion KIND [drift D]``: the coordinates' motion model."""
+
+    kind: Ident  # constant_position | constant_velocity
+    drift: Expr | None
+    span: Span
+
+
+UncertainStmt = Union[UncertainPrior, UncertainMotion]
+
+
+@dataclass(frozen=True)
+class Uncertain:
+    """``uncertain OBJECT: x, y { ... }``: components of an object's position that the
+    controller estimates (uncertainty coordinates chi_u)."""
+
+    name: Ident  # the object
+    coordinates: tuple[Ident, ...]
+    body: tuple[UncertainStmt, ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class Sensor:
+    """``sensor NAME: KIND of OBJECT [in F | from F] [KEY VALUE]...``."""
+
+    name: Ident
+    kind: Ident  # pose | range
+    target: Ident  # the object measured
+    options: tuple[Option, ...]  # `in`/`from` (an Ident value) and named settings
+    span: Span
+
+
 # ---- phases -------------------------------------------------------------------------
 
 
@@ -388,7 +437,7 @@ class Phase:
 
 Item = Union[
     Task, Flag, Const, Param, Robot, Scene, Object, Frame, Chain, Output, Index, Synergy,
-    Constraint, Limits, Phase,
+    Constraint, Limits, Phase, Uncertain, Sensor,
 ]
 
 

@@ -1,6 +1,6 @@
 """Units and dimensions of the spec language.
 
-A number may carry `m`, `mm`, `cm`, `deg`, `rad`, `s`, `ms`, `X/s` or `1/s`. Plain numbers
+A number may carry `m`, `mm`, `cm`, `deg`, `rad`, `s`, `ms`, `X/s`, `1/s` or `Hz`. Plain numbers
 are taken as SI (metres, radians, seconds), so units are only ever *checked* when written;
 writing metres where an angle is due is an error. Dimensions are exponents of
 (metre, radian, second).
@@ -50,7 +50,7 @@ def show(x: float) -> str:
 
 def unit(text: str) -> tuple[float, Dims]:
     """Scale to SI and dimensions of a unit as the grammar lexes it."""
-    if text == "1/s":
+    if text in ("1/s", "Hz"):
         return 1.0, RATE
     base, _, per = text.partition("/")
     scale, dims = _BASE_UNITS[base]

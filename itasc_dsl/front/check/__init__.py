@@ -22,7 +22,19 @@ from .. import ir, syntax
 from ..diagnostics import Diagnostic
 from ..feasibility import feasibility_warnings
 from ..source import Source
-from . import chains, constraints, declare, frames, limits, outputs, phases, program, robots, values
+from . import (
+    chains,
+    constraints,
+    declare,
+    frames,
+    limits,
+    outputs,
+    phases,
+    program,
+    robots,
+    uncertainty,
+    values,
+)
 from .context import Context
 
 __all__ = ["check", "DECLARATION_PASSES"]
@@ -53,6 +65,7 @@ def check(spec: syntax.Spec, source: Source, overrides: Mapping[str, str] | None
             handler = handlers.get(type(item))
             if handler is not None and ck.owns(item.name, item):
                 ck.guarded(handler, item)
+    uncertainty.uncertainty(ck)  # `uncertain` blocks, then `sensor`s: on objects and frames
     for item in spec.items:
         if isinstance(item, syntax.Limits):
             ck.guarded(limits.limits, item)

@@ -47,6 +47,9 @@ class Context(Evaluator):
         self.vel_limits: dict[str, tuple[float, Span]] = {}
         self.limit_gain = 10.0
         self.band_spans: dict[str, Span] = {}  # constraint -> span of its `[lower, upper]`
+        # geometric uncertainty (check/uncertainty.py): estimated coordinates, sensors
+        self.uncertain: list[ir.UncertainCoordinate] = []
+        self.sensors: list[ir.Sensor] = []
         self.local_names = {i.name.name: KIND_WORDS[k] for i in spec.items
                             for k, cls in (("constraint", syntax.Constraint),
                                            ("phase", syntax.Phase))

@@ -12,13 +12,21 @@ from .context import Context
 def object_(ck: Context, item: syntax.Object) -> None:
     pos = ck.position(item.position)
     quat = ck.orientation(item.orientation)
-    pname = None
+    pname = twist = None
     if item.is_param:
         pname = f"{item.name.name}.pose"
         ck.params.append(ir.Parameter(
             pname, 7, pos + quat, f"{item.name.name} pose: x y z qw qx qy qz", item.span))
+    if item.has_twist:  # docs/uncertainty.md: a known motion, compensated by feed-forward
+        if not item.is_param:
+            raise WrongType(f"`twist` is the rate of a runtime pose: write `object "
+                            f"{item.name.name} param twist at ...`", item.span)
+        twist = f"{item.name.name}.twist"
+        ck.params.append(ir.Parameter(
+            twist, 6, (0.0,) * 6, f"{item.name.name} twist: vx vy vz wx wy wz (world frame, "
+            "m/s and rad/s)", item.span))
     ck.decls[item.name.name].value = ir.Object(item.name.name, pos, quat, pname,
-                                                 item.span)
+                                                 item.span, twist=twist)
 
 
 def frame(ck: Context, item: syntax.Frame) -> None:

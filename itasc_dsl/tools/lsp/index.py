@@ -39,6 +39,7 @@ DECL_KINDS: dict[type, str] = {
     syntax.Const: "const", syntax.Param: "param", syntax.Flag: "flag", syntax.Robot: "robot",
     syntax.Object: "object", syntax.Frame: "frame", syntax.Chain: "chain",
     syntax.Index: "index", syntax.Synergy: "synergy", syntax.Output: "output",
+    syntax.Sensor: "sensor",
 }
 
 BUILTINS = ("pi", "world", "q")
@@ -283,6 +284,24 @@ class _Indexer:
                     self._expr(e)
         if item.band is not None:
             self._expr(item.band)
+        self._options(item.options)
+
+    def _uncertain(self, item: syntax.Uncertain) -> None:
+        self._name(item.name)
+        for c in item.coordinates:
+            self._use(c.span, ("uncertain-coordinate", item.name.name, c.name))
+        for stmt in item.body:
+            if isinstance(stmt, syntax.UncertainPrior):
+                self._expr(stmt.mean)
+                self._expr(stmt.sigma)
+            else:
+                self._use(stmt.kind.span, ("motion-model", stmt.kind.name))
+                if stmt.drift is not None:
+                    self._expr(stmt.drift)
+
+    def _sensor(self, item: syntax.Sensor) -> None:
+        self._use(item.kind.span, ("sensor-kind", item.kind.name))
+        self._name(item.target)
         self._options(item.options)
 
     def _limits(self, item: syntax.Limits) -> None:

@@ -39,7 +39,7 @@ class Token:
 
 # The grammar's UNIT terminal: after a number, a bracketed vector or a parenthesised
 # expression (the parser's contextual lexer only takes it there).
-_UNIT = re.compile(r"(?:(?:mm|cm|m|deg|rad|ms|s)(?:/s)?|1/s)(?![A-Za-z0-9_])")
+_UNIT = re.compile(r"(?:(?:mm|cm|m|deg|rad|ms|s)(?:/s)?|1/s|Hz)(?![A-Za-z0-9_])")
 _PATTERNS = re.compile(r"""
     (?P<ws>[ \t\r\f\v]+)
   | (?P<comment>\#[^\n]*)
@@ -50,8 +50,9 @@ _PATTERNS = re.compile(r"""
 """, re.VERBOSE)
 
 # Words that are keywords only right after `->` or `ramp`/`smooth` (the parser's soft
-# keywords); elsewhere they are names.
-SOFT_KEYWORDS = frozenset({"hold", "by"})
+# keywords); elsewhere they are names. A sensor's settings (`noise`, `rate`, ...) are soft
+# keywords of the parser too, keywords only inside a `sensor` statement: names here.
+SOFT_KEYWORDS = frozenset({"hold", "by", "radius", "noise", "rate", "latency", "gate"})
 
 
 @functools.cache
