@@ -3,6 +3,8 @@
     ctl = load_controller(DIR)
     r = ctl.step(q, t, p=None)     # StepResult(qdot (NQ), y (NY), status, phase)
     y, dy_dq = ctl.outputs(q, t)   # dy_dq: (NY, NQ)
+    status = ctl.measure("camera", t, z, q=None)   # a sensor reading (docs/uncertainty.md)
+    x, P = ctl.estimate()          # the estimate the last step used (NX,), (NX, NX)
 """
 
 from __future__ import annotations
@@ -71,6 +73,10 @@ class Controller:
         self.joint_names = list(self.manifest["joints"])
         self.output_names = list(self.manifest["outputs"])
         self.status_names = {v["value"]: k for k, v in self.manifest["status_codes"].items()}
+        est = self.manifest.get("estimator") or {}
+        #: the estimator's state (``glass.x``, ``glass.vx``, ...) and sensors, in order
+        self.state_names: list[str] = list(est.get("state", []))
+        self.sensors: list[dict] = list(est.get("sensors", []))
         self._bind()
         self._check_build()
         size = int(self._work_size())
@@ -160,6 +166,35 @@ class Controller:
             raise UsageError(f"outputs rejected the input: status {status} "
                              f"({self.status_names.get(status, 'unknown')})")
         return y[: self.ny], jac[: self.ny * self.nq].reshape((self.ny, self.nq), order="F")
+
+    def measure(self, sensor: int | str, t: float, z, q=None) -> int:
+        """Give the estimator a reading ``z`` of ``sensor`` (its name or index in
+        ``sensors``; ``z`` as many numbers as its ``reading``) taken at time ``t`` with the
+        joints at ``q`` (NQ; None when the sensor's model does not use it). Returns the
+        status code: 0 used, MEASUREMENT_GATED / _LATE / _UNUSABLE, REJECTED_INPUT."""
+        if isinstance(sensor, str):
+            names = [s["name"] for s in self.sensors]
+            if sensor not in names:
+                raise UsageError(f"no sensor {sensor!r}; sensors: {', '.join(names) or 'none'}")
+            sensor = names.index(sensor)
+        n = int(self.sensors[sensor]["reading"]) if 0 <= sensor < len(self.sensors) else 1
+        zv = _vec(z, n, "z")
+        qv = None if q is None else _vec(q, self.nq, "q")
+        return int(self._measure(self._work, int(sensor), float(t), self._ptr(qv),
+                                 self._ptr(zv)))
+
+    def estimate(self) -> tuple[np.ndarray, np.ndarray]:
+        """The estimate (NX,) and its covariance (NX, NX) that the last step used, in the
+        order of ``state_names`` (the prior before any step)."""
+        nx = len(self.state_names)
+        x = np.zeros(max(nx, 1))
+        P = np.zeros(max(nx * nx, 1))
+        self._estimate(self._work, self._ptr(x), self._ptr(P))
+        return x[:nx].copy(), P[: nx * nx].reshape(nx, nx).copy()
+
+    def measurement_count(self, status: int) -> int:
+        """How many ``measure`` calls since the last reset returned ``status``."""
+        return int(self._measurement_count(self._work, int(status)))
 
     @property
     def phase(self) -> int:

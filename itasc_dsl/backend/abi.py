@@ -23,8 +23,9 @@ __all__ = ["ABI_VERSION", "Status", "STATUS", "EntryPoint", "ENTRY_POINTS", "sta
 #: version of the generated controller's ABI, written into the header
 #: (``<NAME>_ABI_VERSION``), the manifest (``abi_version``) and the library
 #: (``<name>_abi_version()``). 1: the ABI before this table; 2: the table, the ABI version
-#: and the build id.
-ABI_VERSION = 2
+#: and the build id; 3: the estimator of uncertainty coordinates (measure, estimate,
+#: measurement_count and the MEASUREMENT_* codes; docs/uncertainty.md).
+ABI_VERSION = 3
 
 
 @dataclass(frozen=True)
@@ -65,6 +66,19 @@ STATUS: tuple[Status, ...] = (
     Status("NOT_INITIALIZED", 7,
            "work is NULL or init was not called: qdot = 0",
            "work is NULL or @name@_init was not called on it"),
+    # measure() only (docs/uncertainty.md): what the estimator did with a reading
+    Status("MEASUREMENT_GATED", 8,
+           "measure: the reading's innovation is beyond the sensor's gate (an outlier): "
+           "not used",
+           "measure: an outlier (Mahalanobis distance beyond the sensor's gate): not used"),
+    Status("MEASUREMENT_LATE", 9,
+           "measure: the reading was taken before the estimator's horizon (estimator."
+           "horizon_s before the last step): not used",
+           "measure: taken before the estimator's horizon: too late to be used"),
+    Status("MEASUREMENT_UNUSABLE", 10,
+           "measure: the model does not apply to the reading here (a range whose modelled "
+           "ray misses the object, a singular innovation covariance): not used",
+           "measure: its model does not apply here (a modelled ray that misses): not used"),
 )
 
 
@@ -122,6 +136,19 @@ ENTRY_POINTS: tuple[EntryPoint, ...] = (
     EntryPoint("build_id", "const char *", (),
                "@U@_BUILD_ID: identifies the generated sources; the manifest and the "
                "header of the same build carry the same string", since=2),
+    EntryPoint("measure", "int", (_WORK, ("int", "sensor"), ("double", "t"),
+                                  ("const double *", "q"), ("const double *", "z")),
+               "give the estimator a reading z of sensor `sensor` (manifest `estimator."
+               "sensors`) taken at time t (the clock of step) with the joints at q (NQ; "
+               "may be NULL when the sensor's model does not use q): @U@_OK (used), "
+               "@U@_MEASUREMENT_GATED, @U@_MEASUREMENT_LATE, @U@_MEASUREMENT_UNUSABLE, or "
+               "@U@_REJECTED_INPUT (bad index, NaN/Inf; nothing changed)", since=3),
+    EntryPoint("estimate", "int", (_CWORK, ("double *", "x"), ("double *", "P")),
+               "the estimate (NX; manifest `estimator.state`) and its covariance (NX x NX) "
+               "that the last step used, predicted to its t (the prior before any step); "
+               "x or P may be NULL", since=3),
+    EntryPoint("measurement_count", "int", (_CWORK, ("int", "status")),
+               "how many measure() calls since init returned `status`", since=3),
 )
 
 

@@ -24,10 +24,12 @@ from ..symbolic import synthesis as ctl
 from . import abi
 
 #: the hand-written C of every controller, in the order the translation unit needs them:
+#: the estimator of the uncertainty coordinates (its state is part of the work buffer),
 #: the work buffer and its accessors, the null-space elimination and the primal LDP
-#: fallback, the QP cascade (levels, fast path, DAQP), the step and outputs entry points
-RUNTIME_PARTS = ("controller_state.c.in", "nullspace_ldp.c.in", "cascade.c.in",
-                 "step.c.in")
+#: fallback, the QP cascade (levels, fast path, DAQP), the step and outputs entry points,
+#: and the estimator's entry points
+RUNTIME_PARTS = ("estimator.c.in", "controller_state.c.in", "nullspace_ldp.c.in",
+                 "cascade.c.in", "step.c.in", "measure.c.in")
 
 # stands for the build id until it is known (it hashes the text it is written into)
 _BUILD_ID_PENDING = "@@build-id@@"
@@ -190,6 +192,78 @@ def _tables(syn: ctl.Synthesis, P: str, U: str) -> str:
     return "\n".join(out) + "\n"
 
 
+def _estimator_sizes(syn: ctl.Synthesis) -> dict[str, object]:
+    """The estimator's #defines (codegen/estimator.c.in); NU = 0 without one."""
+    model = syn.problem.estimator
+    if model is None:
+        return {"NU": 0}
+    return {
+        "NU": model.nu,
+        "NX": model.nx,
+        "NS": len(model.sensors),
+        "NZMAX": model.max_reading,
+        "NMMAX": model.max_rows,
+        "NBUF": model.buffer,
+        "HORIZON": _num(model.horizon),
+        "NFATES": max(s.value for s in abi.STATUS) + 1,
+        "ARG_U": 3 + int(syn.uses_y0),
+    }
+
+
+def _estimator_defines(syn: ctl.Synthesis, U: str) -> str:
+    """The header's estimator sizes and sensor indices (empty without an estimator)."""
+    model = syn.problem.estimator
+    if model is None:
+        return ""
+    lines = [f"#define {U}_NX {model.nx}  /* estimator state: {' '.join(model.state_names)} */",
+             f"#define {U}_NSENSORS {len(model.sensors)}  /* the `sensor` argument of "
+             "measure() */"]
+    for k, s in enumerate(model.sensors):
+        lines.append(f"#define {U}_SENSOR_{s.name.upper()} {k}  /* {s.kind} of {s.object}: "
+                     f"{s.nz} number{'s' if s.nz > 1 else ''} a reading */")
+    return "\n".join(lines) + "\n"
+
+
+def _estimator_tables(syn: ctl.Synthesis, P: str, U: str) -> str:
+    """The estimator's static tables: prior, motion models, sensors (rows, noise, gates,
+    their measurement functions)."""
+    model = syn.problem.estimator
+    if model is None:
+        return ""
+    ns, mm = len(model.sensors), model.max_rows
+    out = [
+        f"static const double {P}est_x0[{U}_NX] = {_array(model.x0, _num)};",
+        f"static const double {P}est_p0[{U}_NX] = {_array(model.p0, _num)};",
+        f"static const double {P}est_qc[{U}_NU] = {_array(model.density, _num)};",
+        f"static const int {P}est_vel[{U}_NU] = {_array(model.velocity_of)};",
+    ]
+    if ns:
+        def padded(values, fill):
+            return "{" + ", ".join(values + [fill] * (mm - len(values))) + "}"
+
+        out += [
+            f"static const int {P}sensor_nz[{ns}] = {_array([s.nz for s in model.sensors])};",
+            f"static const int {P}sensor_nm[{ns}] = "
+            f"{_array([len(s.rows) for s in model.sensors])};",
+            f"static const int {P}sensor_uses_q[{ns}] = "
+            f"{_array([int(s.uses_q) for s in model.sensors])};",
+            f"static const int {P}sensor_rows[{ns}][{mm}] = {{"
+            + ", ".join(padded([str(r) for r in s.rows], "0") for s in model.sensors) + "};",
+            # R: the noise variances of the modelled rows
+            f"static const double {P}sensor_r[{ns}][{mm}] = {{"
+            + ", ".join(padded([_num(v * v) for v in s.row_noise], "0.0")
+                        for s in model.sensors) + "};",
+            f"static const double {P}sensor_gate2[{ns}] = "
+            f"{_array([s.gate ** 2 for s in model.sensors], _num)};",
+            f"static const {P}hfun_t {P}sensor_h[{ns}] = "
+            f"{_array([f.name() for f in syn.sensors])};",
+        ]
+    # the type of a CasADi function, for the table of measurement functions
+    head = ("typedef int (*" + P + "hfun_t)(const casadi_real **arg, casadi_real **res, "
+            "casadi_int *iw, casadi_real *w, int mem);\n") if ns else ""
+    return head + "\n".join(out) + "\n"
+
+
 def _reading_windows(syn: ctl.Synthesis) -> list[tuple[float, float]]:
     """(NQ,) accepted joint readings [lo, hi]: the problem's, else +-READING_MAX."""
     return list(syn.problem.reading_windows or
@@ -201,14 +275,15 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
     pr = syn.problem
     name = pr.name
     P, U = name + "_", name.upper()
-    funcs = (syn.data, syn.bounds, syn.outputs)
+    # the sensors' measurement functions (estimation.py) before the outputs function
+    funcs = (syn.data, syn.bounds, *syn.sensors, syn.outputs)
     cg = ca.CodeGenerator(f"{name}.c", {"prefix": f"{name}_cg_", "with_header": False})
     for f in funcs:
         cg.add(f)
     body = cg.dump()
-    # CasADi numbers the functions in the order added: casadi_f2 is the outputs function
+    # CasADi numbers the functions in the order added: the last is the outputs function
     # and everything after its definition belongs to it (its ABI wrappers)
-    marker = "\nstatic int casadi_f2("
+    marker = f"\nstatic int casadi_f{len(funcs) - 1}("
     if body.count(marker) != 1:
         raise AssertionError("CasADi code layout changed: outputs function not found")
     cut = body.index(marker) + 1
@@ -228,6 +303,7 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
         **sizes,
         "ITER_CAP": ctl.iteration_cap(nv_max, syn.nq + nr),
         "USES_Y0": int(syn.uses_y0),
+        **_estimator_sizes(syn),
     }
     defines = "".join(f"#define {U}_{k} {v}\n" for k, v in consts.items())
     defines += (
@@ -256,9 +332,13 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
         "status_enum": abi.header_enum(name),
         "prototypes": abi.header_prototypes(name),
         "status_name_function": abi.status_name_function(name),
+        "estimator_defines": _estimator_defines(syn, U),
     }
     header = _fill(_template("controller.h.in"), values)
-    cascade = "".join(_fill(_template(part), values) for part in RUNTIME_PARTS)
+    # the estimator's core only where there is one (it is all `#if NU > 0` otherwise)
+    parts = [part for part in RUNTIME_PARTS
+             if part != "estimator.c.in" or pr.estimator is not None]
+    cascade = "".join(_fill(_template(part), values) for part in parts)
     c_source = (
         f"/* {name}.c: generated by itasc-dsl from {values['spec']}. Do not edit.\n"
         f" * Generated-code ABI and the QP formulation: docs/abi.md of itasc-dsl.\n"
@@ -273,6 +353,7 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
         + "\n/* ---- problem constants and tables ---- */\n"
         + defines
         + _tables(syn, P, U)
+        + _estimator_tables(syn, P, U)
         + "\n"
         + cascade
         + _OPT_END
@@ -297,6 +378,7 @@ def manifest_dict(syn: ctl.Synthesis) -> dict:
     meta = list(pr.constraint_meta) or [{} for _ in pr.constraints]
     extra = dict(pr.extra_manifest)
     cond_text = list(extra.pop("condition_text", []) or [])
+    estimator = extra.pop("estimator", None)  # docs/uncertainty.md
     params = []
     for gname, meaning, start, length in pr.param_groups:
         params.append(
@@ -357,6 +439,7 @@ def manifest_dict(syn: ctl.Synthesis) -> dict:
         "levels": [int(v) for v in syn.levels],
         "constraints": constraints,
         "phases": phases,
+        **({"estimator": estimator} if estimator is not None else {}),
         "abi_version": abi.ABI_VERSION,
         "status_codes": {s.name.lower(): {"value": s.value, "meaning": s.meaning}
                          for s in abi.STATUS},

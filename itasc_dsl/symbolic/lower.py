@@ -23,12 +23,14 @@ from ..errors import ModelProblem, SpecErrors, Unsupported
 from ..front import ir
 from ..model.robot import RobotLoadError, load_robot
 from ..version import __version__
+from . import estimation
 from .features import UnsupportedChain, chain_type
 from .indices import INDICES
 from .kinematics import build_scene, pose_from_position_quaternion, pose_inverse, twist_jacobian
 from .problem import Phase, Rows, SymbolicProblem, reading_window
 
 _POSE_FIELDS = ("x", "y", "z", "qw", "qx", "qy", "qz")
+_TWIST_FIELDS = ("vx", "vy", "vz", "wx", "wy", "wz")  # `object NAME param twist`
 
 
 def lower(program: ir.TaskProgram) -> SymbolicProblem:
@@ -59,6 +61,9 @@ class _Lowering:
             self.param_at[prm.name] = start
             start += prm.size
         self.frames: dict[str, ca.SX] = {}
+        # geometric uncertainty (estimation.py): chi_u and their rates, when declared
+        self.uncertainty = estimation.Uncertainty(program) if program.uncertain else None
+        self.ydot_u: ca.SX | None = None  # outputs' rate due to moving objects
 
     def run(self) -> SymbolicProblem:
         pr = self.program
@@ -80,6 +85,7 @@ class _Lowering:
         y = ca.vertcat(*y_items) if y_items else ca.SX(0, 1)
         A_all = ca.jacobian(y, self.q) if y_items else ca.SX(0, pr.nq)
         self.y, self.A_all = y, A_all
+        self.ydot_u = estimation.feedforward(pr, y, self.p, self.param_at, self.uncertainty)
         self.out_at = {o.name: k for k, o in enumerate(pr.outputs)}
         for alias, target in pr.aliases:
             self.out_at[alias] = self.out_at[target]
@@ -105,6 +111,8 @@ class _Lowering:
         for prm in pr.parameters:
             if prm.size == 7:
                 param_names += [f"{prm.name.rsplit('.', 1)[0]}.{f}" for f in _POSE_FIELDS]
+            elif prm.size == 6 and prm.name.endswith(".twist"):
+                param_names += [f"{prm.name.rsplit('.', 1)[0]}.{f}" for f in _TWIST_FIELDS]
             else:
                 param_names.append(prm.name)
             groups.append((prm.name, prm.meaning, self.param_at[prm.name], prm.size))
@@ -120,7 +128,13 @@ class _Lowering:
             "disabled_constraints": [c.name for c in pr.constraints if not c.enabled],
             "flags": {name: value for name, value in pr.flags},
         }
+        unc = self.uncertainty
+        if unc is not None:
+            model = estimation.estimator_model(pr, unc, self.q, self.frames)
+            extra["estimator"] = estimation.manifest_entry(model)
         return SymbolicProblem(
+            u=unc.u if unc is not None else None,
+            estimator=model if unc is not None else None,
             name=pr.name, q=self.q, p=self.p, tau=self.tau, y0=self.y0,
             joint_names=tuple(j.name for j in pr.joints),
             param_names=tuple(param_names),
@@ -170,6 +184,8 @@ class _Lowering:
             if obj.parameter is not None:
                 k = self.param_at[obj.parameter]
                 base = pose_from_position_quaternion(self.p[k:k + 3], self.p[k + 3:k + 7])
+            elif self.uncertainty is not None and obj.name in self.uncertainty.objects:
+                base = self.uncertainty.object_pose(obj)
             else:
                 base = _pose(obj.position, obj.quaternion)
             return ca.mtimes(base, offset)
@@ -245,6 +261,8 @@ class _Lowering:
                     err = ca.atan2(ca.sin(err), ca.cos(err))  # wrap to (-pi, pi]
                 bounds.append(ydot + gain * err)
             b = ca.vertcat(*bounds)
+            if self.ydot_u is not None:  # feed-forward of the objects' motion
+                b = b - self.ydot_u[idx]
             lb = ub = b
         else:
             assert c.lower is not None and c.upper is not None
@@ -254,6 +272,12 @@ class _Lowering:
                               for k, v in enumerate(c.lower)])
             ub = ca.vertcat(*[ca.inf if _infinite(v) else gain * (self.value(v) - y[k])
                               for k, v in enumerate(c.upper)])
+            if self.ydot_u is not None:  # feed-forward; an absent bound stays infinite
+                ff = self.ydot_u[idx]
+                lb = ca.vertcat(*[lb[k] if _infinite(v) else lb[k] - ff[k]
+                                  for k, v in enumerate(c.lower)])
+                ub = ca.vertcat(*[ub[k] if _infinite(v) else ub[k] - ff[k]
+                                  for k, v in enumerate(c.upper)])
         return Rows(c.name, c.level, c.kind, A, lb, ub, self.value(c.weight), c.damping)
 
     def _joint_bounds(self) -> tuple[ca.SX, ca.SX]:

@@ -46,9 +46,15 @@ def evaluate(problem: SymbolicProblem, q: np.ndarray, tau: float) -> ProblemValu
     p = np.array(pr.param_defaults, float)
     args, vals = [pr.q, pr.p, pr.tau], [q, p, float(tau)]
     y = ca.densify(ca.SX(pr.y))
+    if pr.u is not None:  # uncertain objects: at their prior (docs/uncertainty.md)
+        from .estimation import u_prior
+
+        args.append(pr.u)
+        vals.append(np.array(u_prior(pr.estimator), float))
     if pr.y0 is not None and pr.y0.numel():
+        y_at = ca.Function("y", args[:2] + args[3:], [y])(*vals[:2], *vals[3:])
         args.append(pr.y0)
-        vals.append(np.array(ca.Function("y", [pr.q, pr.p], [y])(q, p)).ravel())
+        vals.append(np.array(y_at).ravel())
     outs = [y, ca.densify(ca.jacobian(y, pr.q)) if y.numel() else ca.SX(0, pr.q.numel())]
     for c in pr.constraints:
         m = c.A.shape[0]
@@ -78,13 +84,18 @@ def index_jacobians(program: ir.TaskProgram, q: np.ndarray, p: np.ndarray,
     if not program.indices:
         return {}
     lowering = _Lowering(program)
-    lowering.run()
+    problem = lowering.run()
+    ins, vals = [lowering.q, lowering.p], [q, p]
+    if problem.u is not None:  # uncertain objects: at their prior
+        from .estimation import u_prior
+
+        ins.append(problem.u)
+        vals.append(np.array(u_prior(problem.estimator), float))
     joint_at = {j.name: k for k, j in enumerate(program.joints)}
     out = {}
     for index in program.indices:
         J = twist_jacobian(lowering.frames[index.of_frame], lowering.q,
                            lowering.frames[index.in_frame])
         cols = [joint_at[j] for j in index.joints]
-        out[index.name] = np.array(ca.Function("J", [lowering.q, lowering.p],
-                                               [ca.densify(J[:, cols])])(q, p))
+        out[index.name] = np.array(ca.Function("J", ins, [ca.densify(J[:, cols])])(*vals))
     return out

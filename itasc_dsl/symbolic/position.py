@@ -89,6 +89,10 @@ def solve(program: ir.TaskProgram, phase: str | None = None,
     q, p = problem.q, problem.p
     p_default = ca.DM(problem.param_defaults) if problem.param_defaults else ca.DM(0, 1)
     y = ca.substitute(problem.y, p, p_default) if program.np else problem.y
+    if problem.u is not None:  # uncertain objects: at their prior (docs/uncertainty.md)
+        from .estimation import u_prior
+
+        y = ca.substitute(y, problem.u, ca.DM(u_prior(problem.estimator)))
     out_at = {name: k for k, name in enumerate(problem.output_names)}
     for alias, target in program.aliases:
         out_at[alias] = out_at[target]

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import casadi as ca
 
@@ -122,3 +123,8 @@ class SymbolicProblem:
     y0: ca.SX | None = None
     # (n,) accepted joint readings [lo, hi] (reading_window); empty: +-READING_MAX
     reading_windows: tuple[tuple[float, float], ...] = ()
+    # geometric uncertainty (docs/uncertainty.md): (2 nu, 1) [chi_u; chi_u rates], an
+    # input of the outputs and rows that the generated estimator fills, and the
+    # estimator's description (symbolic.estimation.EstimatorModel); None without one
+    u: ca.SX | None = None
+    estimator: Any = None

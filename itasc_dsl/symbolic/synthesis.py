@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
+from . import estimation
 from .problem import (  # noqa: F401 - the formulation's constants, re-exported
     BIG,
     DEP_TOL,
@@ -66,6 +67,10 @@ class Synthesis:
     # row r's A depends on q (a chain, frame or index row; a joint row's A is constant):
     # the rows that take part in the step damping
     row_curved: tuple[bool, ...] = ()
+    # geometric uncertainty (estimation.py): data and outputs take u = [chi; chid] last,
+    # and each sensor has its measurement function (q, chi) -> (h, H, valid)
+    uses_u: bool = False
+    sensors: tuple[ca.Function, ...] = ()
 
     @property
     def nq(self) -> int:
@@ -205,6 +210,9 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
     ins, in_names = [q, p, tau], ["q", "p", "tau"]
     if uses_y0:
         ins, in_names = ins + [pr.y0], in_names + ["y0"]
+    uses_u = pr.u is not None
+    u_in = [pr.u] if uses_u else []
+    ins, in_names = ins + u_in, in_names + (["u"] if uses_u else [])
     # ca.cse merges the structurally identical subexpressions that building the rows
     # separately leaves (the same kinematics in several chains, the index and its
     # gradient): the same values with fewer operations, and less C for gcc to compile.
@@ -218,9 +226,11 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
     )
     bounds = ca.Function(f"{name}_bounds", [q, p], ca.cse([ca.densify(lo), ca.densify(hi)]),
                          ["q", "p"], ["lo", "hi"])
-    outputs = ca.Function(f"{name}_outputs_cg", [q, p],
+    outputs = ca.Function(f"{name}_outputs_cg", [q, p, *u_in],
                           ca.cse([ca.densify(y), ca.densify(ca.jacobian(y, q))]),
-                          ["q", "p"], ["y", "dy_dq"])
+                          ["q", "p"] + (["u"] if uses_u else []), ["y", "dy_dq"])
+    sensors = (estimation.sensor_functions(pr.estimator, name, q)
+               if pr.estimator is not None else ())
     phase_rows = []
     for ph in pr.phases:
         act = set(ph.active)
@@ -229,7 +239,7 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
             for li in range(len(levels))))
     curved = tuple(bool(ca.depends_on(a_all[r, :], q)) for r in range(nr))
     return Synthesis(pr, data, bounds, outputs, levels, tuple(row_c), tuple(row_i),
-                     tuple(row_l), tuple(phase_rows), uses_y0, curved)
+                     tuple(row_l), tuple(phase_rows), uses_y0, curved, uses_u, sensors)
 
 
 def _finite_or_inf(x: ca.MX) -> ca.MX:
@@ -240,8 +250,9 @@ def _finite_or_inf(x: ca.MX) -> ca.MX:
 def reference_step_function(syn: Synthesis, phase: int) -> ca.Function:
     """The whole step of ``phase`` as one CasADi function (qpOASES through ``ca.conic``).
 
-    ``(q, p, tau[, y0], h, need) -> (qdot (n), slack (NR; 0 for inactive rows),
-    need_next)``: ``h`` is the time since the previous step and ``need`` (one per level of
+    ``(q, p, tau[, y0][, u], h, need) -> (qdot (n), slack (NR; 0 for inactive rows),
+    need_next)`` (``u`` = [chi; chid], the uncertainty coordinates and their rates, when
+    the program has them): ``h`` is the time since the previous step and ``need`` (one per level of
     ``syn.levels``) the previous step's max w |s| over each level's rows whose A depends
     on q (0 for a first step), which set the step damping; ``need_next`` is this step's,
     for the next. It is the cascade of
@@ -261,6 +272,8 @@ def reference_step_function(syn: Synthesis, phase: int) -> ca.Function:
     hm = ca.MX.sym("h")
     nm = ca.MX.sym("need", len(syn.levels))
     extra = [ym] if syn.uses_y0 else []
+    if syn.uses_u:
+        extra.append(ca.MX.sym("u", syn.problem.u.numel()))
     at, lb, ub, w, lo, hi, _y, _c = syn.data(qm, pm, tm, *extra)
     lb, ub = _finite_or_inf(lb), _finite_or_inf(ub)
     h_eff = ca.fmin(ca.fmax(hm, 0), STEP_H_MAX)
@@ -315,5 +328,6 @@ def reference_step_function(syn: Synthesis, phase: int) -> ca.Function:
     qdot = ca.fmin(ca.fmax(qdot, lo), hi)
     return ca.Function(f"{pr.name}_ref_step_{phase}", [qm, pm, tm, *extra, hm, nm],
                        [qdot, slack, need_out],
-                       ["q", "p", "tau"] + (["y0"] if extra else []) + ["h", "need"],
+                       ["q", "p", "tau"] + (["y0"] if syn.uses_y0 else [])
+                       + (["u"] if syn.uses_u else []) + ["h", "need"],
                        ["qdot", "slack", "need_next"])

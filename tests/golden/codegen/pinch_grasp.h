@@ -14,10 +14,10 @@ extern "C" {
 #define PINCH_GRASP_NY 21        /* outputs */
 #define PINCH_GRASP_NPHASES 4
 #define PINCH_GRASP_NLEVELS 2  /* priority levels (level 0, the hard bounds, not counted) */
-#define PINCH_GRASP_ABI_VERSION 2  /* the ABI of docs/abi.md this controller implements */
+#define PINCH_GRASP_ABI_VERSION 3  /* the ABI of docs/abi.md this controller implements */
 /* identifies these generated sources: the library (pinch_grasp_build_id()), this header and
  * the manifest (build_id) of one build carry the same string */
-#define PINCH_GRASP_BUILD_ID "pinch_grasp-abi2-nq15-np7-ny21-bbc5a70bee5050ec"
+#define PINCH_GRASP_BUILD_ID "pinch_grasp-abi3-nq15-np7-ny21-57981a0b58158032"
 
 /* Return codes of pinch_grasp_step / pinch_grasp_outputs / pinch_grasp_init.
  * OK and RELAXED: qdot is the solution of the cascade.  The others: qdot is the safe
@@ -40,7 +40,13 @@ enum pinch_grasp_status {
     /* the model gave NaN/Inf (or a weight <= 0) for finite input */
     PINCH_GRASP_NONFINITE_DATA = 6,
     /* work is NULL or pinch_grasp_init was not called on it */
-    PINCH_GRASP_NOT_INITIALIZED = 7
+    PINCH_GRASP_NOT_INITIALIZED = 7,
+    /* measure: an outlier (Mahalanobis distance beyond the sensor's gate): not used */
+    PINCH_GRASP_MEASUREMENT_GATED = 8,
+    /* measure: taken before the estimator's horizon: too late to be used */
+    PINCH_GRASP_MEASUREMENT_LATE = 9,
+    /* measure: its model does not apply here (a modelled ray that misses): not used */
+    PINCH_GRASP_MEASUREMENT_UNUSABLE = 10
 };
 
 /* bytes of the caller's workspace; the buffer must be aligned for double */
@@ -79,6 +85,18 @@ int pinch_grasp_abi_version(void);
 /* PINCH_GRASP_BUILD_ID: identifies the generated sources; the manifest and the header of
  * the same build carry the same string */
 const char *pinch_grasp_build_id(void);
+/* give the estimator a reading z of sensor `sensor` (manifest `estimator.sensors`) taken
+ * at time t (the clock of step) with the joints at q (NQ; may be NULL when the sensor's
+ * model does not use q): PINCH_GRASP_OK (used), PINCH_GRASP_MEASUREMENT_GATED,
+ * PINCH_GRASP_MEASUREMENT_LATE, PINCH_GRASP_MEASUREMENT_UNUSABLE, or
+ * PINCH_GRASP_REJECTED_INPUT (bad index, NaN/Inf; nothing changed) */
+int pinch_grasp_measure(void *work, int sensor, double t, const double *q,
+                        const double *z);
+/* the estimate (NX; manifest `estimator.state`) and its covariance (NX x NX) that the
+ * last step used, predicted to its t (the prior before any step); x or P may be NULL */
+int pinch_grasp_estimate(const void *work, double *x, double *P);
+/* how many measure() calls since init returned `status` */
+int pinch_grasp_measurement_count(const void *work, int status);
 
 #ifdef __cplusplus
 }

@@ -216,8 +216,8 @@ phases:
   - stay_x
   - stay_y
   transitions: []
-abi_version: 2
-build_id: pinch_grasp-abi2-nq15-np7-ny21-bbc5a70bee5050ec
+abi_version: 3
+build_id: pinch_grasp-abi3-nq15-np7-ny21-57981a0b58158032
 status_codes:
   ok:
     value: 0
@@ -245,6 +245,17 @@ status_codes:
   not_initialized:
     value: 7
     meaning: 'work is NULL or init was not called: qdot = 0'
+  measurement_gated:
+    value: 8
+    meaning: 'measure: the reading''s innovation is beyond the sensor''s gate (an outlier): not used'
+  measurement_late:
+    value: 9
+    meaning: 'measure: the reading was taken before the estimator''s horizon (estimator.horizon_s before
+      the last step): not used'
+  measurement_unusable:
+    value: 10
+    meaning: 'measure: the model does not apply to the reading here (a range whose modelled ray misses
+      the object, a singular innovation covariance): not used'
 solver:
   eps: 1.0e-06
   fix_tol: 1.0e-09

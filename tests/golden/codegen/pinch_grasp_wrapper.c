@@ -12,6 +12,7 @@
 #define PINCH_GRASP_SZ_W 338
 #define PINCH_GRASP_ITER_CAP 358
 #define PINCH_GRASP_USES_Y0 1
+#define PINCH_GRASP_NU 0
 #define PINCH_GRASP_EPS 1e-06
 #define PINCH_GRASP_FIX_TOL 1e-09
 #define PINCH_GRASP_PRIMAL_TOL 1e-09
@@ -151,6 +152,9 @@ struct pinch_grasp_work_s {
     /* CasADi evaluation scratch */
     casadi_int cg_iw[PINCH_GRASP_SZ_IW];
     casadi_real cg_w[PINCH_GRASP_SZ_W];
+#if PINCH_GRASP_NU > 0
+    pinch_grasp_est_t est; /* the estimator of the uncertainty coordinates (estimator.c.in) */
+#endif
 };
 
 typedef struct pinch_grasp_work_s pinch_grasp_work_t;
@@ -167,6 +171,9 @@ int pinch_grasp_init(void *work) {
     w->settings.zero_tol = PINCH_GRASP_ZERO_TOL;
     w->magic = PINCH_GRASP_MAGIC;
     w->need_phase = -1;
+#if PINCH_GRASP_NU > 0
+    pinch_grasp_est_init(&w->est);
+#endif
     return PINCH_GRASP_OK;
 }
 
@@ -233,6 +240,9 @@ const char *pinch_grasp_status_name(int status) {
     case PINCH_GRASP_SOLVER_FAILED: return "solver_failed";
     case PINCH_GRASP_NONFINITE_DATA: return "nonfinite_data";
     case PINCH_GRASP_NOT_INITIALIZED: return "not_initialized";
+    case PINCH_GRASP_MEASUREMENT_GATED: return "measurement_gated";
+    case PINCH_GRASP_MEASUREMENT_LATE: return "measurement_late";
+    case PINCH_GRASP_MEASUREMENT_UNUSABLE: return "measurement_unusable";
     default: return "unknown";
     }
 }
@@ -1002,11 +1012,20 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
     w->h = w->stepped ? pinch_grasp_clip(t - w->t_step, 0.0, PINCH_GRASP_STEP_H_MAX) : 0.0;
     w->stepped = 1;
     w->t_step = t;
+#if PINCH_GRASP_NU > 0
+    /* the uncertainty coordinates and their rates at t (estimator.c.in) */
+    if (!pinch_grasp_est_now(&w->est, t, w->cg_iw, w->cg_w))
+        return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_NONFINITE_DATA);
+    arg[PINCH_GRASP_ARG_U] = w->est.u;
+#endif
 
 #if PINCH_GRASP_USES_Y0
     if (!w->y0_valid) { /* first step of the program or after set_phase: y0 = y(q) */
         arg[0] = q;
         arg[1] = pp;
+#if PINCH_GRASP_NU > 0
+        arg[2] = w->est.u;
+#endif
         res[0] = w->y0;
         res[1] = 0;
         if (pinch_grasp_outputs_cg(arg, res, w->cg_iw, w->cg_w, 0) || !pinch_grasp_all_finite(w->y0, PINCH_GRASP_NY))
@@ -1151,10 +1170,61 @@ int pinch_grasp_outputs(void *work, double t, const double *q, const double *p, 
         return PINCH_GRASP_REJECTED_INPUT;
     arg[0] = q;
     arg[1] = pp;
+#if PINCH_GRASP_NU > 0
+    arg[2] = w->est.u; /* the estimate of the last step (the prior before the first) */
+#endif
     res[0] = y;
     res[1] = dy_dq;
     if (pinch_grasp_outputs_cg(arg, res, w->cg_iw, w->cg_w, 0)) return PINCH_GRASP_NONFINITE_DATA;
     return PINCH_GRASP_OK;
+}
+/* ---- the estimator's entry points: measure, estimate, measurement_count (codegen/measure.c.in) ---- */
+
+int pinch_grasp_measure(void *work, int sensor, double t, const double *q, const double *z) {
+    pinch_grasp_work_t *w = pinch_grasp_checked(work);
+#if PINCH_GRASP_NU > 0 && PINCH_GRASP_NS > 0
+    int i, status;
+    if (!w) return PINCH_GRASP_NOT_INITIALIZED;
+    if (sensor < 0 || sensor >= PINCH_GRASP_NS || !isfinite(t) || !z) return PINCH_GRASP_REJECTED_INPUT;
+    for (i = 0; i < pinch_grasp_sensor_nz[sensor]; ++i)
+        if (!isfinite(z[i])) return PINCH_GRASP_REJECTED_INPUT;
+    if (pinch_grasp_sensor_uses_q[sensor] ? !pinch_grasp_q_usable(q) : (q && !pinch_grasp_all_finite(q, PINCH_GRASP_NQ)))
+        return PINCH_GRASP_REJECTED_INPUT;
+    status = pinch_grasp_est_measure(&w->est, sensor, t, q, z, w->cg_iw, w->cg_w);
+    if (status >= 0 && status < PINCH_GRASP_NFATES) w->est.counts[status] += 1;
+    return status;
+#else
+    (void)sensor;
+    (void)t;
+    (void)q;
+    (void)z;
+    return w ? PINCH_GRASP_REJECTED_INPUT : PINCH_GRASP_NOT_INITIALIZED; /* this controller has no sensor */
+#endif
+}
+
+int pinch_grasp_estimate(const void *work, double *x, double *P) {
+    const pinch_grasp_work_t *w = pinch_grasp_checked(work);
+    if (!w) return PINCH_GRASP_NOT_INITIALIZED;
+#if PINCH_GRASP_NU > 0
+    if (x) memcpy(x, w->est.xn, sizeof(w->est.xn));
+    if (P) memcpy(P, w->est.Pn, sizeof(w->est.Pn));
+#else
+    (void)x;
+    (void)P;
+#endif
+    return PINCH_GRASP_OK;
+}
+
+int pinch_grasp_measurement_count(const void *work, int status) {
+    const pinch_grasp_work_t *w = pinch_grasp_checked(work);
+#if PINCH_GRASP_NU > 0
+    if (!w || status < 0 || status >= PINCH_GRASP_NFATES) return 0;
+    return w->est.counts[status];
+#else
+    (void)w;
+    (void)status;
+    return 0;
+#endif
 }
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC pop_options
