@@ -66,6 +66,7 @@ import mujoco  # noqa: E402
 
 from ..errors import SceneError  # noqa: E402
 from .progress import Progress  # noqa: E402
+from .sensors import SensorOptions, SimulatedSensors, load_scene  # noqa: E402
 from .trace import Trace, load_state, load_trace, write_state  # noqa: E402
 
 __all__ = ["RunResult", "run_spec", "simulate", "Trace", "load_trace", "load_state"]
@@ -101,7 +102,7 @@ def run_spec(spec, out_dir, *, scene=None, duration=None, rate_hz: float = 1000.
              overrides: dict[str, str] | None = None, progress: bool = True,
              view: bool = False, build_dir=None, figures: bool = True,
              settle: float = 0.3, decimate: int = 1, servo_damping: float = 1.0,
-             ) -> RunResult:
+             **uncertainty) -> RunResult:
     """Compile ``spec``, load the controller and run it against a MuJoCo scene.
 
     spec:      path of the .itasc file.
@@ -120,6 +121,7 @@ def run_spec(spec, out_dir, *, scene=None, duration=None, rate_hz: float = 1000.
                contract).
     servo_damping: damping ratio given to position servos that have no ``kv`` (see
                ``_servo_gains``); 0 keeps the scene's servos as they are.
+    uncertainty: ``sensor_options``, ``measurements``, ``feed_twist`` of :func:`simulate`.
 
     Returns a :class:`RunResult` (paths and summary numbers). Raises ``SpecErrors`` if the
     spec has errors (the CLI prints them).
@@ -151,7 +153,7 @@ def run_spec(spec, out_dir, *, scene=None, duration=None, rate_hz: float = 1000.
     param_bodies = {o.parameter: o.name for o in program.objects if o.parameter}
     res = simulate(ctl, scene, out_dir, duration=duration, rate_hz=rate_hz,
                    progress=progress, view=view, settle=settle, decimate=decimate,
-                   param_bodies=param_bodies, servo_damping=servo_damping)
+                   param_bodies=param_bodies, servo_damping=servo_damping, **uncertainty)
     res.build_dir = build_dir
     res.summary["compile_s"] = compile_s
     res.summary["spec"] = str(spec)
@@ -168,21 +170,24 @@ def run_spec(spec, out_dir, *, scene=None, duration=None, rate_hz: float = 1000.
 def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
              progress: bool = True, view: bool = False, settle: float = 0.3,
              decimate: int = 1, param_bodies: dict[str, str] | None = None,
-             servo_damping: float = 1.0) -> RunResult:
+             servo_damping: float = 1.0, sensor_options: SensorOptions | None = None,
+             measurements: bool = True, feed_twist: bool = True) -> RunResult:
     """Run a loaded controller ``ctl`` in ``scene``; write ``out_dir/trace.csv``.
 
     ``param_bodies`` maps a pose parameter's name (``glass.pose``) to the MuJoCo body that
     gives it; by default a parameter ``<obj>.pose`` of 7 entries is read from body ``<obj>``.
+
+    Geometric uncertainty (docs/uncertainty.md): a twist parameter ``<obj>.twist`` is
+    read from the body's free joint (world frame), or held at 0 with ``feed_twist=False``;
+    the sensors of the manifest's estimator are simulated (``sensors.SimulatedSensors``,
+    with ``sensor_options``) and their readings given to ``ctl.measure`` as they arrive,
+    unless ``measurements=False`` (the estimator then keeps its prior).
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    try:
-        model = mujoco.MjModel.from_xml_path(str(scene))
-    except ValueError as e:  # MuJoCo's parse and compile errors
-        raise SceneError(f"MuJoCo cannot load scene `{scene}`: "
-                         + " ".join(str(e).split())) from None
-    data = mujoco.MjData(model)
     man = ctl.manifest
+    model = load_scene(scene, man)  # with the range sensors' rangefinders, if any
+    data = mujoco.MjData(model)
     joints = list(ctl.joint_names)
     nq = len(joints)
 
@@ -224,8 +229,19 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
             free.append((mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b), b))
     p_default = np.array(man.get("parameter_defaults") or [], dtype=float)
     sensed = []  # (start, body id)
+    twists = []  # (start, qvel address of the body's free joint, body id)
     for par in man.get("parameters") or []:
         name = par["name"]
+        if name.endswith(".twist") and int(par["length"]) == 6:
+            bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name[: -len(".twist")])
+            jnt = [j for j in range(model.njnt) if model.jnt_bodyid[j] == bid
+                   and model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE] if bid >= 0 else []
+            if jnt and feed_twist:
+                twists.append((int(par["start"]), int(model.jnt_dofadr[jnt[0]]), bid))
+            elif feed_twist:
+                print(f"itascc run: warning: parameter `{name}` is not sensed in the scene; "
+                      "using its default", file=sys.stderr)
+            continue
         body = (param_bodies or {}).get(name)
         if body is None and name.endswith(".pose") and int(par["length"]) == 7:
             body = name[: -len(".pose")]
@@ -241,6 +257,9 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
         for start, bid in sensed:
             p[start: start + 3] = data.xpos[bid]
             p[start + 3: start + 7] = data.xquat[bid]
+        for start, dof, bid in twists:  # a free joint's qvel: v (world), w (body frame)
+            p[start: start + 3] = data.qvel[dof: dof + 3]
+            p[start + 3: start + 6] = data.xmat[bid].reshape(3, 3) @ data.qvel[dof + 3: dof + 6]
         return p
 
     # --- initial state
@@ -272,6 +291,10 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
     Q = np.zeros((n_max, nq))
     QD = np.zeros((n_max, nq))
     FB = np.zeros((n_max, 3 * len(free)))
+    suite = (SimulatedSensors(man, model, data, sensor_options)
+             if measurements and ctl.sensors else None)
+    states = list(ctl.state_names)
+    EST = np.zeros((n_max, 2 * len(states)))  # estimate, then standard deviations
 
     viewer = _open_viewer(model, data) if view else None
     bar = Progress(t_end, enabled=progress)
@@ -287,6 +310,9 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
         t = k * ctrl_dt
         q = data.qpos[qadr].copy()
         read_p(p)
+        if suite is not None:  # readings taken now, then those that have arrived
+            suite.tick(t, q)
+            suite.deliver(t, ctl)
         phase_now = ctl.phase
         c0 = time.perf_counter()
         r = ctl.step(q, t, p if p.size else None)
@@ -295,6 +321,9 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
         if phases[phase_now] not in phase_qpos:
             phase_qpos[phases[phase_now]] = [float(v) for v in data.qpos]
         Y[k], Q[k], QD[k] = r.y, q, r.qdot
+        if states:
+            xe, Pe = ctl.estimate()
+            EST[k] = np.concatenate([xe, np.sqrt(np.maximum(np.diag(Pe), 0.0))])
         for i, (_name, b) in enumerate(free):
             FB[k, 3 * i: 3 * i + 3] = data.xpos[b]
         if phase_now == last and last_start is None:
@@ -334,7 +363,8 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
     yk = [i for i, name in enumerate(ctl.output_names) if name not in jcols]
     header = (["t", "phase"] + [ctl.output_names[i] for i in yk] + [f"q.{j}" for j in joints]
               + [f"qdot.{j}" for j in joints] + ["status"]
-              + [f"{b}.{c}" for b, _ in free for c in "xyz"])
+              + [f"{b}.{c}" for b, _ in free for c in "xyz"]
+              + [f"est.{s}" for s in states] + [f"sd.{s}" for s in states])
     with open(trace_path, "w", newline="", encoding="utf-8") as f:
         w = csv.writer(f)
         w.writerow(header)
@@ -342,7 +372,7 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
             w.writerow([f"{T[i]:.6f}", phases[PH[i]]]
                        + [repr(float(v)) for v in Y[i, yk]] + [repr(float(v)) for v in Q[i]]
                        + [repr(float(v)) for v in QD[i]] + [status_names.get(ST[i], ST[i])]
-                       + [repr(float(v)) for v in FB[i]])
+                       + [repr(float(v)) for v in FB[i]] + [repr(float(v)) for v in EST[i]])
 
     # --- summary numbers
     jl = man["extra"]["joint_limits"]
@@ -382,6 +412,13 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
         "servo_kv_added": bool(added_kv),
         "servo_damping_ratio": float(servo_damping),
     }
+    if ctl.sensors:  # what the estimator did with the readings (docs/uncertainty.md)
+        summary["measurements"] = {
+            s["name"]: {status_names.get(c, str(c)): sum(1 for k, _t, st in suite.log
+                                                         if k == i and st == c)
+                        for c in sorted({st for _k, _t, st in suite.log})}
+            for i, s in enumerate(ctl.sensors)} if suite is not None else {}
+        summary["feed_twist"] = bool(feed_twist)
     out = RunResult(out_dir=out_dir, build_dir=Path(), trace_path=trace_path,
                     state_path=out_dir / "run.json", summary=summary)
     write_state(out.state_path, out.summary)
