@@ -224,7 +224,53 @@ def _describe(e: Any, source: Source, parser: Any) -> tuple[str, Span]:
 # ---- tree -> AST ------------------------------------------------------------------------
 
 
-class _Builder:
+class _UncertaintyRules:
+    """The builder's rules of the geometric-uncertainty statements (`uncertain`, `sensor`;
+    docs/uncertainty.md), kept apart so that each class stays small. A mixin of
+    :class:`_Builder`, whose helpers (``ident``, ``visit``, ``kids``, ...) it uses."""
+
+    file: str
+
+    def r_uncertain(self, n: Any, s: Span) -> syntax.Uncertain:
+        ch = n.children
+        return syntax.Uncertain(self.ident(ch[0]), self._names(ch[1]),
+                                tuple(self.visit(c) for c in ch[2:]), s)
+
+    def r_uncertain_prior(self, n: Any, s: Span) -> syntax.UncertainPrior:
+        mean, sigma = self.kids(n)
+        return syntax.UncertainPrior("prior", mean, sigma, s)
+
+    def r_uncertain_velocity(self, n: Any, s: Span) -> syntax.UncertainPrior:
+        mean, sigma = self.kids(n)
+        return syntax.UncertainPrior("velocity", mean, sigma, s)
+
+    def r_uncertain_motion(self, n: Any, s: Span) -> syntax.UncertainMotion:
+        drift = self.visit(n.children[1]) if len(n.children) > 1 else None
+        return syntax.UncertainMotion(self.ident(n.children[0]), drift, s)
+
+    def r_sensor(self, n: Any, s: Span) -> syntax.Sensor:
+        ch = n.children
+        return syntax.Sensor(self.ident(ch[0]), self.ident(ch[1]), self.ident(ch[2]),
+                             tuple(self.visit(c) for c in ch[3:]), s)
+
+    def _sensor_frame(self, key: str, n: Any, s: Span) -> syntax.Option:
+        first = n.meta
+        key_span = Span(first.line, first.column, first.line, first.column + len(key),
+                        self.file)
+        return syntax.Option(key, self.ident(n.children[0]), s, key_span)
+
+    def r_sensor_in(self, n: Any, s: Span) -> syntax.Option:
+        return self._sensor_frame("in", n, s)
+
+    def r_sensor_from(self, n: Any, s: Span) -> syntax.Option:
+        return self._sensor_frame("from", n, s)
+
+    def r_sensor_setting(self, n: Any, s: Span) -> syntax.Option:
+        key = n.children[0].children[0]
+        return syntax.Option(str(key), self.visit(n.children[1]), s, self._tok_span(key))
+
+
+class _Builder(_UncertaintyRules):
     """Turns Lark's tree into AST nodes; one method per grammar rule."""
 
     def __init__(self, file: str, comments: list, keywords: frozenset[str]) -> None:
@@ -424,46 +470,6 @@ class _Builder:
 
     def r_guard(self, n: Any, s: Span) -> syntax.Option:
         return self._constraint_option("if", n, s)
-
-    # -- geometric uncertainty
-
-    def r_uncertain(self, n: Any, s: Span) -> syntax.Uncertain:
-        ch = n.children
-        return syntax.Uncertain(self.ident(ch[0]), self._names(ch[1]),
-                                tuple(self.visit(c) for c in ch[2:]), s)
-
-    def r_uncertain_prior(self, n: Any, s: Span) -> syntax.UncertainPrior:
-        mean, sigma = self.kids(n)
-        return syntax.UncertainPrior("prior", mean, sigma, s)
-
-    def r_uncertain_velocity(self, n: Any, s: Span) -> syntax.UncertainPrior:
-        mean, sigma = self.kids(n)
-        return syntax.UncertainPrior("velocity", mean, sigma, s)
-
-    def r_uncertain_motion(self, n: Any, s: Span) -> syntax.UncertainMotion:
-        drift = self.visit(n.children[1]) if len(n.children) > 1 else None
-        return syntax.UncertainMotion(self.ident(n.children[0]), drift, s)
-
-    def r_sensor(self, n: Any, s: Span) -> syntax.Sensor:
-        ch = n.children
-        return syntax.Sensor(self.ident(ch[0]), self.ident(ch[1]), self.ident(ch[2]),
-                             tuple(self.visit(c) for c in ch[3:]), s)
-
-    def _sensor_frame(self, key: str, n: Any, s: Span) -> syntax.Option:
-        first = n.meta
-        key_span = Span(first.line, first.column, first.line, first.column + len(key),
-                        self.file)
-        return syntax.Option(key, self.ident(n.children[0]), s, key_span)
-
-    def r_sensor_in(self, n: Any, s: Span) -> syntax.Option:
-        return self._sensor_frame("in", n, s)
-
-    def r_sensor_from(self, n: Any, s: Span) -> syntax.Option:
-        return self._sensor_frame("from", n, s)
-
-    def r_sensor_setting(self, n: Any, s: Span) -> syntax.Option:
-        key = n.children[0].children[0]
-        return syntax.Option(str(key), self.visit(n.children[1]), s, self._tok_span(key))
 
     def r_limits(self, n: Any, s: Span) -> syntax.Limits:
         return syntax.Limits(tuple(self.kids(n)), s)
