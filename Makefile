@@ -6,7 +6,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: demo contacts claim2-map test golden lint fmt bench fuzz sanitize montecarlo robustness clean setup
+.PHONY: demo contacts claim2-map uncertainty uncertainty-conveyor uncertainty-range test golden lint fmt bench fuzz sanitize montecarlo robustness clean setup
 
 setup: $(STAMP)
 
@@ -27,6 +27,18 @@ contacts: $(STAMP)
 # Claim 2 mapped over the table (docs/scenario.md), ~20 min; --doc refreshes docs/.
 claim2-map: $(STAMP)
 	$(BIN)/python -m scenarios.claim2_map --out out/claim2_map
+
+# Geometric uncertainty (docs/uncertainty.md): the conveyor (three runs) and the range
+# finder (two runs) in MuJoCo, ~2 min; DOC=1 refreshes docs/uncertainty_summary.md and
+# docs/figures/uncertainty/.
+uncertainty: $(STAMP)
+	$(BIN)/python -m scenarios.uncertainty --out out/uncertainty $(if $(DOC),--doc)
+
+uncertainty-conveyor: $(STAMP)
+	$(BIN)/python -m scenarios.uncertainty conveyor --out out/uncertainty
+
+uncertainty-range: $(STAMP)
+	$(BIN)/python -m scenarios.uncertainty range --out out/uncertainty
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

@@ -25,6 +25,7 @@ import math
 from dataclasses import dataclass
 
 import casadi as ca
+import numpy as np
 
 from ..front import ir
 from .kinematics import pose_from_position_quaternion
@@ -167,6 +168,17 @@ class EstimatorModel:
         return max((s.nz for s in self.sensors), default=1)
 
 
+def _cleaned(T: ca.SX) -> ca.SX:
+    """A constant pose with its rounding noise zeroed (a frame turned by `rpy [180, 0, 0]
+    deg` has entries of 1e-16 where it means 0), so that which reading rows depend on chi
+    is decided by the geometry, not by rounding; a pose that varies is left as it is."""
+    if not T.is_constant():
+        return T
+    a = np.array(ca.evalf(T))
+    a[np.abs(a) < 1e-12] = 0.0
+    return ca.SX(ca.DM(a))
+
+
 def _pose_rows(T_w_f: ca.SX, T_w_o: ca.SX) -> ca.SX:
     """(3, 1) the object's origin in frame f."""
     return ca.mtimes(T_w_f[:3, :3].T, T_w_o[:3, 3] - T_w_f[:3, 3])
@@ -226,7 +238,7 @@ def estimator_model(program: ir.TaskProgram, unc: Uncertainty, q: ca.SX,
     sensors = []
     for s in program.sensors:
         T_o = unc.object_pose(objects[s.object])
-        T_f = frames[s.frame]
+        T_f = _cleaned(frames[s.frame])
         if s.kind == "pose":
             full = _pose_rows(T_f, T_o)
             rows = tuple(i for i in range(3) if ca.depends_on(full[i], unc.chi))

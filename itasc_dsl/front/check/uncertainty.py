@@ -71,8 +71,8 @@ def uncertain(ck: Context, item: syntax.Uncertain) -> list[ir.UncertainCoordinat
     axes: list[str] = []
     for c in item.coordinates:
         if c.name not in AXES:
-            raise UnknownName(f"`{c.name}` is not an uncertainty coordinate; an object's "
-                              "position has " + ", ".join(f"`{a}`" for a in AXES)
+            raise UnknownName(f"`{c.name}` is not an uncertainty coordinate (a component of "
+                              "the object's position, world frame)"
                               + did_you_mean(c.name, AXES), c.span)
         if c.name in axes:
             raise DuplicateDefinition(f"coordinate `{c.name}` is listed twice", c.span)
@@ -143,9 +143,9 @@ def sensor(ck: Context, item: syntax.Sensor) -> ir.Sensor | None:
     decl = ck.lookup(item.target, ("object",), "object")
     if decl is None or decl.value is None:
         return None
-    if not any(c.object == item.target.name for c in ck.uncertain):
-        if f"uncertain {item.target.name}" in ck.broken:
-            return None
+    # an `uncertain` block of the object that failed: the rest is still checked, quietly
+    failed = f"uncertain {item.target.name}" in ck.broken
+    if not failed and not any(c.object == item.target.name for c in ck.uncertain):
         raise WrongType(f"sensor `{item.name.name}` measures `{item.target.name}`, whose "
                         "pose is not uncertain; declare its uncertain coordinates with "
                         f"`uncertain {item.target.name}: x, y {{ ... }}`", item.target.span)
@@ -197,6 +197,8 @@ def sensor(ck: Context, item: syntax.Sensor) -> ir.Sensor | None:
         o = need("radius")
         radius = ck.positive(ck.number(_expr(o), LENGTH, "the radius"), o.value.span,
                              "the radius")
+    if failed:
+        return None
     return ir.Sensor(item.name.name, kind, item.target.name, frame, noise, rate, latency,
                      gate, radius, item.span)
 
