@@ -160,7 +160,7 @@ def _recording(laser: Laser, rng) -> list[dict]:
     """Readings of 3 s: the camera at 30 Hz (80 ms late), the laser at 50 Hz (20 ms late)
     with the pan-tilt aimed near the cup; some arrive out of order (jitter), one camera
     reading is an outlier, one laser reading points away (the model's ray misses), one
-    reading arrives 0.5 s late."""
+    arrives 200 ms late and one 0.5 s late (beyond the horizon of 0.25 s)."""
     out = []
     for k in range(90):
         t = k / 30
@@ -170,6 +170,8 @@ def _recording(laser: Laser, rng) -> list[dict]:
         if k == 40:
             pos[:2] += 0.012  # an outlier: d about 6.6, beyond the gate of 3.7
         delay = 0.08 + (0.06 if k % 7 == 3 else 0.0)  # some overtaken by the next
+        if k == 50:
+            delay = 0.2  # 200 ms late: used, at its time
         if k == 60:
             delay = 0.5  # beyond the horizon
         out.append({"sensor": 0, "t": t, "z": list(pos) + [1.0, 0.0, 0.0, 0.0], "q": None,
@@ -223,6 +225,7 @@ def test_estimator_matches_an_independent_ekf_on_recorded_readings(ctl):
     assert statuses[(0, 40 / 30)] == GATED and fate[(0, 40 / 30)] == GATED
     assert statuses[(1, 75 / 50)] == UNUSABLE and fate[(1, 75 / 50)] == UNUSABLE
     assert statuses[(0, 60 / 30)] == LATE
+    assert statuses[(0, 50 / 30)] == OK
     assert compared >= 20
     assert ctl.measurement_count(OK) == sum(1 for s in statuses.values() if s == OK) > 200
     # and it found the cup: within 2 mm of the truth at the end
@@ -244,6 +247,7 @@ def test_bad_readings_change_nothing(ctl):
     assert ctl._measure(ctl._work, 5, 0.0, None, ctl._ptr(np.zeros(7))) == REJECTED
     assert ctl._measure(ctl._work, -1, 0.0, None, ctl._ptr(np.zeros(7))) == REJECTED
     assert ctl.measure("camera", 0.0, [1e300, 1e300, 0.8, 1, 0, 0, 0]) == GATED
+    assert ctl.measure("camera", 10.0, cam) == REJECTED  # taken 10 s after the last step
     ctl.step(q0, 0.0)
     x1, P1 = ctl.estimate()
     np.testing.assert_array_equal(x0, x1)
@@ -348,3 +352,98 @@ def test_measure_and_step_do_not_call_malloc(built, tmp_path):
                     "-o", str(exe)], check=True)
     out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout
     assert out.split() == ["0", "0"]
+
+
+STRESS = r"""
+/* Random readings against the estimator under ASan + UBSan (tests/test_estimator.py). */
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "pantilt.h"
+
+static uint64_t rs = 88172645463325252ull;
+static uint64_t rnd(void) { rs ^= rs << 13; rs ^= rs >> 7; rs ^= rs << 17; return rs; }
+static double unif(void) { return (double)(rnd() >> 11) / 9007199254740992.0; }
+static double weird(void) {
+    switch (rnd() % 4) { case 0: return NAN; case 1: return INFINITY; case 2: return -1e300;
+    default: return 1e300; }
+}
+
+int main(int argc, char **argv) {
+    const int steps = argc > 1 ? atoi(argv[1]) : 3000;
+    static double work[1 << 17], moved[1 << 17];
+    double *w = work, q[PANTILT_NQ], qd[PANTILT_NQ], x[PANTILT_NX], P[PANTILT_NX * PANTILT_NX];
+    double t = 0.0;
+    int k, i, st;
+    pantilt_init(w);
+    for (k = 0; k < steps; ++k) {
+        int n = (int)(rnd() % 4), bursts = rnd() % 97 == 0 ? 60 : 1;  /* now and then a flood */
+        q[0] = 0.165 + 0.3 * (unif() - 0.5);
+        q[1] = 0.2 * (unif() - 0.5);
+        for (i = 0; i < n * bursts; ++i) {
+            double z[7] = {0.1 + 0.05 * unif(), -0.1 + 0.05 * unif(), 0.8, 1, 0, 0, 0};
+            double r[1] = {0.3 + 0.4 * unif()};
+            /* taken now, a little earlier, far too early, or after t */
+            double stamp = t - (rnd() % 5 == 0 ? 2.0 * unif() : 0.2 * unif()) + 0.01 * unif();
+            if (rnd() % 50 == 0) z[rnd() % 7] = weird();
+            if (rnd() % 50 == 0) r[0] = weird();
+            if (rnd() % 80 == 0) stamp = weird();
+            st = rnd() % 2 ? pantilt_measure(w, PANTILT_SENSOR_CAMERA, stamp, 0, z)
+                           : pantilt_measure(w, PANTILT_SENSOR_LASER, stamp,
+                                             rnd() % 40 ? q : 0, r);
+            if (st != PANTILT_OK && st != PANTILT_MEASUREMENT_GATED &&
+                st != PANTILT_MEASUREMENT_LATE && st != PANTILT_MEASUREMENT_UNUSABLE &&
+                st != PANTILT_REJECTED_INPUT) { printf("measure status %d\n", st); return 2; }
+        }
+        if (rnd() % 500 == 0) {  /* any sensor index, with a reading as long as any */
+            double z[7] = {0.1, -0.1, 0.8, 1, 0, 0, 0};
+            pantilt_measure(w, (int)(rnd() % 9) - 4, t, q, z);
+        }
+        t += rnd() % 3 ? 1e-3 : 0.05 * unif();
+        if (rnd() % 1000 == 0) t *= 1e290;  /* a clock gone wild: predictions overflow */
+        st = pantilt_step(w, t, q, 0, qd, 0);
+        for (i = 0; i < PANTILT_NQ; ++i)
+            if (!isfinite(qd[i])) { printf("qdot not finite at %d\n", k); return 3; }
+        pantilt_estimate(w, x, P);
+        for (i = 0; i < PANTILT_NX; ++i)
+            if (!isfinite(x[i]) || !(P[i * PANTILT_NX + i] >= 0.0)) {
+                printf("estimate not finite or P not positive at %d\n", k); return 4;
+            }
+        if (st > 1 && st != PANTILT_TIME_BACKWARDS) { printf("step status %d\n", st); return 5; }
+        if (rnd() % 300 == 0) {  /* the workspace may be moved between calls */
+            double *other = w == work ? moved : work;
+            memcpy(other, w, pantilt_work_size());
+            w = other;
+        }
+        if (rnd() % 1500 == 0 || t > 1e200) { pantilt_init(w); t = 0.0; }
+    }
+    printf("ok %d\n", pantilt_measurement_count(w, PANTILT_OK));
+    return 0;
+}
+"""
+
+
+def test_random_readings_under_sanitizers(built, tmp_path):
+    """AddressSanitizer and UBSan around 3000 steps with random readings: late, early,
+    taken after the step, floods that overflow the buffer, NaN/Inf/huge values, NULL q,
+    bad sensor indices, the workspace moved, re-init, the clock jumping to 1e290 s (the
+    prediction overflows: the estimator restarts from its prior). qdot and the estimate
+    stay finite, every status is one of measure's, and no step is NONFINITE_DATA."""
+    from itasc_dsl.backend import build
+
+    driver = tmp_path / "stress.c"
+    driver.write_text(STRESS)
+    exe = tmp_path / "stress"
+    cmd = [build.find_cc(), "-std=c99", "-Wall", "-Wextra", "-fsanitize=address,undefined",
+           "-fno-sanitize-recover=all", "-fno-omit-frame-pointer", "-g", "-O1",
+           "-I", str(built), "-I", str(build.daqp_include_dir()), "-o", str(exe),
+           str(driver), str(built / "pantilt.c"), str(build.daqp_static_lib()), "-lm"]
+    subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=600)
+    env = {"ASAN_OPTIONS": "detect_leaks=1:exitcode=23",
+           "UBSAN_OPTIONS": "halt_on_error=1:print_stacktrace=1:exitcode=24", "PATH": "/usr/bin"}
+    proc = subprocess.run([str(exe), "3000"], capture_output=True, text=True, env=env,
+                          timeout=600)
+    assert proc.returncode == 0, proc.stdout + proc.stderr[-3000:]
+    assert proc.stdout.startswith("ok ") and int(proc.stdout.split()[1]) > 0
