@@ -62,15 +62,31 @@ def _bounds_fixed(lo, hi):
     return lo, hi
 
 
+def u_at_prior(problem) -> list:
+    """``[(u, value)]``: a program's uncertainty coordinates and their rates
+    (docs/uncertainty.md) at the prior mean, what a controller that has had no reading
+    uses at its first step; [] without any."""
+    est = getattr(problem, "estimator", None)
+    if est is None:
+        return []
+    chi = list(est.x0[:est.nu])
+    rates = [est.x0[v] if v >= 0 else 0.0 for v in est.velocity_of]
+    return [(problem.u, np.array(chi + rates, float))]
+
+
 def _numeric(problem, q, p, tau, y0=None):
     """Evaluate every constraint's A, lb, ub, w (and which rows of A depend on q) and the
     hard bounds at (q, p, tau), with
-    y0 the outputs at the phase start (default: the outputs at q, a phase just begun)."""
+    y0 the outputs at the phase start (default: the outputs at q, a phase just begun) and
+    uncertainty coordinates at their prior (u_at_prior)."""
     args = [problem.q, problem.p, problem.tau]
     vals = [np.asarray(q, float), np.asarray(p, float), float(tau)]
+    for sym, value in u_at_prior(problem):
+        args.append(sym)
+        vals.append(value)
     if getattr(problem, "y0", None) is not None:
         if y0 is None:
-            y0 = ca.Function("y", args[:2], [problem.y])(*vals[:2])
+            y0 = ca.Function("y", args[:2] + args[3:], [problem.y])(*vals[:2], *vals[3:])
         args.append(problem.y0)
         vals.append(np.asarray(y0, float).reshape(-1))
 

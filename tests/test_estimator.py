@@ -437,7 +437,7 @@ def test_random_readings_under_sanitizers(built, tmp_path):
     driver.write_text(STRESS)
     exe = tmp_path / "stress"
     cmd = [build.find_cc(), "-std=c99", "-Wall", "-Wextra", "-fsanitize=address,undefined",
-           "-fno-sanitize-recover=all", "-fno-omit-frame-pointer", "-g", "-O1",
+           "-fno-sanitize-recover=all", "-fno-omit-frame-pointer", "-g", "-O0",
            "-I", str(built), "-I", str(build.daqp_include_dir()), "-o", str(exe),
            str(driver), str(built / "pantilt.c"), str(build.daqp_static_lib()), "-lm"]
     subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=600)

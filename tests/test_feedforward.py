@@ -2,9 +2,8 @@
 ``ydot_u = dy/dp pdot + dy/dchi chid``, the outputs' rate that the objects' motion causes
 at fixed q. Checked against finite differences in time of the outputs along the motion
 (a twist moving and turning the glass; an uncertainty coordinate moving at its rate), in
-the rows' bounds themselves, and in closed loops (ideal kinematics, q += h qdot): a glass
-moving at v is tracked with r -> 0 with the feed-forward and with the lag v / K without,
-and with r bounded by the camera's noise when the estimator gives its motion."""
+the rows' bounds themselves. The closed loops (a moving glass tracked without the lag
+v / K) are in tests/test_uncertainty_scenario.py, which shares their controllers."""
 
 from __future__ import annotations
 
@@ -114,84 +113,3 @@ def test_estimated_rates_feed_forward_too():
     dy[wrap] = np.arctan2(np.sin(dy[wrap]), np.cos(dy[wrap]))
     ff = np.array(f(q, chi, chid)[1]).ravel()
     np.testing.assert_allclose(ff, dy / (2 * eps), rtol=1e-5, atol=1e-8)
-
-
-# ---- closed loops (ideal kinematics) ---------------------------------------------------
-
-
-@pytest.fixture(scope="module")
-def built(tmp_path_factory):
-    from itasc_dsl.pipeline import Pipeline
-    from itasc_dsl.runtime import load_controller
-
-    out = {}
-    for key, spec in (("known", KNOWN), ("estimated", ESTIMATED)):
-        d = tmp_path_factory.mktemp(key)
-        Pipeline().compile_file(spec, d)
-        out[key] = load_controller(d)
-    return out
-
-
-V = np.array([0.0, -0.02, 0.0])  # the conveyor's velocity (m/s)
-DT = 1e-3
-
-
-def _loop(ctl, seconds: float, feed: bool, camera: bool = False, seed: int = 0,
-          v: np.ndarray = V):
-    """q += h qdot against a glass moving at v from its spec position; returns (t, r),
-    r the true distance of the pinch point from the axis (the `place` chain's x, y)."""
-    rng = np.random.default_rng(seed)
-    q = np.array(ctl.manifest["extra"]["initial_configuration"])
-    start = np.array([0.55, 0.30, 0.16])
-    names = ctl.output_names
-    ix, iy = names.index("place.x"), names.index("place.y")
-    cam_at, cam_R = np.array([0.55, 0.20, 1.2]), np.diag([1.0, -1.0, -1.0])
-    pending = []
-    ts, rs = [], []
-    for k in range(int(seconds / DT)):
-        t = k * DT
-        c = start + v * t
-        if camera:
-            if k % 33 == 0:  # 30 Hz, 2 mm, delivered 50 ms later
-                z = cam_R.T @ (c - cam_at) + 0.002 * rng.standard_normal(3)
-                pending.append((t + 0.05, t, list(z) + [1, 0, 0, 0]))
-            while pending and pending[0][0] <= t + 1e-12:
-                _, stamp, z = pending.pop(0)
-                ctl.measure("camera", stamp, z)
-            r = ctl.step(q, t)
-        else:
-            p = np.concatenate([c, [1, 0, 0, 0], v if feed else np.zeros(3), np.zeros(3)])
-            r = ctl.step(q, t, p)
-        assert r.status in (0, 1), r.status
-        ts.append(t)
-        rs.append(math.hypot(r.y[ix] - c[0], r.y[iy] - c[1]))
-        q = q + DT * r.qdot
-    return np.array(ts), np.array(rs)
-
-
-@pytest.mark.slow
-def test_closed_loop_tracks_a_moving_glass(built):
-    """r(t) of a glass moving at 2 cm/s against r(t) of the same glass standing still
-    (which decays as r0 exp(-K t)): with the true twist fed forward the two agree to
-    0.1 mm over the whole approach, align and the first seconds of close (9 s); without
-    it r settles at the lag of a first-order law, |v| / K = 20 mm (within 5 %, 7-9 s);
-    with the motion estimated from the camera it stays within 3 mm of the still glass's
-    from 4 s on, and the estimate of the velocity is the conveyor's within 3 mm/s."""
-    ctl = built["known"]
-    ctl.reset()
-    t, still = _loop(ctl, 9.0, feed=True, v=np.zeros(3))
-    ctl.reset()
-    _, fed = _loop(ctl, 9.0, feed=True)
-    assert np.max(np.abs(fed - still)) < 1e-4, np.max(np.abs(fed - still))
-    ctl.reset()
-    _, lagging = _loop(ctl, 9.0, feed=False)
-    late = (t >= 7.0) & (t <= 9.0)
-    lag = np.linalg.norm(V) / 1.0
-    assert abs(np.mean(lagging[late]) - lag) < 0.05 * lag, np.mean(lagging[late])
-    est = built["estimated"]
-    est.reset()
-    _, estimated = _loop(est, 9.0, feed=True, camera=True)
-    after = t >= 4.0
-    assert np.max(np.abs(estimated[after] - still[after])) < 3e-3
-    x, _P = est.estimate()
-    np.testing.assert_allclose(x[2:], V[:2], atol=3e-3)  # the conveyor's velocity

@@ -132,13 +132,16 @@ def test_casadi_step_function_agrees_with_c_and_oracle(compiled):
 
     program, problem, ctl = compiled
     syn = controller.synthesize(problem)
-    y_of = ca.Function("y", [problem.q, problem.p], [problem.y])
+    u = qp_oracle.u_at_prior(problem)  # uncertainty coordinates: at the prior
+    y_of = ca.Function("y", [problem.q, problem.p, *(s for s, _ in u)], [problem.y])
+    uv = [v for _, v in u]
     p = np.array(problem.param_defaults)
     steps = [controller.reference_step_function(syn, ph) for ph in range(len(problem.phases))]
     worst_c, worst_o = 0.0, 0.0
     for phase, q, tau in _states(program, problem, 6):
         r = _step_into(ctl, phase, q, tau)
-        extra = [np.array(y_of(q, p)).ravel()] if syn.uses_y0 else []  # y0: phase start
+        extra = [np.array(y_of(q, p, *uv)).ravel()] if syn.uses_y0 else []  # y0: phase start
+        extra += uv
         first = [0.0, np.zeros(len(syn.levels))]  # h = 0, no slacks before: a first step
         qd = np.array(steps[phase](q, p, tau, *extra, *first)[0]).ravel()
         o = qp_oracle.solve(problem, q, p, tau, phase)
@@ -165,7 +168,9 @@ def _damped_agreement(program, problem, ctl, steps=None, uses_y0=False, h=0.01):
     largest change the damping made to the oracle's qdot)."""
     import casadi as ca
 
-    y_of = ca.Function("y", [problem.q, problem.p], [problem.y])
+    u = qp_oracle.u_at_prior(problem)  # uncertainty coordinates: at the prior
+    y_of = ca.Function("y", [problem.q, problem.p, *(s for s, _ in u)], [problem.y])
+    uv = [v for _, v in u]
     p = np.array(problem.param_defaults)
     nl = len({c.level for c in problem.constraints})
     worst_c, worst_f, moved = 0.0, 0.0, 0.0
@@ -175,7 +180,8 @@ def _damped_agreement(program, problem, ctl, steps=None, uses_y0=False, h=0.01):
         o = qp_oracle.solve(problem, q, p, tau, phase, h=h, prev=before)
         worst_c = max(worst_c, float(np.max(np.abs(r.qdot - o.qdot))))
         if steps is not None:
-            extra = [np.array(y_of(q, p)).ravel()] if uses_y0 else []  # y0: phase start
+            extra = [np.array(y_of(q, p, *uv)).ravel()] if uses_y0 else []  # y0: phase start
+            extra += uv
             need = steps[phase](q, p, tau - h, *extra, 0.0, np.zeros(nl))[2]
             qd = np.array(steps[phase](q, p, tau, *extra, h, need)[0]).ravel()
             worst_f = max(worst_f, float(np.max(np.abs(qd - o.qdot))))
