@@ -12,7 +12,9 @@ glass carried at 2 cm/s, pinch grasp and lift, three runs:
   feed-forward, so r lags by v / K;
 - (ii) ``feedforward``: the same controller given the true twist;
 - (iii) ``estimated``: its position and velocity estimated from a simulated camera
-  (30 Hz, 2 mm, 50 ms latency), the estimated motion fed forward.
+  (30 Hz, 2 mm, 50 ms latency), the estimated motion fed forward;
+- (iv) ``hostile``: (iii) with a bad camera: 30 % of the readings lost, 5 % replaced by
+  outliers 3 cm off, the latency jittering by up to 100 ms (readings out of order).
 
 The range finder (``examples/specs/range_locate.itasc``): a glass 3.9 cm from where the
 spec expects it, located by a laser on the hand during a scan, then grasped; and the
@@ -34,6 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
+from itasc_dsl.sim.sensors import SensorOptions
 from itasc_dsl.sim.trace import Trace, load_state, load_trace
 from scenarios.common import ROOT, default_spec
 
@@ -42,13 +45,16 @@ CONVEYOR = {  # run -> (spec, run_spec options)
     "known": ("conveyor_grasp.itasc", {"feed_twist": False}),
     "feedforward": ("conveyor_grasp.itasc", {"feed_twist": True}),
     "estimated": ("conveyor_estimated.itasc", {}),
+    "hostile": ("conveyor_estimated.itasc", {"sensor_options": SensorOptions(
+        seed=1, jitter_s=0.1, dropout=0.3, outliers=0.05, outlier_size=0.03)}),
 }
 RANGE = {
     "located": ("range_locate.itasc", {}),
     "prior": ("range_locate.itasc", {"measurements": False}),
 }
 LABELS = {"known": "(i) pose known, no feed-forward", "feedforward": "(ii) true twist fed forward",
-          "estimated": "(iii) estimated from the camera", "located": "range finder",
+          "estimated": "(iii) estimated from the camera",
+          "hostile": "(iv) as (iii), 30 % lost, 5 % outliers, jitter", "located": "range finder",
           "prior": "prior alone"}
 GAIN = 1.0  # k_wrist of the specs (1/s)
 LIFT_MIN = 0.08  # the lift succeeds: the glass ends >= 8 cm higher than it started ...
@@ -135,7 +141,8 @@ def _mm(x: float) -> str:
     return f"{1000 * x:.2f} mm"
 
 
-def summary_markdown(conv: dict, rng: dict, counts: dict, cmd: str) -> str:
+def summary_markdown(conv: dict, rng: dict, counts: dict, cmd: str,
+                     outliers: dict | None = None, disorder: dict | None = None) -> str:
     lines = ["# Geometric uncertainty: measured in MuJoCo, physics on", "",
              f"Made by `{cmd}` ({time.strftime('%Y-%m-%d')}); docs/uncertainty.md "
              "discusses it.", ""]
@@ -179,6 +186,15 @@ def summary_markdown(conv: dict, rng: dict, counts: dict, cmd: str) -> str:
             for sensor, c in per.items():
                 lines.append(f"| {LABELS[key]} | {sensor} | "
                              + ", ".join(f"{k} {v}" for k, v in c.items()) + " |")
+    for key, per in (outliers or {}).items():
+        for sensor, c in per.items():
+            lines += ["", f"{LABELS[key]}: of the {sum(c.values())} outliers injected into "
+                      f"`{sensor}`'s readings, " + ", ".join(f"{v} {k}" for k, v in c.items())
+                      + "."]
+    for key, per in (disorder or {}).items():
+        for sensor, n in per.items():
+            lines += ["", f"{LABELS[key]}: {n} of `{sensor}`'s readings arrived after one "
+                      "taken later (out of order)."]
     return "\n".join(lines) + "\n"
 
 
@@ -200,7 +216,7 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     from scenarios import uncertainty_figures as figs
 
-    conv, rng, counts, figures = {}, {}, {}, []
+    conv, rng, counts, outliers, disorder, figures = {}, {}, {}, {}, {}, []
     for group, runs, metrics in (("conveyor", CONVEYOR, conveyor_metrics),
                                  ("range", RANGE, range_metrics)):
         if group not in which:
@@ -211,9 +227,14 @@ def main(argv=None) -> int:
             d = run(spec, out / f"{group}_{key}", options, args.duration)
             traces[key] = load_trace(d / "trace.csv")
             (conv if group == "conveyor" else rng)[key] = metrics(traces[key])
-            measured = load_state(d / "run.json").get("measurements")
-            if measured:
-                counts[key] = measured
+            state = load_state(d / "run.json")
+            if state.get("measurements"):
+                counts[key] = state["measurements"]
+            if state.get("injected_outliers"):
+                outliers[key] = state["injected_outliers"]
+            late = {s: n for s, n in (state.get("out_of_order") or {}).items() if n}
+            if late:
+                disorder[key] = late
             print(f"{group} {key}: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
         if group == "conveyor":
             figures += figs.conveyor_figures(traces, out, GAIN, true_r)
@@ -221,7 +242,7 @@ def main(argv=None) -> int:
             figures += figs.range_figures(traces, out, true_r)
     cmd = "python -m scenarios.uncertainty " + " ".join(argv if argv is not None else
                                                          sys.argv[1:])
-    text = summary_markdown(conv, rng, counts, cmd.strip())
+    text = summary_markdown(conv, rng, counts, cmd.strip(), outliers, disorder)
     (out / "summary.md").write_text(text)
     print(text)
     if args.doc:

@@ -23,9 +23,10 @@ from itasc_dsl.sim.figures import save_figure, shade_phases
 from itasc_dsl.sim.trace import Trace
 
 COLORS = {"known": "tab:red", "feedforward": "tab:green", "estimated": "tab:blue",
-          "located": "tab:blue", "prior": "tab:red"}
+          "hostile": "tab:purple", "located": "tab:blue", "prior": "tab:red"}
 LABELS = {"known": "(i) pose known, no feed-forward", "feedforward": "(ii) true twist fed forward",
-          "estimated": "(iii) estimated from the camera", "located": "with the range finder",
+          "estimated": "(iii) estimated from the camera",
+          "hostile": "(iv) as (iii), a bad camera", "located": "with the range finder",
           "prior": "prior alone (no readings)"}
 
 

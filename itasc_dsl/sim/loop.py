@@ -367,21 +367,12 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
         "servo_damping_ratio": float(servo_damping),
     })
     if ctl.sensors:  # what the estimator did with the readings (docs/uncertainty.md)
-        summary["measurements"] = _measurement_counts(ctl, suite)
+        summary.update(suite.summary(ctl.status_names) if suite is not None
+                       else {"measurements": {}})
         summary["feed_twist"] = bool(feed_twist)
     out = RunResult(out_dir=out_dir, build_dir=Path(), trace_path=trace_path,
                     state_path=out_dir / "run.json", summary=summary)
     write_state(out.state_path, out.summary)
-    return out
-
-
-def _measurement_counts(ctl, suite) -> dict[str, dict[str, int]]:
-    """Per sensor, how many of its readings ``measure`` returned each status for."""
-    out: dict[str, dict[str, int]] = {}
-    for k, _t, status in suite.log if suite is not None else ():
-        per = out.setdefault(ctl.sensors[k]["name"], {})
-        name = ctl.status_names.get(status, str(status))
-        per[name] = per.get(name, 0) + 1
     return out
 
 

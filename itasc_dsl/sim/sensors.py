@@ -150,6 +150,9 @@ class SimulatedSensors:
         self.pending: list[_Pending] = []
         self.seq = 0
         self.log: list[tuple[int, float, int]] = []  # (sensor, t taken, status)
+        self.outliers: set[tuple[int, float]] = set()  # (sensor, t taken) of those injected
+        self.newest = [-np.inf] * len(self.sensors)  # latest t taken delivered, per sensor
+        self.out_of_order = [0] * len(self.sensors)  # delivered after a later one
         self.body = []
         self.adr = []
         for s in self.sensors:
@@ -200,16 +203,42 @@ class SimulatedSensors:
             z[:n] += noise * self.rng.standard_normal(n)
             if o.outliers and self.rng.random() < o.outliers:
                 z[:n] += o.outlier_size * self.rng.choice([-1.0, 1.0], n)
+                self.outliers.add((k, t))
             delay = float(s["latency_s"]) + (self.rng.uniform(0, o.jitter_s)
                                               if o.jitter_s else 0.0)
             self.seq += 1
             heapq.heappush(self.pending, _Pending(t + delay, self.seq, k, t, z,
                                                   q.copy() if s["uses_q"] else None))
 
+    def summary(self, status_names: dict[int, str]) -> dict:
+        """run.json's account of the readings: per sensor, how many ``measure`` returned
+        each status for (``measurements``) and, with injected outliers, how many there were
+        and what became of them (``injected_outliers``)."""
+        counts: dict[str, dict[str, int]] = {}
+        fate: dict[str, dict[str, int]] = {}
+        for k, t, status in self.log:
+            name = self.sensors[k]["name"]
+            word = status_names.get(status, str(status))
+            per = counts.setdefault(name, {})
+            per[word] = per.get(word, 0) + 1
+            if (k, t) in self.outliers:
+                f = fate.setdefault(name, {})
+                f[word] = f.get(word, 0) + 1
+        out: dict = {"measurements": counts,
+                     "out_of_order": {s["name"]: n for s, n in zip(self.sensors,
+                                                                   self.out_of_order,
+                                                                   strict=True)}}
+        if self.options.outliers:
+            out["injected_outliers"] = fate
+        return out
+
     def deliver(self, t: float, ctl) -> list[tuple[int, float, int]]:
         out = []
         while self.pending and self.pending[0].arrives <= t + 1e-12:
             r = heapq.heappop(self.pending)
+            if r.t < self.newest[r.sensor]:
+                self.out_of_order[r.sensor] += 1
+            self.newest[r.sensor] = max(self.newest[r.sensor], r.t)
             status = ctl.measure(r.sensor, r.t, r.z, r.q)
             out.append((r.sensor, r.t, status))
         self.log.extend(out)
