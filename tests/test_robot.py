@@ -122,6 +122,10 @@ def test_cache_and_reload_on_change(tmp_path):
 BAD_URDF = """<robot name="r"><link name="a"/><link name="b"/>
 <joint name="j" type="{kind}"><parent link="a"/><child link="b"/></joint></robot>"""
 
+FLOATING_URDF = """<robot name="r"><link name="a"/><link name="b"/><link name="c"/>
+<joint name="j" type="continuous"><parent link="a"/><child link="b"/></joint>
+<joint name="k" type="floating"><parent link="b"/><child link="c"/></joint></robot>"""
+
 BAD_MJCF = """<mujoco><worldbody><body name="a"><body name="b">
 <joint name="j" type="{kind}"/><geom size="0.1"/></body></body></worldbody></mujoco>"""
 
@@ -138,10 +142,10 @@ BAD_MJCF = """<mujoco><worldbody><body name="a"><body name="b">
         ("nojoint.urdf", "<robot name='r'><link name='a'/></robot>", "no movable"),
         ("noworld.xml", "<mujoco/>", "no <worldbody>"),
         ("ball.urdf", BAD_URDF.format(kind="ball"), "unsupported joint type 'ball' of joint 'j'"),
-        ("float.urdf", BAD_URDF.format(kind="floating"), "unsupported joint type 'floating'"),
-        ("planar.urdf", BAD_URDF.format(kind="planar"), "unsupported joint type 'planar'"),
-        ("ball.xml", BAD_MJCF.format(kind="ball"), "unsupported joint type 'ball' of joint 'j'"),
-        ("free.xml", BAD_MJCF.format(kind="free"), "unsupported joint type 'free"),
+        ("float.urdf", FLOATING_URDF, "floating joint is supported only at the root"),
+        ("kind.xml", BAD_MJCF.format(kind="screw"), "unknown joint type 'screw'"),
+        ("free.xml", BAD_MJCF.format(kind="free"), "a free joint must be in a body of the "
+         "<worldbody>"),
         ("badinc.xml", "<mujoco><include file='nope.xml'/></mujoco>", "included file 'nope.xml'"),
     ],
 )

@@ -1,52 +1,69 @@
 """MJCF/URDF robot files -> a plain kinematic tree (`RobotModel`).
 
-Pinocchio is the reader of the kinematics (joint placements, axes, position and velocity
-limits). This module only works around what Pinocchio 4.1's MJCF reader does not give:
+The readers are our own (``mjcf.py``, ``urdf.py``): one pass over the XML, linear in the
+size of the file, with MuJoCo's and the URDF specification's semantics (tests compare
+them with MuJoCo's compiled models and with Pinocchio). Everything crossing this module's
+boundary is plain Python (tuples of floats), so no later stage depends on a reader.
 
-- it keeps only the *first* body tree under ``<worldbody>`` and drops that root body's own
-  pose; we therefore wrap the whole worldbody in two placeholder bodies before handing the
-  file over (two, because sites attached to the very root body are dropped as well);
-- it does not follow ``<include>`` once the file moves to a temporary folder, so includes are
-  inlined here (paths relative to the main file's folder, as MuJoCo does);
-- it converts ``range`` of *slide* joints from degrees as if they were angles when
-  ``<compiler angle="degree">`` (MuJoCo's default); a probe model measures the factor once
-  and undoes it, so the fix disappears by itself when Pinocchio is corrected;
-- it places a site wrongly when the site's body is welded (no joint) to a body whose joint
-  has a ``pos`` anchor; each site is therefore handed over as a placeholder body
-  (``__itasc_site__NAME``, same pose attributes), whose placement Pinocchio gets right;
-- MJCF has no velocity limits: they come from
-  ``<custom><numeric name="itasc/velocity_limit/JOINT" data="v"/></custom>``.
-
-Everything crossing this module's boundary is plain Python (tuples of floats), so no later
-stage depends on Pinocchio.
+Joints are kept in the tree's depth-first order (MuJoCo's). A joint has one or several
+coordinates in q (a hinge one angle; a ball joint a quaternion) and one or several
+velocities in qdot (a ball joint three angular velocities): `coordinates` and
+`velocities` list them. A joint that follows another (URDF ``<mimic>``, an MJCF
+``<equality><joint>`` with a linear polynomial) is in the tree but has no coordinate of
+its own. Couplings the model does not honour (tendons, other equalities) are listed in
+`couplings`, for the checker to warn about.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import os
-import tempfile
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import ModelError
+import numpy as np
 
-__all__ = ["RobotLoadError", "Joint", "Frame", "RobotModel", "load_robot"]
+from ..errors import ModelError
+from .geometry import as_tuple
+
+__all__ = ["RobotLoadError", "Joint", "Mimic", "Frame", "Coupling", "Coordinate", "Velocity",
+           "RobotModel", "load_robot", "MAX_JOINTS", "MAX_LINKS", "JOINT_KINDS",
+           "BASE_KINDS", "with_base"]
 
 Matrix4 = tuple[tuple[float, float, float, float], ...]
 
 IDENTITY: Matrix4 = tuple(tuple(float(i == j) for j in range(4)) for i in range(4))
 
-# Placeholder bodies wrapped around the MJCF worldbody; never exposed as frames.
-_WRAP_OUTER = "__itasc_world_outer__"
-_WRAP_INNER = "__itasc_world_inner__"
+#: a robot may have at most this many joints and links (bodies + sites); beyond, load_robot
+#: refuses it (docs/robots.md, "Limits")
+MAX_JOINTS = 10_000
+MAX_LINKS = 20_000
 
-_SITE_PREFIX = "__itasc_site__"
-_POSE_ATTRS = ("pos", "quat", "euler", "axisangle", "xyaxes", "zaxis")
+#: joint kind -> (coordinates in q, velocities in qdot)
+JOINT_KINDS: dict[str, tuple[int, int]] = {
+    "revolute": (1, 1), "continuous": (1, 1), "prismatic": (1, 1),
+    "ball": (4, 3),  # quaternion (w, x, y, z); angular velocity in the joint's frame
+    "free": (7, 6),  # position, quaternion; linear velocity in the parent, angular local
+    "planar": (3, 3),  # x, y in the joint's xy plane, yaw about its z; their rates
+    "unicycle": (3, 2),  # x, y, yaw; forward speed along the local x, yaw rate
+}
 
-_VELOCITY_PREFIX = "itasc/velocity_limit/"
+#: the base types a spec can give a robot (`base planar`, ...) -> the joint kind added
+BASE_KINDS = {"planar": "planar", "diff_drive": "unicycle", "free": "free"}
+
+# coordinate and velocity name suffixes of the joints with several
+_COORDS = {"ball": ("qw", "qx", "qy", "qz"), "free": ("x", "y", "z", "qw", "qx", "qy", "qz"),
+           "planar": ("x", "y", "yaw"), "unicycle": ("x", "y", "yaw")}
+_VELS = {"ball": ("wx", "wy", "wz"), "free": ("x", "y", "z", "wx", "wy", "wz"),
+         "planar": ("x", "y", "yaw"), "unicycle": ("v", "omega")}
+_VEL_QUANTITY = {"ball": ("angle",) * 3, "free": ("length",) * 3 + ("angle",) * 3,
+                 "planar": ("length", "length", "angle"), "unicycle": ("length", "angle")}
+_COORD_QUANTITY = {"ball": ("quaternion",) * 4,
+                   "free": ("length",) * 3 + ("quaternion",) * 4,
+                   "planar": ("length", "length", "angle"),
+                   "unicycle": ("length", "length", "angle")}
 
 
 class RobotLoadError(ModelError):
@@ -54,22 +71,47 @@ class RobotLoadError(ModelError):
 
 
 @dataclass(frozen=True)
+class Mimic:
+    """The joint's position is ``multiplier * q[joint] + offset`` (same units)."""
+
+    joint: str
+    multiplier: float
+    offset: float
+
+
+@dataclass(frozen=True)
 class Joint:
-    """One 1-dof joint.
+    """One joint of the tree.
 
     `placement` is the 4x4 homogeneous transform (nested tuples) of this joint's frame in the
-    frame of its parent joint (or of the base when `parent == -1`) at q = 0. The joint moves
-    its child along/about `axis` (unit vector, in its own frame): T(q) = placement * M(axis, q).
+    frame of its parent joint (or of the base when `parent == -1`) at q = 0. A 1-dof joint
+    moves its child along/about `axis` (unit vector, in its own frame):
+    T(q) = placement * M(axis, q); the others are described in `JOINT_KINDS`. Limits are
+    those of its coordinate (1-dof joints; +-inf otherwise), the velocity limit applies
+    to each of its velocities.
     """
 
     name: str
-    kind: str  # 'revolute' | 'prismatic' | 'continuous'
+    kind: str  # a key of JOINT_KINDS
     parent: int
     placement: Matrix4
     axis: tuple[float, float, float]
     lower: float
     upper: float
     velocity: float
+    mimic: Mimic | None = None
+
+    @property
+    def nq(self) -> int:
+        return 0 if self.mimic is not None else JOINT_KINDS[self.kind][0]
+
+    @property
+    def nv(self) -> int:
+        return 0 if self.mimic is not None else JOINT_KINDS[self.kind][1]
+
+    @property
+    def scalar(self) -> bool:
+        return JOINT_KINDS[self.kind] == (1, 1)
 
 
 @dataclass(frozen=True)
@@ -84,18 +126,71 @@ class Frame:
 
 
 @dataclass(frozen=True)
+class Coupling:
+    """A coupling of the file that the kinematics does not honour (the joints involved are
+    controlled independently): ``kind`` the element (``tendon``, ``equality weld``, ...),
+    ``name`` its name or a description, ``reason`` why it is left out."""
+
+    kind: str
+    name: str
+    reason: str
+
+
+@dataclass(frozen=True)
+class Coordinate:
+    """One entry of q: coordinate `index` of joint `joint`."""
+
+    name: str
+    joint: str
+    index: int
+    quantity: str  # 'angle' | 'length' | 'quaternion'
+    lower: float
+    upper: float
+    velocity: float  # limit of the velocity that moves it (scalar joints; else inf)
+
+
+@dataclass(frozen=True)
+class Velocity:
+    """One entry of qdot: velocity `index` of joint `joint`."""
+
+    name: str
+    joint: str
+    index: int
+    quantity: str  # 'angle' (rad/s) | 'length' (m/s)
+    limit: float
+
+
+@dataclass(frozen=True)
 class RobotModel:
-    """Kinematic tree of one robot. `joints` are in configuration order (index = q index)."""
+    """Kinematic tree of one robot: `joints` in tree (depth-first) order, parents before
+    children; `joint_names` the joints with coordinates of their own, in q order."""
 
     name: str
     path: str
     joints: tuple[Joint, ...]
     frames: tuple[Frame, ...]
     base: Matrix4 = IDENTITY
+    couplings: tuple[Coupling, ...] = ()
+    prefix: str = ""
+    # default coordinates of joints with several (a free joint's pose in the file):
+    # (joint name, values); others default to 0 (a quaternion to the identity)
+    home: tuple[tuple[str, tuple[float, ...]], ...] = ()
 
-    @property
+    @functools.cached_property
+    def _joint_at(self) -> dict[str, int]:
+        return {j.name: i for i, j in enumerate(self.joints)}
+
+    @functools.cached_property
+    def _frame_at(self) -> dict[str, Frame]:
+        out: dict[str, Frame] = {}
+        for f in self.frames:  # a site and a link may share a name: the first is kept
+            out.setdefault(f.name, f)
+            out.setdefault(f"{f.kind}:{f.name}", f)
+        return out
+
+    @functools.cached_property
     def joint_names(self) -> tuple[str, ...]:
-        return tuple(j.name for j in self.joints)
+        return tuple(j.name for j in self.joints if j.mimic is None)
 
     @property
     def link_names(self) -> tuple[str, ...]:
@@ -105,334 +200,236 @@ class RobotModel:
     def site_names(self) -> tuple[str, ...]:
         return tuple(f.name for f in self.frames if f.kind == "site")
 
+    @functools.cached_property
+    def coordinates(self) -> tuple[Coordinate, ...]:
+        out = []
+        for j in self.joints:
+            if j.mimic is not None:
+                continue
+            if j.scalar:
+                quantity = "length" if j.kind == "prismatic" else "angle"
+                out.append(Coordinate(j.name, j.name, 0, quantity, j.lower, j.upper,
+                                      j.velocity))
+                continue
+            for k, (suffix, quantity) in enumerate(zip(_COORDS[j.kind],
+                                                       _COORD_QUANTITY[j.kind], strict=True)):
+                out.append(Coordinate(f"{j.name}_{suffix}", j.name, k, quantity, -math.inf,
+                                      math.inf, math.inf if quantity == "quaternion"
+                                      else j.velocity))
+        return tuple(out)
+
+    @functools.cached_property
+    def velocities(self) -> tuple[Velocity, ...]:
+        out = []
+        for j in self.joints:
+            if j.mimic is not None:
+                continue
+            if j.scalar:
+                quantity = "length" if j.kind == "prismatic" else "angle"
+                out.append(Velocity(j.name, j.name, 0, quantity, j.velocity))
+                continue
+            for k, (suffix, quantity) in enumerate(zip(_VELS[j.kind], _VEL_QUANTITY[j.kind],
+                                                       strict=True)):
+                out.append(Velocity(f"{j.name}_{suffix}", j.name, k, quantity, j.velocity))
+        return tuple(out)
+
     @property
     def nq(self) -> int:
-        return len(self.joints)
+        return sum(j.nq for j in self.joints)
 
-    def frame(self, name: str) -> Frame:
-        """The frame called `name`; KeyError listing the valid names otherwise."""
-        for f in self.frames:
-            if f.name == name:
-                return f
-        raise KeyError(
-            f"robot '{self.name}' has no frame '{name}'; available: "
-            + ", ".join(f.name for f in self.frames)
-        )
+    @property
+    def nv(self) -> int:
+        return sum(j.nv for j in self.joints)
+
+    def default_coordinates(self, joint: Joint) -> tuple[float, ...]:
+        """The default value of each coordinate of `joint` (see `home`)."""
+        for name, values in self.home:
+            if name == joint.name:
+                return values
+        if joint.kind == "ball":
+            return (1.0, 0.0, 0.0, 0.0)
+        if joint.kind == "free":
+            return (0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
+        return (0.0,) * JOINT_KINDS[joint.kind][0]
+
+    def joint_index(self, name: str) -> int:
+        """Index of joint `name` in `joints` (the tree); KeyError otherwise."""
+        try:
+            return self._joint_at[name]
+        except KeyError:
+            raise KeyError(f"robot '{self.name}' has no joint '{name}'") from None
+
+    def joint(self, name: str) -> Joint:
+        return self.joints[self.joint_index(name)]
+
+    def has_frame(self, name: str, kind: str | None = None) -> bool:
+        return (name if kind is None else f"{kind}:{name}") in self._frame_at
+
+    def frame(self, name: str, kind: str | None = None) -> Frame:
+        """The frame called `name` (of `kind`, 'link' or 'site', if given); KeyError
+        listing the valid names otherwise."""
+        f = self._frame_at.get(name if kind is None else f"{kind}:{name}")
+        if f is None:
+            raise KeyError(f"robot '{self.name}' has no frame '{name}'; available: "
+                           + ", ".join(f.name for f in self.frames))
+        return f
+
+
+def with_base(model: RobotModel, kind: str, name: str,
+              mount: Matrix4 = IDENTITY) -> RobotModel:
+    """The model on a moving base: a joint `name` of `kind` (a value of BASE_KINDS) between
+    the base frame and the robot's root, mounted at `mount` (4x4) in the base frame. Every
+    joint and frame that hung from the base hangs from it."""
+    if kind not in ("planar", "unicycle", "free"):
+        raise ValueError(f"unknown base joint kind {kind!r}")
+    if name in model._joint_at or model.has_frame(name):
+        raise RobotLoadError(f"robot '{model.name}' already has a joint or frame '{name}' "
+                             "(the name of its base joint)")
+    base = Joint(name, kind, -1, mount, (0.0, 0.0, 1.0), -math.inf, math.inf, math.inf)
+    joints = [base] + [dataclasses.replace(j, parent=j.parent + 1) for j in model.joints]
+    frames = [dataclasses.replace(f, parent=f.parent + 1) for f in model.frames]
+    return dataclasses.replace(model, joints=tuple(joints), frames=tuple(frames))
+
+
+def prefixed(model: RobotModel, prefix: str) -> RobotModel:
+    """The same model with `prefix` before every joint and frame name (a namespace)."""
+    if not prefix:
+        return model
+
+    def joint(j: Joint) -> Joint:
+        mimic = (dataclasses.replace(j.mimic, joint=prefix + j.mimic.joint)
+                 if j.mimic is not None else None)
+        return dataclasses.replace(j, name=prefix + j.name, mimic=mimic)
+
+    return dataclasses.replace(
+        model, joints=tuple(joint(j) for j in model.joints),
+        frames=tuple(dataclasses.replace(f, name=prefix + f.name) for f in model.frames),
+        home=tuple((prefix + n, v) for n, v in model.home), prefix=prefix)
 
 
 # --------------------------------------------------------------------------- loading
 
-_CACHE: dict[tuple[str, int, str | None], RobotModel] = {}
+# (resolved path, name, prefix) -> (stamps of every file read, model)
+_CACHE: dict[tuple[str, str | None, str], tuple[tuple, RobotModel]] = {}
 
 
-def load_robot(path: str | os.PathLike, name: str | None = None) -> RobotModel:
+def _stamps_current(stamps: tuple) -> bool:
+    from .xmlfiles import Stamp
+
+    for s in stamps:
+        try:
+            st = os.stat(s.path)
+        except OSError:
+            return False
+        if Stamp(s.path, st.st_size, st.st_mtime_ns) != s:
+            return False
+    return True
+
+
+def load_robot(path: str | os.PathLike, name: str | None = None,
+               prefix: str = "") -> RobotModel:
     """Read an MJCF (.xml) or URDF (.urdf) file; RobotLoadError for any failure.
 
-    Results are cached per (resolved path, modification time, name): the checker calls this
-    often. Files pulled in by ``<include>`` are not part of the key.
+    `prefix` goes before every joint and frame name (two copies of one file in a scene).
+    Results are cached per (resolved path, name, prefix) and reused while the file and
+    every file it includes keep their size and modification time.
     """
+    from .xmlfiles import FileSet, XmlFileError, parse_file
+
     given = str(path)
     p = Path(given)
     try:
         resolved = p.resolve()
-        mtime = resolved.stat().st_mtime_ns
-    except FileNotFoundError:
-        raise RobotLoadError(f"robot file '{given}' does not exist") from None
-    except OSError as e:
-        raise RobotLoadError(f"cannot read robot file '{given}': {e.strerror or e}") from None
-    if not resolved.is_file():
+    except (OSError, RuntimeError) as e:
+        raise RobotLoadError(f"cannot read robot file '{given}': {e}") from None
+    if not resolved.exists():
+        raise RobotLoadError(f"robot file '{given}' does not exist")
+    if resolved.is_dir():
         raise RobotLoadError(f"robot file '{given}' is not a file")
-    key = (str(resolved), mtime, name)
+    key = (str(resolved), name, prefix)
     hit = _CACHE.get(key)
-    if hit is not None:
+    if hit is not None and _stamps_current(hit[0]):
+        model = hit[1]
         # same file reached through another spelling: same tree, `path` as given
-        return hit if hit.path == given else dataclasses.replace(hit, path=given)
+        return model if model.path == given else dataclasses.replace(model, path=given)
+    files = FileSet()
     try:
-        model = _load_uncached(given, resolved, name)
-    except RobotLoadError:
-        raise
-    except Exception as e:  # anything from Pinocchio or the XML layer, normalised
-        msg = " ".join(str(e).split()) or type(e).__name__
-        raise RobotLoadError(f"cannot load robot file '{given}': {msg}") from None
-    _CACHE[key] = model
+        root = parse_file(resolved, f"robot file '{given}'", files)
+        model = _read(root, given, resolved, files)
+    except (RobotLoadError, XmlFileError) as e:
+        raise RobotLoadError(str(e)) from None
+    except RecursionError:
+        raise RobotLoadError(f"robot file '{given}' is nested too deeply to read") from None
+    except MemoryError:
+        raise RobotLoadError(f"robot file '{given}' does not fit in memory") from None
+    model = dataclasses.replace(model, name=name or model.name or resolved.stem)
+    model = prefixed(model, prefix)
+    _CACHE[key] = (tuple(files.stamps), model)
     return model
 
 
-def _load_uncached(given: str, resolved: Path, name: str | None) -> RobotModel:
-    try:
-        text = resolved.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as e:
-        raise RobotLoadError(f"cannot read robot file '{given}': {e}") from None
-    if not text.strip():
-        raise RobotLoadError(f"robot file '{given}' is empty")
-    try:
-        root = ET.fromstring(text)
-    except ET.ParseError as e:
-        raise RobotLoadError(f"robot file '{given}' is not valid XML: {e}") from None
-
-    import pinocchio as pin  # heavy; only needed here
-
+def _read(root, given: str, resolved: Path, files) -> RobotModel:
     if root.tag == "mujoco":
-        _inline_includes(root, resolved.parent, given, depth=0)
-        velocity = _mjcf_velocity_limits(root)
-        slide_factor = _slide_range_factor(pin) if _mjcf_angle_is_degree(root) else 1.0
-        _wrap_worldbody(root, given)
-        _sites_to_bodies(root)
-        _absolutise_asset_dirs(root, resolved.parent)
-        pmodel = _build_from_text(pin.buildModelFromMJCF, ET.tostring(root, encoding="unicode"))
-        fmt = "mjcf"
+        from . import mjcf
+
+        model = mjcf.read(root, given, resolved, files)
     elif root.tag == "robot":
-        _check_urdf_joint_types(root)
-        velocity = {}
-        slide_factor = 1.0
-        pmodel = pin.buildModelFromUrdf(str(resolved))
-        fmt = "urdf"
+        from . import urdf
+
+        model = urdf.read(root, given)
     else:
         raise RobotLoadError(
             f"robot file '{given}' is neither MJCF (<mujoco>) nor URDF (<robot>): "
-            f"root element is <{root.tag}>"
-        )
-    return _convert(pmodel, pin, given, name, fmt, velocity, slide_factor)
-
-
-_URDF_TYPES = ("revolute", "continuous", "prismatic", "fixed")
-
-
-def _check_urdf_joint_types(root: ET.Element) -> None:
-    # urdfdom rejects unknown types with a vague message; name the joint ourselves.
-    for j in root.iter("joint"):
-        if j.get("type") not in _URDF_TYPES and j.get("type") is not None:
-            raise RobotLoadError(
-                f"unsupported joint type '{j.get('type')}' of joint '{j.get('name')}'"
-                f" (supported: {', '.join(_URDF_TYPES)})"
-            )
-
-
-def _build_from_text(builder, text: str):
-    # Pinocchio reads files; a private temporary file keeps the user's folder untouched.
-    fd, tmp = tempfile.mkstemp(suffix=".xml", prefix="itasc_robot_")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        return builder(tmp)
-    finally:
-        os.unlink(tmp)
-
-
-def _inline_includes(elem: ET.Element, base_dir: Path, given: str, depth: int) -> None:
-    if depth > 20:
-        raise RobotLoadError(f"robot file '{given}': <include> nested too deeply (a cycle?)")
-    for i, child in enumerate(list(elem)):
-        if child.tag == "include":
-            fname = child.get("file")
-            if not fname:
-                raise RobotLoadError(f"robot file '{given}': <include> without a file attribute")
-            inc_path = base_dir / fname
-            try:
-                inc_root = ET.fromstring(inc_path.read_text(encoding="utf-8"))
-            except OSError:
-                raise RobotLoadError(
-                    f"robot file '{given}': included file '{fname}' cannot be read"
-                ) from None
-            except ET.ParseError as e:
-                raise RobotLoadError(
-                    f"robot file '{given}': included file '{fname}' is not valid XML: {e}"
-                ) from None
-            _inline_includes(inc_root, base_dir, given, depth + 1)
-            elem.remove(child)
-            for k, sub in enumerate(list(inc_root)):
-                elem.insert(i + k, sub)
-            # indices shifted: restart on this element (already-inlined parts have no include)
-            _inline_includes(elem, base_dir, given, depth + 1)
-            return
-        _inline_includes(child, base_dir, given, depth)
-
-
-def _mjcf_velocity_limits(root: ET.Element) -> dict[str, float]:
-    out: dict[str, float] = {}
-    for custom in root.iter("custom"):
-        for num in custom.iter("numeric"):
-            nm = num.get("name", "")
-            if nm.startswith(_VELOCITY_PREFIX):
-                try:
-                    out[nm[len(_VELOCITY_PREFIX) :]] = float(num.get("data", "").split()[0])
-                except (ValueError, IndexError):
-                    raise RobotLoadError(
-                        f"custom numeric '{nm}' must hold one number, got '{num.get('data')}'"
-                    ) from None
-    return out
-
-
-def _mjcf_angle_is_degree(root: ET.Element) -> bool:
-    angle = "degree"  # MuJoCo's default
-    for comp in root.iter("compiler"):
-        angle = comp.get("angle", angle)
-    return angle == "degree"
-
-
-def _wrap_worldbody(root: ET.Element, given: str) -> None:
-    worldbodies = list(root.iter("worldbody"))
-    if not worldbodies:
-        raise RobotLoadError(f"MJCF file '{given}' has no <worldbody>")
-    wb = worldbodies[0]
-    outer = ET.Element("body", {"name": _WRAP_OUTER})
-    inner = ET.SubElement(outer, "body", {"name": _WRAP_INNER})
-    for child in list(wb):
-        if child.tag in ("body", "site", "frame", "geom"):
-            wb.remove(child)
-            inner.append(child)
-    wb.insert(0, outer)
-
-
-def _sites_to_bodies(root: ET.Element) -> None:
-    for parent in list(root.iter("body")):
-        for i, child in enumerate(list(parent)):
-            if child.tag == "site" and child.get("name"):
-                attrs = {a: child.get(a) for a in _POSE_ATTRS if child.get(a) is not None}
-                body = ET.Element("body", {"name": _SITE_PREFIX + child.get("name"), **attrs})
-                parent.remove(child)
-                parent.insert(i, body)
-
-
-def _absolutise_asset_dirs(root: ET.Element, base_dir: Path) -> None:
-    # The rewritten file lives in a temporary folder; relative asset paths must not break.
-    comps = list(root.iter("compiler"))
-    if not comps:
-        comp = ET.Element("compiler")
-        root.insert(0, comp)
-        comps = [comp]
-    for comp in comps:
-        for attr in ("meshdir", "texturedir", "assetdir"):
-            val = comp.get(attr)
-            comp.set(attr, str((base_dir / val) if val else base_dir))
-
-
-_SLIDE_FACTOR: float | None = None
-
-
-def _slide_range_factor(pin) -> float:
-    """Factor turning Pinocchio's slide-joint limits back into metres under angle="degree"."""
-    global _SLIDE_FACTOR
-    if _SLIDE_FACTOR is None:
-        probe = (
-            '<mujoco><compiler angle="degree"/><worldbody><body name="a"><body name="b">'
-            '<joint name="s" type="slide" axis="1 0 0" range="0 1"/>'
-            '<geom size="0.1" mass="1"/></body></body></worldbody></mujoco>'
-        )
-        m = _build_from_text(pin.buildModelFromMJCF, probe)
-        up = float(m.upperPositionLimit[0])
-        _SLIDE_FACTOR = 1.0 / up if up > 0 else 1.0
-    return _SLIDE_FACTOR
-
-
-_UNSUPPORTED = {
-    "JointModelSpherical": "ball",
-    "JointModelSphericalZYX": "ball",
-    "JointModelFreeFlyer": "free/floating",
-    "JointModelPlanar": "planar",
-    "JointModelTranslation": "translation",
-    "JointModelComposite": "several joints in one body",
-}
-
-
-def _joint_kind(short: str) -> str | None:
-    if short.startswith("JointModelRUB") or short == "JointModelRevoluteUnboundedUnaligned":
-        return "continuous"
-    if short.startswith("JointModelR") and short != "JointModelRevoluteUnboundedUnaligned":
-        return "revolute"
-    if short.startswith("JointModelP") and short != "JointModelPlanar":
-        return "prismatic"
-    return None
-
-
-def _se3_to_tuple(M) -> Matrix4:
-    H = M.homogeneous
-    return tuple(tuple(float(H[i, j]) for j in range(4)) for i in range(4))  # type: ignore
-
-
-def _convert(pm, pin, given, name, fmt, velocity, slide_factor) -> RobotModel:
-    data = pm.createData()
-    pin.forwardKinematics(pm, data, pin.neutral(pm))
-    joints: list[Joint] = []
-    # Pinocchio joint id (1..) -> our index; 0 (universe) -> -1
-    index_of = {0: -1}
-    for jid in range(1, pm.njoints):
-        jm = pm.joints[jid]
-        short = jm.shortname()
-        kind = _joint_kind(short)
-        jname = pm.names[jid]
-        if kind is None:
-            what = _UNSUPPORTED.get(short, short)
-            raise RobotLoadError(f"unsupported joint type '{what}' of joint '{jname}'")
-        # (6,) motion subspace in the joint frame, linear part first
-        S = data.joints[jid].S.reshape(-1)
-        vec = [float(S[k]) for k in ((0, 1, 2) if kind == "prismatic" else (3, 4, 5))]
-        nrm = math.sqrt(sum(v * v for v in vec))
-        axis = tuple(v / nrm for v in vec)
-        iq, iv = jm.idx_q, jm.idx_v
-        if kind == "continuous":
-            lower, upper = -math.inf, math.inf
-        else:
-            lower = float(pm.lowerPositionLimit[iq])
-            upper = float(pm.upperPositionLimit[iq])
-            if kind == "prismatic":
-                lower *= slide_factor
-                upper *= slide_factor
-            # Pinocchio's "no limit" is +-max double: report it as infinite.
-            if lower <= -1e300:
-                lower = -math.inf
-            if upper >= 1e300:
-                upper = math.inf
-            if fmt == "mjcf" and kind == "revolute" and lower == -math.inf and upper == math.inf:
-                kind = "continuous"
-        if fmt == "mjcf":
-            vel = velocity.get(jname, math.inf)
-        else:
-            vel = float(pm.velocityLimit[iv])
-            if vel <= 0 or vel >= 1e300:  # URDF without <limit velocity>
-                vel = math.inf
-        index_of[jid] = len(joints)
-        joints.append(
-            Joint(
-                name=jname,
-                kind=kind,
-                parent=index_of[int(pm.parents[jid])],
-                placement=_se3_to_tuple(pm.jointPlacements[jid]),
-                axis=axis,  # type: ignore[arg-type]
-                lower=lower,
-                upper=upper,
-                velocity=vel,
-            )
-        )
-    if not joints:
+            f"root element is <{root.tag}>")
+    if not any(j.nq for j in model.joints):
         raise RobotLoadError(f"robot file '{given}' has no movable joint")
+    if len(model.joints) > MAX_JOINTS:
+        raise RobotLoadError(f"robot file '{given}' has {len(model.joints)} joints, more "
+                             f"than the limit of {MAX_JOINTS}")
+    if len(model.frames) > MAX_LINKS:
+        raise RobotLoadError(f"robot file '{given}' has {len(model.frames)} links and "
+                             f"sites, more than the limit of {MAX_LINKS}")
+    return model
 
-    frames: list[Frame] = []
-    seen: set[str] = set()
-    for f in pm.frames:
-        if f.name in (_WRAP_OUTER, _WRAP_INNER, "universe") or f.name in seen:
+
+def finish(name: str, given: str, joints: list[Joint], frames: list[Frame],
+           couplings: list[Coupling]) -> RobotModel:
+    """The model of a reader's joints and frames: mimic chains resolved to independent
+    joints, duplicate names refused."""
+    seen: dict[str, str] = {}
+    for j in joints:
+        if j.name in seen:
+            raise RobotLoadError(f"robot file '{given}' has two joints named '{j.name}'")
+        seen[j.name] = "joint"
+    index = {j.name: i for i, j in enumerate(joints)}
+    resolved: list[Joint] = []
+    for j in joints:
+        if j.mimic is None:
+            resolved.append(j)
             continue
-        fname = f.name
-        if f.type == pin.FrameType.BODY and fname.startswith(_SITE_PREFIX):
-            kind, fname = "site", fname[len(_SITE_PREFIX) :]
-        elif f.type == pin.FrameType.BODY:
-            kind = "link"
-        elif f.type == pin.FrameType.OP_FRAME:
-            kind = "site"
-        else:
-            continue
-        if fname in seen:
-            continue
-        seen.add(fname)
-        frames.append(
-            Frame(
-                name=fname,
-                kind=kind,
-                parent=index_of[int(f.parentJoint)],
-                placement=_se3_to_tuple(f.placement),
-            )
-        )
-    robot_name = name or pm.name or Path(given).stem
-    return RobotModel(
-        name=robot_name, path=given, joints=tuple(joints), frames=tuple(frames), base=IDENTITY
-    )
+        m, hops = j.mimic, 0
+        mult, off = m.multiplier, m.offset
+        while True:
+            if m.joint not in index:
+                raise RobotLoadError(f"joint '{j.name}' of '{given}' follows joint "
+                                     f"'{m.joint}', which does not exist")
+            lead = joints[index[m.joint]]
+            if not lead.scalar or not j.scalar:
+                raise RobotLoadError(f"joint '{j.name}' of '{given}' follows joint "
+                                     f"'{lead.name}': only 1-dof joints can be coupled")
+            if lead.mimic is None:
+                break
+            # j = mult * lead + off and lead = m2 * next + o2
+            mult, off = mult * lead.mimic.multiplier, mult * lead.mimic.offset + off
+            m = lead.mimic
+            hops += 1
+            if hops > len(joints):
+                raise RobotLoadError(f"joint '{j.name}' of '{given}': its couplings form "
+                                     "a cycle")
+        resolved.append(dataclasses.replace(j, mimic=Mimic(lead.name, mult, off)))
+    return RobotModel(name=name, path=given, joints=tuple(resolved), frames=tuple(frames),
+                      base=IDENTITY, couplings=tuple(couplings))
+
+
+def placement_tuple(T: np.ndarray) -> Matrix4:
+    return as_tuple(T)
