@@ -1,8 +1,14 @@
 """Load a built controller (``lib<name>.so`` + ``<name>.yaml``) and step it from Python.
 
     ctl = load_controller(DIR)
-    r = ctl.step(q, t, p=None)     # StepResult(qdot (NQ), y (NY), status, phase)
+    r = ctl.step(q, t, p=None)     # StepResult(qdot (NV), y (NY), status, phase)
     y, dy_dq = ctl.outputs(q, t)   # dy_dq: (NY, NQ)
+    q = ctl.integrate(q, r.qdot, h)  # q after moving with qdot for h seconds
+
+q has NQ entries (``manifest["joints"]``), qdot NV (``manifest["velocities"]``): they
+differ for a floating or mobile base (a quaternion in q, an angular velocity in qdot), a
+ball joint or locked joints (read, never moved); ``integrate`` is the one correct way to
+move q with qdot for all of them.
 """
 
 from __future__ import annotations
@@ -24,7 +30,7 @@ class RuntimeLoadError(ControllerLoadError):
 
 @dataclass(frozen=True)
 class StepResult:
-    qdot: np.ndarray  # (NQ,) joint velocities, always finite
+    qdot: np.ndarray  # (NV,) joint velocities, always finite
     y: np.ndarray  # (NY,) outputs at q (not updated on rejected input)
     status: int  # status code, see Controller.status_names / the manifest
     phase: int  # phase index after the step (a transition takes effect next step)
@@ -68,7 +74,11 @@ class Controller:
         except OSError as e:
             raise RuntimeLoadError(f"cannot load {lib}: {e}") from None
         self.nq, self.np, self.ny = (int(self.manifest[k]) for k in ("NQ", "NP", "NY"))
+        self.nv = int(self.manifest.get("NV", self.nq))
         self.joint_names = list(self.manifest["joints"])
+        #: qdot's entries (NV): the joint names unless NV != NQ (docs/abi.md)
+        self.velocity_names = list(self.manifest.get("velocities") or self.joint_names)
+        self._blocks = [dict(b) for b in self.manifest.get("configuration") or []]
         self.output_names = list(self.manifest["outputs"])
         self.status_names = {v["value"]: k for k, v in self.manifest["status_codes"].items()}
         self._bind()
@@ -76,7 +86,7 @@ class Controller:
         size = int(self._work_size())
         # an array of doubles: the workspace must be aligned for double
         self._work = (ctypes.c_double * ((size + 7) // 8))()
-        self._qdot = np.zeros(self.nq)
+        self._qdot = np.zeros(self.nv)
         self._y = np.zeros(max(self.ny, 1))
         self.reset()
 
@@ -142,7 +152,7 @@ class Controller:
     def step(self, q, t: float, p=None) -> StepResult:
         qv = _vec(q, self.nq, "q")
         pv = self._p(p)
-        qdot = np.zeros(self.nq)
+        qdot = np.zeros(self.nv)
         y = np.full(max(self.ny, 1), np.nan)
         status = self._step(self._work, float(t), self._ptr(qv), self._ptr(pv),
                             self._ptr(qdot), self._ptr(y))
@@ -173,7 +183,21 @@ class Controller:
 
     @property
     def last_level(self) -> int:
+        """The level a RELAXED or solver status is about (1-based; NLEVELS + 1: the final
+        stage), 0 otherwise. A property here; ``<name>_last_level(work)`` in C."""
         return int(self._last_level(self._work))
+
+    def integrate(self, q, qdot, h: float) -> np.ndarray:
+        """(NQ,) configuration reached from ``q`` (NQ) moving with ``qdot`` (NV) for ``h``
+        seconds: 1-dof coordinates by ``q + h qdot``; a quaternion by the exponential map
+        of its angular velocity (in the rotated frame), normalised; a free joint's position
+        by its linear velocity (in its parent's frame); a diff-drive base along the arc of
+        its forward speed and yaw rate; locked joints not at all."""
+        qv = _vec(q, self.nq, "q").copy()
+        vv = _vec(qdot, self.nv, "qdot")
+        if not self._blocks:
+            return qv + float(h) * vv
+        return integrate_blocks(self._blocks, qv, vv, float(h))
 
     def level_slack(self, level: int) -> float:
         """Largest |slack| of priority level ``level`` (1-based) at the last step."""
@@ -187,6 +211,50 @@ class Controller:
     @property
     def iterations(self) -> int:
         return int(self._iterations(self._work))
+
+
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    w1, v1, w2, v2 = a[0], a[1:], b[0], b[1:]
+    return np.r_[w1 * w2 - v1 @ v2, w1 * v2 + w2 * v1 + np.cross(v1, v2)]
+
+
+def _quat_step(quat: np.ndarray, omega: np.ndarray, h: float) -> np.ndarray:
+    """quat (x) exp(omega h / 2), omega in the rotated frame; normalised."""
+    th = float(np.linalg.norm(omega)) * h
+    half = th / 2
+    # sin(half) / |omega|, exact near 0
+    k = h / 2 * (np.sinc(half / np.pi) if th > 0 else 1.0)
+    out = _quat_mul(quat, np.r_[np.cos(half), k * omega])
+    return out / np.linalg.norm(out)
+
+
+def integrate_blocks(blocks: list[dict], q: np.ndarray, qdot: np.ndarray,
+                     h: float) -> np.ndarray:
+    """`Controller.integrate` for a manifest's `configuration` blocks."""
+    out = q.copy()
+    for b in blocks:
+        i, v, kind = int(b["q"]), int(b["v"]), b["kind"]
+        if v < 0:  # locked
+            continue
+        if kind == "ball":
+            out[i:i + 4] = _quat_step(q[i:i + 4], qdot[v:v + 3], h)
+        elif kind == "free":
+            out[i:i + 3] = q[i:i + 3] + h * qdot[v:v + 3]
+            out[i + 3:i + 7] = _quat_step(q[i + 3:i + 7], qdot[v + 3:v + 6], h)
+        elif kind == "unicycle":
+            speed, rate = qdot[v], qdot[v + 1]
+            yaw = q[i + 2]
+            if abs(rate * h) > 1e-9:  # along the arc
+                out[i] += speed / rate * (np.sin(yaw + rate * h) - np.sin(yaw))
+                out[i + 1] -= speed / rate * (np.cos(yaw + rate * h) - np.cos(yaw))
+            else:
+                out[i] += speed * h * np.cos(yaw + rate * h / 2)
+                out[i + 1] += speed * h * np.sin(yaw + rate * h / 2)
+            out[i + 2] = yaw + rate * h
+        else:  # 1-dof joints and planar bases: coordinate by coordinate
+            n = int(b["nq"])
+            out[i:i + n] = q[i:i + n] + h * qdot[v:v + n]
+    return out
 
 
 def load_controller(directory, name: str | None = None) -> Controller:

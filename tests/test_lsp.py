@@ -552,6 +552,8 @@ async def test_the_server_loads_neither_casadi_nor_mujoco(client: LanguageClient
     uri = open_doc(client, REFERENCE)
     await diagnostics_of(client, [uri])
     status = await client.protocol.send_request_async("itasc/status", {})
-    assert "pinocchio" in status.modules  # the robot model was read
-    assert "casadi" not in status.modules and "mujoco" not in status.modules
+    # the robot model was read (the spec's frames on its sites resolve: no error) by the
+    # model stage's own readers: none of the heavy libraries is loaded
+    assert status.checks > 0 and not [d for d in client.diagnostics[uri] if d.severity == 1]
+    assert not {"casadi", "mujoco", "pinocchio"} & set(status.modules)
     close_doc(client, uri)

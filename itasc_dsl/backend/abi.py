@@ -23,8 +23,9 @@ __all__ = ["ABI_VERSION", "Status", "STATUS", "EntryPoint", "ENTRY_POINTS", "sta
 #: version of the generated controller's ABI, written into the header
 #: (``<NAME>_ABI_VERSION``), the manifest (``abi_version``) and the library
 #: (``<name>_abi_version()``). 1: the ABI before this table; 2: the table, the ABI version
-#: and the build id.
-ABI_VERSION = 2
+#: and the build id; 3: NV (qdot's length, which differs from NQ for floating and mobile
+#: bases, ball joints and locked joints) and ``integrate``.
+ABI_VERSION = 3
 
 
 @dataclass(frozen=True)
@@ -94,7 +95,7 @@ ENTRY_POINTS: tuple[EntryPoint, ...] = (
     EntryPoint("step", "int", (_WORK, ("double", "t"), ("const double *", "q"),
                                ("const double *", "p"), ("double *", "qdot"),
                                ("double *", "y")),
-               "one control step at time t: qdot (NQ) from q (NQ) and p (NP; NULL: the "
+               "one control step at time t: qdot (NV) from q (NQ) and p (NP; NULL: the "
                "spec's defaults), and the outputs y (NY; may be NULL)"),
     EntryPoint("outputs", "int", (_WORK, ("double", "t"), ("const double *", "q"),
                                   ("const double *", "p"), ("double *", "y"),
@@ -122,6 +123,11 @@ ENTRY_POINTS: tuple[EntryPoint, ...] = (
     EntryPoint("build_id", "const char *", (),
                "@U@_BUILD_ID: identifies the generated sources; the manifest and the "
                "header of the same build carry the same string", since=2),
+    EntryPoint("integrate", "int", (("const double *", "q"), ("const double *", "qdot"),
+                                    ("double", "h"), ("double *", "q_next")),
+               "q_next (NQ): q (NQ) moved by qdot (NV) for h seconds (quaternions by the "
+               "exponential map, normalised; locked joints unchanged); q_next may be q; "
+               "@U@_OK, or @U@_REJECTED_INPUT for NULL or non-finite input", since=3),
 )
 
 

@@ -22,6 +22,7 @@ import yaml
 from ..resources import codegen_dir
 from ..symbolic import synthesis as ctl
 from . import abi
+from .integrate import integrate_function
 
 #: the hand-written C of every controller, in the order the translation unit needs them:
 #: the work buffer and its accessors, the null-space elimination and the primal LDP
@@ -152,7 +153,7 @@ def _tables(syn: ctl.Synthesis, P: str, U: str) -> str:
         f"static const double {P}p_default[{max(len(pr.param_defaults), 1)}] = "
         f"{_array(defaults, _num)};"
     )
-    out.append(f"static const double {P}wq[{U}_NQ] = {_array(pr.joint_weights, _num)};")
+    out.append(f"static const double {P}wq[{U}_NV] = {_array(pr.joint_weights, _num)};")
     windows = _reading_windows(syn)
     out.append(f"static const double {P}q_accept_lo[{U}_NQ] = "
                f"{_array([w[0] for w in windows], _num)};")
@@ -215,7 +216,7 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
     body = body[:cut] + _OPT_OUTPUTS + body[cut:]
     nl = len(syn.levels)
     nr = syn.nr
-    nv_max = syn.nq + syn.max_level_rows
+    nv_max = syn.nv + syn.max_level_rows
     sizes = _work_sizes(funcs)
     consts = {
         "NR": nr,
@@ -226,7 +227,7 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
         "NY1": max(syn.ny, 1),
         "NVMAX": nv_max,
         **sizes,
-        "ITER_CAP": ctl.iteration_cap(nv_max, syn.nq + nr),
+        "ITER_CAP": ctl.iteration_cap(nv_max, syn.nv + nr),
         "USES_Y0": int(syn.uses_y0),
     }
     defines = "".join(f"#define {U}_{k} {v}\n" for k, v in consts.items())
@@ -247,6 +248,7 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
         "U": U,
         "spec": pr.spec_source or "(no spec)",
         "nq": str(syn.nq),
+        "nv": str(syn.nv),
         "np": str(syn.np_),
         "ny": str(syn.ny),
         "nphases": str(len(pr.phases)),
@@ -275,6 +277,7 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
         + _tables(syn, P, U)
         + "\n"
         + cascade
+        + integrate_function(P, U, pr.configuration)
         + _OPT_END
     )
     # The build id names these exact sources: a hash of the C, the header and the manifest
@@ -342,14 +345,19 @@ def manifest_dict(syn: ctl.Synthesis) -> dict:
         "casadi": ca.__version__,
         "daqp": "bundled with casadi " + ca.__version__,
     }
-    nv_max = syn.nq + syn.max_level_rows
+    nv_max = syn.nv + syn.max_level_rows
     d = {
         "name": pr.name,
         "spec": pr.spec_source,
         "NQ": syn.nq,
+        "NV": syn.nv,
         "NP": syn.np_,
         "NY": syn.ny,
         "joints": list(pr.joint_names),
+        # qdot's entries (NV), and for NV != NQ how q and qdot line up, joint by joint
+        "velocities": list(pr.qdot_names),
+        **({"configuration": [dict(b) for b in pr.configuration]} if pr.configuration
+           else {}),
         "parameters": params,
         "parameter_names": list(pr.param_names),
         "parameter_defaults": [float(v) for v in pr.param_defaults],
@@ -367,7 +375,7 @@ def manifest_dict(syn: ctl.Synthesis) -> dict:
             "relax_tol": ctl.RELAX_TOL,
             "step_damping": ctl.STEP_DAMPING,
             "step_h_max": ctl.STEP_H_MAX,
-            "iteration_cap": ctl.iteration_cap(nv_max, syn.nq + syn.nr),
+            "iteration_cap": ctl.iteration_cap(nv_max, syn.nv + syn.nr),
             "joint_weights": [float(v) for v in pr.joint_weights],
             # a reading outside [lo, hi] is REJECTED_INPUT (docs/abi.md)
             "accepted_q": [[float(lo), float(hi)] for lo, hi in _reading_windows(syn)],

@@ -117,6 +117,8 @@ def _item(item: syntax.Item, lines: list[_Line]) -> None:
         _add(lines, f"param {item.name.name} = {expr(item.value)}", item)
     elif isinstance(item, syntax.Robot):
         head = f'robot {item.name.name} from "{item.path.value}"'
+        if item.prefix is not None:
+            head += f' prefix "{item.prefix.value}"'
         if not item.has_body:
             _add(lines, head, item)
         else:
@@ -178,7 +180,12 @@ def _robot_stmt(s: syntax.RobotStmt) -> str:
         return f"initial {s.target.name} = {expr(s.value)}"
     if isinstance(s, syntax.JointWeight):
         return f"weight {s.target.name} = {expr(s.value)}"
-    return f"base at {expr(s.position)}{_orientation(s.orientation)}"
+    if isinstance(s, syntax.Control):
+        return f"control {', '.join(j.name for j in s.names)}"
+    kind = f" {s.kind.name}" if s.kind is not None else ""
+    if s.position is None:
+        return f"base{kind}"
+    return f"base{kind} at {expr(s.position)}{_orientation(s.orientation)}"
 
 
 def _limit_stmt(s: syntax.LimitStmt) -> str:

@@ -61,16 +61,41 @@ def constant_value(e: Expr) -> float | None:
 # ---- scene -------------------------------------------------------------------------------
 
 
+# fields dumped only when they differ from their default (the robots issue's additions:
+# the IR of a spec that does not use them stays as it was)
+_IF_SET = {"dump": "if-set"}
+
+
 @dataclass(frozen=True)
 class Joint:
+    """One coordinate of q: a 1-dof joint's position, or one coordinate of a joint with
+    several (a base's x, a quaternion's w)."""
+
     name: str
     robot: str
-    quantity: str  # "angle" (revolute) | "length" (prismatic)
+    quantity: str  # "angle" (revolute) | "length" (prismatic) | "quaternion"
     lower: float
     upper: float
     velocity: float  # velocity limit, rad/s or m/s
     initial: float
     weight: float  # diagonal of W_q in the minimum-norm stage
+    span: Span
+    # read at every step but never moved (not in a robot's `control`): no velocity
+    locked: bool = field(default=False, metadata=_IF_SET)
+
+
+@dataclass(frozen=True)
+class Velocity:
+    """One entry of qdot. `coordinate` is the index in `TaskProgram.joints` of the 1-dof
+    coordinate it moves (whose position limits bound it too), -1 for the velocities of
+    joints with several coordinates (a base's forward speed, an angular velocity)."""
+
+    name: str
+    robot: str
+    quantity: str  # "angle" (rad/s) | "length" (m/s)
+    limit: float
+    weight: float
+    coordinate: int
     span: Span
 
 
@@ -83,6 +108,10 @@ class Robot:
     base_position: tuple[float, float, float]
     base_quaternion: tuple[float, float, float, float]
     span: Span
+    # `base planar|diff_drive|free`: the moving base's joint (named after the robot);
+    # base_position/quaternion are then where that joint is mounted
+    base_kind: str = field(default="fixed", metadata=_IF_SET)
+    prefix: str = field(default="", metadata=_IF_SET)
 
 
 @dataclass(frozen=True)
@@ -269,10 +298,30 @@ class TaskProgram:
     # the loaded robot models (model.robot.RobotModel), one per robot in order, so that
     # later stages never reread the files; not dumped
     models: tuple[Any, ...] = field(default=(), compare=False, repr=False)
+    # qdot, in order, when it is not one velocity per coordinate of q (locked joints,
+    # joints with several coordinates); empty otherwise (see `dofs`)
+    velocities: tuple[Velocity, ...] = field(default=(), metadata=_IF_SET)
 
     @property
     def nq(self) -> int:
         return len(self.joints)
+
+    @property
+    def dofs(self) -> tuple[Velocity, ...]:
+        """qdot in order: `velocities`, or one per coordinate of q."""
+        if self.velocities:
+            return self.velocities
+        return tuple(Velocity(j.name, j.robot, j.quantity, j.velocity, j.weight, i, j.span)
+                     for i, j in enumerate(self.joints))
+
+    @property
+    def nv(self) -> int:
+        return len(self.velocities) if self.velocities else len(self.joints)
+
+    @property
+    def trivial_velocities(self) -> bool:
+        """qdot is the rate of q (no locked joints, no joint with several coordinates)."""
+        return not self.velocities
 
     @property
     def np(self) -> int:
@@ -313,6 +362,8 @@ def to_plain(node: Any) -> Any:
             if f.name in ("spec_dir", "models"):
                 continue
             value = getattr(node, f.name)
+            if f.metadata.get("dump") == "if-set" and value == f.default:
+                continue
             out["at" if f.name == "span" else f.name] = to_plain(value)
         return out
     if isinstance(node, tuple):

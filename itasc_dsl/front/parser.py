@@ -287,10 +287,21 @@ class _Builder:
 
     def r_robot(self, n: Any, s: Span) -> syntax.Robot:
         body: tuple = ()
-        has_body = len(n.children) > 2
+        rest = list(n.children[2:])
+        prefix = None
+        if rest and not isinstance(rest[0], str) and rest[0].data == "robot_prefix":
+            prefix = self._str(rest.pop(0).children[0])
+        has_body = bool(rest)
         if has_body:
-            body = tuple(self.visit(c) for c in n.children[2].children)
-        return syntax.Robot(self.ident(n.children[0]), self._str(n.children[1]), body, s, has_body)
+            body = tuple(self.visit(c) for c in rest[0].children)
+        return syntax.Robot(self.ident(n.children[0]), self._str(n.children[1]), body, s,
+                            has_body, prefix)
+
+    def r_control(self, n: Any, s: Span) -> syntax.Control:
+        return syntax.Control(self._names(n.children[0]), s)
+
+    def r_base_type_only(self, n: Any, s: Span) -> syntax.Base:
+        return syntax.Base(None, None, s, self.ident(n.children[0]))
 
     def r_group(self, n: Any, s: Span) -> syntax.Group:
         return syntax.Group(self.ident(n.children[0]), self._names(n.children[1]), s)
@@ -302,8 +313,10 @@ class _Builder:
         return syntax.JointWeight(self.ident(n.children[0]), self.visit(n.children[1]), s)
 
     def r_base(self, n: Any, s: Span) -> syntax.Base:
-        orient = self.visit(n.children[1]) if len(n.children) > 1 else None
-        return syntax.Base(self.visit(n.children[0]), orient, s)
+        ch = list(n.children)
+        kind = self.ident(ch.pop(0)) if isinstance(ch[0], str) else None
+        orient = self.visit(ch[1]) if len(ch) > 1 else None
+        return syntax.Base(self.visit(ch[0]), orient, s, kind)
 
     def r_object(self, n: Any, s: Span) -> syntax.Object:
         ch = list(n.children)

@@ -86,6 +86,8 @@ def robot_frame_reach(robot: ir.Robot, model, frame: ir.Frame,
         return Reach(tuple(a + b for a, b in zip(base_t, p, strict=True)), 0.0, robot.name)
     while True:
         joint = model.joints[j]
+        if joint.kind in ("free", "planar", "unicycle"):
+            return None  # a moving base: no bound on where the frame can get
         if joint.kind == "prismatic":
             lo, hi = (limits or {}).get(joint.name, (joint.lower, joint.upper))
             radius += max(abs(lo), abs(hi))

@@ -160,12 +160,21 @@ class JointWeight:
 
 @dataclass(frozen=True)
 class Base:
-    position: Expr
+    position: Expr | None  # None: `base TYPE` alone
     orientation: Orientation | None
+    span: Span
+    kind: Ident | None = None  # fixed, planar, diff_drive, free; None: fixed
+
+
+@dataclass(frozen=True)
+class Control:
+    """`control NAMES`: the joints or groups the controller moves; the rest are locked."""
+
+    names: tuple[Ident, ...]
     span: Span
 
 
-RobotStmt = Union[Group, Initial, JointWeight, Base]
+RobotStmt = Union[Group, Initial, JointWeight, Base, Control]
 
 
 @dataclass(frozen=True)
@@ -175,6 +184,7 @@ class Robot:
     body: tuple[RobotStmt, ...]
     span: Span
     has_body: bool = False
+    prefix: Str | None = None  # `prefix "left_"`: before every joint and frame name
 
 
 @dataclass(frozen=True)

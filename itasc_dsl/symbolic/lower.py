@@ -29,6 +29,29 @@ from .kinematics import build_scene, pose_from_position_quaternion, pose_inverse
 from .problem import Phase, Rows, SymbolicProblem, reading_window
 
 _POSE_FIELDS = ("x", "y", "z", "qw", "qx", "qy", "qz")
+# accepted readings of a quaternion's components (the kinematics normalises it)
+_QUATERNION_WINDOW = (-2.0, 2.0)
+
+
+def _blocks(robots, program: ir.TaskProgram) -> tuple[dict, ...]:
+    """How q and qdot line up, joint by joint, for integration (the manifest's
+    `configuration`): kind, first coordinate and count, first velocity and count (-1 and 0
+    for a locked joint)."""
+    at_q = {j.name: i for i, j in enumerate(program.joints)}
+    at_v = {(v.robot, v.name): i for i, v in enumerate(program.dofs)}
+    out = []
+    for m in robots:
+        coords = {c.joint: [] for c in m.coordinates}
+        for c in m.coordinates:
+            coords[c.joint].append(c.name)
+        vels = {v.joint: [] for v in m.velocities}
+        for v in m.velocities:
+            vels[v.joint].append(v.name)
+        for joint, names in coords.items():
+            vs = [at_v[(m.name, n)] for n in vels[joint] if (m.name, n) in at_v]
+            out.append({"joint": joint, "kind": m.joint(joint).kind, "q": at_q[names[0]],
+                        "nq": len(names), "v": vs[0] if vs else -1, "nv": len(vs)})
+    return tuple(out)
 
 
 def lower(program: ir.TaskProgram) -> SymbolicProblem:
@@ -79,6 +102,8 @@ class _Lowering:
                 y_items.append(self.q[joint_at[out.source]])
         y = ca.vertcat(*y_items) if y_items else ca.SX(0, 1)
         A_all = ca.jacobian(y, self.q) if y_items else ca.SX(0, pr.nq)
+        if not pr.trivial_velocities:  # rows per unit of qdot: dy/dq G(q)
+            A_all = ca.mtimes(A_all, self.tangent) if y_items else ca.SX(0, pr.nv)
         self.y, self.A_all = y, A_all
         self.out_at = {o.name: k for k, o in enumerate(pr.outputs)}
         for alias, target in pr.aliases:
@@ -120,6 +145,10 @@ class _Lowering:
             "disabled_constraints": [c.name for c in pr.constraints if not c.enabled],
             "flags": {name: value for name, value in pr.flags},
         }
+        velocity = {}
+        if not pr.trivial_velocities:
+            velocity = {"velocity_names": tuple(v.name for v in pr.dofs),
+                        "configuration": self.blocks}
         return SymbolicProblem(
             name=pr.name, q=self.q, p=self.p, tau=self.tau, y0=self.y0,
             joint_names=tuple(j.name for j in pr.joints),
@@ -128,12 +157,13 @@ class _Lowering:
             param_groups=tuple(groups),
             output_names=tuple(o.name for o in pr.outputs),
             y=y, constraints=rows, qdot_lo=lo, qdot_hi=hi,
-            joint_weights=tuple(j.weight for j in pr.joints),
-            reading_windows=tuple(reading_window(j.lower, j.upper, j.quantity)
+            joint_weights=tuple(v.weight for v in pr.dofs),
+            reading_windows=tuple(_QUATERNION_WINDOW if j.quantity == "quaternion" else
+                                  reading_window(j.lower, j.upper, j.quantity)
                                   for j in pr.joints),
             phases=tuple(phases),
             conditions=ca.vertcat(*conditions) if conditions else ca.SX(0, 1),
-            constraint_meta=meta, spec_source=pr.source, extra_manifest=extra)
+            constraint_meta=meta, spec_source=pr.source, extra_manifest=extra, **velocity)
 
     # -- scene
 
@@ -149,8 +179,14 @@ class _Lowering:
                                                           for row in base))
             robots.append(model)
         scene = build_scene(robots, self.q)
-        order = tuple(j for m in robots for j in m.joint_names)
+        order = tuple(c.name for m in robots for c in m.coordinates)
         assert order == tuple(j.name for j in self.program.joints), "joint order drifted"
+        # the scene's velocities -> qdot's: every robot's, less those of locked joints
+        names = [(m.name, v.name) for m in robots for v in m.velocities]
+        self.velocity_columns = [names.index((v.robot, v.name)) for v in self.program.dofs]
+        if not self.program.trivial_velocities:
+            self.tangent = scene.tangent_map()[:, self.velocity_columns]
+        self.blocks = _blocks(robots, self.program)
         return scene
 
     def _load(self, r: ir.Robot):
@@ -174,7 +210,8 @@ class _Lowering:
                 base = _pose(obj.position, obj.quaternion)
             return ca.mtimes(base, offset)
         assert frame.part_name is not None
-        return ca.mtimes(self.scene.frame_pose(frame.owner, frame.part_name), offset)
+        return ca.mtimes(self.scene.frame_pose(frame.owner, frame.part_name, frame.part),
+                         offset)
 
     def _chain(self, chain: ir.Chain) -> ca.SX:
         T = ca.mtimes(pose_inverse(self.frames[chain.source]), self.frames[chain.target])
@@ -192,11 +229,14 @@ class _Lowering:
             # index's gradient (which differentiates J again) than AD of the pose
             J = self.scene.frame_twist_jacobian(of.owner, of.part_name,
                                                 self.frames[index.of_frame][:3, 3],
-                                                T_in[:3, :3])
+                                                T_in[:3, :3], kind=of.part)
         else:
             J = twist_jacobian(self.frames[index.of_frame], self.q, T_in)
-        joint_at = {j.name: k for k, j in enumerate(self.program.joints)}
-        cols = [joint_at[j] for j in index.joints]
+            if not self.program.trivial_velocities:
+                J = ca.mtimes(J, self.scene.tangent_map())
+        # J has a column per velocity of the scene (locked joints' too)
+        names = [v.name for m in self.scene.robots for v in m.velocities]
+        cols = [names.index(j) for j in index.joints]
         return INDICES[index.kind].build(J[:, cols], list(index.direction),
                                          list(index.weights), index.damping)
 
@@ -257,11 +297,18 @@ class _Lowering:
         return Rows(c.name, c.level, c.kind, A, lb, ub, self.value(c.weight), c.damping)
 
     def _joint_bounds(self) -> tuple[ca.SX, ca.SX]:
+        """Per velocity: its limit, and for the rate of a 1-dof coordinate the gain K_lim
+        times the distance to that coordinate's position limits."""
         k = self.program.limit_gain
         lo, hi = [], []
-        for i, j in enumerate(self.program.joints):
-            q = self.q[i]
-            vl, vh = -j.velocity, j.velocity
+        for v in self.program.dofs:
+            vl, vh = -v.limit, v.limit
+            if v.coordinate < 0:
+                lo.append(ca.SX(vl))
+                hi.append(ca.SX(vh))
+                continue
+            j = self.program.joints[v.coordinate]
+            q = self.q[v.coordinate]
             pl = k * (j.lower - q) if np.isfinite(j.lower) else -ca.inf
             ph = k * (j.upper - q) if np.isfinite(j.upper) else ca.inf
             lo.append(ca.fmax(vl, pl))

@@ -122,3 +122,19 @@ class SymbolicProblem:
     y0: ca.SX | None = None
     # (n,) accepted joint readings [lo, hi] (reading_window); empty: +-READING_MAX
     reading_windows: tuple[tuple[float, float], ...] = ()
+    # qdot's names when qdot is not the rate of q (NV != NQ, or locked joints: A, the
+    # bounds and the weights have one column / entry per velocity); empty: qdot is the
+    # rate of q, named as q (joint_names)
+    velocity_names: tuple[str, ...] = ()
+    # how q and qdot line up joint by joint (lower._blocks), for integration; empty: q and
+    # qdot entry by entry
+    configuration: tuple[dict, ...] = ()
+
+    @property
+    def nv(self) -> int:
+        """Length of qdot: the columns of every row's A."""
+        return len(self.velocity_names) if self.velocity_names else self.q.numel()
+
+    @property
+    def qdot_names(self) -> tuple[str, ...]:
+        return self.velocity_names or self.joint_names

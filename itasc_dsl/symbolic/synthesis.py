@@ -72,6 +72,12 @@ class Synthesis:
         return self.problem.q.numel()
 
     @property
+    def nv(self) -> int:
+        """Length of qdot, the QP's variables (NV; NQ unless a joint has more coordinates
+        than velocities or is locked)."""
+        return self.problem.nv
+
+    @property
     def np_(self) -> int:
         return self.problem.p.numel()
 
@@ -129,14 +135,16 @@ def validate(problem: SymbolicProblem) -> None:
     pr = problem
     if not _NAME.match(pr.name):
         raise ControllerError(f"name {pr.name!r} is not a C identifier of [a-z_][a-z0-9_]*")
-    n = pr.q.numel()
-    if pr.q.shape != (n, 1) or n == 0:
+    nq = pr.q.numel()
+    if pr.q.shape != (nq, 1) or nq == 0:
         raise ControllerError(f"q must be a non-empty column, got {pr.q.shape}")
-    if len(pr.joint_names) != n or len(pr.joint_weights) != n:
-        raise ControllerError("joint_names and joint_weights need one entry per joint")
+    n = pr.nv
+    if len(pr.joint_names) != nq or len(pr.joint_weights) != n:
+        raise ControllerError("joint_names need one entry per coordinate, joint_weights one "
+                              "per velocity")
     if any(not w > 0 for w in pr.joint_weights):
         raise ControllerError("joint_weights must be > 0")
-    if pr.reading_windows and (len(pr.reading_windows) != n or
+    if pr.reading_windows and (len(pr.reading_windows) != nq or
                                any(not lo < hi for lo, hi in pr.reading_windows)):
         raise ControllerError("reading_windows needs one [lo, hi] with lo < hi per joint")
     if len(pr.param_names) != pr.p.numel() or len(pr.param_defaults) != pr.p.numel():
@@ -176,7 +184,7 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
     """Build the per-step CasADi functions and the row/phase tables."""
     validate(problem)
     pr = problem
-    n = pr.q.numel()
+    n = pr.nv
     q, p, tau = pr.q, pr.p, pr.tau
     levels = tuple(sorted({c.level for c in pr.constraints}))
     row_c, row_i, row_l = [], [], []
@@ -252,9 +260,9 @@ def reference_step_function(syn: Synthesis, phase: int) -> ca.Function:
     such stages, off by up to 2.1 rad/s on specs/reach_cartesian.itasc), nor did qrqp.
     """
     pr = syn.problem
-    n = syn.nq
+    n = syn.nv
     wq = ca.DM(pr.joint_weights)
-    qm = ca.MX.sym("q", n)
+    qm = ca.MX.sym("q", syn.nq)
     pm = ca.MX.sym("p", syn.np_)
     tm = ca.MX.sym("tau")
     ym = ca.MX.sym("y0", syn.ny)

@@ -67,7 +67,8 @@ def check(spec: syntax.Spec, source: Source, overrides: Mapping[str, str] | None
     phase_list = phases.phases(ck, checked)
     scene = frames.scene(ck)
     ck.out.raise_if_errors()
-    result = program.program(ck, joints, checked, phase_list, scene)
+    result = program.program(ck, joints, checked, phase_list, scene,
+                             limits.velocities(ck, joints))
     # Only a spec without errors is complete enough to say what cannot hold together.
     ck.out.items.extend(feasibility_warnings(result, ck.band_spans, ck.robot_models))
     return result, ck.out.warnings

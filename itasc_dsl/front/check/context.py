@@ -37,6 +37,14 @@ class Context(Evaluator):
         self.joint_spans: dict[str, Span] = {}
         self.initial: dict[str, tuple[float, Span]] = {}
         self.weights: dict[str, float] = {}
+        # coordinates of q: name -> model.robot.Coordinate; robot -> its coordinates in
+        # order; mimic joints -> the joint they follow; coordinates `control` leaves out
+        self.coordinate_info: dict[str, Any] = {}
+        self.coordinates: dict[str, tuple[Any, ...]] = {}
+        self.followers: dict[str, str] = {}
+        self.locked: set[str] = set()
+        # velocities that are no coordinate's rate (a base's forward speed): name -> quantity
+        self.velocity_only: dict[str, str] = {}
         # runtime parameters, in order, and the dimensions of scalar ones
         self.params: list[ir.Parameter] = []
         self.param_dims: dict[str, Dims] = {}
@@ -100,22 +108,26 @@ class Context(Evaluator):
             return decl.value
         if name.name in self.broken or (robot is not None and robot in self.broken):
             return None
+        if name.name in self.followers:
+            raise BadValue(f"joint `{name.name}` follows joint `{self.followers[name.name]}` "
+                           "(a mimic joint): it moves with it and has no coordinate of its "
+                           "own", name.span)
         candidates = [j for j, r in self.joint_owner.items() if robot is None or r == robot]
         candidates += [n for n, d in self.decls.items() if d.kind == "group"]
         raise UnknownName(f"unknown joint or group `{name.name}`"
                           + did_you_mean(name.name, candidates), name.span)
 
     def joint_dims(self, joints: tuple[str, ...]) -> Dims:
-        kinds = {self.joint_model(j).kind for j in joints}
-        if kinds <= {"revolute", "continuous"}:
+        kinds = {self.joint_model(j).quantity for j in joints}
+        if kinds == {"angle"}:
             return ANGLE
-        if kinds == {"prismatic"}:
+        if kinds == {"length"}:
             return LENGTH
         return PLAIN
 
     def joint_model(self, joint: str) -> Any:
-        model = self.robot_models[self.joint_owner[joint]]
-        return model.joints[model.joint_names.index(joint)]
+        """The coordinate (model.robot.Coordinate: quantity, limits, velocity) `joint`."""
+        return self.coordinate_info[joint]
 
     def frame_ref(self, name: syntax.Ident) -> str | None:
         if name.name == "world":

@@ -18,7 +18,8 @@ C_KEYWORDS = frozenset(
 
 
 def program(ck: Context, joints: tuple[ir.Joint, ...], constraints: list[ir.Constraint],
-             phases: tuple[ir.Phase, ...], scene: str | None) -> ir.TaskProgram:
+             phases: tuple[ir.Phase, ...], scene: str | None,
+             velocities: tuple[ir.Velocity, ...] = ()) -> ir.TaskProgram:
     tasks = [i for i in ck.spec.items if isinstance(i, syntax.Task)]
     if tasks:
         name = tasks[0].name.name
@@ -54,4 +55,4 @@ def program(ck: Context, joints: tuple[ir.Joint, ...], constraints: list[ir.Cons
         constraints=tuple(constraints), levels=levels, limit_gain=ck.limit_gain,
         phases=phases, scene=scene, span=ck.spec.span,
         spec_dir=str(ck.source.directory.resolve()),
-        models=tuple(ck.robot_models[r.name] for r in of("robot")))
+        models=tuple(ck.robot_models[r.name] for r in of("robot")), velocities=velocities)

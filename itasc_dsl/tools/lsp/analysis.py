@@ -99,7 +99,10 @@ def check_document(text: str, path: Path | None) -> Checked:
         diags = tuple(e.diagnostics)
     except Exception as e:  # noqa: BLE001
         diags = (_internal(e, parsed.source.name),)
-    return Checked(parsed, diags, program, load_models(parsed.spec, parsed.source))
+    models = load_models(parsed.spec, parsed.source)
+    if program is not None:  # the checked models: with their bases and prefixes
+        models.update({m.name: m for m in program.models})
+    return Checked(parsed, diags, program, models)
 
 
 def load_models(spec: syntax.Spec, source: Source) -> dict[str, Any]:
@@ -112,8 +115,9 @@ def load_models(spec: syntax.Spec, source: Source) -> dict[str, Any]:
     for item in spec.items:
         if isinstance(item, syntax.Robot) and item.name.name not in out:
             try:
-                out[item.name.name] = load_robot(source.directory / item.path.value,
-                                                 name=item.name.name)
+                out[item.name.name] = load_robot(
+                    source.directory / item.path.value, name=item.name.name,
+                    prefix=item.prefix.value if item.prefix is not None else "")
             except Exception:  # noqa: BLE001 - the checker reports it; here: no model
                 out[item.name.name] = None
     return out

@@ -317,7 +317,9 @@ def _joint(snap: Snapshot, s: Symbol) -> str:
     head = f"**joint** `{s.name}` of robot `{s.owner}`"
     if model is None:
         return head
-    j = model.joints[model.joint_names.index(s.name)]
+    if s.name not in model.joint_names:  # a coordinate or velocity of a base or ball joint
+        return head
+    j = model.joint(s.name)
     text = head + f" ({j.kind})\n\n" + _limits_line("model limits", j.kind, j.lower, j.upper,
                                                      j.velocity)
     if snap.program is not None:

@@ -104,7 +104,11 @@ class _Indexer:
         self.ix = SymbolIndex(models=models)
         self.joint_robot: dict[str, str] = {}
         for robot, model in models.items():
-            for j in getattr(model, "joint_names", ()) if model is not None else ():
+            # the coordinates of q (a base's `rover_x` too) and the velocities that are no
+            # coordinate's rate (`rover_v`)
+            names = [c.name for c in getattr(model, "coordinates", ())] + [
+                v.name for v in getattr(model, "velocities", ())]
+            for j in names if model is not None else ():
                 self.joint_robot.setdefault(j, robot)
                 self.ix.symbols.setdefault(("joint", j), Symbol(("joint", j), "joint", j, None,
                                                                 None, robot))
@@ -238,8 +242,14 @@ class _Indexer:
                 self._joint_or_group(stmt.target)
                 self._expr(stmt.value)
             elif isinstance(stmt, syntax.Base):
-                self._expr(stmt.position)
+                if stmt.kind is not None:
+                    self._use(stmt.kind.span, ("base_type", stmt.kind.name))
+                if stmt.position is not None:
+                    self._expr(stmt.position)
                 self._orientation(stmt.orientation)
+            elif isinstance(stmt, syntax.Control):
+                for n in stmt.names:
+                    self._joint_or_group(n)
 
     def _object(self, item: syntax.Object) -> None:
         self._expr(item.position)

@@ -9,15 +9,16 @@
 extern "C" {
 #endif
 
-#define PINCH_GRASP_NQ 15        /* joint positions (and velocities) */
+#define PINCH_GRASP_NQ 15        /* joint coordinates: q */
+#define PINCH_GRASP_NV 15        /* joint velocities: qdot (NQ but for bases, balls, locked) */
 #define PINCH_GRASP_NP 7        /* runtime parameters */
 #define PINCH_GRASP_NY 21        /* outputs */
 #define PINCH_GRASP_NPHASES 4
 #define PINCH_GRASP_NLEVELS 2  /* priority levels (level 0, the hard bounds, not counted) */
-#define PINCH_GRASP_ABI_VERSION 2  /* the ABI of docs/abi.md this controller implements */
+#define PINCH_GRASP_ABI_VERSION 3  /* the ABI of docs/abi.md this controller implements */
 /* identifies these generated sources: the library (pinch_grasp_build_id()), this header and
  * the manifest (build_id) of one build carry the same string */
-#define PINCH_GRASP_BUILD_ID "pinch_grasp-abi2-nq15-np7-ny21-bbc5a70bee5050ec"
+#define PINCH_GRASP_BUILD_ID "pinch_grasp-abi3-nq15-np7-ny21-fca331804f523657"
 
 /* Return codes of pinch_grasp_step / pinch_grasp_outputs / pinch_grasp_init.
  * OK and RELAXED: qdot is the solution of the cascade.  The others: qdot is the safe
@@ -47,7 +48,7 @@ enum pinch_grasp_status {
 size_t pinch_grasp_work_size(void);
 /* reset phase and internal state; returns PINCH_GRASP_OK */
 int pinch_grasp_init(void *work);
-/* one control step at time t: qdot (NQ) from q (NQ) and p (NP; NULL: the spec's
+/* one control step at time t: qdot (NV) from q (NQ) and p (NP; NULL: the spec's
  * defaults), and the outputs y (NY; may be NULL) */
 int pinch_grasp_step(void *work, double t, const double *q, const double *p, double *qdot,
                      double *y);
@@ -79,6 +80,10 @@ int pinch_grasp_abi_version(void);
 /* PINCH_GRASP_BUILD_ID: identifies the generated sources; the manifest and the header of
  * the same build carry the same string */
 const char *pinch_grasp_build_id(void);
+/* q_next (NQ): q (NQ) moved by qdot (NV) for h seconds (quaternions by the exponential
+ * map, normalised; locked joints unchanged); q_next may be q; PINCH_GRASP_OK, or
+ * PINCH_GRASP_REJECTED_INPUT for NULL or non-finite input */
+int pinch_grasp_integrate(const double *q, const double *qdot, double h, double *q_next);
 
 #ifdef __cplusplus
 }

@@ -1,9 +1,26 @@
 name: pinch_grasp
 spec: pinch_grasp.itasc
 NQ: 15
+NV: 15
 NP: 7
 NY: 21
 joints:
+- arm_j1
+- arm_j2
+- arm_j3
+- arm_j4
+- arm_j5
+- arm_j6
+- arm_j7
+- f1_rot
+- f1_base
+- f1_distal
+- f2_rot
+- f2_base
+- f2_distal
+- f3_base
+- f3_distal
+velocities:
 - arm_j1
 - arm_j2
 - arm_j3
@@ -216,8 +233,8 @@ phases:
   - stay_x
   - stay_y
   transitions: []
-abi_version: 2
-build_id: pinch_grasp-abi2-nq15-np7-ny21-bbc5a70bee5050ec
+abi_version: 3
+build_id: pinch_grasp-abi3-nq15-np7-ny21-fca331804f523657
 status_codes:
   ok:
     value: 0

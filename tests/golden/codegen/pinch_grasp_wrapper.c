@@ -26,7 +26,7 @@
 static const double pinch_grasp_p_default[7] = {
     0.55, 0.2, 0.15, 1.0, 0.0, 0.0, 0.0
 };
-static const double pinch_grasp_wq[PINCH_GRASP_NQ] = {
+static const double pinch_grasp_wq[PINCH_GRASP_NV] = {
     1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0,
     1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0
 };
@@ -112,31 +112,31 @@ struct pinch_grasp_work_s {
     int need_phase;
     double level_slack[PINCH_GRASP_NL1];
     /* QP data of the current step, from pinch_grasp_data */
-    double at[PINCH_GRASP_NQ * PINCH_GRASP_NR1]; /* A transposed: row r of A at at[r*NQ] */
+    double at[PINCH_GRASP_NV * PINCH_GRASP_NR1]; /* A transposed: row r of A at at[r*NV] */
     double lb[PINCH_GRASP_NR1], ub[PINCH_GRASP_NR1], w[PINCH_GRASP_NR1];
-    double lo[PINCH_GRASP_NQ], hi[PINCH_GRASP_NQ];
+    double lo[PINCH_GRASP_NV], hi[PINCH_GRASP_NV];
     double y[PINCH_GRASP_NY1], cond[PINCH_GRASP_NC1];
     double y0[PINCH_GRASP_NY1];    /* outputs when the current phase started (relative targets) */
     int y0_valid;
     double slack[PINCH_GRASP_NR1];     /* found slack of each active row */
     double vrow[PINCH_GRASP_NR1];      /* A qdot of each row at its level's solution */
     int pin_ineq[PINCH_GRASP_NR1];     /* row met by its level: an inequality in the levels below */
-    double qdot_ok[PINCH_GRASP_NQ];    /* solution of the last QP that succeeded */
+    double qdot_ok[PINCH_GRASP_NV];    /* solution of the last QP that succeeded */
     /* null-space elimination of the pinned equalities, in u = sqrt(Wq) qdot */
-    double sw[PINCH_GRASP_NQ];         /* sqrt of the joint weights */
-    double isw[PINCH_GRASP_NQ];        /* and their inverses (multiplying beats dividing) */
-    double Q[PINCH_GRASP_NQ * PINCH_GRASP_NQ]; /* orthonormal; columns 0..rE-1 span the pinned rows */
-    double up[PINCH_GRASP_NQ], u[PINCH_GRASP_NQ];
+    double sw[PINCH_GRASP_NV];         /* sqrt of the joint weights */
+    double isw[PINCH_GRASP_NV];        /* and their inverses (multiplying beats dividing) */
+    double Q[PINCH_GRASP_NV * PINCH_GRASP_NV]; /* orthonormal; columns 0..rE-1 span the pinned rows */
+    double up[PINCH_GRASP_NV], u[PINCH_GRASP_NV];
     double margin;             /* widening of the hard bounds and of the met rows above */
-    double ha[PINCH_GRASP_NQ], hb[PINCH_GRASP_NQ], hv[PINCH_GRASP_NQ];
-    int hidx[PINCH_GRASP_NQ];          /* nonzeros of a Householder vector */
+    double ha[PINCH_GRASP_NV], hb[PINCH_GRASP_NV], hv[PINCH_GRASP_NV];
+    int hidx[PINCH_GRASP_NV];          /* nonzeros of a Householder vector */
     int rE;
     /* one QP, in the scaled variables zeta */
-    double M[PINCH_GRASP_NVMAX * (PINCH_GRASP_NQ + PINCH_GRASP_NR1)];
-    double dupper[PINCH_GRASP_NQ + PINCH_GRASP_NR1], dlower[PINCH_GRASP_NQ + PINCH_GRASP_NR1];
-    int sense[PINCH_GRASP_NQ + PINCH_GRASP_NR1];
+    double M[PINCH_GRASP_NVMAX * (PINCH_GRASP_NV + PINCH_GRASP_NR1)];
+    double dupper[PINCH_GRASP_NV + PINCH_GRASP_NR1], dlower[PINCH_GRASP_NV + PINCH_GRASP_NR1];
+    int sense[PINCH_GRASP_NV + PINCH_GRASP_NR1];
     double zeta[PINCH_GRASP_NVMAX], xold[PINCH_GRASP_NVMAX];
-    double x[PINCH_GRASP_NQ];
+    double x[PINCH_GRASP_NV];
     double lam[PINCH_GRASP_NVMAX + 1], lam_star[PINCH_GRASP_NVMAX + 1];
     double D[PINCH_GRASP_NVMAX + 1], xldl[PINCH_GRASP_NVMAX + 1], zldl[PINCH_GRASP_NVMAX + 1];
     int WS[PINCH_GRASP_NVMAX + 1];
@@ -144,7 +144,7 @@ struct pinch_grasp_work_s {
     /* polishing on DAQP's working set (refine) and the primal fallback */
     double qw[PINCH_GRASP_NVMAX * PINCH_GRASP_NVMAX], lw[PINCH_GRASP_NVMAX * PINCH_GRASP_NVMAX];
     double bw[PINCH_GRASP_NVMAX], zr[PINCH_GRASP_NVMAX], dz[PINCH_GRASP_NVMAX];
-    int wsr[PINCH_GRASP_NQ + PINCH_GRASP_NR1 + 1], wss[PINCH_GRASP_NVMAX + 1];
+    int wsr[PINCH_GRASP_NV + PINCH_GRASP_NR1 + 1], wss[PINCH_GRASP_NVMAX + 1];
     DAQPSettings settings;
     DAQPProblem qp;
     DAQPWorkspace daqp;
@@ -276,7 +276,7 @@ static void pinch_grasp_safe_qdot(pinch_grasp_work_t *w, const double *q, const 
     int i;
     const casadi_real *arg[PINCH_GRASP_SZ_ARG];
     casadi_real *res[PINCH_GRASP_SZ_RES];
-    for (i = 0; i < PINCH_GRASP_NQ; ++i) qdot[i] = 0.0;
+    for (i = 0; i < PINCH_GRASP_NV; ++i) qdot[i] = 0.0;
     if (!pinch_grasp_q_usable(q)) return;
     if (!p || !pinch_grasp_all_finite(p, PINCH_GRASP_NP)) p = pinch_grasp_p_default;
     arg[0] = q;
@@ -284,7 +284,7 @@ static void pinch_grasp_safe_qdot(pinch_grasp_work_t *w, const double *q, const 
     res[0] = w->lo;
     res[1] = w->hi;
     if (pinch_grasp_bounds(arg, res, w->cg_iw, w->cg_w, 0)) return;
-    for (i = 0; i < PINCH_GRASP_NQ; ++i)
+    for (i = 0; i < PINCH_GRASP_NV; ++i)
         if (isfinite(w->lo[i]) && isfinite(w->hi[i]) && w->lo[i] <= w->hi[i])
             qdot[i] = pinch_grasp_clip(0.0, w->lo[i], w->hi[i]);
 }
@@ -293,7 +293,7 @@ static void pinch_grasp_safe_qdot(pinch_grasp_work_t *w, const double *q, const 
 
 /* The cascade works in scaled joint velocities u = sqrt(Wq) qdot, so that the final
  * stage's cost qdot' Wq qdot is |u|^2.  Rows pinned as equalities by the levels solved so
- * far are eliminated: u = up + N z, where the columns rE..NQ-1 of the orthonormal Q span
+ * far are eliminated: u = up + N z, where the columns rE..NV-1 of the orthonormal Q span
  * their null space N and up (in the span of the columns 0..rE-1) satisfies them.  Each
  * stage is then a least-distance problem in z (and the level's slacks), with the hard
  * bounds, the rows pinned as inequalities and the level's own rows as general
@@ -305,7 +305,7 @@ static void pinch_grasp_safe_qdot(pinch_grasp_work_t *w, const double *q, const 
  * normalised projection of a, which then joins the pinned span.  A dependent row holds
  * through the others and is skipped. */
 static void pinch_grasp_pin_equality(pinch_grasp_work_t *w, const double *a) {
-    const int nn = PINCH_GRASP_NQ - w->rE;
+    const int nn = PINCH_GRASP_NV - w->rE;
     double *b = w->hb, *v = w->hv;
     double nb = 0.0, na = 0.0, vv, sg;
     int i, c, k, nz;
@@ -313,9 +313,9 @@ static void pinch_grasp_pin_equality(pinch_grasp_work_t *w, const double *a) {
     /* b = N' a, accumulated row by row of Q (contiguous) and skipping the zeros of a
      * (unit rows of the hard bounds, rows of joints a feature does not depend on) */
     for (c = 0; c < nn; ++c) b[c] = 0.0;
-    for (i = 0; i < PINCH_GRASP_NQ; ++i) {
+    for (i = 0; i < PINCH_GRASP_NV; ++i) {
         const double ai = a[i];
-        const double *qi = w->Q + i * PINCH_GRASP_NQ + w->rE;
+        const double *qi = w->Q + i * PINCH_GRASP_NV + w->rE;
         if (ai == 0.0) continue;
         na += ai * ai;
         for (c = 0; c < nn; ++c) b[c] += qi[c] * ai;
@@ -335,15 +335,15 @@ static void pinch_grasp_pin_equality(pinch_grasp_work_t *w, const double *a) {
     if (vv > 0.0 && 2 * nz < nn) {
         /* sparse v (a joint row, or a row on joints no reflection has mixed yet): the
          * same reflection, touching only v's nonzeros */
-        for (i = 0; i < PINCH_GRASP_NQ; ++i) {
-            double *row = w->Q + i * PINCH_GRASP_NQ + w->rE, t = 0.0;
+        for (i = 0; i < PINCH_GRASP_NV; ++i) {
+            double *row = w->Q + i * PINCH_GRASP_NV + w->rE, t = 0.0;
             for (k = 0; k < nz; ++k) t += row[w->hidx[k]] * v[w->hidx[k]];
             t *= 2.0 / vv;
             for (k = 0; k < nz; ++k) row[w->hidx[k]] -= t * v[w->hidx[k]];
         }
     } else if (vv > 0.0) {
-        for (i = 0; i < PINCH_GRASP_NQ; ++i) {
-            double *row = w->Q + i * PINCH_GRASP_NQ + w->rE, t = 0.0;
+        for (i = 0; i < PINCH_GRASP_NV; ++i) {
+            double *row = w->Q + i * PINCH_GRASP_NV + w->rE, t = 0.0;
             for (c = 0; c < nn; ++c) t += row[c] * v[c];
             t *= 2.0 / vv;
             for (c = 0; c < nn; ++c) row[c] -= t * v[c];
@@ -357,14 +357,14 @@ static void pinch_grasp_project(pinch_grasp_work_t *w, const double *u) {
     double *t = w->hb; /* t = Q_E' u, then up = Q_E t; both passes along rows of Q */
     int i, c;
     for (c = 0; c < w->rE; ++c) t[c] = 0.0;
-    for (i = 0; i < PINCH_GRASP_NQ; ++i) {
-        const double *qi = w->Q + i * PINCH_GRASP_NQ;
+    for (i = 0; i < PINCH_GRASP_NV; ++i) {
+        const double *qi = w->Q + i * PINCH_GRASP_NV;
         const double ui = u[i];
         if (ui == 0.0) continue;
         for (c = 0; c < w->rE; ++c) t[c] += qi[c] * ui;
     }
-    for (i = 0; i < PINCH_GRASP_NQ; ++i) {
-        const double *qi = w->Q + i * PINCH_GRASP_NQ;
+    for (i = 0; i < PINCH_GRASP_NV; ++i) {
+        const double *qi = w->Q + i * PINCH_GRASP_NV;
         double v = 0.0;
         for (c = 0; c < w->rE; ++c) v += t[c] * qi[c];
         w->up[i] = v;
@@ -377,22 +377,22 @@ static void pinch_grasp_project(pinch_grasp_work_t *w, const double *u) {
  * directions is dropped (it is fixed by the pinned rows). */
 static int pinch_grasp_add_row(pinch_grasp_work_t *w, int ng, int nv, const double *a, int unit, double lo,
                       double hi, int slack_col, double ss, double sz, int equality) {
-    const int nn = PINCH_GRASP_NQ - w->rE;
+    const int nn = PINCH_GRASP_NV - w->rE;
     double *row = w->M + (size_t)ng * nv;
     double off = 0.0, nr = 0.0, na = 0.0, nz = 0.0;
     int i, c;
     if (unit >= 0) { /* the same sums with their only nonzero term */
         const double aj = a[unit];
-        const double *qj = w->Q + unit * PINCH_GRASP_NQ + w->rE;
+        const double *qj = w->Q + unit * PINCH_GRASP_NV + w->rE;
         off = aj * w->up[unit];
         na = aj * aj;
         for (c = 0; c < nn; ++c) row[c] = aj * qj[c];
     } else {
         /* row = N' a, accumulated along rows of Q (contiguous), skipping the zeros of a */
         for (c = 0; c < nn; ++c) row[c] = 0.0;
-        for (i = 0; i < PINCH_GRASP_NQ; ++i) {
+        for (i = 0; i < PINCH_GRASP_NV; ++i) {
             const double ai = a[i];
-            const double *qi = w->Q + i * PINCH_GRASP_NQ + w->rE;
+            const double *qi = w->Q + i * PINCH_GRASP_NV + w->rE;
             if (ai == 0.0) continue;
             off += ai * w->up[i];
             na += ai * ai;
@@ -659,13 +659,13 @@ static int pinch_grasp_fallback(pinch_grasp_work_t *w, int stage, int nn, int nv
     int i, j, r;
     for (i = 0; i < nn; ++i) {
         double t = 0.0;
-        for (j = 0; j < PINCH_GRASP_NQ; ++j) t += w->Q[j * PINCH_GRASP_NQ + w->rE + i] * (w->u[j] - w->up[j]);
+        for (j = 0; j < PINCH_GRASP_NV; ++j) t += w->Q[j * PINCH_GRASP_NV + w->rE + i] * (w->u[j] - w->up[j]);
         w->zeta[i] = t / sz;
     }
     for (i = 0; i < mk; ++i) {
         double v = 0.0, cl;
         r = pinch_grasp_rows[ph][stage][i];
-        for (j = 0; j < PINCH_GRASP_NQ; ++j) v += w->at[(size_t)r * PINCH_GRASP_NQ + j] * w->isw[j] * w->u[j];
+        for (j = 0; j < PINCH_GRASP_NV; ++j) v += w->at[(size_t)r * PINCH_GRASP_NV + j] * w->isw[j] * w->u[j];
         cl = v < w->lb[r] ? w->lb[r] : v > w->ub[r] ? w->ub[r] : v;
         w->zeta[nn + i] = (cl - v) * sqrt(w->w[r]);
     }
@@ -708,7 +708,7 @@ static void pinch_grasp_level_slacks(pinch_grasp_work_t *w, int stage) {
     for (i = 0; i < mk; ++i) {
         double v = 0.0, c;
         r = pinch_grasp_rows[ph][stage][i];
-        for (j = 0; j < PINCH_GRASP_NQ; ++j) v += w->at[(size_t)r * PINCH_GRASP_NQ + j] * w->x[j];
+        for (j = 0; j < PINCH_GRASP_NV; ++j) v += w->at[(size_t)r * PINCH_GRASP_NV + j] * w->x[j];
         c = v;
         if (c < w->lb[r]) c = w->lb[r];
         if (c > w->ub[r]) c = w->ub[r];
@@ -746,15 +746,15 @@ static int pinch_grasp_fast_path(pinch_grasp_work_t *w, int stage, int nn, int m
         r = pinch_grasp_rows[ph][stage][i];
         ww = w->w[r];
         cc = w->lb[r];
-        for (j = 0; j < PINCH_GRASP_NQ; ++j) {
-            a[j] = w->at[(size_t)r * PINCH_GRASP_NQ + j] * w->isw[j];
+        for (j = 0; j < PINCH_GRASP_NV; ++j) {
+            a[j] = w->at[(size_t)r * PINCH_GRASP_NV + j] * w->isw[j];
             cc -= a[j] * w->up[j];
         }
         /* m = N' a~ along the rows of Q, skipping the zeros of a~ (a joint row has one) */
         for (c = 0; c < nn; ++c) m[c] = 0.0;
-        for (j = 0; j < PINCH_GRASP_NQ; ++j) {
+        for (j = 0; j < PINCH_GRASP_NV; ++j) {
             const double aj = a[j];
-            const double *qj = w->Q + j * PINCH_GRASP_NQ + w->rE;
+            const double *qj = w->Q + j * PINCH_GRASP_NV + w->rE;
             if (aj == 0.0) continue;
             for (c = 0; c < nn; ++c) m[c] += qj[c] * aj;
         }
@@ -789,15 +789,15 @@ static int pinch_grasp_fast_path(pinch_grasp_work_t *w, int stage, int nn, int m
         for (k = c + 1; k < nn; ++k) t -= G[k * nn + c] * z[k];
         z[c] = t / G[c * nn + c];
     }
-    for (j = 0; j < PINCH_GRASP_NQ; ++j) {
-        const double *qj = w->Q + j * PINCH_GRASP_NQ + w->rE;
+    for (j = 0; j < PINCH_GRASP_NV; ++j) {
+        const double *qj = w->Q + j * PINCH_GRASP_NV + w->rE;
         double t = w->up[j];
         for (c = 0; c < nn && mk > 0; ++c) t += qj[c] * z[c];
         if (!isfinite(t)) return 0;
         ut[j] = t;
     }
     /* the inequalities, widened as the QP has them (solve_stage) */
-    for (j = 0; j < PINCH_GRASP_NQ; ++j) {
+    for (j = 0; j < PINCH_GRASP_NV; ++j) {
         const double x = ut[j] * w->isw[j];
         if (!(x >= pinch_grasp_bound(w->lo[j]) - w->margin && x <= pinch_grasp_bound(w->hi[j]) + w->margin))
             return 0;
@@ -807,8 +807,8 @@ static int pinch_grasp_fast_path(pinch_grasp_work_t *w, int stage, int nn, int m
             double l, h, v = 0.0, vn = 0.0;
             r = pinch_grasp_rows[ph][k][i];
             if (!w->pin_ineq[r]) continue;
-            for (j = 0; j < PINCH_GRASP_NQ; ++j) {
-                const double aj = w->at[(size_t)r * PINCH_GRASP_NQ + j] * w->isw[j];
+            for (j = 0; j < PINCH_GRASP_NV; ++j) {
+                const double aj = w->at[(size_t)r * PINCH_GRASP_NV + j] * w->isw[j];
                 v += aj * w->u[j];
                 vn += aj * ut[j];
             }
@@ -816,7 +816,7 @@ static int pinch_grasp_fast_path(pinch_grasp_work_t *w, int stage, int nn, int m
             if (!(vn >= l && vn <= h)) return 0;
         }
     }
-    for (j = 0; j < PINCH_GRASP_NQ; ++j) {
+    for (j = 0; j < PINCH_GRASP_NV; ++j) {
         w->u[j] = ut[j];
         w->x[j] = ut[j] * w->isw[j];
     }
@@ -830,7 +830,7 @@ static int pinch_grasp_fast_path(pinch_grasp_work_t *w, int stage, int nn, int m
 static int pinch_grasp_solve_stage(pinch_grasp_work_t *w, int stage, int *iters) {
     const int ph = w->phase;
     const int mk = stage < PINCH_GRASP_NLEVELS ? pinch_grasp_nrows[ph][stage] : 0;
-    const int nn = PINCH_GRASP_NQ - w->rE;
+    const int nn = PINCH_GRASP_NV - w->rE;
     const int nv = nn + mk;
     const double sz = stage < PINCH_GRASP_NLEVELS ? 1.0 / sqrt(w->mu) : 1.0;
     int ng = 0, i, j, k, r, flag;
@@ -838,7 +838,7 @@ static int pinch_grasp_solve_stage(pinch_grasp_work_t *w, int stage, int *iters)
     DAQPWorkspace *d = &w->daqp;
 
     if (nv == 0) { /* everything is pinned: u = up */
-        for (j = 0; j < PINCH_GRASP_NQ; ++j) w->x[j] = w->up[j] * w->isw[j];
+        for (j = 0; j < PINCH_GRASP_NV; ++j) w->x[j] = w->up[j] * w->isw[j];
         return EXIT_OPTIMAL;
     }
     if (pinch_grasp_FAST_PATH && pinch_grasp_fast_path(w, stage, nn, mk)) {
@@ -846,7 +846,7 @@ static int pinch_grasp_solve_stage(pinch_grasp_work_t *w, int stage, int *iters)
         return EXIT_OPTIMAL;
     }
     /* hard bounds on qdot_j = u_j / sw_j: the rows e_j / sw_j */
-    for (j = 0; j < PINCH_GRASP_NQ; ++j) {
+    for (j = 0; j < PINCH_GRASP_NV; ++j) {
         a[j] = w->isw[j];
         ng = pinch_grasp_add_row(w, ng, nv, a, j, pinch_grasp_bound(w->lo[j]) - w->margin,
                         pinch_grasp_bound(w->hi[j]) + w->margin, -1, 0.0, sz, 0);
@@ -857,8 +857,8 @@ static int pinch_grasp_solve_stage(pinch_grasp_work_t *w, int stage, int *iters)
             double l, h, v;
             r = pinch_grasp_rows[ph][k][i];
             if (!w->pin_ineq[r]) continue;
-            for (j = 0, v = 0.0; j < PINCH_GRASP_NQ; ++j) {
-                a[j] = w->at[(size_t)r * PINCH_GRASP_NQ + j] * w->isw[j];
+            for (j = 0, v = 0.0; j < PINCH_GRASP_NV; ++j) {
+                a[j] = w->at[(size_t)r * PINCH_GRASP_NV + j] * w->isw[j];
                 v += a[j] * w->u[j];
             }
             pinch_grasp_met_row_bounds(w, r, v, &l, &h);
@@ -868,7 +868,7 @@ static int pinch_grasp_solve_stage(pinch_grasp_work_t *w, int stage, int *iters)
     /* this level's rows, each with its slack s_i = ss_i * zeta_i, ss_i = 1 / sqrt(w_i) */
     for (i = 0; i < mk; ++i) {
         r = pinch_grasp_rows[ph][stage][i];
-        for (j = 0; j < PINCH_GRASP_NQ; ++j) a[j] = w->at[(size_t)r * PINCH_GRASP_NQ + j] * w->isw[j];
+        for (j = 0; j < PINCH_GRASP_NV; ++j) a[j] = w->at[(size_t)r * PINCH_GRASP_NV + j] * w->isw[j];
         ng = pinch_grasp_add_row(w, ng, nv, a, -1, pinch_grasp_bound(w->lb[r]), pinch_grasp_bound(w->ub[r]), i,
                         1.0 / sqrt(w->w[r]), sz, w->lb[r] == w->ub[r]);
     }
@@ -922,9 +922,9 @@ static int pinch_grasp_solve_stage(pinch_grasp_work_t *w, int stage, int *iters)
     if (flag < 0) return flag;
     if (!pinch_grasp_all_finite(w->zeta, nv)) return EXIT_INFEASIBLE;
     /* u = up + N z, z = sz zeta */
-    for (j = 0; j < PINCH_GRASP_NQ; ++j) {
+    for (j = 0; j < PINCH_GRASP_NV; ++j) {
         double t = w->up[j];
-        for (i = 0; i < nn; ++i) t += w->Q[j * PINCH_GRASP_NQ + w->rE + i] * w->zeta[i] * sz;
+        for (i = 0; i < nn; ++i) t += w->Q[j * PINCH_GRASP_NV + w->rE + i] * w->zeta[i] * sz;
         w->u[j] = t;
         w->x[j] = t * w->isw[j];
     }
@@ -946,7 +946,7 @@ static void pinch_grasp_pin_level(pinch_grasp_work_t *w, int stage) {
             w->pin_ineq[r] = 1;
             continue;
         }
-        for (j = 0; j < PINCH_GRASP_NQ; ++j) w->ha[j] = w->at[(size_t)r * PINCH_GRASP_NQ + j] * w->isw[j];
+        for (j = 0; j < PINCH_GRASP_NV; ++j) w->ha[j] = w->at[(size_t)r * PINCH_GRASP_NV + j] * w->isw[j];
         pinch_grasp_pin_equality(w, w->ha);
     }
     pinch_grasp_project(w, w->u);
@@ -983,7 +983,7 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
 
     if (!qdot) return PINCH_GRASP_REJECTED_INPUT;
     if (!w) {
-        for (i = 0; i < PINCH_GRASP_NQ; ++i) qdot[i] = 0.0;
+        for (i = 0; i < PINCH_GRASP_NV; ++i) qdot[i] = 0.0;
         return PINCH_GRASP_NOT_INITIALIZED;
     }
     w->iterations = 0;
@@ -1030,8 +1030,8 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
     for (i = 0; i < PINCH_GRASP_NR; ++i)
         if (isnan(w->lb[i]) || isnan(w->ub[i]) || !isfinite(w->w[i]) || !(w->w[i] > 0.0))
             return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_NONFINITE_DATA);
-    if (!pinch_grasp_all_finite(w->at, PINCH_GRASP_NQ * PINCH_GRASP_NR) || !pinch_grasp_all_finite(w->lo, PINCH_GRASP_NQ) ||
-        !pinch_grasp_all_finite(w->hi, PINCH_GRASP_NQ) || !pinch_grasp_all_finite(w->y, PINCH_GRASP_NY) ||
+    if (!pinch_grasp_all_finite(w->at, PINCH_GRASP_NV * PINCH_GRASP_NR) || !pinch_grasp_all_finite(w->lo, PINCH_GRASP_NV) ||
+        !pinch_grasp_all_finite(w->hi, PINCH_GRASP_NV) || !pinch_grasp_all_finite(w->y, PINCH_GRASP_NY) ||
         !pinch_grasp_all_finite(w->cond, PINCH_GRASP_NC))
         return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_NONFINITE_DATA);
 
@@ -1042,18 +1042,18 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
     w->solved_any = 0;
     /* start of the cascade: nothing pinned but joints whose bounds coincide */
     w->rE = 0;
-    for (i = 0; i < PINCH_GRASP_NQ * PINCH_GRASP_NQ; ++i) w->Q[i] = 0.0;
-    for (i = 0; i < PINCH_GRASP_NQ; ++i) {
-        w->Q[i * PINCH_GRASP_NQ + i] = 1.0;
+    for (i = 0; i < PINCH_GRASP_NV * PINCH_GRASP_NV; ++i) w->Q[i] = 0.0;
+    for (i = 0; i < PINCH_GRASP_NV; ++i) {
+        w->Q[i * PINCH_GRASP_NV + i] = 1.0;
         w->sw[i] = sqrt(pinch_grasp_wq[i]);
         w->isw[i] = 1.0 / w->sw[i];
         /* the first stage's start point (see fallback): 0 clipped to the bounds */
         w->u[i] = pinch_grasp_clip(0.0, w->lo[i], w->hi[i]) * w->sw[i];
     }
-    for (i = 0; i < PINCH_GRASP_NQ; ++i) {
+    for (i = 0; i < PINCH_GRASP_NV; ++i) {
         if (w->lo[i] == w->hi[i]) {
             int j;
-            for (j = 0; j < PINCH_GRASP_NQ; ++j) w->ha[j] = (i == j) ? 1.0 : 0.0;
+            for (j = 0; j < PINCH_GRASP_NV; ++j) w->ha[j] = (i == j) ? 1.0 : 0.0;
             w->u[i] = w->lo[i] * w->sw[i];
             pinch_grasp_pin_equality(w, w->ha);
         }
@@ -1084,7 +1084,7 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
             w->last_constraint = -1;
             break;
         }
-        for (i = 0; i < PINCH_GRASP_NQ; ++i) w->qdot_ok[i] = w->x[i];
+        for (i = 0; i < PINCH_GRASP_NV; ++i) w->qdot_ok[i] = w->x[i];
         solved = 1;
         w->solved_any = 1;
         if (k < PINCH_GRASP_NLEVELS) {
@@ -1120,7 +1120,7 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
         w->last_level = relaxed_level;
     }
     if (solved) {
-        for (i = 0; i < PINCH_GRASP_NQ; ++i) qdot[i] = pinch_grasp_clip(w->qdot_ok[i], w->lo[i], w->hi[i]);
+        for (i = 0; i < PINCH_GRASP_NV; ++i) qdot[i] = pinch_grasp_clip(w->qdot_ok[i], w->lo[i], w->hi[i]);
     } else {
         pinch_grasp_safe_qdot(w, q, p, qdot);
     }
@@ -1154,6 +1154,15 @@ int pinch_grasp_outputs(void *work, double t, const double *q, const double *p, 
     res[0] = y;
     res[1] = dy_dq;
     if (pinch_grasp_outputs_cg(arg, res, w->cg_iw, w->cg_w, 0)) return PINCH_GRASP_NONFINITE_DATA;
+    return PINCH_GRASP_OK;
+}
+
+int pinch_grasp_integrate(const double *q, const double *qdot, double h, double *q_next) {
+    int i;
+    if (!q || !qdot || !q_next || !isfinite(h) || !pinch_grasp_all_finite(q, PINCH_GRASP_NQ) ||
+        !pinch_grasp_all_finite(qdot, PINCH_GRASP_NV))
+        return PINCH_GRASP_REJECTED_INPUT;
+    for (i = 0; i < PINCH_GRASP_NQ; ++i) q_next[i] = q[i] + h * qdot[i];
     return PINCH_GRASP_OK;
 }
 #if defined(__GNUC__) && !defined(__clang__)
