@@ -129,7 +129,9 @@ class _Gen:
                  f'<compiler angle="{"degree" if self.degree else "radian"}" '
                  f'eulerseq="{self.eulerseq}"{auto}/>',
                  "<default>",
-                 f'  <joint axis="{_f(r.normal(size=3))}"/>',
+                 # armature: MuJoCo's compile (mj_setConst) warns of a singular mass
+                 # matrix for some random trees otherwise
+                 f'  <joint axis="{_f(r.normal(size=3))}" armature="0.01"/>',
                  '  <default class="arm">',
                  f'    <joint axis="{_f(r.normal(size=3))}" '
                  f'range="{_f([self.ang(-1.0), self.ang(1.2)])}"/>',
