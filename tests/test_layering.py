@@ -157,15 +157,17 @@ def test_check_loads_neither_casadi_nor_mujoco():
     """`itascc check` in a fresh interpreter: the modules loaded afterwards."""
     code = ("import sys\nfrom itasc_dsl.cli import main\n"
             "rc = main(['check', 'specs/pinch_grasp.itasc'])\n"
-            "print(rc, ' '.join(m for m in ('casadi', 'mujoco', 'matplotlib', 'pinocchio')"
-            " if m in sys.modules))\n")
+            "print(rc, ' '.join(m for m in ('casadi', 'mujoco', 'matplotlib', 'pinocchio',"
+            " 'itasc_dsl.model.mjcf') if m in sys.modules))\n")
     run = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
                          text=True, timeout=120)
     assert run.returncode == 0, run.stderr
     rc, *loaded = run.stdout.split()
     assert rc == "0"
     assert "casadi" not in loaded and "mujoco" not in loaded and "matplotlib" not in loaded
-    assert "pinocchio" in loaded  # the robot models are read: the check is real
+    # the robot models are read (the check is real), by the model stage's own MJCF
+    # reader: Pinocchio is not needed for that
+    assert "itasc_dsl.model.mjcf" in loaded and "pinocchio" not in loaded
 
 
 def _units(path: Path):

@@ -286,16 +286,13 @@ class _Builder:
         return syntax.Param(self.ident(n.children[0]), self.visit(n.children[1]), s)
 
     def r_robot(self, n: Any, s: Span) -> syntax.Robot:
-        body: tuple = ()
         rest = list(n.children[2:])
         prefix = None
         if rest and not isinstance(rest[0], str) and rest[0].data == "robot_prefix":
             prefix = self._str(rest.pop(0).children[0])
-        has_body = bool(rest)
-        if has_body:
-            body = tuple(self.visit(c) for c in rest[0].children)
+        body = tuple(self.visit(c) for c in rest[0].children) if rest else ()
         return syntax.Robot(self.ident(n.children[0]), self._str(n.children[1]), body, s,
-                            has_body, prefix)
+                            bool(rest), prefix)
 
     def r_control(self, n: Any, s: Span) -> syntax.Control:
         return syntax.Control(self._names(n.children[0]), s)

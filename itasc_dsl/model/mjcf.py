@@ -37,7 +37,7 @@ from .geometry import (
     xyaxes_matrix,
     zaxis_matrix,
 )
-from .robot import Coupling, Frame, Joint, Mimic, RobotLoadError, RobotModel, finish
+from .tree import Coupling, Frame, Joint, Mimic, RobotLoadError, RobotModel, finish
 from .xmlfiles import inline_includes
 
 _VELOCITY_PREFIX = "itasc/velocity_limit/"

@@ -20,7 +20,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 
 from .geometry import as_tuple, homogeneous, rpy_matrix, unit, zaxis_matrix
-from .robot import Frame, Joint, Mimic, RobotLoadError, RobotModel, finish
+from .tree import Frame, Joint, Mimic, RobotLoadError, RobotModel, finish
 
 _TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
 
