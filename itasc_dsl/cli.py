@@ -118,7 +118,11 @@ def _parser() -> argparse.ArgumentParser:
     c = command("run", "run the controller against the MuJoCo scene (physics on); writes "
                 "trace.csv and figures", _run)
     spec_arg(c)
-    c.add_argument("--scene", metavar="MJCF", help="scene file (default: the spec's `scene`)")
+    c.add_argument("--scene", metavar="MJCF", help="scene file (default: the spec's `scene`; "
+                   "without either, one is generated from the robot files)")
+    c.add_argument("--package-path", metavar="DIR", action="append", default=[],
+                   help="where URDF `package://` mesh paths are looked up (may be repeated; "
+                   "also ITASC_PACKAGE_PATH and ROS_PACKAGE_PATH)")
     c.add_argument("--duration", metavar="S", type=float, help="simulated seconds")
     c.add_argument("--rate", metavar="HZ", type=float, default=1000.0,
                    help="control rate (default 1000 Hz)")
@@ -325,7 +329,8 @@ def _run(args: argparse.Namespace) -> int:
     _checked(args)  # report spec errors before anything is built
     result = run_spec(args.spec, Path(args.out), scene=args.scene, duration=args.duration,
                       rate_hz=args.rate, overrides=_overrides(args),
-                      progress=not args.no_progress, view=args.view)
+                      progress=not args.no_progress, view=args.view,
+                      package_path=args.package_path)
     print(f"itascc: wrote {result.trace_path}", file=sys.stderr)
     return 0
 

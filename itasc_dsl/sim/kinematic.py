@@ -9,8 +9,10 @@ No physics, no servos, no contacts: every control tick (``h = 1/rate_hz`` s)
 1. ``r = ctl.step(q, t, p)`` with ``q`` the integrated joint positions and ``p`` the
    parameter vector (default: the spec's defaults, i.e. the objects where the spec puts
    them; they never move);
-2. ``q += h r.qdot`` (explicit Euler, no clipping: the controller's level 0 keeps ``q``
-   inside the limits, and a violation would be counted, not hidden).
+2. ``q = ctl.integrate(q, r.qdot, h)``: ``q += h r.qdot`` (explicit Euler, no clipping:
+   the controller's level 0 keeps ``q`` inside the limits, and a violation would be
+   counted, not hidden); a quaternion (a free base, a ball joint) by the exponential map,
+   a diff-drive base along its arc, locked joints not at all (runtime.Controller.integrate).
 
 This is the simulation of an iTaSC paper: the robot follows the commanded velocities
 exactly. It starts at the manifest's initial configuration
@@ -58,7 +60,7 @@ class KinematicTrace:
     status: np.ndarray  # (n,) status code of the step
     y: np.ndarray  # (n, NY) outputs at the step's q, manifest order
     q: np.ndarray  # (n, NQ) joint positions at the step (rad or m)
-    qdot: np.ndarray  # (n, NQ) commanded joint velocities
+    qdot: np.ndarray  # (n, NV) commanded joint velocities
     phases: list[str]  # phase names, by index
     output_names: list[str]
     joints: list[str]
@@ -157,7 +159,9 @@ def integrate(ctl, *, q0=None, params=None, duration: float | None = None,
     ST = np.zeros(n_max, dtype=int)
     Y = np.zeros((n_max, len(ctl.output_names)))
     Q = np.zeros((n_max, nq))
-    QD = np.zeros((n_max, nq))
+    # a controller-like object without NV (a test double) moves q by q + h qdot
+    QD = np.zeros((n_max, getattr(ctl, "nv", nq)))
+    move = getattr(ctl, "integrate", lambda q, qdot, h: q + h * qdot)
     bar = Progress(t_end, enabled=progress)
     ctl.reset()
     p_arg = p if p.size else None
@@ -184,7 +188,7 @@ def integrate(ctl, *, q0=None, params=None, duration: float | None = None,
                 bar.total = t_end
         if t >= t_end - 1e-9:
             break
-        q = q + h * r.qdot
+        q = move(q, r.qdot, h)
         bar.update(t, phases[phase_now])
     wall = time.perf_counter() - wall0
     if n == 0:
@@ -209,9 +213,11 @@ def simulate_kinematic(ctl, out_dir, *, duration: float | None = None,
     trace_path = write_trace(out_dir / "trace.csv", output_names=kt.output_names,
                              joints=kt.joints, phases=kt.phases,
                              status_names=ctl.status_names, t=kt.t, phase=kt.phase, y=kt.y,
-                             q=kt.q, qdot=kt.qdot, status=kt.status, decimate=decimate)
+                             q=kt.q, qdot=kt.qdot, status=kt.status, decimate=decimate,
+                             velocities=getattr(ctl, "velocity_names", kt.joints))
     n = len(kt.t)
-    summary = {"simulation": "kinematic", "integrator": "explicit Euler, q += h qdot"}
+    summary = {"simulation": "kinematic", "integrator": "explicit Euler, q += h qdot",
+               "status": "complete"}
     summary |= common_summary(output_names=kt.output_names, joints=kt.joints,
                               phases=kt.phases, status_names=ctl.status_names,
                               joint_limits=man["extra"]["joint_limits"], t=kt.t,

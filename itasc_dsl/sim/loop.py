@@ -63,15 +63,19 @@ import mujoco  # noqa: E402
 
 from ..errors import SceneError  # noqa: E402
 from .defaults import HOLD_TIME_S, MAX_DURATION_S, run_end  # noqa: E402,F401
+from .plant import Plant  # noqa: E402
 from .progress import Progress  # noqa: E402
 from .trace import (  # noqa: E402
+    RunOutputError,
     RunResult,
+    SummaryAccumulator,
     Trace,
-    common_summary,
+    TraceWriter,
     load_state,
     load_trace,
+    start_run,
+    trace_header,
     write_state,
-    write_trace,
 )
 
 __all__ = ["RunResult", "run_spec", "simulate", "Trace", "load_trace", "load_state"]
@@ -83,12 +87,17 @@ def run_spec(spec, out_dir, *, scene=None, duration=None, rate_hz: float = 1000.
              overrides: dict[str, str] | None = None, progress: bool = True,
              view: bool = False, build_dir=None, figures: bool = True,
              settle: float = 0.3, decimate: int = 1, servo_damping: float = 1.0,
-             ) -> RunResult:
+             package_path=()) -> RunResult:
     """Compile ``spec``, load the controller and run it against a MuJoCo scene.
 
     spec:      path of the .itasc file.
     out_dir:   folder for ``trace.csv``, ``run.json`` and the figures (created).
-    scene:     MJCF scene; default the spec's ``scene`` statement (relative to the spec).
+    scene:     MJCF scene; default the spec's ``scene`` statement (relative to the spec);
+               without either, one is generated from the robot files into
+               ``out_dir/scene`` (sim/scene.py); a scene with none of a robot's joints
+               is the world the robots are added to.
+    package_path: folders where ``package://`` mesh paths of URDF robots are looked up
+               (besides ITASC_PACKAGE_PATH and ROS_PACKAGE_PATH).
     duration:  simulated seconds; default: until the last phase has run ``HOLD_TIME_S``
                (6 s), at most ``MAX_DURATION_S`` (40 s) if it is never reached.
     rate_hz:   control rate (Hz); MuJoCo substeps at the model's timestep.
@@ -113,17 +122,10 @@ def run_spec(spec, out_dir, *, scene=None, duration=None, rate_hz: float = 1000.
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     build_dir = Path(build_dir) if build_dir is not None else out_dir / "build"
+    _validate(rate_hz, duration, settle, decimate)
     pipe = Pipeline(dict(overrides or {}))
     program = pipe.check_file(spec).program
-    if scene is None:
-        if not program.scene:
-            raise SceneError(f"{spec} has no `scene` statement: give the MuJoCo scene with "
-                             "`--scene FILE.xml` (or add `scene \"FILE.xml\"` to the spec)")
-        scene = spec.parent / program.scene
-    scene = Path(scene)
-    if not scene.is_file():
-        raise SceneError(f"scene file `{scene}` not found" if not scene.exists()
-                         else f"scene `{scene}` is not a file")
+    scene = _scene_for(program, spec, scene, out_dir, package_path, progress)
     t0 = time.perf_counter()
     if progress:
         print(f"itascc run: compiling {spec} -> {build_dir}", file=sys.stderr)
@@ -131,9 +133,11 @@ def run_spec(spec, out_dir, *, scene=None, duration=None, rate_hz: float = 1000.
     compile_s = time.perf_counter() - t0
     ctl = load_controller(build_dir)
     param_bodies = {o.parameter: o.name for o in program.objects if o.parameter}
+    robot_joints = [j.name for m in program.models for j in m.joints]
     res = simulate(ctl, scene, out_dir, duration=duration, rate_hz=rate_hz,
                    progress=progress, view=view, settle=settle, decimate=decimate,
-                   param_bodies=param_bodies, servo_damping=servo_damping)
+                   param_bodies=param_bodies, servo_damping=servo_damping,
+                   robot_joints=robot_joints, info={"spec": str(spec)})
     res.build_dir = build_dir
     res.summary["compile_s"] = compile_s
     res.summary["spec"] = str(spec)
@@ -147,17 +151,87 @@ def run_spec(spec, out_dir, *, scene=None, duration=None, rate_hz: float = 1000.
     return res
 
 
+def _scene_for(program, spec: Path, scene, out_dir: Path, package_path, progress: bool
+               ) -> Path:
+    """The scene file to run: given, the spec's, or generated (see run_spec)."""
+    from .scene import generate_scene
+
+    if scene is None and program.scene:
+        scene = spec.parent / program.scene
+    if scene is not None:
+        scene = Path(scene)
+        if not scene.is_file():
+            raise SceneError(f"scene file `{scene}` not found" if not scene.exists()
+                             else f"scene `{scene}` is not a file")
+        if _has_robots(scene, program):
+            return scene
+        if progress:
+            print(f"itascc run: {scene} has none of the robots' joints: adding the robots "
+                  f"to it -> {out_dir / 'scene'}", file=sys.stderr)
+        return generate_scene(program, out_dir / "scene", package_path=package_path,
+                              world=scene)
+    if progress:
+        print(f"itascc run: no scene given: generating one from the robot files -> "
+              f"{out_dir / 'scene'}", file=sys.stderr)
+    return generate_scene(program, out_dir / "scene", package_path=package_path)
+
+
+def _has_robots(scene: Path, program) -> bool:
+    """Whether the scene holds any joint of the spec's robots (then it is the whole
+    scene; a scene with none is a world to add them to)."""
+    try:
+        spec = mujoco.MjSpec.from_file(str(scene))
+    except ValueError as e:
+        raise SceneError(f"MuJoCo cannot load scene `{scene}`: "
+                         + " ".join(str(e).split())) from None
+    names = {j.name for j in spec.joints}
+    return any(j.name in names or j.name.rsplit("_", 1)[0] in names
+               for j in program.joints)
+
+
+#: the fastest control rate the loop takes (MuJoCo's timestep would shrink below 1 us)
+MAX_RATE_HZ = 1e6
+#: the most control steps of one run (the trace would be tens of GB beyond)
+MAX_STEPS = 100_000_000
+
+
+def _validate(rate_hz, duration, settle, decimate) -> None:
+    """Refuse what MuJoCo cannot take, by name (the command line checks these too)."""
+    from ..errors import UsageError
+
+    if not (isinstance(rate_hz, (int, float)) and math.isfinite(rate_hz)
+            and 0 < rate_hz <= MAX_RATE_HZ):
+        raise UsageError(f"the control rate must be in (0, {MAX_RATE_HZ:g}] Hz, got {rate_hz}")
+    if duration is not None and not (math.isfinite(duration) and duration >= 0):
+        raise UsageError(f"the duration must be a finite time >= 0 s, got {duration}")
+    if duration is not None and duration * rate_hz > MAX_STEPS:
+        raise UsageError(f"{duration:g} s at {rate_hz:g} Hz is more than {MAX_STEPS} control "
+                         "steps")
+    if not (math.isfinite(settle) and 0 <= settle <= 60):
+        raise UsageError(f"settle must be in [0, 60] s, got {settle}")
+    if int(decimate) < 1:
+        raise UsageError(f"decimate must be >= 1, got {decimate}")
+
+
 def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
              progress: bool = True, view: bool = False, settle: float = 0.3,
              decimate: int = 1, param_bodies: dict[str, str] | None = None,
-             servo_damping: float = 1.0) -> RunResult:
-    """Run a loaded controller ``ctl`` in ``scene``; write ``out_dir/trace.csv``.
+             servo_damping: float = 1.0, robot_joints=(), info: dict | None = None,
+             ) -> RunResult:
+    """Run a loaded controller ``ctl`` in ``scene``; stream ``out_dir/trace.csv``.
 
     ``param_bodies`` maps a pose parameter's name (``glass.pose``) to the MuJoCo body that
-    gives it; by default a parameter ``<obj>.pose`` of 7 entries is read from body ``<obj>``.
+    gives it; by default a parameter ``<obj>.pose`` of 7 entries is read from body
+    ``<obj>``. ``robot_joints``: every joint of the robots (mimic joints too), whose
+    gravity is compensated. ``info`` goes into ``run.json`` from the start.
+
+    A previous run's files in ``out_dir`` are removed first and ``run.json`` says
+    ``"status": "running"`` until the run ends (``complete``); Ctrl-C leaves the rows up
+    to then and ``"status": "interrupted"``, a write that fails ``"failed"``.
     """
+    _validate(rate_hz, duration, settle, decimate)
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    state_path = start_run(out_dir, {"scene": str(Path(scene).resolve()), **(info or {})})
     try:
         model = mujoco.MjModel.from_xml_path(str(scene))
     except ValueError as e:  # MuJoCo's parse and compile errors
@@ -166,7 +240,7 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
     data = mujoco.MjData(model)
     man = ctl.manifest
     joints = list(ctl.joint_names)
-    nq = len(joints)
+    plant = Plant.of(model, ctl, scene, robot_joints)
 
     # --- control period and substeps
     ctrl_dt = 1.0 / float(rate_hz)
@@ -175,48 +249,14 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
     n_sub = max(1, int(round(ctrl_dt / model.opt.timestep)))
     ctrl_dt = n_sub * model.opt.timestep  # what is actually run
 
-    # --- joints and actuators by name
-    qadr = np.zeros(nq, dtype=int)
-    act = np.zeros(nq, dtype=int)
-    jids = []
-    for i, name in enumerate(joints):
-        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
-        jids.append(jid)
-        if jid < 0:
-            raise SceneError(f"scene {scene} has no joint `{name}` (a joint of the controller)")
-        qadr[i] = model.jnt_qposadr[jid]
-        aid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
-        if aid < 0:
-            raise SceneError(f"scene {scene} has no actuator `{name}` for joint `{name}`")
-        if model.actuator_trnid[aid, 0] != jid:
-            raise SceneError(f"actuator `{name}` of scene {scene} does not drive joint "
-                             f"`{name}`")
-        act[i] = aid
-    lo = model.actuator_ctrlrange[act, 0].copy()
-    hi = model.actuator_ctrlrange[act, 1].copy()
-    limited = model.actuator_ctrllimited[act].astype(bool)
-    lo[~limited] = -np.inf
-    hi[~limited] = np.inf
-
     # --- free bodies (traced) and pose parameters (sensed)
-    free = []  # (body name, qpos address)
+    free = []  # (body name, body id) of the objects' free joints
     for j in range(model.njnt):
-        if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE:
+        if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE and j not in plant.robot_free:
             b = model.jnt_bodyid[j]
             free.append((mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b), b))
     p_default = np.array(man.get("parameter_defaults") or [], dtype=float)
-    sensed = []  # (start, body id)
-    for par in man.get("parameters") or []:
-        name = par["name"]
-        body = (param_bodies or {}).get(name)
-        if body is None and name.endswith(".pose") and int(par["length"]) == 7:
-            body = name[: -len(".pose")]
-        bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, body) if body else -1
-        if int(par["length"]) == 7 and bid >= 0:
-            sensed.append((int(par["start"]), bid))
-        else:
-            print(f"itascc run: warning: parameter `{name}` is not sensed in the scene; "
-                  "using its default", file=sys.stderr)
+    sensed = _sensed(model, man, param_bodies)
 
     def read_p(p):
         mujoco.mj_kinematics(model, data)
@@ -228,14 +268,13 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
     # --- initial state
     q0 = np.array(man["extra"]["initial_configuration"], dtype=float)
     mujoco.mj_resetData(model, data)
-    data.qpos[qadr] = q0
-    data.ctrl[act] = np.clip(q0, lo, hi)
+    data.qpos[plant.qadr] = q0
+    _command(model, data, plant, q0, np.zeros_like(q0), np.zeros(len(plant.servo_act)))
     mujoco.mj_forward(model, data)
-    kp, kv, added_kv = _servo_gains(model, data, act, qadr, servo_damping)
-    ff = kv / kp  # velocity feed-forward through the position input (see _servo_gains)
-    dofs = np.array([model.jnt_dofadr[j] for j in jids], dtype=int)
+    kp, kv, added_kv = _servo_gains(model, data, plant.servo_act, servo_damping)
+    ff = kv / np.where(kp > 0, kp, 1.0)  # velocity feed-forward (see _servo_gains)
     for _ in range(int(round(settle / model.opt.timestep))):
-        _bias_compensation(model, data, dofs)
+        _bias_compensation(model, data, plant.dofs)
         mujoco.mj_step(model, data)
 
     # --- duration
@@ -245,16 +284,14 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
     t_end = float(duration) if fixed else MAX_DURATION_S
     n_max = int(math.floor(t_end / ctrl_dt + 1e-9)) + 1
 
-    # --- trace buffers
-    ny = len(ctl.output_names)
-    T = np.zeros(n_max)
-    PH = np.zeros(n_max, dtype=int)
-    ST = np.zeros(n_max, dtype=int)
-    Y = np.zeros((n_max, ny))
-    Q = np.zeros((n_max, nq))
-    QD = np.zeros((n_max, nq))
-    FB = np.zeros((n_max, 3 * len(free)))
-
+    velocities = list(ctl.velocity_names)
+    writer = TraceWriter(out_dir / "trace.csv", output_names=ctl.output_names, joints=joints,
+                         phases=phases, status_names=ctl.status_names,
+                         bodies=[b for b, _ in free], velocities=velocities,
+                         decimate=decimate)
+    acc = SummaryAccumulator(output_names=ctl.output_names, joints=joints, phases=phases,
+                             status_names=ctl.status_names,
+                             joint_limits=man["extra"]["joint_limits"])
     viewer = _open_viewer(model, data) if view else None
     bar = Progress(t_end, enabled=progress)
     ctl.reset()
@@ -264,82 +301,131 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
     ctl_time = 0.0
     last_start = None
     phase_qpos: dict[str, list[float]] = {}
-    k = 0
-    for k in range(n_max):
-        t = k * ctrl_dt
-        q = data.qpos[qadr].copy()
-        read_p(p)
-        phase_now = ctl.phase
-        c0 = time.perf_counter()
-        r = ctl.step(q, t, p if p.size else None)
-        ctl_time += time.perf_counter() - c0
-        T[k], PH[k], ST[k] = t, phase_now, r.status
-        if phases[phase_now] not in phase_qpos:
-            phase_qpos[phases[phase_now]] = [float(v) for v in data.qpos]
-        Y[k], Q[k], QD[k] = r.y, q, r.qdot
-        for i, (_name, b) in enumerate(free):
-            FB[k, 3 * i: 3 * i + 3] = data.xpos[b]
-        if phase_now == last and last_start is None:
-            last_start = t
-            if not fixed:
-                t_end = run_end(t)
-                bar.total = t_end
-        if t >= t_end - 1e-9:
-            break
-        q_cmd = np.clip(q_cmd + r.qdot * ctrl_dt, lo, hi)
-        data.ctrl[act] = np.clip(q_cmd + ff * r.qdot, lo, hi)
-        for _ in range(n_sub):
-            _bias_compensation(model, data, dofs)
-            mujoco.mj_step(model, data)
+    status = "complete"
+    fb = np.zeros(3 * len(free))
+    try:
+        for k in range(n_max):
+            t = k * ctrl_dt
+            q = data.qpos[plant.qadr].copy()
+            read_p(p)
+            phase_now = ctl.phase
+            c0 = time.perf_counter()
+            r = ctl.step(q, t, p if p.size else None)
+            ctl_time += time.perf_counter() - c0
+            if phases[phase_now] not in phase_qpos:
+                phase_qpos[phases[phase_now]] = [float(v) for v in data.qpos]
+            for i, (_name, b) in enumerate(free):
+                fb[3 * i: 3 * i + 3] = data.xpos[b]
+            writer.row(t, phase_now, r.y, q, r.qdot, r.status, fb)
+            acc.add(t, phase_now, r.y, q, r.status)
+            if phase_now == last and last_start is None:
+                last_start = t
+                if not fixed:
+                    t_end = run_end(t)
+                    bar.total = t_end
+            if t >= t_end - 1e-9:
+                break
+            q_next = ctl.integrate(q_cmd, r.qdot, ctrl_dt)
+            rate = (q_next - q_cmd) / ctrl_dt  # (NQ,) of the 1-dof coordinates: qdot
+            q_cmd = q_next
+            q_cmd[plant.servo_q] = np.clip(q_cmd[plant.servo_q], plant.lo, plant.hi)
+            _command(model, data, plant, q_cmd, rate, ff)
+            for _ in range(n_sub):
+                _bias_compensation(model, data, plant.dofs)
+                mujoco.mj_step(model, data)
+            if viewer is not None:
+                viewer = _sync(viewer, t, wall0)
+            bar.update(t, phases[phase_now])
+    except KeyboardInterrupt:
+        status = "interrupted"
+        raise
+    except RunOutputError:
+        status = "failed"
+        raise
+    finally:
+        writer.close()
+        wall = time.perf_counter() - wall0
         if viewer is not None:
-            if not viewer.is_running():
-                viewer = None
-            else:
-                viewer.sync()
-                lag = t - (time.perf_counter() - wall0)
-                if lag > 0:
-                    time.sleep(lag)
-        bar.update(t, phases[phase_now])
-    n = k + 1
-    wall = time.perf_counter() - wall0
-    bar.done(T[n - 1], wall)
-    if viewer is not None:
-        viewer.close()
+            viewer.close()
+        summary = acc.result()
+        summary.update(info or {})
+        summary.update({"status": status, "trace_rows": writer.rows,
+                        "scene": str(Path(scene).resolve()), "control_rate_hz": 1.0 / ctrl_dt,
+                        "physics_timestep_s": float(model.opt.timestep), "substeps": n_sub,
+                        "wall_s": wall})
+        if status != "complete":  # what is known of a run that did not finish
+            _write_partial(state_path, summary)
+    bar.done(summary.get("duration_s", 0.0), wall)
     mujoco.mj_forward(model, data)
-
-    # --- write the trace and the summary
-    trace_path = write_trace(
-        out_dir / "trace.csv", output_names=ctl.output_names, joints=joints, phases=phases,
-        status_names=ctl.status_names, t=T[:n], phase=PH[:n], y=Y[:n], q=Q[:n], qdot=QD[:n],
-        status=ST[:n], bodies=[b for b, _ in free], body_xyz=FB[:n], decimate=decimate)
-    summary = common_summary(
-        output_names=ctl.output_names, joints=joints, phases=phases,
-        status_names=ctl.status_names, joint_limits=man["extra"]["joint_limits"], t=T[:n],
-        phase=PH[:n], y=Y[:n], q=Q[:n], status=ST[:n])
+    servo_names = [joints[i] for i in plant.servo_q]
     summary.update({
-        "scene": str(Path(scene).resolve()),
-        "control_rate_hz": 1.0 / ctrl_dt,
-        "physics_timestep_s": float(model.opt.timestep),
-        "substeps": n_sub,
-        "wall_s": wall,
-        "speed": float(T[n - 1]) / wall if wall > 0 else float("inf"),
-        "controller_step_us": 1e6 * ctl_time / n,
+        "speed": summary.get("duration_s", 0.0) / wall if wall > 0 else float("inf"),
+        "controller_step_us": 1e6 * ctl_time / max(1, summary["steps"]),
         "final_free_bodies": {b: [float(v) for v in data.xpos[bid]] for b, bid in free},
         "final_qpos": [float(v) for v in data.qpos],
         "phase_start_qpos": phase_qpos,
         "final_contacts": _free_body_contacts(model, data, {b for _, b in free}),
         "final_actuator_force": {j: float(data.actuator_force[a])
-                                 for j, a in zip(joints, act, strict=True)},
+                                 for j, a in zip(servo_names, plant.servo_act, strict=True)},
         "free_bodies": [b for b, _ in free],
-        "servo_kp": {j: float(v) for j, v in zip(joints, kp, strict=True)},
-        "servo_kv": {j: float(v) for j, v in zip(joints, kv, strict=True)},
+        "renamed_trace_columns": {a: b for a, b in zip(
+            trace_header(ctl.output_names, joints, [b for b, _ in free], velocities)[0],
+            writer.header, strict=True) if a != b},
+        "servo_kp": {j: float(v) for j, v in zip(servo_names, kp, strict=True)},
+        "servo_kv": {j: float(v) for j, v in zip(servo_names, kv, strict=True)},
         "servo_kv_added": bool(added_kv),
         "servo_damping_ratio": float(servo_damping),
     })
-    out = RunResult(out_dir=out_dir, build_dir=Path(), trace_path=trace_path,
-                    state_path=out_dir / "run.json", summary=summary)
+    out = RunResult(out_dir=out_dir, build_dir=Path(), trace_path=writer.path,
+                    state_path=state_path, summary=summary)
     write_state(out.state_path, out.summary)
     return out
+
+
+def _write_partial(path: Path, summary: dict) -> None:
+    try:
+        write_state(path, summary)
+    except RunOutputError:
+        pass  # the disk is full: run.json keeps saying "running", never "complete"
+
+
+def _sensed(model, man: dict, param_bodies) -> list[tuple[int, int]]:
+    """(start in p, body id) of every pose parameter read from a body of the scene."""
+    sensed = []
+    for par in man.get("parameters") or []:
+        name = par["name"]
+        body = (param_bodies or {}).get(name)
+        if body is None and name.endswith(".pose") and int(par["length"]) == 7:
+            body = name[: -len(".pose")]
+        bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, body) if body else -1
+        if int(par["length"]) == 7 and bid >= 0:
+            sensed.append((int(par["start"]), bid))
+        else:
+            print(f"itascc run: warning: parameter `{name}` is not sensed in the scene; "
+                  "using its default", file=sys.stderr)
+    return sensed
+
+
+def _command(model, data, plant: Plant, q_cmd: np.ndarray, rate: np.ndarray,
+             ff: np.ndarray) -> None:
+    """Servo inputs for the commanded configuration: the position of each 1-dof
+    coordinate plus the velocity feed-forward kv/kp * its rate, and the pose of each free
+    base's mocap target."""
+    i = plant.servo_q
+    data.ctrl[plant.servo_act] = np.clip(q_cmd[i] + ff * rate[i], plant.lo, plant.hi)
+    for k, m in plant.mocap:
+        data.mocap_pos[m] = q_cmd[k:k + 3]
+        data.mocap_quat[m] = q_cmd[k + 3:k + 7]
+
+
+def _sync(viewer, t: float, wall0: float):
+    if not viewer.is_running():
+        return None
+    viewer.sync()
+    lag = t - (time.perf_counter() - wall0)
+    if lag > 0:
+        time.sleep(lag)
+    return viewer
 
 
 def _free_body_contacts(model, data, bodies: set[int]) -> list[dict]:
@@ -368,7 +454,7 @@ def _bias_compensation(model, data, dofs: np.ndarray) -> None:
     data.qfrc_applied[dofs] = data.qfrc_bias[dofs]
 
 
-def _servo_gains(model, data, act, qadr, zeta: float):
+def _servo_gains(model, data, act, zeta: float):
     """Position servo gains ``kp``, ``kv`` of the actuators ``act``; adds damping if absent.
 
     A MuJoCo ``<position>`` actuator applies ``kp (ctrl - q) - kv qdot`` (``gainprm[0]`` =

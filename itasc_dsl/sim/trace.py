@@ -18,8 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import ItascError
+
 __all__ = ["Trace", "RunResult", "load_trace", "load_state", "write_state", "trace_header",
-           "write_trace", "common_summary"]
+           "write_trace", "common_summary", "TraceWriter", "SummaryAccumulator",
+           "RunOutputError", "start_run", "RUN_FILES"]
 
 
 @dataclass
@@ -46,50 +49,123 @@ class RunResult:
 
 
 def trace_header(output_names: Sequence[str], joints: Sequence[str],
-                 bodies: Sequence[str] = ()) -> tuple[list[str], list[int]]:
+                 bodies: Sequence[str] = (), velocities: Sequence[str] | None = None,
+                 ) -> tuple[list[str], list[int]]:
     """The trace's columns and which outputs they keep.
 
     Returns ``(header, kept)``: ``header`` is ``t, phase``, the outputs by spec name,
-    ``q.<joint>``, ``qdot.<joint>``, ``status`` and ``<body>.x/y/z`` per free body;
-    ``kept`` the indices (into ``output_names``) of the outputs written. An output named
-    like a joint column (``q.f1_base``, the joint itself as an output) is that joint's
-    position: it is written once, as the joint column, and is not in ``kept``.
+    ``q.<joint>`` (NQ: ``joints``), ``qdot.<velocity>`` (NV: ``velocities``, default the
+    joints), ``status`` and ``<body>.x/y/z`` per free body; ``kept`` the indices (into
+    ``output_names``) of the outputs written. An output named like a joint column
+    (``q.f1_base``, the joint itself as an output) is that joint's position: it is
+    written once, as the joint column, and is not in ``kept``.
+
+    Every column name is unique (docs/robustness.md, "Trace columns"): ``t``, ``phase``,
+    ``q.*``, ``qdot.*`` and ``status`` keep their names; an output whose name is one of
+    those gets ``output.`` before it (``output.qdot.x`` for a chain named ``qdot``), and a
+    free body's column that meets any other gets ``body.`` (``body.glass.x`` when a chain
+    is named like the body).
     """
+    velocities = list(joints) if velocities is None else list(velocities)
     jcols = {f"q.{j}" for j in joints}
     kept = [i for i, name in enumerate(output_names) if name not in jcols]
-    header = (["t", "phase"] + [output_names[i] for i in kept] + [f"q.{j}" for j in joints]
-              + [f"qdot.{j}" for j in joints] + ["status"]
-              + [f"{b}.{c}" for b in bodies for c in "xyz"])
+    fixed = {"t", "phase", "status"} | jcols | {f"qdot.{v}" for v in velocities}
+    outs = [output_names[i] if output_names[i] not in fixed else f"output.{output_names[i]}"
+            for i in kept]
+    header = (["t", "phase"] + outs + [f"q.{j}" for j in joints]
+              + [f"qdot.{v}" for v in velocities] + ["status"])
+    taken = set(header)
+    for b in bodies:
+        for c in "xyz":
+            name = f"{b}.{c}"
+            while name in taken:
+                name = f"body.{name}"
+            taken.add(name)
+            header.append(name)
     return header, kept
+
+
+class RunOutputError(ItascError):
+    """The run's files cannot be written (a full disk, a folder without permission)."""
+
+
+class TraceWriter:
+    """Streams ``trace.csv``: the header when opened, then one row per control step,
+    each flushed to the file as it is written, so that a run stopped by Ctrl-C or a
+    crash leaves every row up to that step. A write that fails (a full disk) raises
+    RunOutputError; the rows before it are complete lines."""
+
+    def __init__(self, path, *, output_names: Sequence[str], joints: Sequence[str],
+                 phases: Sequence[str], status_names: dict[int, str],
+                 bodies: Sequence[str] = (), velocities: Sequence[str] | None = None,
+                 decimate: int = 1) -> None:
+        self.path = Path(path)
+        self.header, self.kept = trace_header(output_names, joints, bodies, velocities)
+        self.phases, self.status_names = list(phases), status_names
+        self.decimate = max(1, int(decimate))
+        self.rows = 0
+        self._k = 0
+        try:
+            self._fh = open(self.path, "w", newline="", encoding="utf-8")
+            self._csv = csv.writer(self._fh)
+            self._write(self.header)
+        except OSError as e:
+            raise RunOutputError(f"cannot write {self.path}: {e.strerror or e}") from None
+
+    def _write(self, row: list) -> None:
+        # a row goes out whole: it is formatted first, then written and flushed
+        self._csv.writerow(row)
+        self._fh.flush()
+
+    def row(self, t: float, phase: int, y: np.ndarray, q: np.ndarray, qdot: np.ndarray,
+            status: int, body_xyz: np.ndarray | None = None) -> None:
+        k, self._k = self._k, self._k + 1
+        if k % self.decimate:
+            return
+        fb = () if body_xyz is None else body_xyz
+        row = ([f"{t:.6f}", self.phases[phase]] + [repr(float(v)) for v in y[self.kept]]
+               + [repr(float(v)) for v in q] + [repr(float(v)) for v in qdot]
+               + [self.status_names.get(int(status), status)] + [repr(float(v)) for v in fb])
+        try:
+            self._write(row)
+        except OSError as e:
+            raise RunOutputError(f"cannot write {self.path} (row {self.rows + 1}): "
+                                 f"{e.strerror or e}; the rows before it are in the "
+                                 "file") from None
+        self.rows += 1
+
+    def close(self) -> None:
+        try:
+            self._fh.close()
+        except OSError:
+            pass
 
 
 def write_trace(path, *, output_names: Sequence[str], joints: Sequence[str],
                 phases: Sequence[str], status_names: dict[int, str], t: np.ndarray,
                 phase: np.ndarray, y: np.ndarray, q: np.ndarray, qdot: np.ndarray,
                 status: np.ndarray, bodies: Sequence[str] = (),
-                body_xyz: np.ndarray | None = None, decimate: int = 1) -> Path:
+                body_xyz: np.ndarray | None = None, decimate: int = 1,
+                velocities: Sequence[str] | None = None) -> Path:
     """Write ``trace.csv`` (the contract of docs/architecture.md) from a run's arrays.
 
     ``n`` rows: ``t`` (n,) s, ``phase`` (n,) phase index (into ``phases``) active during
-    the step, ``y`` (n, NY) outputs in ``output_names`` order, ``q`` (n, NQ) measured and
-    ``qdot`` (n, NQ) commanded joint values in ``joints`` order, ``status`` (n,) codes
-    (written by name, ``status_names``), ``body_xyz`` (n, 3 * len(bodies)) world
-    positions of the free bodies. ``decimate``: write every n-th row (1 = every step).
+    the step, ``y`` (n, NY) outputs in ``output_names`` order, ``q`` (n, NQ) measured
+    joint coordinates in ``joints`` order and ``qdot`` (n, NV) commanded velocities in
+    ``velocities`` order (default ``joints``), ``status`` (n,) codes (written by name,
+    ``status_names``), ``body_xyz`` (n, 3 * len(bodies)) world positions of the free
+    bodies. ``decimate``: write every n-th row (1 = every step).
     """
-    path = Path(path)
-    header, kept = trace_header(output_names, joints, bodies)
-    n = len(t)
-    fb = np.zeros((n, 0)) if body_xyz is None else body_xyz
-    with open(path, "w", newline="", encoding="utf-8") as f:
-        w = csv.writer(f)
-        w.writerow(header)
-        for i in range(0, n, max(1, int(decimate))):
-            w.writerow([f"{t[i]:.6f}", phases[phase[i]]]
-                       + [repr(float(v)) for v in y[i, kept]] + [repr(float(v)) for v in q[i]]
-                       + [repr(float(v)) for v in qdot[i]]
-                       + [status_names.get(int(status[i]), status[i])]
-                       + [repr(float(v)) for v in fb[i]])
-    return path
+    w = TraceWriter(path, output_names=output_names, joints=joints, phases=phases,
+                    status_names=status_names, bodies=bodies, velocities=velocities,
+                    decimate=decimate)
+    try:
+        for i in range(len(t)):
+            w.row(float(t[i]), int(phase[i]), y[i], q[i], qdot[i], int(status[i]),
+                  None if body_xyz is None else body_xyz[i])
+    finally:
+        w.close()
+    return w.path
 
 
 def common_summary(*, output_names: Sequence[str], joints: Sequence[str],
@@ -122,10 +198,85 @@ def common_summary(*, output_names: Sequence[str], joints: Sequence[str],
     }
 
 
+class SummaryAccumulator:
+    """:func:`common_summary` row by row, for a run whose rows are not kept in memory:
+    ``add`` every step, ``result()`` the same dict as common_summary of the same rows."""
+
+    def __init__(self, *, output_names: Sequence[str], joints: Sequence[str],
+                 phases: Sequence[str], status_names: dict[int, str],
+                 joint_limits: list[dict]) -> None:
+        self.output_names, self.joints = list(output_names), list(joints)
+        self.phases, self.status_names = list(phases), status_names
+        limits = {x["joint"]: (x["lower"], x["upper"]) for x in joint_limits}
+        self.lo = np.array([limits[j][0] for j in joints], dtype=float)
+        self.hi = np.array([limits[j][1] for j in joints], dtype=float)
+        self.n = 0
+        self.violations = 0
+        self.excess = 0.0
+        self.counts: Counter = Counter()
+        self.phase_start: dict[str, float] = {}
+        self.last: tuple | None = None
+
+    def add(self, t: float, phase: int, y: np.ndarray, q: np.ndarray, status: int) -> None:
+        over = np.maximum(q - self.hi, self.lo - q)
+        self.violations += int(np.sum(over > 0))
+        self.excess = max(self.excess, float(over.max()) if over.size else 0.0)
+        self.counts[int(status)] += 1
+        self.phase_start.setdefault(self.phases[phase], float(t))
+        self.n += 1
+        self.last = (float(t), phase, np.array(y, dtype=float), np.array(q, dtype=float))
+
+    def result(self) -> dict:
+        if self.last is None:
+            return {"steps": 0}
+        t, phase, y, q = self.last
+        return {
+            "steps": self.n,
+            "duration_s": t,
+            "final_phase": self.phases[phase],
+            "phase_start_s": dict(self.phase_start),
+            "status_counts": {self.status_names.get(s, str(s)): int(c)
+                              for s, c in sorted(self.counts.items())},
+            "joint_limit_violations": self.violations,
+            "joint_limit_max_excess_rad": float(max(0.0, self.excess)),
+            "final_outputs": {name: float(y[i]) for i, name in enumerate(self.output_names)},
+            "final_q": {j: float(q[i]) for i, j in enumerate(self.joints)},
+        }
+
+
+#: files of a run in its folder, removed when a new run starts there (so that nothing of
+#: a previous run can be taken for this one's)
+RUN_FILES = ("trace.csv", "run.json", "outputs.png", "joints.png", "final_pose.png")
+
+
+def start_run(out_dir: Path, info: dict) -> Path:
+    """Clear a previous run's files from `out_dir` and write ``run.json`` saying that a
+    run is under way (``"status": "running"``) with `info`; its path."""
+    out_dir = Path(out_dir)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        for name in RUN_FILES:
+            (out_dir / name).unlink(missing_ok=True)
+        path = out_dir / "run.json"
+        write_state(path, {"status": "running", **info})
+    except OSError as e:
+        raise RunOutputError(f"cannot write the run's files in {out_dir}: "
+                             f"{e.strerror or e}") from None
+    return path
+
+
 def write_state(path: Path, summary: dict) -> None:
-    """Write a run's summary numbers (``run.json``)."""
-    with open(path, "w", encoding="utf-8") as f:
-        json.dump(summary, f, indent=1)
+    """Write a run's summary numbers (``run.json``), whole or not at all: into a temporary
+    file first, renamed over the old one."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        with open(tmp, "w", encoding="utf-8") as f:
+            json.dump(summary, f, indent=1)
+        tmp.replace(path)
+    except OSError as e:
+        tmp.unlink(missing_ok=True)
+        raise RunOutputError(f"cannot write {path}: {e.strerror or e}") from None
 
 
 @dataclass
@@ -151,9 +302,16 @@ class Trace:
 
 
 def load_trace(path) -> Trace:
+    """A trace CSV; ValueError if two columns have one name (a column would be lost) or
+    the last row is cut short (a run stopped while writing it: the row is dropped)."""
     with open(path, newline="", encoding="utf-8") as f:
         rows = list(csv.reader(f))
     header, body = rows[0], rows[1:]
+    dup = sorted({c for c in header if header.count(c) > 1})
+    if dup:
+        raise ValueError(f"{path}: columns named twice: {', '.join(dup)}")
+    if body and len(body[-1]) != len(header):
+        body = body[:-1]
     cols = list(zip(*body, strict=True)) if body else [[] for _ in header]
     data = {}
     phase = status = np.array([], dtype=object)

@@ -68,7 +68,9 @@ def joints(ck: Context) -> tuple[ir.Joint, ...]:
         locked = joint in ck.locked
         if joint in ck.vel_limits:
             vmax = ck.vel_limits[joint][0]
-        elif not math.isfinite(vmax) and model.quantity != "quaternion" and not locked:
+        elif (not math.isfinite(vmax) and model.quantity != "quaternion" and not locked
+              and ck.robot_models[robot].joint(model.joint).kind != "unicycle"):
+            # (a diff-drive base's x, y, yaw are no velocity's rate: its _v and _omega are)
             ck.out.warn(f"joint `{joint}` has no velocity limit in its model; add "
                           f"`velocity {joint} <= ...` to `limits`", span)
         q0, q0_span = ck.initial.get(joint, (None, None))

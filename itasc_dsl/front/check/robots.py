@@ -31,9 +31,16 @@ def _load(ck: Context, item: syntax.Robot) -> Any:
         raise BadValue(f"prefix `{prefix}` must be a name's beginning (letters, digits, _; "
                        "not a digit first): it goes before every joint and link name",
                        item.prefix.span)  # type: ignore[union-attr]
+    from ...model.packages import PREFIX, PackageError, resolve
+
     path = ck.source.directory / item.path.value
     try:
+        if item.path.value.startswith(PREFIX):
+            path = resolve(item.path.value)
         return robot_files.load_robot(path, name=name, prefix=prefix)
+    except PackageError as e:
+        raise ModelProblem(f"cannot find robot model `{item.path.value}`: {e}",
+                           item.path.span) from None
     except robot_files.RobotLoadError as e:
         raise ModelProblem(f"cannot load robot model `{item.path.value}`: {e}",
                            item.path.span) from None
@@ -223,6 +230,10 @@ def initial(ck: Context, stmt: syntax.Initial, robot: str) -> None:
 
 
 def joint_weight(ck: Context, stmt: syntax.JointWeight, robot: str) -> None:
+    if stmt.target.name in ck.velocity_only:  # a base's `_v`, a ball's `_wx`
+        v = ck.number(stmt.value, PLAIN, "a joint weight")
+        ck.weights[stmt.target.name] = ck.positive(v, stmt.value.span, "a joint weight")
+        return
     joints = ck.joints_of(stmt.target, robot)
     if not joints:
         return
