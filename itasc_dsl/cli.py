@@ -97,6 +97,8 @@ def _parser() -> argparse.ArgumentParser:
                 "constraints of a phase and optimises its lowest-priority rows", _solve)
     spec_arg(c)
     c.add_argument("--phase", metavar="NAME", help="phase to solve (default: the last one)")
+    c.add_argument("--verbose", action="store_true",
+                   help="also print what IPOPT and CasADi said while solving")
 
     c = command("analyze", "rank, degrees of freedom, redundant and conflicting "
                 "constraints, and singularities, per phase and level, at a configuration",
@@ -271,7 +273,7 @@ def _solve(args: argparse.Namespace) -> int:
         raise UsageError(f"--phase: no phase `{args.phase}`" + did_you_mean(args.phase,
                                                                              phases))
     sol = solve(program, args.phase)  # type: ignore[arg-type]
-    print(report(sol))
+    print(report(sol, verbose=args.verbose))
     return 0 if sol.feasible else 1
 
 

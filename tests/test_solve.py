@@ -65,11 +65,58 @@ def test_closed_loop_converges_to_the_ipopt_optimum(program, tmp_path):
     assert y["i_z"] == pytest.approx(iz_ipopt, rel=0.01), (y["i_z"], iz_ipopt)
 
 
-def test_conflicting_phase_is_reported(program):
-    """In `lift` the glass pose stays the default (p is fixed at position level), so
-    raising the pinch point 0.1 m conflicts with the orientation rows measured on the
-    glass: IPOPT cannot meet level 1 and says which rows remain violated."""
-    sol = solve(program, "lift")
-    assert not sol.levels[0].met
-    violated = [n for n, v in sol.levels[0].violations if v > 1e-6]
-    assert "raise" in violated
+def test_lift_honours_hold_and_by_from_where_the_phase_starts(program):
+    """`lift` (raise: place.z -> smooth by 0.1 m, stay_x/stay_y: -> hold) starts where
+    `approach`, `close` and `hold` end: there the pinch point is raised by exactly 0.1 m
+    and keeps its x and y, and level 1 is met. The oracle is MuJoCo's forward kinematics
+    of the pinch site at the two solutions. (Before, `hold` read as 0 and `by` as the
+    absolute value 0.1 m: level 1 "NOT met".)"""
+    import mujoco
+
+    lift = solve(program, "lift")
+    assert lift.path == ("approach", "close", "hold")
+    assert lift.levels[0].met, lift.levels[0].violations
+    hold = solve(program, "hold")
+    model = mujoco.MjModel.from_xml_path(str(ROOT / "specs" / "models" / "lwr_sdh.xml"))
+    data = mujoco.MjData(model)
+    site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "pinch")
+
+    def pinch(q):
+        for name, v in zip(program.joints, q, strict=True):
+            jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name.name)
+            data.qpos[model.jnt_qposadr[jid]] = v
+        mujoco.mj_kinematics(model, data)
+        return data.site_xpos[site].copy()
+
+    np.testing.assert_allclose(pinch(lift.q) - pinch(hold.q), [0, 0, 0.1], atol=1e-6)
+
+
+def test_hold_in_the_first_phase_is_the_initial_value_and_units_follow_joints(tmp_path):
+    """`-> hold` in the first phase keeps the output's value at the initial
+    configuration; prismatic joints print in m; CasADi's and IPOPT's messages (here "NLP
+    is overconstrained": more equality rows than joints) stay off the terminal."""
+    import shutil
+
+    from itasc_dsl.tools.position import report
+
+    rover = ROOT / "examples" / "specs" / "models" / "rover_arm.urdf"
+    shutil.copy(rover, tmp_path / rover.name)
+    spec = tmp_path / "s.itasc"
+    spec.write_text('task s\nrobot r from "rover_arm.urdf" {\n  initial shoulder = 20 deg\n'
+                    '  initial finger = 1 cm\n}\nframe tool on r link tool\n'
+                    'chain c: cartesian world -> tool (x, y, z, a, b, g)\n'
+                    'constraint keep_x: c.x -> hold gain 1 1/s\n'
+                    'constraint up: c.z -> 0.8 m gain 1 1/s\n'
+                    + "".join(f"constraint k{i}: c.{n} -> 0 gain 1 1/s\n"
+                              for i, n in enumerate(("y", "a", "b", "g", "a")))
+                    + 'constraint f: q.finger -> 2 cm gain 1 1/s\n')
+    prog = check_file(spec)[0]
+    sol = solve(prog)
+    out = dict(sol.outputs)
+    x0 = dict(solve(prog, q0=np.array([j.initial for j in prog.joints])).outputs)["c.x"]
+    assert out["c.x"] == pytest.approx(x0)
+    text = report(sol)
+    assert "finger                    0.020000 m" in text
+    assert "shoulder" in text and " deg)" in text
+    assert "overconstrained" in sol.messages
+    assert "overconstrained" not in text and "overconstrained" in report(sol, verbose=True)

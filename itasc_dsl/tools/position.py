@@ -17,9 +17,22 @@ from ..symbolic.position import (  # noqa: F401 - the check's API, re-exported
 )
 
 
-def report(sol: Solution) -> str:
-    """Human-readable text of a solution."""
+def _coordinate(value: float, quantity: str) -> str:
+    """A coordinate of q in its unit: rad (and degrees) for an angle, m for a length, a
+    quaternion's component as a plain number."""
+    if quantity == "length":
+        return f"{value: .6f} m"
+    if quantity == "quaternion":
+        return f"{value: .6f}"
+    return f"{value: .6f} rad ({math.degrees(value): .2f} deg)"
+
+
+def report(sol: Solution, verbose: bool = False) -> str:
+    """Human-readable text of a solution; `verbose`: IPOPT's and CasADi's messages too."""
     lines = [f"phase `{sol.phase}`: position-level solution (IPOPT, lexicographic)"]
+    if sol.path:
+        lines.append(f"  from where {' -> '.join(f'`{p}`' for p in sol.path)} end (relative "
+                     "targets: from the outputs there)")
     for lv, status in zip(sol.levels, sol.ipopt_status, strict=True):
         verdict = "met" if lv.met else "NOT met"
         lines.append(f"  level {lv.level}: {verdict} (sum of squared violations "
@@ -31,6 +44,10 @@ def report(sol: Solution) -> str:
     for name, v in sol.outputs:
         lines.append(f"    {name:<24} {v: .6g}")
     lines.append("  configuration:")
-    for name, v in zip(sol.joint_names, sol.q, strict=True):
-        lines.append(f"    {name:<24} {v: .6f} rad ({math.degrees(v): .2f} deg)")
+    quantities = sol.quantities or ("angle",) * len(sol.q)
+    for name, v, quantity in zip(sol.joint_names, sol.q, quantities, strict=True):
+        lines.append(f"    {name:<24} {_coordinate(v, quantity)}")
+    if verbose and sol.messages.strip():
+        lines.append("  IPOPT and CasADi said:")
+        lines += [f"    {line}" for line in sol.messages.rstrip().splitlines()]
     return "\n".join(lines)
