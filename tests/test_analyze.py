@@ -514,3 +514,25 @@ def test_too_fast_is_the_velocity_a_joint_target_needs(tmp_path):
     named["arm_j1"] = math.radians(80.0)  # 10 deg to go: 0.87 rad/s, within the limit
     (lv,) = analyze(program, [named[j.name] for j in program.joints]).phases[0].levels
     assert lv.speed == pytest.approx(5 * math.radians(10.0) / 1.9199, rel=1e-9) and lv.speed < 1
+
+
+def test_a_conflict_gap_reads_as_the_distance_between_targets(tmp_path):
+    """Two targets 2 rad apart on one joint at gain 5 1/s: the velocity gap is 10 rad/s
+    whatever the configuration, and the report gives it as an error of 2 rad."""
+    import shutil
+
+    from itasc_dsl.tools.analyze_text import target_gap
+
+    rover = ROOT / "examples" / "specs" / "models" / "rover_arm.urdf"
+    shutil.copy(rover, tmp_path / rover.name)
+    spec = tmp_path / "c.itasc"
+    spec.write_text('task c\nrobot r from "rover_arm.urdf" {\n  initial shoulder = 20 deg\n}\n'
+                    "constraint up: q.shoulder -> 1 rad gain 5 1/s\n"
+                    "constraint down: q.shoulder -> -1 rad gain 5 1/s priority 2\n")
+    a = analyze(check_file(spec)[0])
+    dep = next(d for lv in a.phases[0].levels for d in lv.dependencies if d.kind == "conflict")
+    assert dep.constraint == "down" and dep.gap == pytest.approx(10.0)
+    assert target_gap(dep) == pytest.approx(2.0)
+    assert "its gain of 5 1/s on an error of 2 rad" in render_text(a)
+    plain = to_plain(a)["phases"][0]["levels"][1]["dependencies"][0]
+    assert plain["target_gap"] == pytest.approx(2.0) and plain["gain"] == 5.0

@@ -81,6 +81,9 @@ class Dependency:
     on: tuple[tuple[str, int], ...]  # (constraint, level) whose rows they combine
     gap: float  # largest miss of a conflicting row, in its output's units per second
     unit: str  # of gap: "m/s", "rad/s" or "1/s"
+    # the constraint's gain (1/s) at the default parameters, None if not constant: a
+    # conflict's gap / gain is how far apart the rows' targets are (m, rad)
+    gain: float | None = None
 
 
 @dataclass(frozen=True)
@@ -253,7 +256,23 @@ class _Evaluator:
         self.pos_hi = np.array([k * (j.upper - v) if math.isfinite(j.upper) else np.inf
                                 for j, v in zip(program.joints, q, strict=True)])
         self.vmax = np.array([j.velocity for j in program.joints], float)
+        params = {prm.name: prm.default[0] for prm in program.parameters if prm.size == 1}
+        self.gains = {c.name: _constant(c.gain, params) for c in program.constraints}
         self.output_at = {name: k for k, name in enumerate(problem.output_names)}
+
+
+def _constant(e: ir.Expr, params: dict[str, float]) -> float | None:
+    """The value of a gain expression at the default parameters; None if it has none."""
+    if isinstance(e, ir.Num):
+        return e.value
+    if isinstance(e, ir.ParamRef):
+        return params.get(e.name)
+    args = [_constant(a, params) for a in e.args]
+    if any(a is None for a in args):
+        return None
+    ops = {"+": lambda a, b: a + b, "-": lambda a, b: a - b, "*": lambda a, b: a * b,
+           "/": lambda a, b: a / b if b else math.nan, "neg": lambda a: -a}
+    return ops[e.op](*args) if e.op in ops else None
 
 
 def _rank(M: np.ndarray) -> int:
@@ -341,8 +360,9 @@ def _phase_levels(problem: SymbolicProblem, active: Sequence[int], ev: _Evaluato
             on = tuple((problem.constraints[j].name, problem.constraints[j].level) if j >= 0
                        else (problem.joint_names[-1 - j], 0)  # level 0: the hard bounds
                        for j in sorted(f["on"], key=lambda j: (j >= 0, abs(j))))
-            deps.append(Dependency(problem.constraints[ci].name, level, kind, f["rows"],
-                                   f["of"], on, f["gap"], f["unit"]))
+            name = problem.constraints[ci].name
+            deps.append(Dependency(name, level, kind, f["rows"], f["of"], on, f["gap"],
+                                   f["unit"], ev.gains.get(name)))
         deps.sort(key=lambda d: ({"conflict": 0, "redundant": 1, "zero": 2}[d.kind],
                                  members.index(next(ci for ci in members
                                                     if problem.constraints[ci].name

@@ -47,7 +47,27 @@ def describe(d: Dependency) -> str:
                else f"level {d.level} is met in least squares (RELAXED)")
     return (f"conflict: `{d.constraint}`: {rows} depend{'s' if d.of == 1 else ''} on "
             f"{_names(d.on, d.level)} but ask{'s' if d.of == 1 else ''} for a velocity "
-            f"{_g(d.gap, 3)} {d.unit} away from what they allow; {verdict}")
+            f"{_g(d.gap, 3)} {d.unit} away from what they allow{_apart(d)}; {verdict}")
+
+
+def target_gap(d: Dependency) -> float | None:
+    """How far apart (m, rad; plain for a plain output) the targets of a conflict are:
+    its velocity gap over the constraint's gain (a row asks for gain x error, so a gap of
+    124 rad/s at a gain of 5 1/s is two targets 24.8 rad apart); None without a constant
+    gain > 0."""
+    if d.kind != "conflict" or d.gain is None or not d.gain > 0:
+        return None
+    return d.gap / d.gain
+
+
+def _apart(d: Dependency) -> str:
+    """`` (its gain of 5 1/s on an error of 24.8 rad)``: the gap as a position error."""
+    apart = target_gap(d)
+    if apart is None:
+        return ""
+    unit = d.unit[:-2] if d.unit.endswith("/s") and d.unit != "1/s" else ""
+    return (f" (that is its gain of {_g(d.gain, 3)} 1/s on an error of "
+            f"{_g(apart, 3)}{' ' + unit if unit else ''}: the targets are that far apart)")
 
 
 def _where(c: ChainSingularity) -> str:
@@ -163,7 +183,7 @@ def to_plain(a: Analysis) -> dict:
     def dep(d: Dependency) -> dict:
         return {"constraint": d.constraint, "kind": d.kind, "rows": d.rows, "of": d.of,
                 "on": [{"constraint": n, "level": lv} for n, lv in d.on],
-                "gap": d.gap, "unit": d.unit}
+                "gap": d.gap, "unit": d.unit, "gain": d.gain, "target_gap": target_gap(d)}
 
     def nan(x: float) -> float | None:
         return None if math.isnan(x) else x
