@@ -49,9 +49,15 @@ def frame(ck: Context, item: syntax.Frame) -> None:
             if model is not None:
                 names = model.site_names if item.part == "site" else model.link_names
                 if item.part_name.name not in names:
+                    other = "link" if item.part == "site" else "site"
+                    others = model.link_names if item.part == "site" else model.site_names
+                    hint = (f"; it has a {other} `{item.part_name.name}`: write `on {on} "
+                            f"{other} {item.part_name.name}`"
+                            if item.part_name.name in others else
+                            did_you_mean(item.part_name.name, names))
                     raise UnknownName(
-                        f"robot `{on}` has no {item.part} `{item.part_name.name}`"
-                        + did_you_mean(item.part_name.name, names), item.part_name.span)
+                        f"robot `{on}` has no {item.part} `{item.part_name.name}`" + hint,
+                        item.part_name.span)
             value = ir.Frame(item.name.name, "robot", on, item.part, item.part_name.name,
                              pos, quat, item.span)
     ck.decls[item.name.name].value = value
