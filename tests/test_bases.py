@@ -246,3 +246,22 @@ def test_mimic_of_a_missing_joint_is_named(tmp_path):
                     '<mimic joint="nope"/></joint></robot>')
     with pytest.raises(RobotLoadError, match="follows joint 'nope', which does not exist"):
         load_robot(path)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_urdf_joints_in_mujocos_order(seed, tmp_path):
+    """Depth first, children in the file's order: the order MuJoCo's URDF importer gives
+    the joints (and the one the generated scenes' qpos has)."""
+    import mujoco
+
+    import re
+
+    path = tmp_path / "r.urdf"
+    text = _urdf(seed + 40, floating=False, mimic=False)
+    # MuJoCo wants mass on moving bodies
+    path.write_text(re.sub(r'<link name="([^"]+)"/>', r'<link name="\1"><inertial><mass '
+                           r'value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" '
+                           r'ixz="0" iyz="0"/></inertial></link>', text))
+    robot = load_robot(path)
+    m = mujoco.MjModel.from_xml_path(str(path))
+    assert [j.name for j in robot.joints] == [m.joint(i).name for i in range(m.njnt)]

@@ -80,15 +80,20 @@ def read(root: ET.Element, given: str) -> RobotModel:
             f"{len(roots)} root links ({', '.join(roots[:5])}); a URDF has one"))
     joints: list[Joint] = []
     frames: list[Frame] = []
-    # (link, parent joint index, pose of the link in that joint's frame)
-    stack: list[tuple[str, int, np.ndarray]] = [(roots[0], -1, np.eye(4))]
+    # depth first, children in the file's order: (link, parent joint index, pose of the
+    # link in that joint's frame), or a joint still to read (its element, the parent
+    # link's joint and pose); a joint is numbered when its child's subtree comes next
+    stack: list[tuple] = [("link", roots[0], -1, np.eye(4))]
     while stack:
-        link, pj, T = stack.pop()
+        item = stack.pop()
+        if item[0] == "joint":
+            _, j, pj, T, root_joint = item
+            stack.append(("link", *_joint(j, pj, T, given, joints, root_joint)))
+            continue
+        _, link, pj, T = item
         frames.append(Frame(link, "link", pj, as_tuple(T)))
-        todo = []
-        for j in children.get(link, []):
-            todo.append(_joint(j, pj, T, given, joints, root_joint=link == roots[0]))
-        stack.extend(reversed(todo))
+        stack.extend(("joint", j, pj, T, link == roots[0])
+                     for j in reversed(children.get(link, [])))
     if len(frames) != len(link_names):
         raise RobotLoadError(f"robot file '{given}': links not connected to the root "
                              f"'{roots[0]}' (a cycle among the others)")
