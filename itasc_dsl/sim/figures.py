@@ -152,12 +152,16 @@ def joints_figure(tr: Trace, path) -> Path:
         a.plot(tr.t, tr[f"q.{j}"], label=j, linewidth=1.2)
     for j in hand:
         b.plot(tr.t, tr[f"q.{j}"], label=j, linewidth=1.2)
-    for ax, title in ((a, "arm joints (measured)"), (b, "hand joints (measured)")):
+    # a robot other than the reference one: its joints in the upper panel, nothing below
+    titles = (("arm joints (measured)", "hand joints (measured)") if hand else
+              ("joint coordinates (measured; rad, m)", "no hand joints"))
+    for ax, title in zip((a, b), titles, strict=True):
         shade_phases(ax, tr, label=ax is a)
-        ax.set_ylabel("angle [rad]")
+        ax.set_ylabel("angle [rad]" if hand or ax is b else "rad, m")
         ax.set_title(title, fontsize=10, pad=12 if ax is a else 4)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, ncol=4)
+        if ax.get_lines():
+            ax.legend(fontsize=7, ncol=4)
     b.set_xlabel("time [s]")
     fig.tight_layout()
     return save_figure(fig, path)

@@ -94,6 +94,46 @@ def _mesh_copy(src: Path, meshes: Path, notes: list[str]) -> str | None:
     return f"meshes/{name}"
 
 
+_INERTIA = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+
+
+def _repair_inertial(link: ET.Element, path: Path, notes: list[str]) -> None:
+    """A link's inertia as MuJoCo takes it: positive principal moments, each below the sum
+    of the other two by a margin that survives the 6 digits of the scene file (a physical
+    body's are). URDFs have some that are not (TIAGo's antennas, its point masses): the
+    nearest such inertia replaces it; a link with an inertia and no mass gets 1 g. The
+    repaired links are named in `notes`."""
+    inertial = link.find("inertial")
+    if inertial is None:
+        return
+    mass = inertial.find("mass")
+    inertia = inertial.find("inertia")
+    try:
+        m = float(mass.get("value", "0")) if mass is not None else 0.0
+        v = {k: float(inertia.get(k, "0")) for k in _INERTIA} if inertia is not None else {}
+    except ValueError:
+        return  # MuJoCo's importer names a malformed number itself
+    if not v or (m <= 0 and not any(v.values())):
+        return  # no inertial at all: a massless frame, which MuJoCo takes
+    full = np.array([[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]],
+                     [v["ixz"], v["iyz"], v["izz"]]])
+    lam, vec = np.linalg.eigh(full)
+    fixed = np.maximum(lam, 1e-9)
+    for k in range(3):  # each principal moment below the sum of the other two
+        others = fixed.sum() - fixed[k]
+        fixed[k] = min(fixed[k], others * (1 - 1e-4))
+    changed = not np.allclose(fixed, lam, rtol=0, atol=0)
+    if m <= 0 and mass is not None:  # an inertia without a mass
+        mass.set("value", "0.001")
+        changed = True
+    if changed:
+        full = vec @ np.diag(fixed) @ vec.T
+        for (i, j), k in zip(((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)), _INERTIA,
+                             strict=True):
+            inertia.set(k, repr(float(full[i, j])))  # type: ignore[union-attr]
+        notes.append(str(link.get("name")))
+
+
 def _urdf_spec(path: Path, scene_dir: Path, search: list[Path],
                notes: list[str]) -> mujoco.MjSpec:
     """A MuJoCo spec of a URDF robot, its meshes in scene_dir/meshes."""
@@ -111,6 +151,14 @@ def _urdf_spec(path: Path, scene_dir: Path, search: list[Path],
                     parent.remove(geom)
                     break
                 mesh.set("filename", rel)
+    repaired: list[str] = []
+    for link in root.findall("link"):
+        _repair_inertial(link, path, repaired)
+    if repaired:
+        notes.append(f"robot `{path.name}`: {len(repaired)} link inertias MuJoCo would refuse "
+                     "(not positive, or a principal moment above the sum of the other two) "
+                     "are replaced by the nearest it takes: " + ", ".join(repaired[:8])
+                     + (", ..." if len(repaired) > 8 else ""))
     for old in root.findall("mujoco"):
         root.remove(old)
     ext = ET.Element("mujoco")
@@ -329,6 +377,8 @@ def generate_scene(program, scene_dir, *, package_path=(), world=None) -> Path:
         _add_world(scene, program)
     else:
         scene = _mjcf_spec(Path(world).resolve(), scene_dir)
+    # inertias off the triangle inequality by rounding (URDFs have them) are balanced
+    scene.compiler.balanceinertia = True
     spec_dir = Path(program.spec_dir)
     for robot, model in zip(program.robots, program.models, strict=True):
         _add_robot(scene, robot, model, spec_dir, scene_dir, search, notes)
