@@ -252,9 +252,9 @@ def test_mimic_of_a_missing_joint_is_named(tmp_path):
 def test_urdf_joints_in_mujocos_order(seed, tmp_path):
     """Depth first, children in the file's order: the order MuJoCo's URDF importer gives
     the joints (and the one the generated scenes' qpos has)."""
-    import mujoco
-
     import re
+
+    import mujoco
 
     path = tmp_path / "r.urdf"
     text = _urdf(seed + 40, floating=False, mimic=False)

@@ -220,7 +220,7 @@ def test_floating_base_example_reaches_its_6d_goal(tmp_path):
     pipe = Pipeline({})
     pipe.compile_program(pipe.check_file(spec).program, tmp_path)
     ctl = load_controller(tmp_path)
-    assert (ctl.nq, ctl.nv) == (12, 11)
+    assert (ctl.nq, ctl.nv) == (12, 10)
     q = np.array(ctl.manifest["extra"]["initial_configuration"])
     h = 0.005
     e0 = None

@@ -189,16 +189,25 @@ def test_mobile_manipulator_reaches_beyond_its_arm_with_physics_on(tmp_path):
     assert np.abs(lateral).sum() < 0.02 * np.abs(forward).sum()
 
 
-def _reach(spec: Path, tmp_path: Path, body: str, target) -> float:
-    res = run_spec(spec, tmp_path, duration=8.0, progress=False, figures=False)
+def _reach(spec: Path, tmp_path: Path, body: str, target, duration: float = 8.0) -> float:
+    res = run_spec(spec, tmp_path, duration=duration, progress=False, figures=False)
     state = json.loads(res.state_path.read_text())
-    assert state["status"] == "complete" and state["joint_limit_violations"] == 0
+    # a joint held at a limit (a gripper at 0) may sag below it by rounding in physics
+    assert state["status"] == "complete" and state["joint_limit_max_excess_rad"] < 1e-5
     m = mujoco.MjModel.from_xml_path(state["scene"])
     d = mujoco.MjData(m)
     d.qpos[:] = state["final_qpos"]
     mujoco.mj_kinematics(m, d)
     return float(np.linalg.norm(d.xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, body)]
                                 - np.asarray(target)))
+
+
+@pytest.mark.slow
+def test_floating_base_example_in_mujoco(tmp_path):
+    """examples/specs/floating_reach.itasc with physics on: the free base carried by its
+    mocap weld, the tool within 5 mm of the goal (MuJoCo's forward kinematics)."""
+    assert _reach(EXAMPLES / "floating_reach.itasc", tmp_path, "tool", [1.2, 0.4, 1.6],
+                  duration=8.0) < 5e-3
 
 
 @pytest.mark.slow

@@ -65,6 +65,7 @@ def test_closed_loop_converges_to_the_ipopt_optimum(program, tmp_path):
     assert y["i_z"] == pytest.approx(iz_ipopt, rel=0.01), (y["i_z"], iz_ipopt)
 
 
+@pytest.mark.slow
 def test_lift_honours_hold_and_by_from_where_the_phase_starts(program):
     """`lift` (raise: place.z -> smooth by 0.1 m, stay_x/stay_y: -> hold) starts where
     `approach`, `close` and `hold` end: there the pinch point is raised by exactly 0.1 m

@@ -194,12 +194,17 @@ def group(ck: Context, stmt: syntax.Group, model: Any, robot: str) -> tuple[str,
 
 
 def control(ck: Context, stmt: syntax.Control, model: Any, robot: str) -> None:
-    """Lock every coordinate of `robot` that `stmt` does not list (by joint or group).
+    """Lock every coordinate of `robot` that `stmt` does not list (by joint or group; a
+    joint with several coordinates, such as the base named after the robot, by its name).
     A joint with several coordinates moves or is locked as a whole."""
     moving: set[str] = set()
+    whole = {c.joint for c in ck.coordinates[robot] if not model.joint(c.joint).scalar}
     for n in stmt.names:
         if n.name in ck.followers:
             raise _unknown_joint(ck, n, model, robot)
+        if n.name in whole:  # a base (named after the robot) or a ball joint: all of it
+            moving.update(c.name for c in ck.coordinates[robot] if c.joint == n.name)
+            continue
         joints = ck.joints_of(n, robot)
         if joints is None:
             continue
