@@ -6,9 +6,11 @@
  *   gcc -std=c99 -Wall -Wextra -Werror -O2 -DCTL_HEADER='"name.h"' -DCTL_NAME=name -DCTL_UNAME=NAME \
  *       -I DIR examples/embed_loop.c -L DIR -lname -Wl,-rpath,DIR -lm -o embed_loop
  *
- * It integrates qdot with explicit Euler (no physics) at 1 kHz for 1000 steps and prints
- * a summary: final phase, status counts, max |qdot|.  The workspace is a static buffer:
- * nothing is allocated in the loop. */
+ * It moves q by qdot (no physics) at 1 kHz for 1000 steps and prints a summary: final
+ * phase, status counts, max |qdot|.  q has NQ entries, qdot NV (they differ for floating
+ * and mobile bases, ball joints and locked joints): _integrate moves q the right way for
+ * all of them (explicit Euler q + dt qdot where NV = NQ).  The workspace is a static
+ * buffer: nothing is allocated in the loop. */
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -26,7 +28,7 @@
 static double work_buf[1 << 20]; /* 8 MiB, double-aligned; checked against work_size() */
 
 int main(void) {
-    double q[UP(_NQ)], qdot[UP(_NQ)];
+    double q[UP(_NQ)], qdot[UP(_NV)];
     const double dt = 1e-3;
     int counts[16], i, k, status;
     double vmax = 0.0;
@@ -40,14 +42,14 @@ int main(void) {
     for (k = 0; k < 1000; ++k) {
         status = FN(_step)(work_buf, k * dt, q, NULL, qdot, NULL);
         counts[status & 15]++;
-        for (i = 0; i < UP(_NQ); ++i) {
+        for (i = 0; i < UP(_NV); ++i) {
             if (!isfinite(qdot[i])) {
                 fprintf(stderr, "non-finite qdot at step %d\n", k);
                 return 1;
             }
             if (fabs(qdot[i]) > vmax) vmax = fabs(qdot[i]);
-            q[i] += dt * qdot[i];
         }
+        FN(_integrate)(q, qdot, dt, q);
     }
     printf("steps 1000 phase %d max_abs_qdot %.6g", FN(_phase)(work_buf), vmax);
     for (i = 0; i < 8; ++i) printf(" %s=%d", FN(_status_name)(i), counts[i]);
