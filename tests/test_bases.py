@@ -133,7 +133,8 @@ def _log_rotation(R):
     return w / 2 if th < 1e-9 else w * th / (2 * np.sin(th))
 
 
-@pytest.mark.parametrize("seed", range(8))
+@pytest.mark.parametrize("seed", [0, 1, 2] + [pytest.param(s, marks=pytest.mark.slow)
+                                          for s in range(3, 8)])
 def test_floating_and_mimic_urdf_against_pinocchio(seed, tmp_path):
     path = tmp_path / "r.urdf"
     path.write_text(_urdf(seed, floating=True, mimic=seed % 2 == 0))
@@ -170,7 +171,8 @@ def test_floating_and_mimic_urdf_against_pinocchio(seed, tmp_path):
             np.testing.assert_allclose(J_ad, J, atol=1e-10, err_msg=f.name)
 
 
-@pytest.mark.parametrize("seed", range(3))
+@pytest.mark.parametrize("seed", [0] + [pytest.param(s, marks=pytest.mark.slow)
+                                      for s in (1, 2)])
 def test_floating_jacobian_against_finite_differences_on_the_manifold(seed, tmp_path):
     path = tmp_path / "r.urdf"
     path.write_text(_urdf(seed + 20, floating=True, mimic=True))

@@ -101,6 +101,7 @@ def test_random_mjcf_matches_mujoco(seed, tmp_path):
     _check_document(random_mjcf(seed, couple=seed % 2 == 1), tmp_path, seed)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", range(6, 40))
 def test_random_mjcf_matches_mujoco_more(seed, tmp_path):
     _check_document(random_mjcf(seed, free=seed % 3 == 0, couple=seed % 2 == 1), tmp_path,
