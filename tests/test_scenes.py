@@ -102,7 +102,7 @@ def test_missing_package_is_named(tmp_path):
 def test_generated_scene_matches_the_kinematics(tmp_path):
     """Every link of the generated scene, at a random configuration, where the
     controller's kinematics puts it (MuJoCo's forward kinematics as the oracle), for a
-    diff-drive base and a free base."""
+    diff-drive, a free and a planar base."""
     import casadi as ca
 
     from itasc_dsl.symbolic.kinematics import build_scene
@@ -112,7 +112,9 @@ def test_generated_scene_matches_the_kinematics(tmp_path):
     spec = tmp_path / "s.itasc"
     spec.write_text('task s\nrobot car from "rover_arm.urdf" {\n  base diff_drive at '
                     '[0.2, 0.1, 0.05] m rpy [0, 0, 20] deg\n}\nrobot fly from '
-                    '"rover_arm.urdf" prefix "f_" {\n  base free at [0, 1, 1] m\n}\n')
+                    '"rover_arm.urdf" prefix "f_" {\n  base free at [0, 1, 1] m\n}\n'
+                    'robot pl from "rover_arm.urdf" prefix "p_" {\n  base planar at '
+                    '[1, -1, 0.1] m rpy [0, 0, -40] deg\n}\n')
     prog = _program(spec)
     m = mujoco.MjModel.from_xml_path(str(generate_scene(prog, tmp_path / "scene")))
     d = mujoco.MjData(m)
@@ -127,9 +129,9 @@ def test_generated_scene_matches_the_kinematics(tmp_path):
     fid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "fly")
     d.qpos[m.jnt_qposadr[fid]:m.jnt_qposadr[fid] + 7] = q[fq - 3:fq + 4]
     finger = [j.name for j in prog.joints].index("finger")
-    for name, lead in (("finger_mirror", finger), ("f_finger_mirror",
-                                                   [j.name for j in prog.joints].index(
-                                                       "f_finger"))):
+    names = [j.name for j in prog.joints]
+    for name, lead in (("finger_mirror", finger), ("f_finger_mirror", names.index("f_finger")),
+                       ("p_finger_mirror", names.index("p_finger"))):
         d.qpos[m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)]] = q[lead]
     mujoco.mj_kinematics(m, d)
     robots = []
