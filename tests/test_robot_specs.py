@@ -233,3 +233,17 @@ def test_floating_base_example_reaches_its_6d_goal(tmp_path):
         q = ctl.integrate(q, r.qdot, h)
     assert np.abs(r.y).max() < 1e-6
     assert np.linalg.norm(q[3:7]) == pytest.approx(1.0, abs=1e-12)
+
+
+@pytest.mark.slow
+def test_analyze_counts_velocities_not_coordinates():
+    """`itascc analyze` on the floating example: 6 rows of rank 6 leave NV - 6 = 4 degrees
+    of freedom (NQ is 12, NV 10), and a diff-drive base's velocity is named as such."""
+    from itasc_dsl.pipeline import check_file
+    from itasc_dsl.tools.analyze import analyze
+
+    a = analyze(check_file(ROOT / "examples" / "specs" / "floating_reach.itasc")[0])
+    level = a.phases[0].levels[0]
+    assert (level.rank, level.dof_left) == (6, 4)
+    m = analyze(check_file(ROOT / "examples" / "specs" / "mobile_reach.itasc")[0])
+    assert m.phases[0].levels[0].speed_joint == "rover_v"

@@ -79,12 +79,15 @@ def index_jacobians(program: ir.TaskProgram, q: np.ndarray, p: np.ndarray,
         return {}
     lowering = _Lowering(program)
     lowering.run()
-    joint_at = {j.name: k for k, j in enumerate(program.joints)}
+    # one column per velocity of the scene (dy/dq G(q)), as the lowering's index rows
+    names = [v.name for m in lowering.scene.robots for v in m.velocities]
     out = {}
     for index in program.indices:
         J = twist_jacobian(lowering.frames[index.of_frame], lowering.q,
                            lowering.frames[index.in_frame])
-        cols = [joint_at[j] for j in index.joints]
+        if not program.trivial_velocities:
+            J = ca.mtimes(J, lowering.scene.tangent_map())
+        cols = [names.index(j) for j in index.joints]
         out[index.name] = np.array(ca.Function("J", [lowering.q, lowering.p],
                                                [ca.densify(J[:, cols])])(q, p))
     return out

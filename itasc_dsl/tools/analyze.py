@@ -209,7 +209,8 @@ def analyze(program: ir.TaskProgram, q: Sequence[float] | None = None, tau: floa
     for ph_ir, ph in zip(program.phases, problem.phases, strict=True):
         if ph_ir.name not in chosen:
             continue
-        levels = _phase_levels(problem, ph.active, ev, n, quantity)
+        # the rows' columns are qdot's: NV (program.nv), one per velocity
+        levels = _phase_levels(problem, ph.active, ev, program.nv, quantity)
         used = {o for ci in ph.active for o in by_name[problem.constraints[ci].name].outputs}
         results.append(PhaseAnalysis(
             ph_ir.name, levels,
@@ -250,12 +251,18 @@ class _Evaluator:
         # the position part of the hard bounds, K_lim (q_min - q) <= qdot <= K_lim
         # (q_max - q): a joint row it excludes conflicts with the limits (the velocity
         # limits only make a level wait)
+        # per velocity (qdot's entries): the limits of the coordinate it moves, if any
         k = program.limit_gain
-        self.pos_lo = np.array([k * (j.lower - v) if math.isfinite(j.lower) else -np.inf
-                                for j, v in zip(program.joints, q, strict=True)])
-        self.pos_hi = np.array([k * (j.upper - v) if math.isfinite(j.upper) else np.inf
-                                for j, v in zip(program.joints, q, strict=True)])
-        self.vmax = np.array([j.velocity for j in program.joints], float)
+        lo, hi = [], []
+        for v in program.dofs:
+            j = program.joints[v.coordinate] if v.coordinate >= 0 else None
+            qv = q[v.coordinate] if j is not None else 0.0
+            lo.append(k * (j.lower - qv) if j is not None and math.isfinite(j.lower)
+                      else -np.inf)
+            hi.append(k * (j.upper - qv) if j is not None and math.isfinite(j.upper)
+                      else np.inf)
+        self.pos_lo, self.pos_hi = np.array(lo), np.array(hi)
+        self.vmax = np.array([v.limit for v in program.dofs], float)
         params = {prm.name: prm.default[0] for prm in program.parameters if prm.size == 1}
         self.gains = {c.name: _constant(c.gain, params) for c in program.constraints}
         self.output_at = {name: k for k, name in enumerate(problem.output_names)}
@@ -358,7 +365,7 @@ def _phase_levels(problem: SymbolicProblem, active: Sequence[int], ev: _Evaluato
         deps = []
         for (ci, kind), f in findings.items():
             on = tuple((problem.constraints[j].name, problem.constraints[j].level) if j >= 0
-                       else (problem.joint_names[-1 - j], 0)  # level 0: the hard bounds
+                       else (problem.qdot_names[-1 - j], 0)  # level 0: the hard bounds
                        for j in sorted(f["on"], key=lambda j: (j >= 0, abs(j))))
             name = problem.constraints[ci].name
             deps.append(Dependency(name, level, kind, f["rows"], f["of"], on, f["gap"],
@@ -371,7 +378,7 @@ def _phase_levels(problem: SymbolicProblem, active: Sequence[int], ev: _Evaluato
             level, tuple(problem.constraints[ci].name for ci in members), tuple(free_bands),
             len(all_rows), _rank(np.array(all_rows).reshape(-1, n)), rank_now - rank_above,
             n - rank_now, sigma, tuple(deps), float(ratio[worst]),
-            problem.joint_names[worst]))
+            problem.qdot_names[worst]))
         binding_above = stacked
     return tuple(out)
 
