@@ -155,7 +155,7 @@ def solve(problem, q, p, tau, phase: int, y0=None, h: float = 0.0,
           prev: OracleResult | None = None) -> OracleResult:
     """One step at (q, p, tau) in `phase`; h and prev: the time since the previous step
     and its result (None: the first step)."""
-    n = problem.q.numel()
+    n = problem.nv  # qdot's length: NQ unless a robot has a base, ball or locked joints
     cons, lo, hi = _numeric(problem, q, p, tau, y0)
     lo, hi = _bounds_fixed(lo, hi)
     wq = np.asarray(problem.joint_weights, float)

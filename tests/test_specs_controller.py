@@ -271,30 +271,45 @@ def test_closed_loop_from_the_initial_configuration_never_fails(compiled):
             r = ctl.step(q, k * 1e-3)
             if r.status not in (0, 1):
                 bad[(phase, k)] = ctl.status_names[r.status]
-            q = q + 1e-3 * r.qdot
+            q = ctl.integrate(q, r.qdot, 1e-3)  # q + dt qdot unless NV != NQ
     assert not bad, f"{len(bad)} steps failed, first: {sorted(bad.items())[:5]}"
 
 
 def test_hard_bounds_hold_far_from_home(compiled):
+    """Random q around and beyond the joint ranges (coordinates without limits within 1
+    of their initial value; quaternions unit): every velocity within its limit, and each
+    velocity of a 1-dof coordinate within K_lim times its distance to the range (back
+    into it from outside)."""
     program, problem, ctl = compiled
     rng = np.random.default_rng(11)
+    q0 = np.array([j.initial for j in program.joints])
     lo_q = np.array([j.lower for j in program.joints])
     hi_q = np.array([j.upper for j in program.joints])
-    vmax = np.array([j.velocity for j in program.joints])
+    draw_lo = np.where(np.isfinite(lo_q), lo_q - 0.1, q0 - 1.0)
+    draw_hi = np.where(np.isfinite(hi_q), hi_q + 0.1, q0 + 1.0)
+    quats = [i for i, j in enumerate(program.joints) if j.quantity == "quaternion"]
+    dofs = program.dofs
+    vmax = np.array([v.limit for v in dofs])
+    at = np.array([v.coordinate for v in dofs])
+    scalar = at >= 0
     k = program.limit_gain
     for _ in range(30):
-        q = rng.uniform(lo_q - 0.1, hi_q + 0.1)  # some joints outside their range
+        q = rng.uniform(draw_lo, draw_hi)  # some joints outside their range
+        for i in quats[::4]:
+            q[i:i + 4] /= np.linalg.norm(q[i:i + 4])
         ctl.reset()
         r = ctl.step(q, 0.0)
         assert np.all(np.isfinite(r.qdot))
         assert np.all(np.abs(r.qdot) <= vmax * (1 + 1e-9))
-        inside = (q >= lo_q) & (q <= hi_q)
-        lo = np.maximum(-vmax, k * (lo_q - q))
-        hi = np.minimum(vmax, k * (hi_q - q))
-        assert np.all(r.qdot[inside] >= lo[inside] - 1e-9)
-        assert np.all(r.qdot[inside] <= hi[inside] + 1e-9)
+        qs, v = q[at[scalar]], r.qdot[scalar]
+        lo_s, hi_s, vm = lo_q[at[scalar]], hi_q[at[scalar]], vmax[scalar]
+        inside = (qs >= lo_s) & (qs <= hi_s)
+        lo = np.maximum(-vm, k * (lo_s - qs))
+        hi = np.minimum(vm, k * (hi_s - qs))
+        assert np.all(v[inside] >= lo[inside] - 1e-9)
+        assert np.all(v[inside] <= hi[inside] + 1e-9)
         # outside the range every joint moves back towards it
-        assert np.all(r.qdot[q < lo_q] >= 0) and np.all(r.qdot[q > hi_q] <= 0)
+        assert np.all(v[qs < lo_s] >= 0) and np.all(v[qs > hi_s] <= 0)
 
 
 def test_manifest_describes_the_controller(compiled):
@@ -306,3 +321,4 @@ def test_manifest_describes_the_controller(compiled):
     assert {c["name"] for c in m["constraints"]} == {c.name for c in program.constraints
                                                     if c.enabled}
     assert m["NQ"] == ctl.nq == program.nq and m["NY"] == program.ny
+    assert m["NV"] == ctl.nv == program.nv and m["velocities"] == [v.name for v in program.dofs]
