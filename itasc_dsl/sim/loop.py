@@ -6,16 +6,21 @@
 
 The closed loop (one control tick every ``1/rate_hz`` s of simulated time):
 
-1. measure: the robot joint positions are read from MuJoCo ``qpos`` (by joint name, in the
-   manifest's joint order); the pose of every object whose pose is a runtime parameter
+0. the scene: the one given, the spec's ``scene``, or one generated from the robot files
+   (``sim/scene.py``; also when the given scene holds none of the robots' joints: it is
+   then the world the robots are added to).
+1. measure: the robot joint coordinates are read from MuJoCo ``qpos`` (by joint name, in
+   the manifest's joint order; a free base's seven from its free joint: ``sim/plant.py``);
+   the pose of every object whose pose is a runtime parameter
    (``<object>.pose``: x y z qw qx qy qz) is read from the MuJoCo body of the same name
    (its frame, in world coordinates). This is *perfect sensing* of the object pose: no
    noise, no delay, the true simulated pose.
 2. control: ``ctl.step(q_measured, t, p)`` gives ``qdot``.
-3. actuate: ``qdot`` is integrated into a commanded position ``q_cmd += qdot / rate_hz``
-   (``q_cmd`` starts at the spec's initial configuration and is clipped to the actuator's
-   ``ctrlrange``), written to the position actuator of each joint (actuator name = joint
-   name) with a velocity feed-forward: ``ctrl = q_cmd + kv/kp qdot``, so the servo force
+3. actuate: ``qdot`` (NV) moves a commanded configuration ``q_cmd = ctl.integrate(q_cmd,
+   qdot, 1/rate_hz)`` (``q_cmd`` starts at the spec's initial configuration; its 1-dof
+   coordinates are clipped to the actuator's ``ctrlrange``; locked joints stay), written
+   to the position actuator of each 1-dof coordinate (actuator name = joint name) with a
+   velocity feed-forward: ``ctrl = q_cmd + kv/kp qdot``, so the servo force
    is ``kp (q_cmd - q) + kv (qdot - qdot_measured)``. The scene's servos have no ``kv``
    (damping ratios 0.01-0.2: the loop rings and goes unstable); ``kv`` is then added to
    the loaded model for a damping ratio ``servo_damping`` (default 1, critical), see
@@ -30,15 +35,20 @@ servos commanded there, then ``settle`` seconds of physics (not traced) so that 
 objects (the glass, the ball) come to rest and the arm settles; the control clock then
 starts at 0.
 
-The trace (``trace.csv``, architecture.md): one row per control step with ``t``,
+A free base's commanded pose goes to its mocap target (welded to the base), each tick.
+
+The trace (``trace.csv``, architecture.md) is written as the run goes, each row flushed:
+one row per control step with ``t``,
 ``phase`` (the name of the phase active during the step), every output by its spec name
 (an output named like a joint column, ``q.<joint>``, is that joint's position and appears
-once, as the joint column), ``q.<joint>`` (measured) and ``qdot.<joint>`` (the
-controller's command) per joint,
+once, as the joint column), ``q.<joint>`` (measured) per coordinate and ``qdot.<name>``
+(the controller's command) per velocity,
 ``status`` (the status code's name) and ``<body>.x``, ``<body>.y``, ``<body>.z`` for every
 body with a free joint in the scene.
 
-``run.json`` holds the summary numbers and what renders and checks need beyond the trace:
+``run.json`` says ``"status": "running"`` from the start, then ``complete``, ``interrupted``
+(Ctrl-C) or ``failed`` (the disk full); a previous run's files are removed when a run
+starts. It holds the summary numbers and what renders and checks need beyond the trace:
 the scene, the final ``qpos``, the full ``qpos`` at the first step of every phase
 (``phase_start_qpos``), the contacts of the free bodies at the end (``final_contacts``,
 geom names and normal force), the servo forces at the end (``final_actuator_force``, N m

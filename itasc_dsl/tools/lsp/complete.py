@@ -35,7 +35,7 @@ class Entry:
 TOP = ("task", "flag", "const", "param", "robot", "scene", "object", "frame", "chain",
        "index", "synergy", "output", "constraint", "limits", "phase")
 BLOCK_STATEMENTS = {
-    "robot": ("group", "initial", "weight", "base"),
+    "robot": ("group", "initial", "weight", "base", "control"),
     "synergy": ("column", "offset"),
     "limits": ("position", "velocity", "gain"),
     "phase": ("activate", "next"),
