@@ -162,3 +162,16 @@ def test_load_trace_refuses_duplicate_columns_and_drops_a_cut_row(tmp_path):
     path.write_text("t,phase,a,status\n0.0,p,1.0,ok\n0.001,p,1.")
     tr = load_trace(path)
     np.testing.assert_array_equal(tr.t, [0.0])
+
+
+def test_a_urdf_as_scene_is_named(tmp_path):
+    """`itascc run --scene robot.urdf` (what a user tried for a URDF robot): exit 1 saying
+    to leave --scene out, not an internal error about package:// paths."""
+    from cli_helpers import itascc
+
+    shutil.copy(ROVER, tmp_path / ROVER.name)
+    (tmp_path / "s.itasc").write_text(SPEC)
+    run = itascc("run", str(tmp_path / "s.itasc"), "--scene", str(tmp_path / ROVER.name),
+                 "--out", str(tmp_path / "out"), "--no-progress")
+    assert run.code == 1, run.err
+    assert "is a URDF robot, not a MuJoCo scene: leave out --scene" in run.err

@@ -173,6 +173,10 @@ def _scene_for(program, spec: Path, scene, out_dir: Path, package_path, progress
         if not scene.is_file():
             raise SceneError(f"scene file `{scene}` not found" if not scene.exists()
                              else f"scene `{scene}` is not a file")
+        if scene.suffix.lower() == ".urdf":
+            raise SceneError(f"`{scene}` is a URDF robot, not a MuJoCo scene: leave out "
+                             "--scene and one is generated from the spec's robots "
+                             "(docs/robots.md)")
         if _has_robots(scene, program):
             return scene
         if progress:
