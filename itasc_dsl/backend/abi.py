@@ -24,8 +24,10 @@ __all__ = ["ABI_VERSION", "Status", "STATUS", "EntryPoint", "ENTRY_POINTS", "sta
 #: (``<NAME>_ABI_VERSION``), the manifest (``abi_version``) and the library
 #: (``<name>_abi_version()``). 1: the ABI before this table; 2: the table, the ABI version
 #: and the build id; 3: the estimator of uncertainty coordinates (measure, estimate,
-#: measurement_count and the MEASUREMENT_* codes; docs/uncertainty.md).
-ABI_VERSION = 3
+#: measurement_count and the MEASUREMENT_* codes; docs/uncertainty.md); 4: NV (qdot's
+#: length, which differs from NQ for floating and mobile bases, ball joints and locked
+#: joints) and ``integrate``.
+ABI_VERSION = 4
 
 
 @dataclass(frozen=True)
@@ -108,7 +110,7 @@ ENTRY_POINTS: tuple[EntryPoint, ...] = (
     EntryPoint("step", "int", (_WORK, ("double", "t"), ("const double *", "q"),
                                ("const double *", "p"), ("double *", "qdot"),
                                ("double *", "y")),
-               "one control step at time t: qdot (NQ) from q (NQ) and p (NP; NULL: the "
+               "one control step at time t: qdot (NV) from q (NQ) and p (NP; NULL: the "
                "spec's defaults), and the outputs y (NY; may be NULL)"),
     EntryPoint("outputs", "int", (_WORK, ("double", "t"), ("const double *", "q"),
                                   ("const double *", "p"), ("double *", "y"),
@@ -149,6 +151,11 @@ ENTRY_POINTS: tuple[EntryPoint, ...] = (
                "x or P may be NULL", since=3),
     EntryPoint("measurement_count", "int", (_CWORK, ("int", "status")),
                "how many measure() calls since init returned `status`", since=3),
+    EntryPoint("integrate", "int", (("const double *", "q"), ("const double *", "qdot"),
+                                    ("double", "h"), ("double *", "q_next")),
+               "q_next (NQ): q (NQ) moved by qdot (NV) for h seconds (quaternions by the "
+               "exponential map, normalised; locked joints unchanged); q_next may be q; "
+               "@U@_OK, or @U@_REJECTED_INPUT for NULL or non-finite input", since=4),
 )
 
 

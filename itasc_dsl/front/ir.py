@@ -60,17 +60,41 @@ def constant_value(e: Expr) -> float | None:
 
 # ---- scene -------------------------------------------------------------------------------
 
+#: a field left out of the IR dump while it has its default (features that most specs do
+#: not use, so that the dumps of the specs that do not are unchanged)
+OMIT_DEFAULT = {"omit_default": True}
+
 
 @dataclass(frozen=True)
 class Joint:
+    """One coordinate of q: a 1-dof joint's position, or one coordinate of a joint with
+    several (a base's x, a quaternion's w)."""
+
     name: str
     robot: str
-    quantity: str  # "angle" (revolute) | "length" (prismatic)
+    quantity: str  # "angle" (revolute) | "length" (prismatic) | "quaternion"
     lower: float
     upper: float
     velocity: float  # velocity limit, rad/s or m/s
     initial: float
     weight: float  # diagonal of W_q in the minimum-norm stage
+    span: Span
+    # read at every step but never moved (not in a robot's `control`): no velocity
+    locked: bool = field(default=False, metadata=OMIT_DEFAULT)
+
+
+@dataclass(frozen=True)
+class Velocity:
+    """One entry of qdot. `coordinate` is the index in `TaskProgram.joints` of the 1-dof
+    coordinate it moves (whose position limits bound it too), -1 for the velocities of
+    joints with several coordinates (a base's forward speed, an angular velocity)."""
+
+    name: str
+    robot: str
+    quantity: str  # "angle" (rad/s) | "length" (m/s)
+    limit: float
+    weight: float
+    coordinate: int
     span: Span
 
 
@@ -83,6 +107,10 @@ class Robot:
     base_position: tuple[float, float, float]
     base_quaternion: tuple[float, float, float, float]
     span: Span
+    # `base planar|diff_drive|free`: the moving base's joint (named after the robot);
+    # base_position/quaternion are then where that joint is mounted
+    base_kind: str = field(default="fixed", metadata=OMIT_DEFAULT)
+    prefix: str = field(default="", metadata=OMIT_DEFAULT)
 
 
 @dataclass(frozen=True)
@@ -95,10 +123,6 @@ class Parameter:
     meaning: str
     span: Span
 
-
-#: a field left out of the IR dump while it has its default (features that most specs do
-#: not use, so that the dumps of the specs that do not are unchanged)
-OMIT_DEFAULT = {"omit_default": True}
 
 
 @dataclass(frozen=True)
@@ -324,10 +348,30 @@ class TaskProgram:
     # the order of the estimator's state, and the sensors that measure them
     uncertain: tuple[UncertainCoordinate, ...] = field(default=(), metadata=OMIT_DEFAULT)
     sensors: tuple[Sensor, ...] = field(default=(), metadata=OMIT_DEFAULT)
+    # qdot, in order, when it is not one velocity per coordinate of q (locked joints,
+    # joints with several coordinates); empty otherwise (see `dofs`)
+    velocities: tuple[Velocity, ...] = field(default=(), metadata=OMIT_DEFAULT)
 
     @property
     def nq(self) -> int:
         return len(self.joints)
+
+    @property
+    def dofs(self) -> tuple[Velocity, ...]:
+        """qdot in order: `velocities`, or one per coordinate of q."""
+        if self.velocities:
+            return self.velocities
+        return tuple(Velocity(j.name, j.robot, j.quantity, j.velocity, j.weight, i, j.span)
+                     for i, j in enumerate(self.joints))
+
+    @property
+    def nv(self) -> int:
+        return len(self.velocities) if self.velocities else len(self.joints)
+
+    @property
+    def trivial_velocities(self) -> bool:
+        """qdot is the rate of q (no locked joints, no joint with several coordinates)."""
+        return not self.velocities
 
     @property
     def np(self) -> int:
