@@ -97,6 +97,8 @@ def _parser() -> argparse.ArgumentParser:
                 "constraints of a phase and optimises its lowest-priority rows", _solve)
     spec_arg(c)
     c.add_argument("--phase", metavar="NAME", help="phase to solve (default: the last one)")
+    c.add_argument("--verbose", action="store_true",
+                   help="also print what IPOPT and CasADi said while solving")
 
     c = command("analyze", "rank, degrees of freedom, redundant and conflicting "
                 "constraints, and singularities, per phase and level, at a configuration",
@@ -118,7 +120,11 @@ def _parser() -> argparse.ArgumentParser:
     c = command("run", "run the controller against the MuJoCo scene (physics on); writes "
                 "trace.csv and figures", _run)
     spec_arg(c)
-    c.add_argument("--scene", metavar="MJCF", help="scene file (default: the spec's `scene`)")
+    c.add_argument("--scene", metavar="MJCF", help="scene file (default: the spec's `scene`; "
+                   "without either, one is generated from the robot files)")
+    c.add_argument("--package-path", metavar="DIR", action="append", default=[],
+                   help="where URDF `package://` mesh paths are looked up (may be repeated; "
+                   "also ITASC_PACKAGE_PATH and ROS_PACKAGE_PATH)")
     c.add_argument("--duration", metavar="S", type=float, help="simulated seconds")
     c.add_argument("--rate", metavar="HZ", type=float, default=1000.0,
                    help="control rate (default 1000 Hz)")
@@ -267,7 +273,7 @@ def _solve(args: argparse.Namespace) -> int:
         raise UsageError(f"--phase: no phase `{args.phase}`" + did_you_mean(args.phase,
                                                                              phases))
     sol = solve(program, args.phase)  # type: ignore[arg-type]
-    print(report(sol))
+    print(report(sol, verbose=args.verbose))
     return 0 if sol.feasible else 1
 
 
@@ -325,7 +331,8 @@ def _run(args: argparse.Namespace) -> int:
     _checked(args)  # report spec errors before anything is built
     result = run_spec(args.spec, Path(args.out), scene=args.scene, duration=args.duration,
                       rate_hz=args.rate, overrides=_overrides(args),
-                      progress=not args.no_progress, view=args.view)
+                      progress=not args.no_progress, view=args.view,
+                      package_path=args.package_path)
     print(f"itascc: wrote {result.trace_path}", file=sys.stderr)
     return 0
 

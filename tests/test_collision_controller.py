@@ -99,8 +99,8 @@ def test_c_agrees_with_the_oracle_and_mujoco(compiled, tmp_path):
 
 
 def test_self_pairs_left_out_by_sampling_never_meet_in_mujoco():
-    from itasc_dsl.front.parser import parse, source_from_bytes
     from itasc_dsl.front.check import check
+    from itasc_dsl.front.parser import parse, source_from_bytes
     from itasc_dsl.symbolic.lower import lower
 
     text = SPEC.read_text().replace("avoid arm, hand with obstacle, table margin 1 cm "

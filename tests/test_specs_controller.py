@@ -132,13 +132,16 @@ def test_casadi_step_function_agrees_with_c_and_oracle(compiled):
 
     program, problem, ctl = compiled
     syn = controller.synthesize(problem)
-    y_of = ca.Function("y", [problem.q, problem.p], [problem.y])
+    u = qp_oracle.u_at_prior(problem)  # uncertainty coordinates: at the prior
+    y_of = ca.Function("y", [problem.q, problem.p, *(s for s, _ in u)], [problem.y])
+    uv = [v for _, v in u]
     p = np.array(problem.param_defaults)
     steps = [controller.reference_step_function(syn, ph) for ph in range(len(problem.phases))]
     worst_c, worst_o = 0.0, 0.0
     for phase, q, tau in _states(program, problem, 6):
         r = _step_into(ctl, phase, q, tau)
-        extra = [np.array(y_of(q, p)).ravel()] if syn.uses_y0 else []  # y0: phase start
+        extra = [np.array(y_of(q, p, *uv)).ravel()] if syn.uses_y0 else []  # y0: phase start
+        extra += uv
         first = [0.0, np.zeros(len(syn.levels))]  # h = 0, no slacks before: a first step
         qd = np.array(steps[phase](q, p, tau, *extra, *first)[0]).ravel()
         o = qp_oracle.solve(problem, q, p, tau, phase)
@@ -165,7 +168,9 @@ def _damped_agreement(program, problem, ctl, steps=None, uses_y0=False, h=0.01):
     largest change the damping made to the oracle's qdot)."""
     import casadi as ca
 
-    y_of = ca.Function("y", [problem.q, problem.p], [problem.y])
+    u = qp_oracle.u_at_prior(problem)  # uncertainty coordinates: at the prior
+    y_of = ca.Function("y", [problem.q, problem.p, *(s for s, _ in u)], [problem.y])
+    uv = [v for _, v in u]
     p = np.array(problem.param_defaults)
     nl = len({c.level for c in problem.constraints})
     worst_c, worst_f, moved = 0.0, 0.0, 0.0
@@ -175,7 +180,8 @@ def _damped_agreement(program, problem, ctl, steps=None, uses_y0=False, h=0.01):
         o = qp_oracle.solve(problem, q, p, tau, phase, h=h, prev=before)
         worst_c = max(worst_c, float(np.max(np.abs(r.qdot - o.qdot))))
         if steps is not None:
-            extra = [np.array(y_of(q, p)).ravel()] if uses_y0 else []  # y0: phase start
+            extra = [np.array(y_of(q, p, *uv)).ravel()] if uses_y0 else []  # y0: phase start
+            extra += uv
             need = steps[phase](q, p, tau - h, *extra, 0.0, np.zeros(nl))[2]
             qd = np.array(steps[phase](q, p, tau, *extra, h, need)[0]).ravel()
             worst_f = max(worst_f, float(np.max(np.abs(qd - o.qdot))))
@@ -271,30 +277,45 @@ def test_closed_loop_from_the_initial_configuration_never_fails(compiled):
             r = ctl.step(q, k * 1e-3)
             if r.status not in (0, 1):
                 bad[(phase, k)] = ctl.status_names[r.status]
-            q = q + 1e-3 * r.qdot
+            q = ctl.integrate(q, r.qdot, 1e-3)  # q + dt qdot unless NV != NQ
     assert not bad, f"{len(bad)} steps failed, first: {sorted(bad.items())[:5]}"
 
 
 def test_hard_bounds_hold_far_from_home(compiled):
+    """Random q around and beyond the joint ranges (coordinates without limits within 1
+    of their initial value; quaternions unit): every velocity within its limit, and each
+    velocity of a 1-dof coordinate within K_lim times its distance to the range (back
+    into it from outside)."""
     program, problem, ctl = compiled
     rng = np.random.default_rng(11)
+    q0 = np.array([j.initial for j in program.joints])
     lo_q = np.array([j.lower for j in program.joints])
     hi_q = np.array([j.upper for j in program.joints])
-    vmax = np.array([j.velocity for j in program.joints])
+    draw_lo = np.where(np.isfinite(lo_q), lo_q - 0.1, q0 - 1.0)
+    draw_hi = np.where(np.isfinite(hi_q), hi_q + 0.1, q0 + 1.0)
+    quats = [i for i, j in enumerate(program.joints) if j.quantity == "quaternion"]
+    dofs = program.dofs
+    vmax = np.array([v.limit for v in dofs])
+    at = np.array([v.coordinate for v in dofs])
+    scalar = at >= 0
     k = program.limit_gain
     for _ in range(30):
-        q = rng.uniform(lo_q - 0.1, hi_q + 0.1)  # some joints outside their range
+        q = rng.uniform(draw_lo, draw_hi)  # some joints outside their range
+        for i in quats[::4]:
+            q[i:i + 4] /= np.linalg.norm(q[i:i + 4])
         ctl.reset()
         r = ctl.step(q, 0.0)
         assert np.all(np.isfinite(r.qdot))
         assert np.all(np.abs(r.qdot) <= vmax * (1 + 1e-9))
-        inside = (q >= lo_q) & (q <= hi_q)
-        lo = np.maximum(-vmax, k * (lo_q - q))
-        hi = np.minimum(vmax, k * (hi_q - q))
-        assert np.all(r.qdot[inside] >= lo[inside] - 1e-9)
-        assert np.all(r.qdot[inside] <= hi[inside] + 1e-9)
+        qs, v = q[at[scalar]], r.qdot[scalar]
+        lo_s, hi_s, vm = lo_q[at[scalar]], hi_q[at[scalar]], vmax[scalar]
+        inside = (qs >= lo_s) & (qs <= hi_s)
+        lo = np.maximum(-vm, k * (lo_s - qs))
+        hi = np.minimum(vm, k * (hi_s - qs))
+        assert np.all(v[inside] >= lo[inside] - 1e-9)
+        assert np.all(v[inside] <= hi[inside] + 1e-9)
         # outside the range every joint moves back towards it
-        assert np.all(r.qdot[q < lo_q] >= 0) and np.all(r.qdot[q > hi_q] <= 0)
+        assert np.all(v[qs < lo_s] >= 0) and np.all(v[qs > hi_s] <= 0)
 
 
 def test_manifest_describes_the_controller(compiled):
@@ -306,3 +327,4 @@ def test_manifest_describes_the_controller(compiled):
     assert {c["name"] for c in m["constraints"]} == {c.name for c in program.constraints
                                                     if c.enabled}
     assert m["NQ"] == ctl.nq == program.nq and m["NY"] == program.ny
+    assert m["NV"] == ctl.nv == program.nv and m["velocities"] == [v.name for v in program.dofs]

@@ -24,9 +24,9 @@ def hooks(syn: ctl.Synthesis, P: str, U: str) -> dict[str, str]:
     return {
         "collision_work": (
             "\n    /* collision avoidance (codegen/collision.c.in): shape poses (12 each),"
-            "\n     * twist Jacobians (6 x NQ each), a clearance's lower bounds, sorted */"
+            "\n     * twist Jacobians (6 x NV each), a clearance's lower bounds, sorted */"
             f"\n    double col_T[12 * {U}_NSHAPES];"
-            f"\n    double col_J[6 * {U}_NQ * {U}_NSHAPES];"
+            f"\n    double col_J[6 * {U}_NV * {U}_NSHAPES];"
             f"\n    double col_lbd[{U}_NCLRPAIRS1];"
             f"\n    int col_order[{U}_NCLRPAIRS1];"
             "\n#ifdef ITASC_COLLISION_TIMING"

@@ -60,17 +60,41 @@ def constant_value(e: Expr) -> float | None:
 
 # ---- scene -------------------------------------------------------------------------------
 
+#: a field left out of the IR dump while it has its default (features that most specs do
+#: not use, so that the dumps of the specs that do not are unchanged)
+OMIT_DEFAULT = {"omit_default": True}
+
 
 @dataclass(frozen=True)
 class Joint:
+    """One coordinate of q: a 1-dof joint's position, or one coordinate of a joint with
+    several (a base's x, a quaternion's w)."""
+
     name: str
     robot: str
-    quantity: str  # "angle" (revolute) | "length" (prismatic)
+    quantity: str  # "angle" (revolute) | "length" (prismatic) | "quaternion"
     lower: float
     upper: float
     velocity: float  # velocity limit, rad/s or m/s
     initial: float
     weight: float  # diagonal of W_q in the minimum-norm stage
+    span: Span
+    # read at every step but never moved (not in a robot's `control`): no velocity
+    locked: bool = field(default=False, metadata=OMIT_DEFAULT)
+
+
+@dataclass(frozen=True)
+class Velocity:
+    """One entry of qdot. `coordinate` is the index in `TaskProgram.joints` of the 1-dof
+    coordinate it moves (whose position limits bound it too), -1 for the velocities of
+    joints with several coordinates (a base's forward speed, an angular velocity)."""
+
+    name: str
+    robot: str
+    quantity: str  # "angle" (rad/s) | "length" (m/s)
+    limit: float
+    weight: float
+    coordinate: int
     span: Span
 
 
@@ -83,6 +107,10 @@ class Robot:
     base_position: tuple[float, float, float]
     base_quaternion: tuple[float, float, float, float]
     span: Span
+    # `base planar|diff_drive|free`: the moving base's joint (named after the robot);
+    # base_position/quaternion are then where that joint is mounted
+    base_kind: str = field(default="fixed", metadata=OMIT_DEFAULT)
+    prefix: str = field(default="", metadata=OMIT_DEFAULT)
 
 
 @dataclass(frozen=True)
@@ -96,6 +124,7 @@ class Parameter:
     span: Span
 
 
+
 @dataclass(frozen=True)
 class Object:
     name: str
@@ -103,6 +132,9 @@ class Object:
     quaternion: tuple[float, float, float, float]
     parameter: str | None  # name of the pose parameter when the pose is a runtime input
     span: Span
+    # name of the twist parameter (`object NAME param twist`): vx vy vz wx wy wz, world
+    # frame; the rows compensate it by feed-forward (docs/uncertainty.md)
+    twist: str | None = field(default=None, metadata=OMIT_DEFAULT)
 
 
 @dataclass(frozen=True)
@@ -291,6 +323,49 @@ class Clearance:
 
 
 @dataclass(frozen=True)
+class UncertainCoordinate:
+    """One uncertainty coordinate chi_u: a component of an object's position (world frame)
+    that the controller estimates (docs/uncertainty.md). SI units throughout."""
+
+    object: str
+    axis: str  # "x" | "y" | "z"
+    prior: float  # prior mean (m)
+    sigma: float  # prior standard deviation (m)
+    motion: str  # "constant_position" | "constant_velocity"
+    # sqrt of the spectral density of the white noise driving the model's last derivative:
+    # the standard deviation it adds over one second (m, or m/s for constant_velocity)
+    drift: float
+    velocity: float  # prior mean of the rate (m/s; constant_velocity)
+    velocity_sigma: float  # its standard deviation (m/s)
+    span: Span
+
+    @property
+    def name(self) -> str:
+        return f"{self.object}.{self.axis}"
+
+
+@dataclass(frozen=True)
+class Sensor:
+    """A measurement z = h(q, chi_u) + noise (docs/uncertainty.md).
+
+    ``pose``: the object's pose in ``frame`` (7 numbers: x y z qw qx qy qz); the
+    position rows that depend on chi_u are used. ``range``: the distance along the z
+    axis of ``frame`` from its origin to a cylinder of ``radius`` about the object's z
+    axis (1 number)."""
+
+    name: str
+    kind: str  # "pose" | "range"
+    object: str
+    frame: str  # `in` (pose) or `from` (range) frame; "world"
+    noise: tuple[float, ...]  # standard deviation of each modelled row (m)
+    rate: float  # Hz: how often it reads (the simulator, the buffer's size)
+    latency: float  # s: nominal delay from taking a reading to delivering it
+    gate: float  # Mahalanobis distance beyond which a reading is an outlier; 0: default
+    radius: float  # range: the cylinder's radius (m); 0 for pose
+    span: Span
+
+
+@dataclass(frozen=True)
 class TaskProgram:
     name: str
     source: str
@@ -316,13 +391,37 @@ class TaskProgram:
     # later stages never reread the files; not dumped
     models: tuple[Any, ...] = field(default=(), compare=False, repr=False)
     # collision avoidance (docs/collision.md); not dumped while empty
-    shapes: tuple[CollisionShape, ...] = ()
-    avoidances: tuple[Avoidance, ...] = ()
-    clearances: tuple[Clearance, ...] = ()
+    shapes: tuple[CollisionShape, ...] = field(default=(), metadata=OMIT_DEFAULT)
+    avoidances: tuple[Avoidance, ...] = field(default=(), metadata=OMIT_DEFAULT)
+    clearances: tuple[Clearance, ...] = field(default=(), metadata=OMIT_DEFAULT)
+    # geometric uncertainty (docs/uncertainty.md): the estimated coordinates chi_u, in
+    # the order of the estimator's state, and the sensors that measure them
+    uncertain: tuple[UncertainCoordinate, ...] = field(default=(), metadata=OMIT_DEFAULT)
+    sensors: tuple[Sensor, ...] = field(default=(), metadata=OMIT_DEFAULT)
+    # qdot, in order, when it is not one velocity per coordinate of q (locked joints,
+    # joints with several coordinates); empty otherwise (see `dofs`)
+    velocities: tuple[Velocity, ...] = field(default=(), metadata=OMIT_DEFAULT)
 
     @property
     def nq(self) -> int:
         return len(self.joints)
+
+    @property
+    def dofs(self) -> tuple[Velocity, ...]:
+        """qdot in order: `velocities`, or one per coordinate of q."""
+        if self.velocities:
+            return self.velocities
+        return tuple(Velocity(j.name, j.robot, j.quantity, j.velocity, j.weight, i, j.span)
+                     for i, j in enumerate(self.joints))
+
+    @property
+    def nv(self) -> int:
+        return len(self.velocities) if self.velocities else len(self.joints)
+
+    @property
+    def trivial_velocities(self) -> bool:
+        """qdot is the rate of q (no locked joints, no joint with several coordinates)."""
+        return not self.velocities
 
     @property
     def np(self) -> int:
@@ -349,11 +448,6 @@ def _fmt(x: float) -> str:
     return r[:-2] if r.endswith(".0") else r
 
 
-#: fields of TaskProgram left out of the dump while empty (specs without them dump as
-#: before)
-_OMITTED_WHEN_EMPTY = ("shapes", "avoidances", "clearances")
-
-
 def to_plain(node: Any) -> Any:
     """IR -> nested dicts/lists of str, int, float, bool; field order kept, spans short."""
     if isinstance(node, Span):
@@ -368,7 +462,7 @@ def to_plain(node: Any) -> Any:
             if f.name in ("spec_dir", "models"):
                 continue
             value = getattr(node, f.name)
-            if f.name in _OMITTED_WHEN_EMPTY and not value:
+            if f.metadata.get("omit_default") and value == f.default:
                 continue
             out["at" if f.name == "span" else f.name] = to_plain(value)
         return out

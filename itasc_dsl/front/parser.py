@@ -123,6 +123,9 @@ def _keywords() -> frozenset[str]:
 # Words that are keywords only right after `->` or `ramp`/`smooth`, where a name cannot
 # mean anything else useful; elsewhere they stay free for names (a phase called `hold`).
 _SOFT_KEYWORDS = frozenset({"hold", "by"})
+# ... and a sensor's settings, keywords only inside a `sensor` statement: common words
+# (a chain coordinate `radius`, a constant `rate`) that stay free for names elsewhere
+_SOFT_KEYWORDS |= {"radius", "noise", "rate", "latency", "gate"}
 
 
 def _check_nesting(tree: Any, file: str) -> None:
@@ -246,7 +249,53 @@ class _CollisionRules:
         return syntax.Clearance(self.ident(ch[0]), self._names(ch[1]), self._names(ch[2]), s)
 
 
-class _Builder(_CollisionRules):
+class _UncertaintyRules:
+    """The builder's rules of the geometric-uncertainty statements (`uncertain`, `sensor`;
+    docs/uncertainty.md), kept apart so that each class stays small. A mixin of
+    :class:`_Builder`, whose helpers (``ident``, ``visit``, ``kids``, ...) it uses."""
+
+    file: str
+
+    def r_uncertain(self, n: Any, s: Span) -> syntax.Uncertain:
+        ch = n.children
+        return syntax.Uncertain(self.ident(ch[0]), self._names(ch[1]),
+                                tuple(self.visit(c) for c in ch[2:]), s)
+
+    def r_uncertain_prior(self, n: Any, s: Span) -> syntax.UncertainPrior:
+        mean, sigma = self.kids(n)
+        return syntax.UncertainPrior("prior", mean, sigma, s)
+
+    def r_uncertain_velocity(self, n: Any, s: Span) -> syntax.UncertainPrior:
+        mean, sigma = self.kids(n)
+        return syntax.UncertainPrior("velocity", mean, sigma, s)
+
+    def r_uncertain_motion(self, n: Any, s: Span) -> syntax.UncertainMotion:
+        drift = self.visit(n.children[1]) if len(n.children) > 1 else None
+        return syntax.UncertainMotion(self.ident(n.children[0]), drift, s)
+
+    def r_sensor(self, n: Any, s: Span) -> syntax.Sensor:
+        ch = n.children
+        return syntax.Sensor(self.ident(ch[0]), self.ident(ch[1]), self.ident(ch[2]),
+                             tuple(self.visit(c) for c in ch[3:]), s)
+
+    def _sensor_frame(self, key: str, n: Any, s: Span) -> syntax.Option:
+        first = n.meta
+        key_span = Span(first.line, first.column, first.line, first.column + len(key),
+                        self.file)
+        return syntax.Option(key, self.ident(n.children[0]), s, key_span)
+
+    def r_sensor_in(self, n: Any, s: Span) -> syntax.Option:
+        return self._sensor_frame("in", n, s)
+
+    def r_sensor_from(self, n: Any, s: Span) -> syntax.Option:
+        return self._sensor_frame("from", n, s)
+
+    def r_sensor_setting(self, n: Any, s: Span) -> syntax.Option:
+        key = n.children[0].children[0]
+        return syntax.Option(str(key), self.visit(n.children[1]), s, self._tok_span(key))
+
+
+class _Builder(_CollisionRules, _UncertaintyRules):
     """Turns Lark's tree into AST nodes; one method per grammar rule."""
 
     def __init__(self, file: str, comments: list, keywords: frozenset[str]) -> None:
@@ -311,11 +360,19 @@ class _Builder(_CollisionRules):
         return syntax.Param(self.ident(n.children[0]), self.visit(n.children[1]), s)
 
     def r_robot(self, n: Any, s: Span) -> syntax.Robot:
-        body: tuple = ()
-        has_body = len(n.children) > 2
-        if has_body:
-            body = tuple(self.visit(c) for c in n.children[2].children)
-        return syntax.Robot(self.ident(n.children[0]), self._str(n.children[1]), body, s, has_body)
+        rest = list(n.children[2:])
+        prefix = None
+        if rest and not isinstance(rest[0], str) and rest[0].data == "robot_prefix":
+            prefix = self._str(rest.pop(0).children[0])
+        body = tuple(self.visit(c) for c in rest[0].children) if rest else ()
+        return syntax.Robot(self.ident(n.children[0]), self._str(n.children[1]), body, s,
+                            bool(rest), prefix)
+
+    def r_control(self, n: Any, s: Span) -> syntax.Control:
+        return syntax.Control(self._names(n.children[0]), s)
+
+    def r_base_type_only(self, n: Any, s: Span) -> syntax.Base:
+        return syntax.Base(None, None, s, self.ident(n.children[0]))
 
     def r_group(self, n: Any, s: Span) -> syntax.Group:
         return syntax.Group(self.ident(n.children[0]), self._names(n.children[1]), s)
@@ -327,18 +384,21 @@ class _Builder(_CollisionRules):
         return syntax.JointWeight(self.ident(n.children[0]), self.visit(n.children[1]), s)
 
     def r_base(self, n: Any, s: Span) -> syntax.Base:
-        orient = self.visit(n.children[1]) if len(n.children) > 1 else None
-        return syntax.Base(self.visit(n.children[0]), orient, s)
+        ch = list(n.children)
+        kind = self.ident(ch.pop(0)) if isinstance(ch[0], str) else None
+        orient = self.visit(ch[1]) if len(ch) > 1 else None
+        return syntax.Base(self.visit(ch[0]), orient, s, kind)
 
     def r_object(self, n: Any, s: Span) -> syntax.Object:
         ch = list(n.children)
         name = self.ident(ch.pop(0))
-        is_param = bool(ch) and not isinstance(ch[0], str) and ch[0].data == "param_flag"
-        if is_param:
-            ch.pop(0)
+        flags = set()
+        while ch and not isinstance(ch[0], str) and ch[0].data in ("param_flag", "twist_flag"):
+            flags.add(ch.pop(0).data)
         position = self.visit(ch.pop(0))
         orient = self.visit(ch[0]) if ch else None
-        return syntax.Object(name, is_param, position, orient, s)
+        return syntax.Object(name, "param_flag" in flags, position, orient, s,
+                             has_twist="twist_flag" in flags)
 
     def r_orientation(self, n: Any, s: Span) -> syntax.Orientation:
         return syntax.Orientation(str(n.children[0].children[0]), self.visit(n.children[1]), s)

@@ -23,9 +23,12 @@ here: that is decided on ``SAMPLES`` configurations drawn uniformly inside the l
 
 from __future__ import annotations
 
+import dataclasses
+
 import casadi as ca
 import numpy as np
 
+from ..errors import SpecErrors, Unsupported
 from ..front import ir
 from .distance import distance, method, place
 from .kinematics import pose_from_position_quaternion
@@ -48,7 +51,7 @@ def shape_pose(low, shape: ir.CollisionShape) -> ca.SX:
     scene kinematics, objects and parameter offsets)."""
     local = pose_from_position_quaternion(ca.DM(shape.position), ca.DM(shape.quaternion))
     if shape.owner == "robot":
-        return ca.mtimes(low.scene.frame_pose(shape.owner_name, shape.link), local)
+        return ca.mtimes(low.scene.frame_pose(shape.owner_name, shape.link, "link"), local)
     if shape.owner == "object":
         obj = next(o for o in low.program.objects if o.name == shape.owner_name)
         if obj.parameter is not None:
@@ -65,6 +68,7 @@ class Geometry:
 
     def __init__(self, low) -> None:
         self.low = low
+        _supported(low)
         self.by_name = {s.name: s for s in low.program.shapes}
         self._placed: dict[str, object] = {}
         self._d: dict[tuple[str, str], ca.SX] = {}
@@ -80,6 +84,27 @@ class Geometry:
         if key not in self._d:
             self._d[key] = distance(self.placed(a), self.placed(b))[0]
         return self._d[key]
+
+
+def _supported(low) -> None:
+    """Collision shapes need qdot to be the rate of q (the C assembles a row from twist
+    Jacobians per velocity, and a clearance's dy_dq per coordinate) and poses that q and
+    p give (not an estimated object's)."""
+    pr = low.program
+    statements = [a.span for a in pr.avoidances] + [c.span for c in pr.clearances]
+    if not statements:
+        return
+    why = None
+    if not pr.trivial_velocities:
+        why = ("`avoid` and `clearance` need qdot to be the rate of q: not yet with locked "
+               "joints, ball, free or planar joints or mobile bases")
+    estimated = set(low.uncertainty.objects) if low.uncertainty is not None else set()
+    on = sorted({s.owner_name for s in pr.shapes if s.owner == "object"} & estimated)
+    if on:
+        why = (f"collision shapes on an estimated object (`{on[0]}`, `uncertain`) are not "
+               "supported yet")
+    if why:
+        raise SpecErrors([Unsupported(why, statements[0]).diagnostic])
 
 
 def clearance(geo: Geometry, c: ir.Clearance) -> ca.SX:
@@ -164,13 +189,15 @@ def collision_problem(geo: Geometry, rows: list[tuple[int, str, str, ir.Avoidanc
     order = [s.name for s in low.program.shapes if s.name in used]
     at = {n: k for k, n in enumerate(order)}
     poses, jacs, moves = [], [], []
-    n = low.q.numel()
+    n = low.program.nv
     for name in order:
         s = geo.by_name[name]
         T = shape_pose(low, s)
         poses.append(ca.vertcat(ca.vec(T[:3, :3]), T[:3, 3]))
         if s.owner == "robot":
-            J = low.scene.frame_twist_jacobian(s.owner_name, s.link, T[:3, 3])
+            # a column per velocity of the scene; qdot's are low.velocity_columns
+            J = low.scene.frame_twist_jacobian(s.owner_name, s.link, T[:3, 3],
+                                               kind="link")[:, low.velocity_columns]
             moves.append(not J.is_zero())  # a shape on the base: no joint moves it
         else:
             J = ca.SX.zeros(6, n)
@@ -191,3 +218,37 @@ def collision_problem(geo: Geometry, rows: list[tuple[int, str, str, ir.Avoidanc
         poses=ca.horzcat(*poses) if poses else ca.SX(12, 0),
         jacobians=ca.horzcat(*jacs) if jacs else ca.SX(6, 0),
         pairs=tuple(pairs), clearances=tuple(clr))
+
+
+def append_rows(low, rows, meta, phases):
+    """The constraints of a lowering (``low``) with the rows of every enabled `avoid`
+    statement appended (level 0, each active in every phase but its `except in` ones),
+    and the manifest's summary per statement; ``low.collision_rows`` records them as
+    (constraint index, shape, shape, statement) for :func:`collision_problem_of`."""
+    geo = low.geometry
+    summary = {}
+    rows, meta = list(rows), list(meta)
+    low.collision_rows = []
+    for av in low.program.avoidances:
+        if not av.enabled:
+            continue
+        new, new_meta, summary[av.name] = avoidance_rows(geo, av)
+        start = len(rows)
+        rows += new
+        meta += new_meta
+        low.collision_rows += [(start + i, *m["pair"], av) for i, m in enumerate(new_meta)]
+        idx = tuple(range(start, len(rows)))
+        phases = [ph if ph.name in av.excepted else
+                  dataclasses.replace(ph, active=ph.active + idx) for ph in phases]
+    return tuple(rows), tuple(meta), phases, summary
+
+
+def collision_problem_of(low) -> CollisionProblem | None:
+    """The C's view of a lowering's avoidance rows and clearance outputs (None if
+    neither); after :func:`append_rows`."""
+    clear = {c.name: c for c in low.program.clearances}
+    outs = [(k, clear[o.source]) for k, o in enumerate(low.program.outputs)
+            if o.kind == "clearance"]
+    if not low.collision_rows and not outs:
+        return None
+    return collision_problem(low.geometry, low.collision_rows, outs)

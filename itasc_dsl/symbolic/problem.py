@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import casadi as ca
 
@@ -117,7 +118,8 @@ class CollisionProblem:
     (docs/collision.md, "In the generated C"): the shapes' kinds and sizes, their world
     poses ``poses`` (12, ns: column s is R (column-major) then p of shape s's frame, SX of
     q and p) and twist Jacobians ``jacobians`` (6, n ns: columns s n .. s n + n - 1 are
-    shape s's [v of its frame's origin; w], zero for a shape no joint moves), the pairs,
+    shape s's [v of its frame's origin; w] per unit of qdot, zero for a shape no joint
+    moves), the pairs,
     and the clearance outputs as (output index, pair indices).
 
     The constraints of the avoidance rows and the clearance entries of ``y`` keep their
@@ -161,5 +163,26 @@ class SymbolicProblem:
     y0: ca.SX | None = None
     # (n,) accepted joint readings [lo, hi] (reading_window); empty: +-READING_MAX
     reading_windows: tuple[tuple[float, float], ...] = ()
+    # geometric uncertainty (docs/uncertainty.md): (2 nu, 1) [chi_u; chi_u rates], an
+    # input of the outputs and rows that the generated estimator fills, and the
+    # estimator's description (symbolic.estimation.EstimatorModel); None without one
+    u: ca.SX | None = None
+    estimator: Any = None
+    # qdot's names when qdot is not the rate of q (NV != NQ, or locked joints: A, the
+    # bounds and the weights have one column / entry per velocity); empty: qdot is the
+    # rate of q, named as q (joint_names)
+    velocity_names: tuple[str, ...] = ()
+    # how q and qdot line up joint by joint (lower._blocks), for integration; empty: q and
+    # qdot entry by entry
+    configuration: tuple[dict, ...] = ()
     # collision avoidance rows and clearance outputs, evaluated by the C (docs/collision.md)
     collision: CollisionProblem | None = None
+
+    @property
+    def nv(self) -> int:
+        """Length of qdot: the columns of every row's A."""
+        return len(self.velocity_names) if self.velocity_names else self.q.numel()
+
+    @property
+    def qdot_names(self) -> tuple[str, ...]:
+        return self.velocity_names or self.joint_names

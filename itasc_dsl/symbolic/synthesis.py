@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
+from . import estimation
 from .collision_code import CollisionSynthesis, synthesize_collision
 from .problem import (  # noqa: F401 - the formulation's constants, re-exported
     BIG,
@@ -67,12 +68,22 @@ class Synthesis:
     # row r's A depends on q (a chain, frame or index row; a joint row's A is constant):
     # the rows that take part in the step damping
     row_curved: tuple[bool, ...] = ()
+    # geometric uncertainty (estimation.py): data and outputs take u = [chi; chid] last,
+    # and each sensor has its measurement function (q, chi) -> (h, H, valid)
+    uses_u: bool = False
+    sensors: tuple[ca.Function, ...] = ()
     # the collision part of the C (docs/collision.md); None without avoid or clearance
     collision: CollisionSynthesis | None = None
 
     @property
     def nq(self) -> int:
         return self.problem.q.numel()
+
+    @property
+    def nv(self) -> int:
+        """Length of qdot, the QP's variables (NV; NQ unless a joint has more coordinates
+        than velocities or is locked)."""
+        return self.problem.nv
 
     @property
     def np_(self) -> int:
@@ -132,14 +143,16 @@ def validate(problem: SymbolicProblem) -> None:
     pr = problem
     if not _NAME.match(pr.name):
         raise ControllerError(f"name {pr.name!r} is not a C identifier of [a-z_][a-z0-9_]*")
-    n = pr.q.numel()
-    if pr.q.shape != (n, 1) or n == 0:
+    nq = pr.q.numel()
+    if pr.q.shape != (nq, 1) or nq == 0:
         raise ControllerError(f"q must be a non-empty column, got {pr.q.shape}")
-    if len(pr.joint_names) != n or len(pr.joint_weights) != n:
-        raise ControllerError("joint_names and joint_weights need one entry per joint")
+    n = pr.nv
+    if len(pr.joint_names) != nq or len(pr.joint_weights) != n:
+        raise ControllerError("joint_names need one entry per coordinate, joint_weights one "
+                              "per velocity")
     if any(not w > 0 for w in pr.joint_weights):
         raise ControllerError("joint_weights must be > 0")
-    if pr.reading_windows and (len(pr.reading_windows) != n or
+    if pr.reading_windows and (len(pr.reading_windows) != nq or
                                any(not lo < hi for lo, hi in pr.reading_windows)):
         raise ControllerError("reading_windows needs one [lo, hi] with lo < hi per joint")
     if len(pr.param_names) != pr.p.numel() or len(pr.param_defaults) != pr.p.numel():
@@ -197,11 +210,15 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
     data, a_all, y, uses_y0 = _data_function(pr, c_rows, c_outs)
     lo, hi = repaired_bounds(ca.SX(pr.qdot_lo), ca.SX(pr.qdot_hi))
     name = pr.name
+    uses_u = pr.u is not None
+    u_in = [pr.u] if uses_u else []
     bounds = ca.Function(f"{name}_bounds", [q, p], ca.cse([ca.densify(lo), ca.densify(hi)]),
                          ["q", "p"], ["lo", "hi"])
-    outputs = ca.Function(f"{name}_outputs_cg", [q, p],
+    outputs = ca.Function(f"{name}_outputs_cg", [q, p, *u_in],
                           ca.cse([ca.densify(y), ca.densify(ca.jacobian(y, q))]),
-                          ["q", "p"], ["y", "dy_dq"])
+                          ["q", "p"] + (["u"] if uses_u else []), ["y", "dy_dq"])
+    sensors = (estimation.sensor_functions(pr.estimator, name, q)
+               if pr.estimator is not None else ())
     phase_rows = []
     for ph in pr.phases:
         act = set(ph.active)
@@ -212,14 +229,15 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
                    for r in range(nr))
     collision = None if cp is None else synthesize_collision(name, cp, q, p)
     return Synthesis(pr, data, bounds, outputs, levels, tuple(row_c), tuple(row_i),
-                     tuple(row_l), tuple(phase_rows), uses_y0, curved, collision)
+                     tuple(row_l), tuple(phase_rows), uses_y0, curved, uses_u, sensors,
+                     collision)
 
 
 def _data_function(pr: SymbolicProblem, c_rows=frozenset(), c_outs=frozenset()):
-    """``(q, p, tau[, y0]) -> (At, lb, ub, w, lo, hi, y, cond)`` of a problem, with the
-    constraints ``c_rows`` and the outputs ``c_outs`` as placeholders (A = 0, no bounds;
-    y = 0) that the C fills. Returns (function, A (NR, n), y, uses_y0)."""
-    n = pr.q.numel()
+    """``(q, p, tau[, y0][, u]) -> (At, lb, ub, w, lo, hi, y, cond)`` of a problem, with
+    the constraints ``c_rows`` and the outputs ``c_outs`` as placeholders (A = 0, no
+    bounds; y = 0) that the C fills. Returns (function, A (NR, NV), y, uses_y0)."""
+    n = pr.nv
     a_blocks, lb_blocks, ub_blocks, w_blocks = [], [], [], []
     for ci, c in enumerate(pr.constraints):
         m = c.A.shape[0]
@@ -247,6 +265,8 @@ def _data_function(pr: SymbolicProblem, c_rows=frozenset(), c_outs=frozenset()):
     ins, in_names = [pr.q, pr.p, pr.tau], ["q", "p", "tau"]
     if uses_y0:
         ins, in_names = ins + [pr.y0], in_names + ["y0"]
+    if pr.u is not None:
+        ins, in_names = ins + [pr.u], in_names + ["u"]
     # ca.cse merges the structurally identical subexpressions that building the rows
     # separately leaves (the same kinematics in several chains, the index and its
     # gradient): the same values with fewer operations, and less C for gcc to compile.
@@ -269,8 +289,9 @@ def _finite_or_inf(x: ca.MX) -> ca.MX:
 def reference_step_function(syn: Synthesis, phase: int) -> ca.Function:
     """The whole step of ``phase`` as one CasADi function (qpOASES through ``ca.conic``).
 
-    ``(q, p, tau[, y0], h, need) -> (qdot (n), slack (NR; 0 for inactive rows),
-    need_next)``: ``h`` is the time since the previous step and ``need`` (one per level of
+    ``(q, p, tau[, y0][, u], h, need) -> (qdot (n), slack (NR; 0 for inactive rows),
+    need_next)`` (``u`` = [chi; chid], the uncertainty coordinates and their rates, when
+    the program has them): ``h`` is the time since the previous step and ``need`` (one per level of
     ``syn.levels``) the previous step's max w |s| over each level's rows whose A depends
     on q (0 for a first step), which set the step damping; ``need_next`` is this step's,
     for the next. It is the cascade of
@@ -281,15 +302,17 @@ def reference_step_function(syn: Synthesis, phase: int) -> ca.Function:
     such stages, off by up to 2.1 rad/s on specs/reach_cartesian.itasc), nor did qrqp.
     """
     pr = syn.problem
-    n = syn.nq
+    n = syn.nv
     wq = ca.DM(pr.joint_weights)
-    qm = ca.MX.sym("q", n)
+    qm = ca.MX.sym("q", syn.nq)
     pm = ca.MX.sym("p", syn.np_)
     tm = ca.MX.sym("tau")
     ym = ca.MX.sym("y0", syn.ny)
     hm = ca.MX.sym("h")
     nm = ca.MX.sym("need", len(syn.levels))
     extra = [ym] if syn.uses_y0 else []
+    if syn.uses_u:
+        extra.append(ca.MX.sym("u", syn.problem.u.numel()))
     # the collision rows with their CasADi expressions (the C's data leaves them out)
     data = syn.data if syn.collision is None else _data_function(pr)[0]
     at, lb, ub, w, lo, hi, _y, _c = data(qm, pm, tm, *extra)
@@ -346,5 +369,6 @@ def reference_step_function(syn: Synthesis, phase: int) -> ca.Function:
     qdot = ca.fmin(ca.fmax(qdot, lo), hi)
     return ca.Function(f"{pr.name}_ref_step_{phase}", [qm, pm, tm, *extra, hm, nm],
                        [qdot, slack, need_out],
-                       ["q", "p", "tau"] + (["y0"] if extra else []) + ["h", "need"],
+                       ["q", "p", "tau"] + (["y0"] if syn.uses_y0 else [])
+                       + (["u"] if syn.uses_u else []) + ["h", "need"],
                        ["qdot", "slack", "need_next"])

@@ -34,6 +34,7 @@ from . import (
     phases,
     program,
     robots,
+    uncertainty,
     values,
 )
 from .context import Context
@@ -68,6 +69,7 @@ def check(spec: syntax.Spec, source: Source, overrides: Mapping[str, str] | None
             handler = handlers.get(type(item))
             if handler is not None and ck.owns(item.name, item):
                 ck.guarded(handler, item)
+    uncertainty.uncertainty(ck)  # `uncertain` blocks, then `sensor`s: on objects and frames
     for item in spec.items:
         if isinstance(item, syntax.Limits):
             ck.guarded(limits.limits, item)
@@ -83,7 +85,8 @@ def check(spec: syntax.Spec, source: Source, overrides: Mapping[str, str] | None
     scene = frames.scene(ck)
     collision_fields = collisions.program_fields(ck)
     ck.out.raise_if_errors()
-    result = program.program(ck, joints, checked, phase_list, scene)
+    result = program.program(ck, joints, checked, phase_list, scene,
+                             limits.velocities(ck, joints))
     if any(collision_fields.values()):
         result = dataclasses.replace(result, **collision_fields)
     # Only a spec without errors is complete enough to say what cannot hold together.

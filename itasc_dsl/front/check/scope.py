@@ -24,6 +24,7 @@ KIND_WORDS = {
     "index": "an index", "synergy": "a synergy", "output": "an output", "group": "a joint group",
     "joint": "a joint", "constraint": "a constraint", "phase": "a phase",
     "clearance": "a clearance",
+    "sensor": "a sensor",
 }
 
 

@@ -9,15 +9,16 @@
 extern "C" {
 #endif
 
-#define PINCH_GRASP_NQ 15        /* joint positions (and velocities) */
+#define PINCH_GRASP_NQ 15        /* joint coordinates: q */
+#define PINCH_GRASP_NV 15        /* joint velocities: qdot (NQ but for bases, balls, locked) */
 #define PINCH_GRASP_NP 7        /* runtime parameters */
 #define PINCH_GRASP_NY 21        /* outputs */
 #define PINCH_GRASP_NPHASES 4
 #define PINCH_GRASP_NLEVELS 2  /* priority levels (level 0, the hard bounds, not counted) */
-#define PINCH_GRASP_ABI_VERSION 2  /* the ABI of docs/abi.md this controller implements */
+#define PINCH_GRASP_ABI_VERSION 4  /* the ABI of docs/abi.md this controller implements */
 /* identifies these generated sources: the library (pinch_grasp_build_id()), this header and
  * the manifest (build_id) of one build carry the same string */
-#define PINCH_GRASP_BUILD_ID "pinch_grasp-abi2-nq15-np7-ny21-29618af21b07c7cf"
+#define PINCH_GRASP_BUILD_ID "pinch_grasp-abi4-nq15-np7-ny21-e8b06572658570b1"
 
 /* Return codes of pinch_grasp_step / pinch_grasp_outputs / pinch_grasp_init.
  * OK and RELAXED: qdot is the solution of the cascade.  The others: qdot is the safe
@@ -40,14 +41,20 @@ enum pinch_grasp_status {
     /* the model gave NaN/Inf (or a weight <= 0) for finite input */
     PINCH_GRASP_NONFINITE_DATA = 6,
     /* work is NULL or pinch_grasp_init was not called on it */
-    PINCH_GRASP_NOT_INITIALIZED = 7
+    PINCH_GRASP_NOT_INITIALIZED = 7,
+    /* measure: an outlier (Mahalanobis distance beyond the sensor's gate): not used */
+    PINCH_GRASP_MEASUREMENT_GATED = 8,
+    /* measure: taken before the estimator's horizon: too late to be used */
+    PINCH_GRASP_MEASUREMENT_LATE = 9,
+    /* measure: its model does not apply here (a modelled ray that misses): not used */
+    PINCH_GRASP_MEASUREMENT_UNUSABLE = 10
 };
 
 /* bytes of the caller's workspace; the buffer must be aligned for double */
 size_t pinch_grasp_work_size(void);
 /* reset phase and internal state; returns PINCH_GRASP_OK */
 int pinch_grasp_init(void *work);
-/* one control step at time t: qdot (NQ) from q (NQ) and p (NP; NULL: the spec's
+/* one control step at time t: qdot (NV) from q (NQ) and p (NP; NULL: the spec's
  * defaults), and the outputs y (NY; may be NULL) */
 int pinch_grasp_step(void *work, double t, const double *q, const double *p, double *qdot,
                      double *y);
@@ -79,6 +86,22 @@ int pinch_grasp_abi_version(void);
 /* PINCH_GRASP_BUILD_ID: identifies the generated sources; the manifest and the header of
  * the same build carry the same string */
 const char *pinch_grasp_build_id(void);
+/* give the estimator a reading z of sensor `sensor` (manifest `estimator.sensors`) taken
+ * at time t (the clock of step) with the joints at q (NQ; may be NULL when the sensor's
+ * model does not use q): PINCH_GRASP_OK (used), PINCH_GRASP_MEASUREMENT_GATED,
+ * PINCH_GRASP_MEASUREMENT_LATE, PINCH_GRASP_MEASUREMENT_UNUSABLE, or
+ * PINCH_GRASP_REJECTED_INPUT (bad index, NaN/Inf; nothing changed) */
+int pinch_grasp_measure(void *work, int sensor, double t, const double *q,
+                        const double *z);
+/* the estimate (NX; manifest `estimator.state`) and its covariance (NX x NX) that the
+ * last step used, predicted to its t (the prior before any step); x or P may be NULL */
+int pinch_grasp_estimate(const void *work, double *x, double *P);
+/* how many measure() calls since init returned `status` */
+int pinch_grasp_measurement_count(const void *work, int status);
+/* q_next (NQ): q (NQ) moved by qdot (NV) for h seconds (quaternions by the exponential
+ * map, normalised; locked joints unchanged); q_next may be q; PINCH_GRASP_OK, or
+ * PINCH_GRASP_REJECTED_INPUT for NULL or non-finite input */
+int pinch_grasp_integrate(const double *q, const double *qdot, double h, double *q_next);
 
 #ifdef __cplusplus
 }
