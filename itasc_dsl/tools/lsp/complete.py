@@ -33,7 +33,7 @@ class Entry:
 
 
 TOP = ("task", "flag", "const", "param", "robot", "scene", "object", "frame", "chain",
-       "index", "synergy", "output", "constraint", "limits", "phase")
+       "index", "synergy", "output", "constraint", "limits", "phase", "avoid", "clearance")
 BLOCK_STATEMENTS = {
     "robot": ("group", "initial", "weight", "base", "control"),
     "synergy": ("column", "offset"),
@@ -41,7 +41,7 @@ BLOCK_STATEMENTS = {
     "phase": ("activate", "next"),
 }
 _DECLARING = ("task", "flag", "const", "param", "robot", "object", "frame", "chain", "index",
-              "synergy", "output", "constraint", "phase", "group")
+              "synergy", "output", "constraint", "phase", "group", "clearance")
 CONSTRAINT_OPTIONS = ("gain", "priority", "weight", "damping", "if")
 INDEX_OPTIONS = ("of", "in", "along", "using", "weights", "damping")
 CHAIN_TYPES = ("cartesian", "cylindrical", "spherical", "custom")

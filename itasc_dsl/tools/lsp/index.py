@@ -39,7 +39,7 @@ DECL_KINDS: dict[type, str] = {
     syntax.Const: "const", syntax.Param: "param", syntax.Flag: "flag", syntax.Robot: "robot",
     syntax.Object: "object", syntax.Frame: "frame", syntax.Chain: "chain",
     syntax.Index: "index", syntax.Synergy: "synergy", syntax.Output: "output",
-    syntax.Sensor: "sensor",
+    syntax.Sensor: "sensor", syntax.Clearance: "clearance",
 }
 
 BUILTINS = ("pi", "world", "q")
@@ -313,6 +313,24 @@ class _Indexer:
         self._use(item.kind.span, ("sensor-kind", item.kind.name))
         self._name(item.target)
         self._options(item.options)
+
+    def _collision_names(self, names: Iterable[syntax.Ident]) -> None:
+        """Names of `avoid` and `clearance` (docs/collision.md): a declared robot, group
+        or object is that name; a shape, link or scene body comes from the files."""
+        for n in names:
+            if ("name", n.name) in self.ix.symbols:
+                self._use(n.span, ("name", n.name))
+            else:
+                self._use(n.span, ("collision", n.name))
+
+    def _avoid(self, item: syntax.Avoid) -> None:
+        self._collision_names(item.left + item.right)
+        self._options(item.options)
+        for n in item.excepted:
+            self._use(n.span, ("phase", n.name))
+
+    def _clearance(self, item: syntax.Clearance) -> None:
+        self._collision_names(item.left + item.right)
 
     def _limits(self, item: syntax.Limits) -> None:
         for stmt in item.body:
