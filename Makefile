@@ -6,7 +6,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: demo contacts claim2-map uncertainty uncertainty-conveyor uncertainty-range test golden lint fmt bench fuzz sanitize montecarlo robustness clean setup
+.PHONY: demo contacts claim2-map collision collision-mc uncertainty uncertainty-conveyor uncertainty-range test golden lint fmt bench fuzz sanitize montecarlo robustness clean setup
 
 setup: $(STAMP)
 
@@ -23,6 +23,15 @@ demo: $(STAMP)
 # The grasp by contact points against the synergy grasp (docs/contacts.md), ~30 s.
 contacts: $(STAMP)
 	$(BIN)/python -m scenarios.contacts --out out/contacts
+
+# Collision avoidance (docs/collision.md): the head-on run with and without `avoid`, ~1 min;
+# the Monte Carlo study over 200 glass placements, ~1.5 h on 2 cores (restartable),
+# refreshing docs/collision_mc.{csv,json} and its figure.
+collision: $(STAMP)
+	$(BIN)/python -m scenarios.collision --out out/collision
+
+collision-mc: $(STAMP)
+	$(BIN)/python -m scenarios.collision --out out/collision_mc --runs 200 --jobs 2 --doc
 
 # Claim 2 mapped over the table (docs/scenario.md), ~20 min; --doc refreshes docs/.
 claim2-map: $(STAMP)

@@ -44,7 +44,7 @@ class CollisionSynthesis:
 
     ``pairs[k]`` = (a, b, f): shape indices in the order ``functions[f]`` takes them.
     ``bound[s]``: radius about shape s's frame origin of a sphere that holds the shape as
-    its distance function sees it (a cylinder's enclosing capsule where that is used)."""
+    its distance functions see it (for a cylinder, its enclosing capsule)."""
 
     problem: CollisionProblem
     shapes: ca.Function
