@@ -324,7 +324,12 @@ def test_manifest_describes_the_controller(compiled):
     assert m["joints"] == [j.name for j in program.joints]
     assert m["outputs"] == [o.name for o in program.outputs]
     assert [ph["name"] for ph in m["phases"]] == [ph.name for ph in program.phases]
+    # the spec's enabled constraints, and one avoidance row per monitored pair (level 0)
+    avoid = [f"{av}[{a}, {b}]" for av, block in m.get("extra", {}).get("collision", {}).items()
+             for a, b in block["pairs"]]
     assert {c["name"] for c in m["constraints"]} == {c.name for c in program.constraints
-                                                    if c.enabled}
+                                                    if c.enabled} | set(avoid)
+    assert {a.name for a in program.avoidances if a.enabled} == set(
+        m.get("extra", {}).get("collision", {}))
     assert m["NQ"] == ctl.nq == program.nq and m["NY"] == program.ny
     assert m["NV"] == ctl.nv == program.nv and m["velocities"] == [v.name for v in program.dofs]
