@@ -8,6 +8,8 @@ at the offending token. Nothing else escapes.
 from __future__ import annotations
 
 import functools
+import os
+import stat
 from pathlib import Path
 from typing import Any
 
@@ -25,26 +27,82 @@ MAX_NESTING = 100
 
 
 def read_source(path: str | Path, display: str | None = None) -> Source:
-    """Read a spec file. Raises :class:`SpecErrors` with one located error on failure."""
+    """Read a spec file. Raises :class:`SpecErrors` with one located error on failure.
+
+    Only a regular file is read, and never more than ``MAX_SPEC_BYTES + 1`` bytes of it:
+    the size the file system reports is not trusted (it is 0 for a device or a FIFO, so
+    ``/dev/urandom`` grew without bound, ``/dev/zero`` ended in MemoryError and a FIFO
+    blocked forever before this check)."""
     path = Path(path)
     name = display if display is not None else str(path)
     start = Span(1, 1, 1, 2, name)
     try:
-        if path.is_dir():
-            _fail(SourceProblem(f"`{path}` is a directory, not a spec file", start))
-        size = path.stat().st_size
-        if size > MAX_SPEC_BYTES:
-            _fail(SourceProblem(
-                f"spec file is too large ({size / 1e6:.1f} MB; the limit is "
-                f"{MAX_SPEC_BYTES / 1e6:.0f} MB)", start))
-        data = path.read_bytes()
+        data = read_bounded(path, MAX_SPEC_BYTES)
     except FileNotFoundError:
         _fail(SourceProblem(f"cannot read `{path}`: no such file", start))
     except PermissionError:
         _fail(SourceProblem(f"cannot read `{path}`: permission denied", start))
+    except NotRegularFile as e:
+        _fail(SourceProblem(f"`{path}` is {e.what}, not a spec file", start))
+    except TooLarge:
+        _fail(SourceProblem(
+            f"spec file is too large (over {MAX_SPEC_BYTES / 1e6:.0f} MB, the limit)", start))
     except OSError as e:
         _fail(SourceProblem(f"cannot read `{path}`: {e.strerror or e}", start))
     return source_from_bytes(data, name, path)
+
+
+class NotRegularFile(OSError):
+    """The path names a directory, a device, a FIFO or a socket; ``what`` says which."""
+
+    def __init__(self, what: str) -> None:
+        super().__init__(what)
+        self.what = what
+
+
+class TooLarge(OSError):
+    """The file holds more bytes than the limit."""
+
+
+def read_bounded(path: str | Path, limit: int) -> bytes:
+    """The bytes of the regular file ``path``, at most ``limit`` of them.
+
+    Raises :class:`NotRegularFile` for anything but a regular file (checked on the open
+    descriptor, so a path swapped in between cannot slip through), :class:`TooLarge` once
+    more than ``limit`` bytes have been read (never more than ``limit + 1`` are), and the
+    usual ``OSError`` subclasses. The open does not block: a FIFO without a writer is
+    opened non-blocking, then refused as not a regular file.
+    """
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
+    fd = os.open(path, flags)
+    try:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):
+            raise NotRegularFile(_file_kind(mode))
+        chunks, total = [], 0
+        while total <= limit:
+            chunk = os.read(fd, min(1 << 16, limit + 1 - total))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            total += len(chunk)
+        if total > limit:
+            raise TooLarge(f"more than {limit} bytes")
+        return b"".join(chunks)
+    finally:
+        os.close(fd)
+
+
+def _file_kind(mode: int) -> str:
+    if stat.S_ISDIR(mode):
+        return "a directory"
+    if stat.S_ISFIFO(mode):
+        return "a FIFO (named pipe)"
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "a device"
+    if stat.S_ISSOCK(mode):
+        return "a socket"
+    return "not a regular file"
 
 
 def source_from_bytes(data: bytes, name: str, path: Path | None = None) -> Source:

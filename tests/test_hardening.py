@@ -1,0 +1,64 @@
+"""Issue 13, the front end's and the command line's part: every hostile or mistaken
+input class is refused with a located message and exit 1, never a hang, a traceback,
+a MemoryError or a raw terminal escape (docs/robustness.md, section 6)."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+from pathlib import Path
+
+import pytest
+from cli_helpers import itascc
+
+
+@contextlib.contextmanager
+def deadline(seconds: int):
+    """Fail instead of hanging (a FIFO that blocks, a device read without end)."""
+    def expired(signum, frame):  # noqa: ARG001
+        raise AssertionError(f"no answer within {seconds} s")
+
+    old = signal.signal(signal.SIGALRM, expired)
+    signal.alarm(seconds)
+    try:
+        yield
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
+
+
+# ---- 13.4: unbounded reads -------------------------------------------------------------
+
+
+@pytest.mark.parametrize("device", ["/dev/urandom", "/dev/zero", "/dev/null"])
+def test_devices_are_refused_at_once(device):
+    if not Path(device).exists():
+        pytest.skip(f"no {device}")
+    with deadline(10):
+        run = itascc("check", device)
+    assert run.code == 1, run.err
+    assert f"{device}:1:1: error: `{device}` is a device, not a spec file" in run.err
+
+
+def test_a_fifo_is_refused_without_blocking(tmp_path):
+    fifo = tmp_path / "spec.itasc"
+    os.mkfifo(fifo)
+    with deadline(10):
+        for command in (("check",), ("fmt",), ("dump", "--ast")):
+            run = itascc(*command, str(fifo))
+            assert run.code == 1, run.err
+            assert "is a FIFO (named pipe), not a spec file" in run.err
+
+
+def test_a_large_file_is_read_only_up_to_the_limit(tmp_path, monkeypatch):
+    from itasc_dsl.front import parser
+
+    big = tmp_path / "big.itasc"
+    big.write_bytes(b"# x\n" * 400_000)  # 1.6 MB
+    reads = []
+    real = os.read
+    monkeypatch.setattr(parser.os, "read", lambda fd, n: reads.append(n) or real(fd, n))
+    run = itascc("check", str(big))
+    assert run.code == 1 and "too large (over 1 MB, the limit)" in run.err
+    assert sum(reads) <= parser.MAX_SPEC_BYTES + 1
