@@ -16,7 +16,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from .errors import ItascError, SpecErrors, UsageError
-from .front.diagnostics import Diagnostic, render
+from .front.diagnostics import Diagnostic, printable, render
 from .front.source import Source
 from .version import __version__
 
@@ -34,7 +34,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     except ItascError as e:
         where = f"{e.span}: " if e.span is not None else ""
-        print(f"itascc: {where}error: {e.message}", file=sys.stderr)
+        # a path or a name from the spec may hold terminal escapes: never print them raw
+        print(printable(f"itascc: {where}error: {e.message}", keep="\n\t"), file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print("itascc: interrupted", file=sys.stderr)
@@ -42,7 +43,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Exception as e:  # noqa: BLE001 - last line of defence: no traceback for users
         if os.environ.get("ITASC_DEBUG"):
             traceback.print_exc()
-        print(f"itascc: internal error: {type(e).__name__}: {e}\n"
+        print(printable(f"itascc: internal error: {type(e).__name__}: {e}", keep="\n") + "\n"
               "This is a bug in itascc; please report it with the spec "
               "(set ITASC_DEBUG=1 for a traceback).", file=sys.stderr)
         return 3
@@ -246,7 +247,7 @@ def _compile(args: argparse.Namespace) -> int:
     pipe.compile_program(program, out)  # type: ignore[arg-type]
     dt = time.perf_counter() - t0
     name = program.name  # type: ignore[attr-defined]
-    print(f"itascc: wrote {out}/{name}.c, .h, .yaml and lib{name}.so in {dt:.2f} s",
+    print(printable(f"itascc: wrote {out}/{name}.c, .h, .yaml and lib{name}.so in {dt:.2f} s"),
           file=sys.stderr)
     if args.timings:
         for stage, seconds in pipe.timings.items():
@@ -326,7 +327,7 @@ def _run(args: argparse.Namespace) -> int:
     result = run_spec(args.spec, Path(args.out), scene=args.scene, duration=args.duration,
                       rate_hz=args.rate, overrides=_overrides(args),
                       progress=not args.no_progress, view=args.view)
-    print(f"itascc: wrote {result.trace_path}", file=sys.stderr)
+    print(printable(f"itascc: wrote {result.trace_path}"), file=sys.stderr)
     return 0
 
 

@@ -62,3 +62,27 @@ def test_a_large_file_is_read_only_up_to_the_limit(tmp_path, monkeypatch):
     run = itascc("check", str(big))
     assert run.code == 1 and "too large (over 1 MB, the limit)" in run.err
     assert sum(reads) <= parser.MAX_SPEC_BYTES + 1
+
+
+# ---- 13.13: terminal escapes -----------------------------------------------------------
+
+
+def test_control_characters_from_the_spec_are_escaped(tmp_path):
+    spec = tmp_path / "s.itasc"
+    # an OSC sequence that retitles the terminal, a clear screen and a right-to-left override
+    spec.write_bytes(b'task t\nrobot r from "\x1b]0;owned\x07m\x1b[2J.xml"  # \xe2\x80\xae x\n')
+    run = itascc("check", str(spec))
+    assert run.code == 1
+    assert not any(ch in run.err for ch in "\x1b\x07\u202e"), repr(run.err)
+    assert r"cannot load robot model `\x1b]0;owned\x07m\x1b[2J.xml`" in run.err
+    lines = run.err.splitlines()
+    source, caret = lines[1], lines[2]
+    assert r'"\x1b]0;owned\x07m\x1b[2J.xml"  # \u202e x' in source
+    # the caret stays under the (escaped) path
+    assert caret.index("^") == source.index('"') and caret.count("~") == len(
+        r'"\x1b]0;owned\x07m\x1b[2J.xml"') - 1
+
+
+def test_escapes_in_command_line_values_are_escaped():
+    run = itascc("check", "/nonexistent/\x1b[31mred.itasc")
+    assert run.code == 1 and "\x1b" not in run.err and r"\x1b[31mred" in run.err

@@ -10,6 +10,7 @@ command line draws the source line and the caret (``render``); nothing else prin
 from __future__ import annotations
 
 import difflib
+import unicodedata
 from collections.abc import Iterable
 from dataclasses import dataclass
 
@@ -51,12 +52,37 @@ def did_you_mean(name: str, candidates: Iterable[str]) -> str:
     return "; available: " + ", ".join(f"`{c}`" for c in choices[:8]) + ", ..."
 
 
+# Unicode's bidirectional controls: they reorder what a terminal shows ("trojan source")
+_BIDI = frozenset("\u061c\u200e\u200f\u202a\u202b\u202c\u202d\u202e"
+                  "\u2066\u2067\u2068\u2069")
+
+
+def printable(text: str, keep: str = "") -> str:
+    """``text`` safe to print on a terminal: every control character (C0, DEL, C1) and
+    bidirectional control but those in ``keep`` written as an escape (``\\x1b``,
+    ``\\u202e``). A spec's strings reach messages (a robot path, a name in a
+    did-you-mean), and raw they could retitle or clear the user's terminal."""
+    if text.isprintable() and not _BIDI.intersection(text):
+        return text
+    out = []
+    for ch in text:
+        if ch in keep or (ch not in _BIDI and unicodedata.category(ch) != "Cc"):
+            out.append(ch)
+        elif ord(ch) < 0x100:
+            out.append(f"\\x{ord(ch):02x}")
+        else:
+            out.append(f"\\u{ord(ch):04x}")
+    return "".join(out)
+
+
 def render(diagnostic: Diagnostic, source: Source | None) -> str:
-    """gcc style: ``file:line:col: error: message``, the source line, a caret under the span."""
-    out = [f"{diagnostic.span}: {diagnostic.severity}: {diagnostic.message}"]
+    """gcc style: ``file:line:col: error: message``, the source line, a caret under the span.
+    Control characters in any of it are escaped (``printable``)."""
+    out = [f"{printable(str(diagnostic.span))}: {diagnostic.severity}: "
+           f"{printable(diagnostic.message)}"]
     out.extend(_excerpt(diagnostic.span, source))
     for note in diagnostic.notes:
-        out.append(f"{note.span}: note: {note.message}")
+        out.append(f"{printable(str(note.span))}: note: {printable(note.message)}")
         out.extend(_excerpt(note.span, source))
     return "\n".join(out)
 
@@ -67,10 +93,14 @@ def _excerpt(span: Span, source: Source | None) -> list[str]:
     text = source.line_text(span.line)
     if not text and span.line > 1:
         return []
-    # Tabs keep their width in the caret line so the caret stays under the text.
+    # Tabs keep their width in the caret line so the caret stays under the text; other
+    # control characters are escaped, and the caret measured on the escaped text.
     text = text[:400]
     start = max(span.column - 1, 0)
     end = span.end_column - 1 if span.end_line == span.line else len(text)
-    width = max(1, min(end, len(text)) - start)
-    pad = "".join("\t" if ch == "\t" else " " for ch in text[:start])
-    return [f"    {text}", f"    {pad}^{'~' * (width - 1)}"]
+    end = min(end, len(text))
+    before = printable(text[:start], keep="\t")
+    inside = printable(text[start:end], keep="\t")
+    width = max(1, len(inside))
+    pad = "".join("\t" if ch == "\t" else " " for ch in before)
+    return [f"    {printable(text, keep=chr(9))}", f"    {pad}^{'~' * (width - 1)}"]
