@@ -9,6 +9,7 @@ bug: the message asks for a report, no traceback unless ``ITASC_DEBUG=1``).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 import traceback
@@ -204,17 +205,40 @@ def _fmt(args: argparse.Namespace) -> int:
         return 0 if text == source.text else 1
     if args.in_place:
         if text != source.text:
-            path = Path(args.spec)
-            tmp = path.with_name(path.name + ".itascc-tmp")
-            try:
-                tmp.write_text(text, encoding="utf-8")
-                os.replace(tmp, path)
-            except OSError as e:
-                tmp.unlink(missing_ok=True)
-                raise UsageError(f"cannot rewrite `{path}`: {e.strerror or e}") from None
+            _rewrite(Path(args.spec), text)
         return 0
     sys.stdout.write(text)
     return 0
+
+
+def _rewrite(path: Path, text: str) -> None:
+    """Replace the contents of ``path`` by ``text`` atomically, as ``fmt -i`` does.
+
+    A symlink is written through to its target (and stays a symlink); the new file keeps
+    the old one's permission bits (and owner, where allowed); the temporary file is made
+    by ``mkstemp`` in the target's folder (unpredictable name, O_EXCL, mode 0600 until it
+    is complete), so that no other file can be overwritten through it."""
+    import stat
+    import tempfile
+
+    real = Path(os.path.realpath(path))
+    tmp = None
+    try:
+        st = os.stat(real)
+        fd, tmp = tempfile.mkstemp(dir=real.parent, prefix=f".{real.name}.", suffix=".tmp")
+        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, stat.S_IMODE(st.st_mode))
+        with contextlib.suppress(OSError):  # only root may give a file away
+            os.chown(tmp, st.st_uid, st.st_gid)
+        os.replace(tmp, real)
+    except OSError as e:
+        if tmp is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+        raise UsageError(f"cannot rewrite `{path}`: {e.strerror or e}") from None
 
 
 def _dump(args: argparse.Namespace) -> int:

@@ -86,3 +86,53 @@ def test_control_characters_from_the_spec_are_escaped(tmp_path):
 def test_escapes_in_command_line_values_are_escaped():
     run = itascc("check", "/nonexistent/\x1b[31mred.itasc")
     assert run.code == 1 and "\x1b" not in run.err and r"\x1b[31mred" in run.err
+
+
+# ---- 13.12: fmt --in-place ---------------------------------------------------------------
+
+UNFORMATTED = "task   t\nconst k=1\n"
+FORMATTED = "task t\nconst k = 1\n"
+
+
+def test_fmt_in_place_writes_through_a_symlink_and_keeps_permissions(tmp_path):
+    real = tmp_path / "real.itasc"
+    real.write_text(UNFORMATTED)
+    real.chmod(0o600)
+    link = tmp_path / "link.itasc"
+    link.symlink_to(real)
+    run = itascc("fmt", "--in-place", str(link))
+    assert run.code == 0, run.err
+    assert link.is_symlink() and os.readlink(link) == str(real)
+    assert real.read_text() == FORMATTED
+    assert (real.stat().st_mode & 0o777) == 0o600
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link.itasc", "real.itasc"]
+
+
+def test_fmt_in_place_does_not_follow_a_planted_temporary_path(tmp_path):
+    spec = tmp_path / "s.itasc"
+    spec.write_text(UNFORMATTED)
+    spec.chmod(0o644)
+    victim = tmp_path / "victim.txt"
+    victim.write_text("precious\n")
+    # the temporary path the old implementation used, planted as a symlink to the victim
+    (tmp_path / "s.itasc.itascc-tmp").symlink_to(victim)
+    run = itascc("fmt", "-i", str(spec))
+    assert run.code == 0, run.err
+    assert victim.read_text() == "precious\n"
+    assert spec.read_text() == FORMATTED and not spec.is_symlink()
+    assert (spec.stat().st_mode & 0o777) == 0o644
+
+
+def test_fmt_in_place_into_a_folder_it_cannot_write_is_a_user_error(tmp_path):
+    spec = tmp_path / "s.itasc"
+    spec.write_text(UNFORMATTED)
+    folder = tmp_path
+    folder.chmod(0o555)
+    try:
+        if os.access(folder, os.W_OK):
+            pytest.skip("running as root: permissions are not enforced")
+        run = itascc("fmt", "-i", str(spec))
+    finally:
+        folder.chmod(0o755)
+    assert run.code == 1 and "cannot rewrite" in run.err and "Permission denied" in run.err
+    assert spec.read_text() == UNFORMATTED
