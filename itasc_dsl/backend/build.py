@@ -7,6 +7,7 @@ it needs nothing but libc and libm at run time.
 from __future__ import annotations
 
 import os
+import shlex
 import shutil
 import subprocess
 import time
@@ -46,22 +47,36 @@ def daqp_static_lib() -> Path:
     return casadi_dir() / "libdaqpstat.a"
 
 
-def find_cc() -> str:
-    """The C compiler: ``$CC`` (a name on PATH or a path) or ``gcc``."""
+def cc_command() -> list[str]:
+    """The C compiler as a command: ``$CC`` split like a shell would (``CC="ccache gcc"``,
+    ``CC="gcc -m64"``), its program found on PATH or given as a path; ``gcc`` without CC."""
     given = os.environ.get("CC")
-    cc = given or "gcc"
-    path = shutil.which(cc)
+    try:
+        words = shlex.split(given) if given else ["gcc"]
+    except ValueError as e:  # an unbalanced quote
+        raise BuildError(f"CC=`{given}` cannot be split into a command: {e}") from None
+    if not words:
+        raise BuildError("CC is set but empty; set CC to a C compiler or unset it")
+    path = shutil.which(words[0])
     if not path:
         where = "(from the CC environment variable) " if given else ""
         fix = "set CC to a C compiler" if given else "install gcc or set CC"
-        raise BuildError(f"C compiler `{cc}` {where}not found; {fix}")
-    return path
+        raise BuildError(f"C compiler `{words[0]}` {where}not found; {fix}")
+    return [path, *words[1:]]
+
+
+def find_cc() -> str:
+    """The program of the C compiler command (``cc_command()[0]``)."""
+    return cc_command()[0]
 
 
 def _write(path: Path, text: str) -> None:
     # newline="\n" and utf-8 so that the bytes do not depend on the platform
-    with open(path, "w", encoding="utf-8", newline="\n") as f:
-        f.write(text)
+    try:
+        with open(path, "w", encoding="utf-8", newline="\n") as f:
+            f.write(text)
+    except OSError as e:  # a read-only folder, a full disk: the user's to fix, not a bug
+        raise BuildError(f"cannot write `{path}`: {e.strerror or e}") from None
 
 
 def compile_c(c_file: Path, library: Path, include_dirs=(), defines=()) -> None:
@@ -70,7 +85,7 @@ def compile_c(c_file: Path, library: Path, include_dirs=(), defines=()) -> None:
     lib = daqp_static_lib()
     if not lib.is_file():
         raise BuildError(f"DAQP static library not found at {lib} (casadi wheel incomplete?)")
-    cmd = [find_cc(), *CFLAGS, *[f"-D{m}" for m in defines], "-shared",
+    cmd = [*cc_command(), *CFLAGS, *[f"-D{m}" for m in defines], "-shared",
            "-I", str(c_file.parent), "-I", str(daqp_include_dir()),
            *[f"-I{d}" for d in include_dirs],
            "-o", str(library), str(c_file), str(lib), "-lm",
@@ -89,7 +104,10 @@ def compile_c(c_file: Path, library: Path, include_dirs=(), defines=()) -> None:
 
 
 def write_sources(sources: em.EmittedSources, out_dir: Path) -> tuple[Path, Path, Path]:
-    out_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise BuildError(f"cannot create `{out_dir}`: {e.strerror or e}") from None
     c_file = out_dir / f"{sources.name}.c"
     h_file = out_dir / f"{sources.name}.h"
     m_file = out_dir / f"{sources.name}.yaml"
