@@ -41,6 +41,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("itascc: interrupted", file=sys.stderr)
         return 130
+    except OSError as e:  # a folder that cannot be written, a full disk: not a bug
+        what = f" `{e.filename}`" if e.filename else ""
+        print(printable(f"itascc: error: cannot write or read{what}: {e.strerror or e}"),
+              file=sys.stderr)
+        return 1
     except Exception as e:  # noqa: BLE001 - last line of defence: no traceback for users
         if os.environ.get("ITASC_DEBUG"):
             traceback.print_exc()
@@ -344,9 +349,31 @@ def _analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+#: `itascc run`: the largest control rate and number of control steps (the trace buffers
+#: hold every step: 1e7 steps of a 15-joint spec are about 5 GB)
+MAX_RATE_HZ = 1e6
+MAX_STEPS = 1e7
+
+
+def _check_timing(rate: float, duration: float | None) -> None:
+    """Refuse a control rate or duration that no run can have (UsageError)."""
+    import math
+
+    if not (math.isfinite(rate) and 0 < rate <= MAX_RATE_HZ):
+        raise UsageError(f"--rate must be a rate in (0, {MAX_RATE_HZ:g}] Hz, got {rate:g}")
+    if duration is None:
+        return
+    if not (math.isfinite(duration) and duration >= 0):
+        raise UsageError(f"--duration must be a time >= 0 s, got {duration:g}")
+    if duration * rate > MAX_STEPS:
+        raise UsageError(f"--duration {duration:g} s at {rate:g} Hz is {duration * rate:g} "
+                         f"control steps; the limit is {MAX_STEPS:g}")
+
+
 def _run(args: argparse.Namespace) -> int:
     from .sim.loop import run_spec
 
+    _check_timing(args.rate, args.duration)
     _checked(args)  # report spec errors before anything is built
     result = run_spec(args.spec, Path(args.out), scene=args.scene, duration=args.duration,
                       rate_hz=args.rate, overrides=_overrides(args),

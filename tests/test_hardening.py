@@ -136,3 +136,85 @@ def test_fmt_in_place_into_a_folder_it_cannot_write_is_a_user_error(tmp_path):
         folder.chmod(0o755)
     assert run.code == 1 and "cannot rewrite" in run.err and "Permission denied" in run.err
     assert spec.read_text() == UNFORMATTED
+
+
+# ---- 13.14: the command line's user errors ---------------------------------------------
+
+ARM = Path(__file__).resolve().parent.parent / "benchmarks" / "models" / "lwr_arm.xml"
+SMALL = f"""task small
+robot lwr from "{ARM}"
+frame tip on lwr site flange
+chain c: cartesian world -> tip
+constraint up: c.z -> 0.5 m
+"""
+
+
+def test_cc_with_a_launcher_is_split_into_a_command(tmp_path, monkeypatch):
+    from itasc_dsl.backend import build
+
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    launcher = bin_dir / "mylauncher"
+    log = tmp_path / "launched"
+    launcher.write_text(f'#!/bin/sh\necho "$@" > "{log}"\nexec "$@"\n')
+    launcher.chmod(0o755)
+    monkeypatch.setenv("PATH", f"{bin_dir}{os.pathsep}{os.environ['PATH']}")
+    monkeypatch.setenv("CC", "mylauncher gcc")
+    assert build.cc_command()[1:] == ["gcc"] and build.cc_command()[0] == str(launcher)
+    c = tmp_path / "x.c"
+    c.write_text("int x_answer(void) { return 42; }\n")
+    build.compile_c(c, tmp_path / "libx.so")
+    assert (tmp_path / "libx.so").is_file() and log.read_text().startswith("gcc -std=c99")
+    monkeypatch.setenv("CC", "'unbalanced gcc")
+    with pytest.raises(build.BuildError, match="cannot be split"):
+        build.cc_command()
+
+
+def test_a_full_disk_during_compile_is_a_user_error(tmp_path):
+    if not Path("/dev/full").exists():
+        pytest.skip("no /dev/full")
+    spec = tmp_path / "small.itasc"
+    spec.write_text(SMALL)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "small.c").symlink_to("/dev/full")  # every write there fails with ENOSPC
+    run = itascc("compile", str(spec), "-o", str(out))
+    assert run.code == 1, run.err
+    assert f"cannot write `{out / 'small.c'}`: No space left on device" in run.err
+
+
+def test_an_output_folder_that_is_a_file_is_a_user_error(tmp_path):
+    spec = tmp_path / "small.itasc"
+    spec.write_text(SMALL)
+    (tmp_path / "taken").write_text("a file\n")
+    run = itascc("compile", str(spec), "-o", str(tmp_path / "taken" / "out"))
+    assert run.code == 1 and "cannot create" in run.err, run.err
+
+
+@pytest.mark.parametrize("option,value,message", [
+    ("--rate", "0", "--rate must be a rate in (0, 1e+06] Hz, got 0"),
+    ("--rate", "-5", "--rate must be a rate in (0, 1e+06] Hz, got -5"),
+    ("--rate", "nan", "--rate must be a rate in (0, 1e+06] Hz, got nan"),
+    ("--rate", "inf", "--rate must be a rate in (0, 1e+06] Hz, got inf"),
+    ("--duration", "-1", "--duration must be a time >= 0 s, got -1"),
+    ("--duration", "nan", "--duration must be a time >= 0 s, got nan"),
+    ("--duration", "inf", "--duration must be a time >= 0 s, got inf"),
+    ("--duration", "1e12", "--duration 1e+12 s at 1000 Hz is 1e+15 control steps; "
+                           "the limit is 1e+07"),
+])
+def test_run_timing_options_are_checked(tmp_path, option, value, message):
+    spec = tmp_path / "small.itasc"
+    spec.write_text(SMALL)
+    run = itascc("run", str(spec), option, value, "--out", str(tmp_path / "o"))
+    assert run.code == 1, run.err
+    assert message in run.err
+    assert not (tmp_path / "o").exists()  # refused before anything was built
+
+
+def test_run_into_an_output_folder_that_cannot_be_made_is_a_user_error(tmp_path):
+    spec = tmp_path / "small.itasc"
+    spec.write_text(SMALL)
+    (tmp_path / "taken").write_text("a file\n")
+    run = itascc("run", str(spec), "--out", str(tmp_path / "taken" / "o"), "--no-progress")
+    assert run.code == 1, run.err
+    assert f"cannot write or read `{tmp_path / 'taken' / 'o'}`: Not a directory" in run.err
