@@ -218,3 +218,13 @@ def test_run_into_an_output_folder_that_cannot_be_made_is_a_user_error(tmp_path)
     run = itascc("run", str(spec), "--out", str(tmp_path / "taken" / "o"), "--no-progress")
     assert run.code == 1, run.err
     assert f"cannot write or read `{tmp_path / 'taken' / 'o'}`: Not a directory" in run.err
+
+
+def test_a_missing_compiler_is_a_user_error(tmp_path, monkeypatch):
+    spec = tmp_path / "small.itasc"
+    spec.write_text(SMALL)
+    monkeypatch.setenv("CC", "/nonexistent/gcc")
+    run = itascc("compile", str(spec), "-o", str(tmp_path / "out"))
+    assert run.code == 1, run.err
+    assert ("C compiler `/nonexistent/gcc` (from the CC environment variable) not found"
+            in run.err)
