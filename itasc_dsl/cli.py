@@ -72,8 +72,9 @@ def _parser() -> argparse.ArgumentParser:
     def spec_arg(c: argparse.ArgumentParser) -> None:
         c.add_argument("spec", metavar="SPEC", help="the .itasc file")
         c.add_argument("--set", metavar="NAME=VALUE", action="append", default=[],
-                       help="override a flag (on/off) or a constant (a number in SI units); "
-                            "may be repeated")
+                       help="override a flag (on/off) or a constant (a value, with a unit that "
+                            "fits the constant's, e.g. `k=2 1/s`, or a plain number in SI "
+                            "units); may be repeated")
 
     c = command("check", "check a spec; print every error and warning", _check)
     spec_arg(c)

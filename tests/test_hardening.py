@@ -228,3 +228,79 @@ def test_a_missing_compiler_is_a_user_error(tmp_path, monkeypatch):
     assert run.code == 1, run.err
     assert ("C compiler `/nonexistent/gcc` (from the CC environment variable) not found"
             in run.err)
+
+
+# ---- 13.15: --set with units, --q twice, a cylindrical chain starting on its axis -------
+
+
+def test_set_accepts_a_unit_checked_against_the_constant(tmp_path):
+    spec = tmp_path / "s.itasc"
+    spec.write_text("task t\nconst k = 1 1/s\nconst a = 10 deg\n")
+    run = itascc("dump", "--ir", str(spec), "--set", "k=2 1/s", "--set", "a=0.5")
+    assert run.code == 0, run.err
+    run = itascc("check", str(spec), "--set", "k=2 deg")
+    assert run.code == 1
+    assert "--set k=2 deg: an angle (rad, deg) where the spec has a rate (1/s)" in run.err
+
+
+def test_q_naming_a_joint_twice_is_refused():
+    from itasc_dsl.pipeline import check_file
+    from itasc_dsl.tools.configuration import BadConfiguration, parse_configuration
+
+    program, _ = check_file(Path(__file__).resolve().parent.parent / "specs"
+                            / "reach_cartesian.itasc")
+    with pytest.raises(BadConfiguration, match="joint `arm_j1` is given twice"):
+        parse_configuration("arm_j1=30deg,arm_j1=40deg", program)
+    run = itascc("analyze", "specs/reach_cartesian.itasc", "--q", "arm_j2=0.1,arm_j2=0.2")
+    assert run.code == 1 and "joint `arm_j2` is given twice" in run.err
+
+
+def _tip_position(tmp_path) -> list[float]:
+    """The flange's world position at the spec's initial configuration (CasADi, no C)."""
+    import numpy as np
+
+    from itasc_dsl.pipeline import Pipeline
+    from itasc_dsl.symbolic.numeric import evaluate
+
+    probe = tmp_path / "probe.itasc"
+    probe.write_text(SMALL.replace("task small", "task probe"))
+    pipe = Pipeline()
+    program = pipe.check_file(probe).program
+    values = evaluate(pipe.lower(program), np.array([j.initial for j in program.joints]), 0.0)
+    return [float(values.y[k]) for k in range(3)]
+
+
+@pytest.mark.slow
+def test_a_cylindrical_chain_starting_on_its_axis_moves_off_it(tmp_path):
+    import numpy as np
+
+    from itasc_dsl import runtime
+    from itasc_dsl.pipeline import Pipeline
+
+    x, y, z = _tip_position(tmp_path)
+    spec = tmp_path / "axis.itasc"
+    spec.write_text(f"""task axis
+robot lwr from "{ARM}"
+frame centre on world at [{x!r}, {y!r}, {z - 0.2!r}] m
+frame tip on lwr site flange
+chain c: cylindrical centre -> tip
+constraint away: c.r -> 5 cm gain 2
+""")
+    Pipeline().compile_file(spec, tmp_path / "out")
+    ctl = runtime.load_controller(tmp_path / "out")
+    r_at = ctl.output_names.index("c.r")
+    q = np.array(ctl.manifest["extra"]["initial_configuration"])
+    assert abs(ctl.outputs(q)[0][r_at]) < 1e-15  # exactly on the axis
+    h, K, goal = 1e-3, 2.0, 0.05
+    rs = []
+    for k in range(3000):
+        step = ctl.step(q, k * h)
+        assert step.status == 0, ctl.status_names[step.status]
+        rs.append(step.y[r_at])
+        q = q + h * step.qdot
+    rs = np.array(rs)
+    # it leaves the axis at the first step and then approaches 5 cm first order:
+    # r_k = goal (1 - (1 - K h)^k) to the second order of the arc's curvature
+    expected = goal * (1 - (1 - K * h) ** np.arange(3000))
+    assert rs[1] > 0.9 * K * h * goal
+    assert np.max(np.abs(rs - expected)) < 1e-4, np.max(np.abs(rs - expected))

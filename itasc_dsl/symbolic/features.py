@@ -210,11 +210,26 @@ def _cartesian_inverse(T) -> ca.SX:
     return ca.vertcat(T[0, 3], T[1, 3], T[2, 3], a, b, c)
 
 
+def _radial_distance(x: ca.SX, y: ca.SX, theta: ca.SX) -> ca.SX:
+    """The distance from the axis as the projection on the radial direction of theta:
+    ``x cos(theta) + y sin(theta)``.
+
+    With the exact theta this is sqrt(x^2 + y^2), and its gradient is the radial unit
+    vector (the theta term cancels: -x sin + y cos = 0). On the axis the guarded theta is
+    0, so r = 0 and its gradient is o1's x axis, the radial direction of the chain's
+    convention there: a controller asked to move away from the axis starts along it. A
+    regularised norm (``_reg_norm``) has a zero gradient on the axis, which left a
+    cylindrical chain that starts exactly at r = 0 stuck there (qdot = 0) whatever r's
+    target (issue 13.15).
+    """
+    return x * ca.cos(theta) + y * ca.sin(theta)
+
+
 def _cylindrical_inverse(T) -> ca.SX:
     T = _T(T)
     x, y, z = T[0, 3], T[1, 3], T[2, 3]
     theta = _angle_about_axis(y, x)
-    r = _reg_norm(x * x + y * y)
+    r = _radial_distance(x, y, _safe_atan2(y, x))
     # orientation of o2 relative to the radial frame Tz(h) Rz(theta) Tx(r)
     a, b, c = _euler_xyz(ca.mtimes(_rz3(theta).T, T[:3, :3]))
     return ca.vertcat(z, theta, r, a, b, c)

@@ -59,6 +59,7 @@ def parse_configuration(text: str, program: ir.TaskProgram) -> np.ndarray:
     if positional and any(s == "initial" for s in items):
         raise BadConfiguration("--q: `initial` and a full list of values exclude each other")
     k = 0
+    named: set[str] = set()
     for item in items:
         if item == "initial":
             continue
@@ -66,6 +67,9 @@ def parse_configuration(text: str, program: ir.TaskProgram) -> np.ndarray:
             name, _, value = (s.strip() for s in item.partition("="))
             if name not in names:
                 raise BadConfiguration(f"--q: no joint `{name}`" + did_you_mean(name, names))
+            if name in named:
+                raise BadConfiguration(f"--q: joint `{name}` is given twice")
+            named.add(name)
             at = names.index(name)
         else:
             at, value = k, item
