@@ -247,8 +247,10 @@ def test_cylindrical_chain_on_and_near_its_axis(tmp_path, j6):
     if j6 == 0.0:
         assert distance < 1e-12
         zero = {d.constraint for d in ph.levels[0].dependencies if d.kind == "zero"}
-        assert zero == {"reach", "turn", "up"}  # guarded: finite, zero gradients on the axis
-        assert ph.levels[0].rank == 0
+        # guarded: finite, zero gradients of the angles on the axis; r's gradient there is
+        # o1's x axis (the radial direction of theta = 0), so r's row keeps rank 1
+        assert zero == {"turn", "up"}
+        assert ph.levels[0].rank == 1
     else:
         assert 1e-3 < distance < 0.01
         problem = lower(program)
