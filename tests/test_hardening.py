@@ -304,3 +304,47 @@ constraint away: c.r -> 5 cm gain 2
     expected = goal * (1 - (1 - K * h) ** np.arange(3000))
     assert rs[1] > 0.9 * K * h * goal
     assert np.max(np.abs(rs - expected)) < 1e-4, np.max(np.abs(rs - expected))
+
+
+# ---- 13.10: phase conditions wrap angles as targets do ------------------------------------
+
+
+@pytest.mark.slow
+def test_within_wraps_feature_angles_in_the_generated_controller(tmp_path):
+    import numpy as np
+
+    from itasc_dsl import runtime
+    from itasc_dsl.pipeline import Pipeline
+
+    # two chains whose gamma is fixed by construction: -179.5 deg and 178.5 deg
+    spec = tmp_path / "wrap.itasc"
+    spec.write_text(f"""task wrap
+robot lwr from "{ARM}"
+frame a on lwr site flange
+frame b on lwr site flange rpy [0, 0, -179.5] deg
+frame d on lwr site flange rpy [0, 0, 178.5] deg
+chain c: cartesian a -> b
+chain e: cartesian a -> d
+constraint still: q.arm_j1 -> 0 deg
+phase start {{
+    activate still
+    next wrong when e.gamma within 1 deg of -180 deg
+    next turned when c.gamma within 1 deg of 180 deg
+}}
+phase wrong {{
+    activate still
+}}
+phase turned {{
+    activate still
+}}
+""")
+    Pipeline().compile_file(spec, tmp_path / "out")
+    ctl = runtime.load_controller(tmp_path / "out")
+    q = np.array(ctl.manifest["extra"]["initial_configuration"])
+    y, _ = ctl.outputs(q)
+    gamma = {n: y[ctl.output_names.index(n)] for n in ("c.gamma", "e.gamma")}
+    assert gamma["c.gamma"] == pytest.approx(np.radians(-179.5), abs=1e-12)
+    assert gamma["e.gamma"] == pytest.approx(np.radians(178.5), abs=1e-12)
+    step = ctl.step(q, 0.0)
+    # e.gamma is 1.5 deg from -180 deg (not within 1 deg); c.gamma 0.5 deg from 180 deg
+    assert [ph["name"] for ph in ctl.manifest["phases"]][step.phase] == "turned"

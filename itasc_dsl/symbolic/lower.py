@@ -241,7 +241,7 @@ class _Lowering:
             for k, name in enumerate(c.outputs):
                 yd, ydot = self._trajectory(c.target, k, self.y0[idx[k]])
                 err = yd - y[k]
-                if self.program.outputs[self.out_at[name]].wraps:
+                if self._wraps(name):
                     err = ca.atan2(ca.sin(err), ca.cos(err))  # wrap to (-pi, pi]
                 bounds.append(ydot + gain * err)
             b = ca.vertcat(*bounds)
@@ -255,6 +255,10 @@ class _Lowering:
             ub = ca.vertcat(*[ca.inf if _infinite(v) else gain * (self.value(v) - y[k])
                               for k, v in enumerate(c.upper)])
         return Rows(c.name, c.level, c.kind, A, lb, ub, self.value(c.weight), c.damping)
+
+    def _wraps(self, output: str) -> bool:
+        """Whether differences of ``output`` (or the output an alias names) wrap."""
+        return self.program.outputs[self.out_at[output]].wraps
 
     def _joint_bounds(self) -> tuple[ca.SX, ca.SX]:
         k = self.program.limit_gain
@@ -276,7 +280,11 @@ class _Lowering:
             return ca.logic_not(self._condition(c.args[0]))
         lhs = self.tau if c.op == "elapsed" else self.y[self.out_at[c.output or ""]]
         if c.op == "within":
-            return ca.fabs(lhs - c.value) <= c.tolerance
+            diff = lhs - c.value
+            if c.output is not None and self._wraps(c.output):
+                # as targets do: 179.5 deg is within 1 deg of -180 deg (issue 13.10)
+                diff = ca.atan2(ca.sin(diff), ca.cos(diff))
+            return ca.fabs(diff) <= c.tolerance
         cmp = {"<": lambda a, b: a < b, "<=": lambda a, b: a <= b,
                ">": lambda a, b: a > b, ">=": lambda a, b: a >= b}[c.cmp or "<"]
         return cmp(lhs, c.value)
