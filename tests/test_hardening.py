@@ -348,3 +348,71 @@ phase turned {{
     step = ctl.step(q, 0.0)
     # e.gamma is 1.5 deg from -180 deg (not within 1 deg); c.gamma 0.5 deg from 180 deg
     assert [ph["name"] for ph in ctl.manifest["phases"]][step.phase] == "turned"
+
+
+# ---- 13.8: manipulability with fewer than six joints ----------------------------------------
+
+SHORT_GROUP = f"""task short_group
+robot lwr from "{ARM}" {{
+    group fore = arm_j4, arm_j5, arm_j6, arm_j7
+    initial arm_j2 = 30 deg
+    initial arm_j4 = -70 deg
+    initial arm_j6 = 40 deg
+}}
+frame tip on lwr site flange
+index m: manipulability of tip along [0, 0, 1, 0, 0, 0] using fore damping 1e-9
+constraint manip: m -> 0 gain 0.1 damping 1
+"""
+
+
+@pytest.mark.slow
+def test_manipulability_of_a_short_group_is_finite_and_falls(tmp_path):
+    import mujoco
+    import numpy as np
+
+    from itasc_dsl import runtime
+    from itasc_dsl.pipeline import Pipeline
+
+    spec = tmp_path / "short_group.itasc"
+    spec.write_text(SHORT_GROUP)
+    Pipeline().compile_file(spec, tmp_path / "out")
+    ctl = runtime.load_controller(tmp_path / "out")
+    names = ctl.joint_names
+    fore = [names.index(f"arm_j{k}") for k in (4, 5, 6, 7)]
+    vmax = np.array([j["velocity"] for j in ctl.manifest["extra"]["joint_limits"]])
+    model = mujoco.MjModel.from_xml_path(str(ARM))
+    data = mujoco.MjData(model)
+    site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "flange")
+    qadr = [model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n)]
+            for n in names]
+
+    def oracle(q):
+        """1/m^2 along the part of z the four joints produce (MuJoCo's Jacobian, SVD)."""
+        data.qpos[qadr] = q
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        jp, jr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+        mujoco.mj_jacSite(model, data, jp, jr, site)
+        dof = [model.jnt_dofadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT,
+                                                  names[k])] for k in fore]
+        U, S, _ = np.linalg.svd(np.vstack([jp, jr])[:, dof], full_matrices=False)
+        xr = U.T @ np.eye(6)[2]
+        xr /= np.linalg.norm(xr)
+        return float(xr @ (xr / S**2))
+
+    q = np.array(ctl.manifest["extra"]["initial_configuration"])
+    at = ctl.output_names.index("m")
+    h, values, saturated = 2e-3, [], 0
+    for k in range(1500):
+        step = ctl.step(q, k * h)
+        assert step.status in (0, 1), ctl.status_names[step.status]
+        if k in (0, 1499):
+            assert step.y[at] == pytest.approx(oracle(q), rel=1e-6)
+        values.append(step.y[at])
+        saturated += int(np.any(np.abs(step.qdot) >= 0.999 * vmax))
+        q = q + h * step.qdot
+    # before the fix: NaN data at every step (1/damping^2 = 1e18 in J J' + damping^2 I);
+    # now the index of the directions the four joints span, which the gradient flow
+    # lowers at every step, inside the velocity limits
+    assert values[0] < 100 and np.all(np.diff(values) < 0), values[:3]
+    assert saturated == 0

@@ -162,3 +162,31 @@ def test_singular_configuration_is_finite_and_bounded():
     assert float(val) == pytest.approx(1 / lam**2, rel=1e-6)  # unreachable: the bound
     val2, _ = f(np.r_[0, 0.3, 0, -0.6, 0, 0.4, 0, np.zeros(8)])
     assert float(val2) < float(val) / 100  # moving away from the singularity improves it
+
+
+def test_fewer_joints_than_task_directions_is_measured_where_they_span():
+    """Issue 13.8: with n < 6 joints the index is 1/m^2 along the part of x they can
+    produce, P x / |P x| (numpy SVD oracle), not ~1/damping^2."""
+    rng = np.random.default_rng(3)
+    for n in (1, 3, 5):
+        J = rng.normal(size=(6, n))
+        x = rng.normal(size=6)
+        x /= np.linalg.norm(x)
+        U, S, _ = np.linalg.svd(J, full_matrices=False)
+        xr = U.T @ x
+        expected = (xr / np.linalg.norm(xr)) @ np.diag(S**-2) @ (xr / np.linalg.norm(xr))
+        for lam in (0.0, 1e-9):
+            i = float(ca.evalf(directional_manipulability(ca.SX(J), x, damping=lam)))
+            assert i == pytest.approx(expected, rel=1e-9), (n, lam)
+        # with weights: the W-norm of the least-squares velocity over |P x|^2
+        w = rng.uniform(0.5, 2.0, n)
+        u = np.linalg.lstsq(J, x, rcond=None)[0]
+        px = J @ u
+        i = float(ca.evalf(directional_manipulability(ca.SX(J), x, w, damping=0.0)))
+        assert i == pytest.approx(u @ (w * u) / (px @ px), rel=1e-9)
+    # a Jacobian that loses all rank: towards the bound 1/lambda^2, as the full-rank form
+    A = rng.normal(size=(6, 3))
+    for eps in (1e-6, 1e-9):
+        i = float(ca.evalf(directional_manipulability(ca.SX(eps * A), np.eye(6)[2],
+                                                      damping=1e-3)))
+        assert i == pytest.approx(1e6, rel=1e-5)

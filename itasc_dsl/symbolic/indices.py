@@ -69,7 +69,9 @@ def directional_manipulability(
     configurations, so i and its gradient stay finite; i <= 1 / lambda^2 (reached where x is
     unreachable). Damping the inverse rather than the pseudo-inverse matters: the damped
     pseudo-inverse J' (J J' + lambda^2 I)^-1 maps an unreachable x to 0, which would report a
-    singular direction as *infinitely* manipulable. Returns a (1, 1) SX.
+    singular direction as *infinitely* manipulable. With fewer joints than the six task
+    directions (n < m) the index is measured in the task space they span (``_projected``).
+    Returns a (1, 1) SX.
     """
     J = J if isinstance(J, ca.SX) else ca.SX(J)
     m, n = J.shape
@@ -86,9 +88,40 @@ def directional_manipulability(
         if w.numel() != n or float(ca.mmin(w)) <= 0:
             raise ValueError(f"weights must be {n} positive numbers")
         winv = 1.0 / w
+    if n < m:
+        return _projected(J, x, winv, damping)
     JW = J * ca.repmat(winv.T, m, 1)  # J W^-1  (m, n)
     M = ca.mtimes(JW, J.T) + (damping * damping) * ca.SX.eye(m)
     return ca.dot(x, _spd_solve(M, x))
+
+
+#: floor of the projected index's denominator: a direction none of the joints can produce
+_PROJECTED_FLOOR = 1e-300
+
+
+def _projected(J: ca.SX, x: ca.SX, winv: ca.DM, damping: float) -> ca.SX:
+    """The index of a (m, n) J with fewer joints than task directions (n < m): measured in
+    the task space the joints span (issue 13.8).
+
+    ``J W^-1 J' + lambda^2 I`` is then rank n plus the damping: the m - n directions the
+    joints cannot produce made the index ~ 1/lambda^2 everywhere (and NaN for a tiny
+    lambda), and its gradient drove the joints to their velocity limits. Instead, with
+    ``u = (J' J + lambda^2 W)^-1 J' x`` (the damped least-squares joint velocity for x) and
+    ``v = J u`` (the twist it produces),
+
+        i = u' W u / (x' v),
+
+    which for lambda = 0 is ``|J^+ x|_W^2 / |P x|^2``, P the projection on J's column
+    space: the paper's 1/m^2 along the direction ``P x / |P x|`` that the joints can
+    produce (``x_p' (J J')^+ x_p`` for W = I). As J loses rank it tends to 1/lambda^2, as
+    the full-rank form does at a singularity; a direction none of the joints can ever
+    produce gives 0 (no information: the checker cannot tell, docs/language.md says so).
+    """
+    w = ca.DM(1.0 / winv)
+    g = ca.mtimes(J.T, x)  # (n, 1)
+    M = ca.mtimes(J.T, J) + (damping * damping) * ca.diag(w)
+    u = _spd_solve(M, g)
+    return ca.dot(u, w * u) / ca.fmax(ca.dot(g, u), _PROJECTED_FLOOR)
 
 
 @dataclass(frozen=True)

@@ -480,7 +480,13 @@ def _index_conditions(program: ir.TaskProgram, jacobians: dict[str, np.ndarray],
         full = s[:r]
         x = np.asarray(index.direction, float)
         damp = index.damping ** 2
-        value = float(x @ np.linalg.solve(Jw @ Jw.T + damp * np.eye(6), x))
+        if len(cols) < 6:  # measured in the task space the joints span (docs/language.md)
+            J, w = jacobians[index.name], np.asarray(index.weights, float)
+            g = J.T @ x
+            v = np.linalg.solve(J.T @ J + damp * np.diag(w), g)
+            value = float(v @ (w * v) / max(float(g @ v), 1e-300))
+        else:
+            value = float(x @ np.linalg.solve(Jw @ Jw.T + damp * np.eye(6), x))
         out.append(IndexCondition(index.name, value, float(full.min()), float(full.max()),
                                   tuple(float(v) for v in weakest),
                                   float(abs(weakest @ x))))
