@@ -52,13 +52,13 @@ def test_a_fifo_is_refused_without_blocking(tmp_path):
 
 
 def test_a_large_file_is_read_only_up_to_the_limit(tmp_path, monkeypatch):
-    from itasc_dsl.front import parser
+    from itasc_dsl.front import parser, source
 
     big = tmp_path / "big.itasc"
     big.write_bytes(b"# x\n" * 400_000)  # 1.6 MB
     reads = []
     real = os.read
-    monkeypatch.setattr(parser.os, "read", lambda fd, n: reads.append(n) or real(fd, n))
+    monkeypatch.setattr(source.os, "read", lambda fd, n: reads.append(n) or real(fd, n))
     run = itascc("check", str(big))
     assert run.code == 1 and "too large (over 1 MB, the limit)" in run.err
     assert sum(reads) <= parser.MAX_SPEC_BYTES + 1

@@ -153,7 +153,8 @@ def _unreachable(c: ir.Constraint, outputs: dict[str, ir.Output],
                 lo, hi, what = rng
                 ranges.append((lo, hi, f"{what}, so `{name}` stays in "
                                        f"{_interval(lo, hi, o.quantity)}"))
-        elif c.damping <= 0:  # a damped level settles at the best reachable value: intended
+        elif o.kind == "index" and c.damping <= 0:
+            # a damped level settles at the best reachable value: intended
             index = indices[o.source]
             hi = 1.0 / index.damping ** 2 if index.damping > 0 else math.inf
             ranges.append((0.0, hi, f"the range of the index `{name}`: ({show(0.0)}, "

@@ -141,7 +141,8 @@ def _item(item: syntax.Item, lines: list[_Line]) -> None:
             text += f" ({coords})"
         _add(lines, text, item)
     elif isinstance(item, syntax.Output):
-        _add(lines, f"output {item.name.name} = {item.ref.text}", item)
+        value = item.ref.text if item.ref is not None else expr(item.value)  # type: ignore
+        _add(lines, f"output {item.name.name} = {value}", item)
     elif isinstance(item, syntax.Index):
         opts = "".join(f" {o.key} {_option_value(o)}" for o in item.options)
         _add(lines, f"index {item.name.name}: {item.kind.name}{opts}", item)
@@ -216,6 +217,8 @@ def expr(e: syntax.Expr, prec: int = 0) -> str:
         return e.text
     if isinstance(e, syntax.Name):
         return e.name
+    if isinstance(e, syntax.Ref):
+        return e.text
     if isinstance(e, syntax.Vector):
         return "[" + ", ".join(expr(x) for x in e.items) + "]"
     if isinstance(e, syntax.Call):

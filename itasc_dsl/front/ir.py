@@ -50,7 +50,43 @@ class Op:
         return f"{self.op}({', '.join(str(a) for a in self.args)})"
 
 
-Expr = Union[Num, ParamRef, Op]
+@dataclass(frozen=True)
+class OutputRef:
+    """An output of the program (``c.x``, ``q.arm_j1``, an index), inside the expression
+    of an ``output NAME = EXPR``: a function of the configuration."""
+
+    name: str
+
+    def __str__(self) -> str:
+        return self.name
+
+
+@dataclass(frozen=True)
+class FrameRef:
+    """Entry ``index`` (0..2) of a frame's origin or of one of its axes, in world
+    coordinates (``origin(tip)``, ``zaxis(tip)``), inside an output's expression."""
+
+    frame: str
+    what: str  # "origin" | "xaxis" | "yaxis" | "zaxis"
+    index: int
+
+    def __str__(self) -> str:
+        return f"{self.what}({self.frame})[{self.index}]"
+
+
+Expr = Union[Num, ParamRef, Op, OutputRef, FrameRef]
+
+
+def depends_on_state(e: Expr) -> bool:
+    """Whether ``e`` reads an output or a frame (is a function of the configuration)."""
+    stack = [e]
+    while stack:
+        x = stack.pop()
+        if isinstance(x, (OutputRef, FrameRef)):
+            return True
+        if isinstance(x, Op):
+            stack.extend(x.args)
+    return False
 
 
 def constant_value(e: Expr) -> float | None:
@@ -152,21 +188,31 @@ class Synergy:
     span: Span
 
 
+#: a field whose default value is left out of the IR dump (fields added after the golden
+#: files were written: a program that does not use them dumps as before)
+OMIT_DEFAULT = {"omit_default": True}
+
+
 @dataclass(frozen=True)
 class Output:
-    """One scalar of ``y``: a feature coordinate, a joint position, or an index."""
+    """One scalar of ``y``: a feature coordinate, a joint position, an index, or an
+    expression over those (``output NAME = EXPR``)."""
 
     name: str  # "grasp.r", "q.arm_j1", "i_z"
-    kind: str  # "feature" | "joint" | "index"
-    source: str  # chain, joint or index name
+    kind: str  # "feature" | "joint" | "index" | "expression"
+    source: str  # chain, joint or index name (the output's own name for an expression)
     coordinate: int  # feature: 0..5; else 0
     quantity: str  # "length" | "angle" | "plain"
     span: Span
+    expression: Expr | None = field(default=None, metadata=OMIT_DEFAULT)
+    # False for a feature angle whose errors do not wrap (a rotation vector's component)
+    wrap: bool = field(default=True, metadata=OMIT_DEFAULT)
 
     @property
     def wraps(self) -> bool:
-        """Angle errors of feature angles wrap to (-pi, pi]; joint errors do not."""
-        return self.kind == "feature" and self.quantity == "angle"
+        """Angle errors of feature angles wrap to (-pi, pi]; joint errors do not, nor do
+        the components of a rotation vector (a ``pose`` chain's)."""
+        return self.kind == "feature" and self.quantity == "angle" and self.wrap
 
 
 @dataclass(frozen=True)
@@ -201,6 +247,10 @@ class Constraint:
     guard: str | None
     synergy: str | None  # the synergy a joint-space target came from
     span: Span
+    # per-output gains and weights (`gain [1, 1, 2]`), when they are not all equal;
+    # `gain` and `weight` then hold the first
+    gains: tuple[Expr, ...] | None = field(default=None, metadata=OMIT_DEFAULT)
+    weights: tuple[Expr, ...] | None = field(default=None, metadata=OMIT_DEFAULT)
 
 
 @dataclass(frozen=True)
@@ -303,7 +353,7 @@ def to_plain(node: Any) -> Any:
     """IR -> nested dicts/lists of str, int, float, bool; field order kept, spans short."""
     if isinstance(node, Span):
         return node.short
-    if isinstance(node, (Num, ParamRef, Op)):
+    if isinstance(node, (Num, ParamRef, Op, OutputRef, FrameRef)):
         return node.value if isinstance(node, Num) else str(node)
     if isinstance(node, Condition):
         return {"when": str(node), "at": node.span.short if node.span else None}
@@ -313,6 +363,8 @@ def to_plain(node: Any) -> Any:
             if f.name in ("spec_dir", "models"):
                 continue
             value = getattr(node, f.name)
+            if f.metadata.get("omit_default") and value == f.default:
+                continue
             out["at" if f.name == "span" else f.name] = to_plain(value)
         return out
     if isinstance(node, tuple):

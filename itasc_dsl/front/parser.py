@@ -8,15 +8,13 @@ at the offending token. Nothing else escapes.
 from __future__ import annotations
 
 import functools
-import os
-import stat
 from pathlib import Path
 from typing import Any
 
 from ..errors import SourceProblem, SpecErrors, SyntaxProblem
 from ..resources import grammar_dir
 from . import syntax
-from .source import Source, Span, text_lines
+from .source import NotRegularFile, Source, Span, TooLarge, read_bounded, text_lines
 
 MAX_SPEC_BYTES = 1_000_000  # a task spec is a page or two; anything this large is a mistake
 # Nesting of operators, vectors and `not` inside one statement. Lark's LALR parser is
@@ -50,59 +48,6 @@ def read_source(path: str | Path, display: str | None = None) -> Source:
     except OSError as e:
         _fail(SourceProblem(f"cannot read `{path}`: {e.strerror or e}", start))
     return source_from_bytes(data, name, path)
-
-
-class NotRegularFile(OSError):
-    """The path names a directory, a device, a FIFO or a socket; ``what`` says which."""
-
-    def __init__(self, what: str) -> None:
-        super().__init__(what)
-        self.what = what
-
-
-class TooLarge(OSError):
-    """The file holds more bytes than the limit."""
-
-
-def read_bounded(path: str | Path, limit: int) -> bytes:
-    """The bytes of the regular file ``path``, at most ``limit`` of them.
-
-    Raises :class:`NotRegularFile` for anything but a regular file (checked on the open
-    descriptor, so a path swapped in between cannot slip through), :class:`TooLarge` once
-    more than ``limit`` bytes have been read (never more than ``limit + 1`` are), and the
-    usual ``OSError`` subclasses. The open does not block: a FIFO without a writer is
-    opened non-blocking, then refused as not a regular file.
-    """
-    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
-    fd = os.open(path, flags)
-    try:
-        mode = os.fstat(fd).st_mode
-        if not stat.S_ISREG(mode):
-            raise NotRegularFile(_file_kind(mode))
-        chunks, total = [], 0
-        while total <= limit:
-            chunk = os.read(fd, min(1 << 16, limit + 1 - total))
-            if not chunk:
-                break
-            chunks.append(chunk)
-            total += len(chunk)
-        if total > limit:
-            raise TooLarge(f"more than {limit} bytes")
-        return b"".join(chunks)
-    finally:
-        os.close(fd)
-
-
-def _file_kind(mode: int) -> str:
-    if stat.S_ISDIR(mode):
-        return "a directory"
-    if stat.S_ISFIFO(mode):
-        return "a FIFO (named pipe)"
-    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
-        return "a device"
-    if stat.S_ISSOCK(mode):
-        return "a socket"
-    return "not a regular file"
 
 
 def source_from_bytes(data: bytes, name: str, path: Path | None = None) -> Source:
@@ -406,7 +351,13 @@ class _Builder:
         return syntax.Coordinate(self.ident(n.children[0]), None, s)
 
     def r_output(self, n: Any, s: Span) -> syntax.Output:
-        return syntax.Output(self.ident(n.children[0]), self.visit(n.children[1]), s)
+        name, value = self.ident(n.children[0]), self.visit(n.children[1])
+        if isinstance(value, syntax.Name):  # a bare name: an alias, as before expressions
+            return syntax.Output(name, syntax.Ref((syntax.Ident(value.name, value.span),),
+                                                  value.span), s)
+        if isinstance(value, syntax.Ref):
+            return syntax.Output(name, value, s)
+        return syntax.Output(name, None, s, value)
 
     def r_index(self, n: Any, s: Span) -> syntax.Index:
         options = tuple(self._option(c) for c in n.children[2:])
@@ -525,7 +476,22 @@ class _Builder:
     # -- names and expressions
 
     def r_ref(self, n: Any, s: Span) -> syntax.Ref:
-        return syntax.Ref(tuple(self.ident(t) for t in n.children), s)
+        subset = None
+        parts = list(n.children)
+        if parts and not hasattr(parts[-1], "type"):  # the `subset` tree
+            subset = self._names(parts.pop().children[0])
+        return syntax.Ref(tuple(self.ident(t) for t in parts), s, subset)
+
+    def r_dotted(self, n: Any, s: Span) -> syntax.Ref:
+        tokens = [n.children[0]]
+        tail = n.children[1]
+        rest = []
+        while True:  # dotted_tail is left-recursive: (((. a) . b) . c)
+            rest.append(tail.children[-1])
+            if len(tail.children) == 1:
+                break
+            tail = tail.children[0]
+        return syntax.Ref(tuple(self.ident(t) for t in tokens + rest[::-1]), s)
 
     def _names(self, n: Any) -> tuple[syntax.Ident, ...]:
         return tuple(self.ident(t) for t in n.children)

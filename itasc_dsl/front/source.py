@@ -7,6 +7,8 @@ carries one, and every diagnostic points at one.
 
 from __future__ import annotations
 
+import os
+import stat
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -66,3 +68,59 @@ def text_lines(text: str) -> list[str]:
     if lines and lines[-1] == "" and len(lines) > 1:
         lines.pop()
     return [ln[:-1] if ln.endswith("\r") else ln for ln in lines]
+
+
+# ---- reading a file, bounded ---------------------------------------------------------
+
+
+class NotRegularFile(OSError):
+    """The path names a directory, a device, a FIFO or a socket; ``what`` says which."""
+
+    def __init__(self, what: str) -> None:
+        super().__init__(what)
+        self.what = what
+
+
+class TooLarge(OSError):
+    """The file holds more bytes than the limit."""
+
+
+def read_bounded(path: str | Path, limit: int) -> bytes:
+    """The bytes of the regular file ``path``, at most ``limit`` of them.
+
+    Raises :class:`NotRegularFile` for anything but a regular file (checked on the open
+    descriptor, so a path swapped in between cannot slip through), :class:`TooLarge` once
+    more than ``limit`` bytes have been read (never more than ``limit + 1`` are), and the
+    usual ``OSError`` subclasses. The open does not block: a FIFO without a writer is
+    opened non-blocking, then refused as not a regular file.
+    """
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
+    fd = os.open(path, flags)
+    try:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):
+            raise NotRegularFile(_file_kind(mode))
+        chunks, total = [], 0
+        while total <= limit:
+            chunk = os.read(fd, min(1 << 16, limit + 1 - total))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            total += len(chunk)
+        if total > limit:
+            raise TooLarge(f"more than {limit} bytes")
+        return b"".join(chunks)
+    finally:
+        os.close(fd)
+
+
+def _file_kind(mode: int) -> str:
+    if stat.S_ISDIR(mode):
+        return "a directory"
+    if stat.S_ISFIFO(mode):
+        return "a FIFO (named pipe)"
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "a device"
+    if stat.S_ISSOCK(mode):
+        return "a socket"
+    return "not a regular file"

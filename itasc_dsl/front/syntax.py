@@ -78,19 +78,25 @@ class WithUnit:
     unit_span: Span
 
 
-Expr = Union[Number, Name, Call, Unary, Binary, Vector, WithUnit]
-
-
 @dataclass(frozen=True)
 class Ref:
-    """A dotted reference to an output: ``grasp.r``, ``q.arm_j1``, ``i_z``."""
+    """A dotted reference to an output: ``grasp.r``, ``q.arm_j1``, ``i_z``, or some
+    coordinates of a chain, ``place.(x, y, z)`` (``subset``). In an expression (an
+    ``output`` statement's) a dotted name is a Ref too."""
 
     parts: tuple[Ident, ...]
     span: Span
+    subset: tuple[Ident, ...] | None = None
 
     @property
     def text(self) -> str:
-        return ".".join(p.name for p in self.parts)
+        head = ".".join(p.name for p in self.parts)
+        if self.subset is None:
+            return head
+        return f"{head}.({', '.join(s.name for s in self.subset)})"
+
+
+Expr = Union[Number, Name, Call, Unary, Binary, Vector, WithUnit, Ref]
 
 
 @dataclass(frozen=True)
@@ -222,9 +228,14 @@ class Chain:
 
 @dataclass(frozen=True)
 class Output:
+    """``output NAME = REF`` (an alias: ``ref``) or ``output NAME = EXPR`` (an output
+    defined by an expression over outputs, parameters and constants: ``value``, and
+    ``ref`` None)."""
+
     name: Ident
-    ref: Ref
+    ref: Ref | None
     span: Span
+    value: Expr | None = None
 
 
 @dataclass(frozen=True)

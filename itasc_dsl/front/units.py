@@ -42,6 +42,10 @@ _DIM_NAMES: dict[Dims, str] = {
 QUANTITY_DIMS: dict[str, Dims] = {"length": LENGTH, "angle": ANGLE, "plain": PLAIN}
 
 FUNCTIONS = ("sin", "cos", "tan", "sqrt", "abs", "atan2")
+# Functions of vectors and of frames. Not reserved as names (a frame may be called
+# `origin`): a call is told apart from a name by its parentheses.
+VECTOR_FUNCTIONS = ("dot", "cross", "norm", "angle")
+FRAME_FUNCTIONS = ("origin", "xaxis", "yaxis", "zaxis")
 
 def show(x: float) -> str:
     """A number for a message: 6 significant digits (SI units)."""

@@ -14,8 +14,10 @@ Conventions (docs/kinematics.md has the derivations):
 - cartesian   ``Tx(x) Ty(y) Tz(z) Rx(alpha) Ry(beta) Rz(gamma)``
 - cylindrical ``Tz(h) Rz(theta) Tx(r) Rx(alpha) Ry(beta) Rz(gamma)`` (paper Fig. 4)
 - spherical   ``Rz(azimuth) Ry(polar) Tz(rho) Rx(alpha) Ry(beta) Rz(gamma)``
-- custom: any six motions that are one of the above, or three translations (any order)
-  followed by three distinct rotations (any Tait-Bryan order).
+- pose        ``Tx(x) Ty(y) Tz(z) Exp([rx, ry, rz])``: the orientation as a rotation vector
+  (log map; the motions ``lx ly lz`` are its components), without gimbal lock
+- custom: any six motions that are one of the above Euler chains, or three translations
+  (any order) followed by three distinct rotations (any Tait-Bryan order).
 """
 
 from __future__ import annotations
@@ -57,6 +59,9 @@ class ChainKind:
     singularities: str = ""
     ranges: dict[int, Range] = field(default_factory=dict)
     singular: int | None = None
+    # whether target errors of its angles wrap to (-pi, pi] (Euler angles do; the
+    # components of a rotation vector must not)
+    wraps: bool = True
 
     def index(self, coordinate: str) -> int:
         """Position of ``coordinate`` in chi; KeyError listing the valid names otherwise."""
@@ -69,7 +74,8 @@ class ChainKind:
 
     @property
     def rotation_axes(self) -> tuple[int, int, int]:
-        """Axes (0 = x, 1 = y, 2 = z) of the three closing rotations, in order."""
+        """Axes (0 = x, 1 = y, 2 = z) of the three closing rotations, in order (Euler
+        chains; a ``pose`` chain's orientation is a rotation vector)."""
         return tuple("xyz".index(t[1]) for t in self.transforms[3:])  # type: ignore[return-value]
 
 
@@ -95,6 +101,14 @@ CHAIN_KINDS: dict[str, ChainKind] = {
             "beta = +-pi/2",
             {4: _MIDDLE, 1: (0.0, math.pi, "an angle from the z axis"),
              2: (0.0, math.inf, "a distance from the centre")}, singular=2),
+        # position, then the rotation vector (axis times angle, the log map of the
+        # orientation) in place of Euler angles: no gimbal lock (issue 14.1)
+        ChainKind(
+            "pose", ("x", "y", "z", "rx", "ry", "rz"),
+            ("length",) * 3 + _ANG3, ("tx", "ty", "tz", "lx", "ly", "lz"), "pose",
+            "|(rx, ry, rz)| = pi (a half turn: r and -r are the same orientation)",
+            {k: (-math.pi, math.pi, "a component of a rotation vector of norm <= pi")
+             for k in (3, 4, 5)}, wraps=False),
     )
 }
 
@@ -124,7 +138,8 @@ def resolve(chain_type: str, motions: Sequence[str] = ()) -> ChainKind:
                          "middle rotation = +-pi/2", {4: _MIDDLE})
     raise UnsupportedChain(
         f"chain {', '.join(kinds)} has no closed-form inverse; supported: the chain types "
-        f"{', '.join(CHAIN_KINDS)}, or three translations followed by three distinct rotations"
+        f"{', '.join(n for n, k in CHAIN_KINDS.items() if k.geometry != 'pose')}, or three "
+        "translations followed by three distinct rotations"
     )
 
 
@@ -134,7 +149,7 @@ def position_ranges(kind: ChainKind, centre: Sequence[float], radius: float, why
     stays within ``radius`` of ``centre`` (3,), given in the chain's source frame:
     cartesian x, y, z; cylindrical h and r; spherical rho. Empty for other chains."""
     c = centre
-    if kind.geometry == "cartesian":
+    if kind.geometry in ("cartesian", "pose"):
         return {k: (c[k] - radius, c[k] + radius, why) for k in range(3)}
     if kind.geometry == "cylindrical":
         rc = math.hypot(c[0], c[1])

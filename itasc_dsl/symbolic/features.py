@@ -249,6 +249,73 @@ def _spherical_inverse(T) -> ca.SX:
     return ca.vertcat(azimuth, polar, rho, a, b, c)
 
 
+# Series of theta / sin(theta) in s2 = sin(theta)^2 (asin(s) / s), for theta < pi / 2:
+# used below s2 = 1e-4, where its truncation error is below 1e-15
+_ASIN_SERIES = (1.0, 1.0 / 6.0, 3.0 / 40.0, 5.0 / 112.0, 35.0 / 1152.0)
+_SERIES_S2 = 1e-4
+# cos(theta) below which the axis is taken from the symmetric part of R (theta > 154 deg)
+_NEAR_HALF_TURN = -0.9
+
+
+def rotation_vector(R: ca.SX) -> ca.SX:
+    """(3, 1) rotation vector r = theta a (the log map) of a (3, 3) rotation R, |r| <= pi.
+
+    With ``v = (R - R')^vee / 2 = sin(theta) a`` and ``c = (tr R - 1) / 2 = cos(theta)``:
+    ``r = theta / sin(theta) v``, where theta / sin(theta) is a series in |v|^2 near the
+    identity (no square root of 0: value and derivative exact there, where a goal is
+    reached), ``atan2(|v|, c) / |v|`` in between, and, past 154 deg where v loses its
+    digits, ``r = theta a`` with the axis a from the symmetric part
+    ``(R + R') / 2 - c I = (1 - c) a a'`` (its largest diagonal entry's column), signed
+    along v. Both branches are finite everywhere (a select picks one), and the map is
+    continuous except at theta = pi, where r and -r are the same orientation.
+    """
+    v = 0.5 * ca.vertcat(R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1])
+    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
+    c = ca.fmin(ca.fmax(c, -1.0), 1.0)
+    s2 = ca.sumsqr(v)
+    s = ca.sqrt(ca.fmax(s2, 1e-300))
+    theta = ca.atan2(s, c)
+    series = sum(coef * s2**k for k, coef in enumerate(_ASIN_SERIES))
+    f = ca.if_else(ca.logic_and(s2 < _SERIES_S2, c > 0), series, theta / s)
+    near = v * f
+    B = 0.5 * (R + R.T) - c * ca.SX.eye(3)
+    d0, d1, d2 = B[0, 0], B[1, 1], B[2, 2]
+    first = ca.logic_and(d0 >= d1, d0 >= d2)
+    second = ca.logic_and(ca.logic_not(first), d1 >= d2)
+    col = ca.if_else(first, B[:, 0], ca.if_else(second, B[:, 1], B[:, 2]))
+    bkk = ca.if_else(first, d0, ca.if_else(second, d1, d2))
+    axis = col / ca.sqrt(ca.fmax(bkk * (1.0 - c), 1e-300))
+    axis = ca.if_else(ca.dot(axis, v) >= 0, axis, -axis)
+    return ca.if_else(c < _NEAR_HALF_TURN, theta * axis, near)
+
+
+def rotation_matrix(r: ca.SX) -> ca.SX:
+    """(3, 3) Exp([r]x), Rodrigues' formula with series of sin(t)/t and (1 - cos t)/t^2
+    near t = |r| = 0 (the inverse of ``rotation_vector``)."""
+    r = ca.reshape(r, 3, 1)
+    t2 = ca.sumsqr(r)
+    t = ca.sqrt(ca.fmax(t2, 1e-300))
+    small = t2 < 1e-8
+    a = ca.if_else(small, 1.0 - t2 / 6.0, ca.sin(t) / t)
+    b = ca.if_else(small, 0.5 - t2 / 24.0, (1.0 - ca.cos(t)) / ca.fmax(t2, 1e-300))
+    K = ca.vertcat(ca.horzcat(0, -r[2], r[1]), ca.horzcat(r[2], 0, -r[0]),
+                   ca.horzcat(-r[1], r[0], 0))
+    return ca.SX.eye(3) + a * K + b * ca.mtimes(K, K)
+
+
+def _pose_inverse(T) -> ca.SX:
+    T = _T(T)
+    return ca.vertcat(T[0, 3], T[1, 3], T[2, 3], rotation_vector(T[:3, :3]))
+
+
+def _pose_forward(chi) -> ca.SX:
+    chi = _col6(chi)
+    T = ca.SX.eye(4)
+    T[:3, 3] = chi[:3]
+    T[:3, :3] = rotation_matrix(chi[3:])
+    return T
+
+
 def _tait_bryan_inverse(transforms: tuple[str, ...]) -> Callable[[ca.SX], ca.SX]:
     trans = transforms[:3]
     axes = ["xyz".index(r[1]) for r in transforms[3:]]
@@ -266,6 +333,7 @@ _INVERSES: dict[str, Callable[[ca.SX], ca.SX]] = {
     "cartesian": _cartesian_inverse,
     "cylindrical": _cylindrical_inverse,
     "spherical": _spherical_inverse,
+    "pose": _pose_inverse,
 }
 
 
@@ -278,7 +346,8 @@ def _symbolic(kind: ChainKind) -> ChainType:
         coordinates=kind.coordinates,
         kinds=kind.quantities,
         transforms=kind.transforms,
-        forward=lambda chi, _t=kind.transforms: _compose(_t, chi),
+        forward=(_pose_forward if kind.geometry == "pose"
+                 else lambda chi, _t=kind.transforms: _compose(_t, chi)),
         inverse=inverse,
         singularities=kind.singularities,
     )

@@ -41,6 +41,24 @@ def _infinite(e: ir.Expr) -> bool:
     return v is not None and not np.isfinite(v)
 
 
+#: length scale below which the norm of a runtime vector is regularised (m or plain)
+NORM_EPS = 1e-9
+
+
+def _guarded_norm(v: ca.SX) -> ca.SX:
+    """|v| as n2 / sqrt(n2 + eps^2): 0 at 0 with a finite (zero) gradient there, exact to
+    eps^2 / (2 |v|) away from it. sqrt(n2) itself has a 0/0 gradient at 0, which a
+    distance that reaches its goal would hit (NaN data)."""
+    n2 = ca.sumsqr(v)
+    return n2 / ca.sqrt(n2 + NORM_EPS * NORM_EPS)
+
+
+def _guarded_atan2(y: ca.SX, x: ca.SX) -> ca.SX:
+    """atan2 with x replaced by 1 where (x, y) ~ (0, 0): value 0 and a finite gradient
+    there (CasADi's atan2 has a 0/0 gradient at the origin)."""
+    return ca.atan2(y, ca.if_else(x * x + y * y > 1e-200, x, 1.0))
+
+
 def _pose(position: tuple[float, ...], quaternion: tuple[float, ...]) -> ca.SX:
     return pose_from_position_quaternion(ca.DM(position), ca.DM(quaternion))
 
@@ -70,13 +88,18 @@ class _Lowering:
         index = {i.name: self._index(i) for i in pr.indices}
         joint_at = {j.name: k for k, j in enumerate(pr.joints)}
         y_items = []
+        self.out_sx: dict[str, ca.SX] = {}  # outputs built so far, for expressions
         for out in pr.outputs:
             if out.kind == "feature":
                 y_items.append(chi[out.source][out.coordinate])
             elif out.kind == "index":
                 y_items.append(index[out.source])
+            elif out.kind == "expression":  # after the outputs it reads (program order)
+                assert out.expression is not None
+                y_items.append(self.value(out.expression))
             else:
                 y_items.append(self.q[joint_at[out.source]])
+            self.out_sx[out.name] = y_items[-1]
         y = ca.vertcat(*y_items) if y_items else ca.SX(0, 1)
         A_all = ca.jacobian(y, self.q) if y_items else ca.SX(0, pr.nq)
         self.y, self.A_all = y, A_all
@@ -207,10 +230,18 @@ class _Lowering:
             return ca.SX(e.value)
         if isinstance(e, ir.ParamRef):
             return self.p[self.param_at[e.name]]
+        if isinstance(e, ir.OutputRef):
+            return self.out_sx[e.name]
+        if isinstance(e, ir.FrameRef):
+            T = self.frames[e.frame]
+            col = {"origin": 3, "xaxis": 0, "yaxis": 1, "zaxis": 2}[e.what]
+            return T[e.index, col]
         args = [self.value(a) for a in e.args]
+        if e.op == "norm":
+            return _guarded_norm(ca.vertcat(*args))
         ops = {"+": lambda a, b: a + b, "-": lambda a, b: a - b, "*": lambda a, b: a * b,
                "/": lambda a, b: a / b, "neg": lambda a: -a, "sin": ca.sin, "cos": ca.cos,
-               "tan": ca.tan, "sqrt": ca.sqrt, "abs": ca.fabs, "atan2": ca.atan2}
+               "tan": ca.tan, "sqrt": ca.sqrt, "abs": ca.fabs, "atan2": _guarded_atan2}
         return ops[e.op](*args)
 
     def _trajectory(self, t: ir.Trajectory, k: int, y0: ca.SX) -> tuple[ca.SX, ca.SX]:
@@ -234,6 +265,11 @@ class _Lowering:
         idx = [self.out_at[o] for o in c.outputs]
         y = self.y[idx]
         A = self.A_all[idx, :]
+        gains = [self.value(g) for g in c.gains] if c.gains else None
+        weight = (ca.vertcat(*[self.value(w) for w in c.weights]) if c.weights
+                  else self.value(c.weight))
+        if gains is not None:
+            return self._rows_per_output(c, idx, y, A, gains, weight)
         gain = self.value(c.gain)
         if c.kind == "equality":
             assert c.target is not None
@@ -254,7 +290,28 @@ class _Lowering:
                               for k, v in enumerate(c.lower)])
             ub = ca.vertcat(*[ca.inf if _infinite(v) else gain * (self.value(v) - y[k])
                               for k, v in enumerate(c.upper)])
-        return Rows(c.name, c.level, c.kind, A, lb, ub, self.value(c.weight), c.damping)
+        return Rows(c.name, c.level, c.kind, A, lb, ub, weight, c.damping)
+
+    def _rows_per_output(self, c: ir.Constraint, idx: list[int], y: ca.SX, A: ca.SX,
+                         gains: list[ca.SX], weight: ca.SX) -> Rows:
+        """The rows of a vector constraint with one gain per output (the same laws)."""
+        lbs, ubs = [], []
+        for k, name in enumerate(c.outputs):
+            if c.kind == "equality":
+                assert c.target is not None
+                yd, ydot = self._trajectory(c.target, k, self.y0[idx[k]])
+                err = yd - y[k]
+                if self._wraps(name):
+                    err = ca.atan2(ca.sin(err), ca.cos(err))
+                lbs.append(ydot + gains[k] * err)
+                ubs.append(lbs[-1])
+            else:
+                assert c.lower is not None and c.upper is not None
+                lo, hi = c.lower[k], c.upper[k]
+                lbs.append(-ca.inf if _infinite(lo) else gains[k] * (self.value(lo) - y[k]))
+                ubs.append(ca.inf if _infinite(hi) else gains[k] * (self.value(hi) - y[k]))
+        return Rows(c.name, c.level, c.kind, A, ca.vertcat(*lbs), ca.vertcat(*ubs), weight,
+                    c.damping)
 
     def _wraps(self, output: str) -> bool:
         """Whether differences of ``output`` (or the output an alias names) wrap."""

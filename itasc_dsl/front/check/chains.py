@@ -91,9 +91,11 @@ def chain(ck: Context, item: syntax.Chain) -> None:
                                       f"`{item.name.name}`", item.coordinates[i].span)
     chain = ir.Chain(item.name.name, kind, o1, o2, coords, motions, quantities, item.span)
     ck.decls[item.name.name].value = chain
+    wraps = CHAIN_KINDS[kind].wraps if kind in CHAIN_KINDS else True
     for i, (c, qty) in enumerate(zip(coords, quantities, strict=True)):
         name = f"{item.name.name}.{c}"
-        ck.outputs[name] = ir.Output(name, "feature", item.name.name, i, qty, item.span)
+        ck.outputs[name] = ir.Output(name, "feature", item.name.name, i, qty, item.span,
+                                     wrap=wraps)
 
 
 def index(ck: Context, item: syntax.Index) -> None:

@@ -3,6 +3,7 @@ bands, gains, weights, damping, priorities and `if` flags; then the levels."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from ...errors import BadValue, DimensionMismatch, WrongType
@@ -18,13 +19,6 @@ from ..units import (
 from .context import Context
 from .evaluate import fold
 from .outputs import resolve
-
-
-def rest_of(c: ir.Constraint) -> tuple:
-    """The fields of a constraint after its name and level, in order."""
-    return (c.kind, c.outputs, c.target, c.lower, c.upper, c.gain, c.weight, c.damping,
-            c.enabled, c.guard, c.synergy, c.span)
-
 
 
 def constraint(ck: Context, item: syntax.Constraint) -> ir.Constraint | None:
@@ -74,17 +68,9 @@ def constraint(ck: Context, item: syntax.Constraint) -> ir.Constraint | None:
                                f"its upper bound ({show(hi.value)})", item.band.span)
             lower, upper = (lo,) * len(outputs), (hi,) * len(outputs)
         ck.band_spans[item.name.name] = item.band.span
-    gain: ir.Expr = ir.Num(1.0)
-    if "gain" in opts:
-        gain = ck.scalar(opts["gain"].value, RATE, "a gain", runtime=True)  # type: ignore
-        if isinstance(gain, ir.Num):
-            ck.positive(gain.value, opts["gain"].value.span, "a gain")
-    weight: ir.Expr = ir.Num(1.0)
-    if "weight" in opts:
-        weight = ck.scalar(opts["weight"].value, PLAIN, "a weight",  # type: ignore
-                             runtime=True)
-        if isinstance(weight, ir.Num):
-            ck.positive(weight.value, opts["weight"].value.span, "a weight")
+    size = len(synergy.matrix[0]) if synergy is not None else len(outputs)
+    gain, gains = _per_output(ck, opts.get("gain"), size, RATE, "a gain", synergy)
+    weight, weights = _per_output(ck, opts.get("weight"), size, PLAIN, "a weight", synergy)
     damping = 0.0
     if "damping" in opts:
         damping = ck.positive(ck.number(opts["damping"].value, PLAIN,  # type: ignore
@@ -106,7 +92,32 @@ def constraint(ck: Context, item: syntax.Constraint) -> ir.Constraint | None:
         enabled = bool(fdecl.value) if fdecl is not None else True
     return ir.Constraint(item.name.name, level, item.kind, outputs, target, lower, upper,
                          gain, weight, damping, enabled, guard,
-                         synergy.name if synergy is not None else None, item.span)
+                         synergy.name if synergy is not None else None, item.span,
+                         gains=gains, weights=weights)
+
+
+def _per_output(ck: Context, option: syntax.Option | None, size: int, dims: Dims, what: str,
+                synergy: ir.Synergy | None) -> tuple[ir.Expr, tuple[ir.Expr, ...] | None]:
+    """A gain or weight option: one positive value, or one per output of a vector
+    constraint (``gain [1, 1, 1, 2, 2, 2]``). Returns (the first, all of them or None
+    when they are one value)."""
+    if option is None:
+        return ir.Num(1.0), None
+    e = option.value
+    assert not isinstance(e, syntax.Ident)
+    v = ck.expect(ck.eval(e), dims, what)
+    if v.vector and synergy is not None:
+        raise WrongType(f"a synergy constraint takes one {what[2:]}, not one per joint",
+                        e.span)
+    if v.vector and size == 1:
+        raise WrongType(f"{what} must be a scalar, not a vector of {len(v.items)}", e.span)
+    items = ck.sized(e, size, dims, what, runtime=True) if v.vector else v.items
+    for x in items:
+        if isinstance(x, ir.Num):
+            ck.positive(x.value, e.span, what)
+    if len(items) == 1 or all(x == items[0] for x in items):
+        return items[0], None
+    return items[0], tuple(items)
 
 
 def trajectory(ck: Context, t: syntax.Target, size: int, dims: Dims) -> ir.Trajectory:
@@ -153,5 +164,4 @@ def levels(ck: Context, constraints: list[ir.Constraint]) -> list[ir.Constraint]
     # Priorities order the levels; only their order counts, so 1, 5, 9 become 1, 2, 3.
     used = sorted({c.level for c in constraints if c.enabled})
     rank = {p: i + 1 for i, p in enumerate(used)}
-    return [ir.Constraint(c.name, rank.get(c.level, c.level), *rest_of(c))
-            for c in constraints]
+    return [dataclasses.replace(c, level=rank.get(c.level, c.level)) for c in constraints]

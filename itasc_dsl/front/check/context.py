@@ -16,8 +16,8 @@ from ...errors import BadValue, Collector, DuplicateDefinition, SpecError, Unkno
 from .. import ir, syntax
 from ..diagnostics import Note, did_you_mean
 from ..source import Source, Span
-from ..units import ANGLE, FUNCTIONS, LENGTH, PLAIN, Dims
-from .evaluate import Evaluator
+from ..units import ANGLE, FUNCTIONS, LENGTH, PLAIN, QUANTITY_DIMS, Dims
+from .evaluate import Evaluator, Value
 from .scope import KIND_WORDS, Decl, Quiet
 
 
@@ -51,6 +51,31 @@ class Context(Evaluator):
                             for k, cls in (("constraint", syntax.Constraint),
                                            ("phase", syntax.Phase))
                             if isinstance(i, cls)}
+
+    def output_value(self, ref: syntax.Ref) -> Value:
+        """The outputs ``ref`` names as a value: one item per output (OutputRef), the
+        quantity's dimensions, a vector for a group, a chain or a chain's subset."""
+        from .outputs import resolve
+
+        names = resolve(self, ref)
+        if names is None:
+            raise Quiet()
+        quantities = {self.outputs[n].quantity for n in names}
+        dims = QUANTITY_DIMS[quantities.pop()] if len(quantities) == 1 else PLAIN
+        first = self.decls.get(ref.parts[0].name)
+        whole_chain = first is not None and first.kind == "chain" and len(ref.parts) == 1
+        group = ref.parts[0].name == "q" and len(ref.parts) == 2 and (
+            ref.parts[1].name not in self.joint_owner)
+        vector = len(names) != 1 or ref.subset is not None or whole_chain or group
+        return Value(tuple(ir.OutputRef(n) for n in names), dims, vector, ref.span)
+
+    def frame_value(self, name: syntax.Name, what: str) -> Value:
+        frame = self.frame_ref(syntax.Ident(name.name, name.span))
+        if frame is None:
+            raise Quiet()
+        dims = LENGTH if what == "origin" else PLAIN
+        return Value(tuple(ir.FrameRef(frame, what, k) for k in range(3)), dims, True,
+                     name.span)
 
     def owns(self, name: syntax.Ident, node: Any) -> bool:
         """Whether `node` is the declaration of `name` (not a rejected duplicate)."""

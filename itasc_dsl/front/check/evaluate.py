@@ -15,7 +15,19 @@ from ...errors import BadValue, DimensionMismatch, UnitMismatch, UnknownName, Wr
 from .. import ir, syntax
 from ..diagnostics import Note, did_you_mean
 from ..source import Span
-from ..units import ANGLE, FUNCTIONS, LENGTH, PLAIN, Dims, compatible, dims_name, show, unit
+from ..units import (
+    ANGLE,
+    FRAME_FUNCTIONS,
+    FUNCTIONS,
+    LENGTH,
+    PLAIN,
+    VECTOR_FUNCTIONS,
+    Dims,
+    compatible,
+    dims_name,
+    show,
+    unit,
+)
 from .scope import KIND_WORDS, Quiet
 
 
@@ -52,12 +64,27 @@ def fold(op: str, args: tuple[ir.Expr, ...]) -> ir.Expr:
                 "sqrt": lambda: math.sqrt(v[0]),
                 "abs": lambda: abs(v[0]),
                 "atan2": lambda: math.atan2(v[0], v[1]),
+                "norm": lambda: math.sqrt(sum(x * x for x in v)),
             }[op]()
         except (ZeroDivisionError, ValueError, OverflowError):
             raise ArithmeticError(op) from None
         if not math.isfinite(result):
             raise ArithmeticError(op)
         return ir.Num(float(result))
+    if len(args) == 2 and op in "+-*":
+        # x + 0, x - 0, x * 1 and x * 0 with a runtime x: the vector functions (dot,
+        # cross with constant directions) make many of them
+        a, b = args
+        av = a.value if isinstance(a, ir.Num) else None
+        bv = b.value if isinstance(b, ir.Num) else None
+        if op == "*" and (av == 0.0 or bv == 0.0):
+            return ir.Num(0.0)
+        if op == "*" and av == 1.0:
+            return b
+        if op == "*" and bv == 1.0 or op in "+-" and bv == 0.0:
+            return a
+        if op == "+" and av == 0.0:
+            return b
     return ir.Op(op, args)
 
 
@@ -73,12 +100,47 @@ def rpy_quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, float,
     return (w, x, y, z)
 
 
+def _sum(terms: list[ir.Expr]) -> ir.Expr:
+    acc = terms[0]
+    for t in terms[1:]:
+        acc = fold("+", (acc, t))
+    return acc
+
+
+def _dot(a: tuple[ir.Expr, ...], b: tuple[ir.Expr, ...]) -> ir.Expr:
+    return _sum([fold("*", (x, y)) for x, y in zip(a, b, strict=True)])
+
+
+def _cross(a: tuple[ir.Expr, ...], b: tuple[ir.Expr, ...]) -> tuple[ir.Expr, ...]:
+    def term(i: int, j: int) -> ir.Expr:
+        return fold("-", (fold("*", (a[i], b[j])), fold("*", (a[j], b[i]))))
+
+    return (term(1, 2), term(2, 0), term(0, 1))
+
+
 class Evaluator:
     """Checks expressions against the declarations of a spec (see ``Context``)."""
 
     decls: dict[str, Any]
     broken: set[str]
     param_dims: dict[str, Dims]
+    #: True while the expression of an ``output NAME = EXPR`` is checked: only there may
+    #: an expression read outputs (``c.x``, ``q.j1``, an index) and frames (``origin(f)``)
+    output_scope: bool = False
+
+    def output_value(self, ref: syntax.Ref) -> Value:
+        """The outputs a reference names, as a value (``Context`` implements it)."""
+        raise NotImplementedError
+
+    def frame_value(self, name: syntax.Name, what: str) -> Value:
+        """``origin(F)`` or an axis of frame F, world coordinates (``Context``)."""
+        raise NotImplementedError
+
+    def _ref_value(self, e: syntax.Ref) -> Value:
+        if not self.output_scope:
+            raise WrongType(f"`{e.text}` is an output; outputs are combined in "
+                            "`output NAME = EXPR` statements, not in values", e.span)
+        return self.output_value(e)
 
     def eval(self, e: syntax.Expr) -> Value:
         try:
@@ -126,6 +188,8 @@ class Evaluator:
             return Value(tuple(items), dims, True, e.span)
         if isinstance(e, syntax.Call):
             return self._call(e)
+        if isinstance(e, syntax.Ref):
+            return self._ref_value(e)
         raise AssertionError(type(e))  # pragma: no cover
 
     def _name_value(self, e: syntax.Name) -> Value:
@@ -142,6 +206,8 @@ class Evaluator:
             if decl.value is None:
                 raise Quiet()
             return Value((ir.ParamRef(e.name),), self.param_dims[e.name], False, e.span)
+        if decl.kind in ("index", "output", "chain") and self.output_scope:
+            return self.output_value(syntax.Ref((syntax.Ident(e.name, e.span),), e.span))
         if decl.kind != "const":
             raise WrongType(f"`{e.name}` is {KIND_WORDS[decl.kind]}, not a number", e.span,
                             [Note("defined here", decl.span)])
@@ -177,8 +243,13 @@ class Evaluator:
 
     def _call(self, e: syntax.Call) -> Value:
         fn = e.function.name
+        if fn in FRAME_FUNCTIONS:
+            return self._frame_call(e)
+        if fn in VECTOR_FUNCTIONS:
+            return self._vector_call(e)
         if fn not in FUNCTIONS:
-            raise UnknownName(f"unknown function `{fn}`" + did_you_mean(fn, FUNCTIONS),
+            known = FUNCTIONS + VECTOR_FUNCTIONS + FRAME_FUNCTIONS
+            raise UnknownName(f"unknown function `{fn}`" + did_you_mean(fn, known),
                               e.function.span)
         args = [self._eval(a) for a in e.args]
         want = 2 if fn == "atan2" else 1
@@ -206,6 +277,48 @@ class Evaluator:
         else:
             dims = args[0].dims
         return Value((fold(fn, tuple(a.items[0] for a in args)),), dims, False, e.span)
+
+    def _frame_call(self, e: syntax.Call) -> Value:
+        fn = e.function.name
+        if len(e.args) != 1 or not isinstance(e.args[0], syntax.Name):
+            raise WrongType(f"`{fn}` takes one frame, e.g. `{fn}(tip)`", e.span)
+        if not self.output_scope:
+            raise WrongType(f"`{fn}(...)` moves with the robot; it can be used in "
+                            "`output NAME = EXPR` statements, not in values", e.span)
+        return self.frame_value(e.args[0], fn)
+
+    def _vector_call(self, e: syntax.Call) -> Value:
+        """dot(a, b), cross(a, b) (3-vectors), norm(a), angle(a, b) (3-vectors: the angle
+        between them, in [0, pi])."""
+        fn = e.function.name
+        want = 1 if fn == "norm" else 2
+        if len(e.args) != want:
+            raise WrongType(f"`{fn}` takes {want} vector{'s' if want > 1 else ''}, got "
+                            f"{len(e.args)} argument{'s' if len(e.args) != 1 else ''}",
+                            e.span)
+        args = [self._eval(a) for a in e.args]
+        for a in args:
+            if not a.vector:
+                raise WrongType(f"`{fn}` takes vectors, not a scalar", a.span)
+        if fn == "norm":
+            a = args[0]
+            return Value((fold("norm", a.items),), a.dims, False, e.span)
+        a, b = args
+        if len(a.items) != len(b.items):
+            raise DimensionMismatch(f"`{fn}` of vectors of different sizes "
+                                    f"({len(a.items)} and {len(b.items)})", e.span)
+        if fn in ("cross", "angle") and len(a.items) != 3:
+            raise DimensionMismatch(f"`{fn}` takes 3-vectors, got {len(a.items)} values",
+                                    e.span)
+        dims = tuple(x + y for x, y in zip(a.dims, b.dims, strict=True))
+        if fn == "dot":
+            return Value((_dot(a.items, b.items),), dims, False, e.span)  # type: ignore
+        if fn == "cross":
+            return Value(_cross(a.items, b.items), dims, True, e.span)  # type: ignore
+        # the angle between two vectors, atan2(|a x b|, a . b): well conditioned everywhere
+        # (acos of the normalised dot product loses half the digits near 0 and pi)
+        angle = fold("atan2", (fold("norm", _cross(a.items, b.items)), _dot(a.items, b.items)))
+        return Value((angle,), ANGLE, False, e.span)
 
     def expect(self, v: Value, dims: Dims, what: str) -> Value:
         if not compatible(v.dims, dims):

@@ -17,7 +17,7 @@ from ..units import (
     TIME,
 )
 from .context import Context
-from .outputs import resolve
+from .outputs import one_scalar, resolve
 from .scope import Quiet
 
 
@@ -98,8 +98,8 @@ def condition(ck: Context, c: syntax.Condition) -> ir.Condition:
     if outputs is None:
         raise Quiet()
     if len(outputs) != 1:
-        raise WrongType(f"a condition compares one output; `{c.ref.text}` has "
-                        f"{len(outputs)}", c.ref.span)
+        raise WrongType(one_scalar("a condition compares one output", ck, c.ref, outputs),
+                        c.ref.span)
     dims = QUANTITY_DIMS[ck.outputs[outputs[0]].quantity]
     if isinstance(c, syntax.CondCompare):
         v = ck.number(c.value, dims, f"a value compared with `{c.ref.text}`")

@@ -42,9 +42,12 @@ def program(ck: Context, joints: tuple[ir.Joint, ...], constraints: list[ir.Cons
     indices = [o for o in ck.outputs.values() if o.kind == "index"]
     joint_outputs = sorted((o for o in ck.outputs.values() if o.kind == "joint"),
                            key=lambda o: joint_index[o.source])
-    outputs = tuple(features + indices + joint_outputs)
+    expressions = [o for o in ck.outputs.values() if o.kind == "expression"]
+    outputs = tuple(features + indices + joint_outputs + expressions)
     levels = max((c.level for c in constraints if c.enabled), default=0)
-    aliases = tuple((n, values[n]) for n in ck.decls if kinds[n] == "output" and values[n])
+    # (an expression output is an output of its own name, not an alias)
+    aliases = tuple((n, values[n]) for n in ck.decls
+                    if kinds[n] == "output" and values[n] and values[n] != n)
     flags = tuple((n, bool(values[n])) for n in ck.decls if kinds[n] == "flag")
     return ir.TaskProgram(
         name=name, source=Path(ck.source.name).name, flags=flags,

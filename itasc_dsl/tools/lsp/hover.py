@@ -32,7 +32,8 @@ def _g(x: float) -> str:
     return f"{x:.6g}"
 
 
-_MOTION_WORDS = {"t": "translation along", "r": "rotation about"}
+_MOTION_WORDS = {"t": "translation along", "r": "rotation about",
+                 "l": "rotation-vector (log map) component along"}
 _ORDINALS = ("first", "second", "third", "fourth", "fifth", "sixth")
 
 
@@ -309,6 +310,10 @@ def _synergy(snap: Snapshot, s: Symbol) -> str:
 
 def _output(snap: Snapshot, s: Symbol) -> str:
     item: syntax.Output = s.node
+    if item.ref is None:
+        from ...front.fmt import expr
+
+        return f"**output** `{s.name}` = `{expr(item.value)}` (an expression)"
     return f"**output** `{s.name}` = `{item.ref.text}`"
 
 

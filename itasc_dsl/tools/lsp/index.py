@@ -196,6 +196,8 @@ class _Indexer:
                 stack.append(x.value)
             elif isinstance(x, syntax.Ident):
                 self._name(x)
+            elif isinstance(x, syntax.Ref):  # a dotted name in an output's expression
+                self._ref(x)
 
     def _ref(self, ref: syntax.Ref) -> None:
         first = ref.parts[0]
@@ -208,6 +210,9 @@ class _Indexer:
         decl = self.ix.lookup(first.name)
         if decl is not None and decl.kind == "chain" and len(ref.parts) > 1:
             self._use(ref.parts[1].span, ("coord", first.name, ref.parts[1].name))
+        if decl is not None and decl.kind == "chain" and ref.subset:
+            for c in ref.subset:  # place.(x, y, z)
+                self._use(c.span, ("coord", first.name, c.name))
 
     def _options(self, options: Iterable[syntax.Option]) -> None:
         for o in options:
@@ -262,7 +267,10 @@ class _Indexer:
                 self._use(c.motion.span, ("motion", c.motion.name))
 
     def _output(self, item: syntax.Output) -> None:
-        self._ref(item.ref)
+        if item.ref is not None:
+            self._ref(item.ref)
+        else:
+            self._expr(item.value)
 
     def _index(self, item: syntax.Index) -> None:
         self._use(item.kind.span, ("index-kind", item.kind.name))
