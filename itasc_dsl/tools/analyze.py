@@ -452,9 +452,15 @@ def _chain_singularities(program: ir.TaskProgram, ev: _Evaluator,
             checks.append(("centre", names[2], abs(y[2]), (0, 1, 3, 4, 5), names[2]))
             checks.append(("pole", f"{names[2]} sin({chain.coordinates[1]})",
                            abs(y[2] * math.sin(y[1])), (0, 3, 4, 5), names[1]))
-        lock = abs(math.pi / 2 - abs(y[4]))
-        if lock < NEAR_LOCK:
-            checks.append(("gimbal lock", f"pi/2 - |{names[4]}|", lock, (3, 5), ""))
+        if kind == "pose":  # a rotation vector: no lock, but r and -r meet at a half turn
+            half = math.pi - math.sqrt(y[3] ** 2 + y[4] ** 2 + y[5] ** 2)
+            if half < NEAR_LOCK:
+                checks.append(("gimbal lock", f"pi - |({', '.join(names[3:])})|", half,
+                               (3, 4, 5), ""))
+        else:
+            lock = abs(math.pi / 2 - abs(y[4]))
+            if lock < NEAR_LOCK:
+                checks.append(("gimbal lock", f"pi/2 - |{names[4]}|", lock, (3, 5), ""))
         for where, coordinate, distance, lost, kink in checks:
             if where != "gimbal lock" and distance >= NEAR_DISTANCE:
                 continue
