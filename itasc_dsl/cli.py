@@ -41,6 +41,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("itascc: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `itascc ... | head`: the reader has gone; say nothing
+        with contextlib.suppress(OSError, ValueError, AttributeError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
     except OSError as e:  # a folder that cannot be written, a full disk: not a bug
         what = f" `{e.filename}`" if e.filename else ""
         print(printable(f"itascc: error: cannot write or read{what}: {e.strerror or e}"),

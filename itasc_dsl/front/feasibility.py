@@ -119,7 +119,8 @@ def feasibility_warnings(program: ir.TaskProgram, band_spans: Mapping[str, Span]
     reach = {ch.name: chain_position_ranges(program, ch, models or {})
              for ch in program.chains}
     found: list[Diagnostic] = []
-    enabled = [c for c in program.constraints if c.enabled]
+    # (velocity-level constraints say nothing about the values their outputs reach)
+    enabled = [c for c in program.constraints if c.enabled and c.rate is None]
     for c in enabled:
         found.extend(_unreachable(c, outputs, joints, chains, indices, band_spans, reach))
     found.extend(_conflicts(program, enabled, outputs, band_spans))

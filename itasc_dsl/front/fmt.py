@@ -157,7 +157,8 @@ def _item(item: syntax.Item, lines: list[_Line]) -> None:
             assert item.band is not None
             body = f"{item.side} {expr(item.band)}" if item.side else f"in {expr(item.band)}"
         opts = "".join(f" {o.key} {_option_value(o)}" for o in item.options)
-        _add(lines, f"constraint {item.name.name}: {item.ref.text} {body}{opts}", item)
+        rate = f"{item.rate} " if item.rate else ""
+        _add(lines, f"constraint {item.name.name}: {rate}{item.ref.text} {body}{opts}", item)
     elif isinstance(item, syntax.Limits):
         _block(lines, "limits", item, [(_limit_stmt(s), s) for s in item.body])
     elif isinstance(item, syntax.Phase):
@@ -187,6 +188,9 @@ def _limit_stmt(s: syntax.LimitStmt) -> str:
         return f"position {s.joint.name} in {expr(s.value)}"
     if isinstance(s, syntax.VelocityLimit):
         return f"velocity {s.joint.name} <= {expr(s.value)}"
+    if isinstance(s, syntax.RateLimit):
+        body = f"{s.side} {expr(s.band)}" if s.side else f"in {expr(s.band)}"
+        return f"{s.rate} {s.ref.text} {body}"
     return f"gain {expr(s.value)}"
 
 

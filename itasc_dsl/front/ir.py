@@ -29,12 +29,14 @@ class Num:
 
 @dataclass(frozen=True)
 class ParamRef:
-    """A scalar runtime parameter (``param`` declaration), read from ``p`` at every step."""
+    """A runtime parameter (``param`` declaration), read from ``p`` at every step: the
+    scalar ``name``, or entry ``index`` of the vector parameter ``name``."""
 
     name: str
+    index: int | None = None
 
     def __str__(self) -> str:
-        return self.name
+        return self.name if self.index is None else f"{self.name}[{self.index}]"
 
 
 @dataclass(frozen=True)
@@ -251,6 +253,9 @@ class Constraint:
     # `gain` and `weight` then hold the first
     gains: tuple[Expr, ...] | None = field(default=None, metadata=OMIT_DEFAULT)
     weights: tuple[Expr, ...] | None = field(default=None, metadata=OMIT_DEFAULT)
+    # velocity level: "rate" (target or band on each output's rate, rows on A qdot, no
+    # gain) or "speed" (the norm of the outputs' rates at most upper[0], a polyhedron)
+    rate: str | None = field(default=None, metadata=OMIT_DEFAULT)
 
 
 @dataclass(frozen=True)

@@ -373,17 +373,22 @@ class _Builder:
                           self._tok_span(key_tok))
 
     def r_constraint(self, n: Any, s: Span) -> syntax.Constraint:
-        ch = n.children
-        name, ref, body = self.ident(ch[0]), self.visit(ch[1]), ch[2]
-        options = tuple(self.visit(c) for c in ch[3:])
+        ch = list(n.children)
+        name = self.ident(ch.pop(0))
+        rate = None
+        if getattr(ch[0], "data", None) == "rate_kind":
+            rate = str(ch.pop(0).children[0])
+        ref, body = self.visit(ch[0]), ch[1]
+        options = tuple(self.visit(c) for c in ch[2:])
         if body.data == "equality":
             return syntax.Constraint(name, ref, "equality", self.visit(body.children[0]), None,
-                                  options, s)
+                                     options, s, rate=rate)
         if body.data == "bound":
             side, bound = body.children
             return syntax.Constraint(name, ref, "band", None, self.visit(bound), options, s,
-                                     side=str(side.children[0]))
-        return syntax.Constraint(name, ref, "band", None, self.visit(body.children[0]), options, s)
+                                     side=str(side.children[0]), rate=rate)
+        return syntax.Constraint(name, ref, "band", None, self.visit(body.children[0]),
+                                 options, s, rate=rate)
 
     def r_constant(self, n: Any, s: Span) -> syntax.Constant:
         return syntax.Constant(self.visit(n.children[0]), s)
@@ -441,6 +446,15 @@ class _Builder:
 
     def r_limit_gain(self, n: Any, s: Span) -> syntax.LimitGain:
         return syntax.LimitGain(self.visit(n.children[0]), s)
+
+    def r_rate_limit(self, n: Any, s: Span) -> syntax.RateLimit:
+        kind, ref, body = n.children
+        if body.data == "bound":
+            side, bound = body.children
+            return syntax.RateLimit(str(kind.children[0]), self.visit(ref), self.visit(bound),
+                                    str(side.children[0]), s)
+        return syntax.RateLimit(str(kind.children[0]), self.visit(ref),
+                                self.visit(body.children[0]), None, s)
 
     def r_phase(self, n: Any, s: Span) -> syntax.Phase:
         return syntax.Phase(self.ident(n.children[0]), tuple(self.kids(n)[1:]), s)

@@ -303,6 +303,9 @@ class Constraint:
     options: tuple[Option, ...]  # gain, priority, weight, if
     span: Span
     side: str | None = None  # ">=" or "<=": a one-sided band (`y >= b`, `y <= b`)
+    # "rate": on the output's rate, rows on A qdot (`rate c.z in [-0.1, 0.1] m/s`);
+    # "speed": on the norm of a vector output's rate (`speed c.(x, y, z) <= 0.2 m/s`)
+    rate: str | None = None
 
 
 @dataclass(frozen=True)
@@ -325,7 +328,19 @@ class LimitGain:
     span: Span
 
 
-LimitStmt = Union[PositionLimit, VelocityLimit, LimitGain]
+@dataclass(frozen=True)
+class RateLimit:
+    """``rate REF in [lo, hi]``, ``rate REF <= v`` or ``speed REF <= v`` in ``limits``: a
+    velocity-level constraint above every priority. ``side`` as in Constraint."""
+
+    rate: str  # "rate" | "speed"
+    ref: Ref
+    band: Expr
+    side: str | None
+    span: Span
+
+
+LimitStmt = Union[PositionLimit, VelocityLimit, LimitGain, RateLimit]
 
 
 @dataclass(frozen=True)

@@ -27,6 +27,7 @@ from .features import UnsupportedChain, chain_type
 from .indices import INDICES
 from .kinematics import build_scene, pose_from_position_quaternion, pose_inverse, twist_jacobian
 from .problem import Phase, Rows, SymbolicProblem, reading_window
+from .velocity import speed_directions
 
 _POSE_FIELDS = ("x", "y", "z", "qw", "qx", "qy", "qz")
 
@@ -126,8 +127,10 @@ class _Lowering:
         param_names: list[str] = []
         groups = []
         for prm in pr.parameters:
-            if prm.size == 7:
+            if prm.size == 7 and prm.name.endswith(".pose"):  # an object's pose
                 param_names += [f"{prm.name.rsplit('.', 1)[0]}.{f}" for f in _POSE_FIELDS]
+            elif prm.size > 1:  # a vector param: name[k]
+                param_names += [f"{prm.name}[{k}]" for k in range(prm.size)]
             else:
                 param_names.append(prm.name)
             groups.append((prm.name, prm.meaning, self.param_at[prm.name], prm.size))
@@ -229,7 +232,7 @@ class _Lowering:
         if isinstance(e, ir.Num):
             return ca.SX(e.value)
         if isinstance(e, ir.ParamRef):
-            return self.p[self.param_at[e.name]]
+            return self.p[self.param_at[e.name] + (e.index or 0)]
         if isinstance(e, ir.OutputRef):
             return self.out_sx[e.name]
         if isinstance(e, ir.FrameRef):
@@ -268,6 +271,8 @@ class _Lowering:
         gains = [self.value(g) for g in c.gains] if c.gains else None
         weight = (ca.vertcat(*[self.value(w) for w in c.weights]) if c.weights
                   else self.value(c.weight))
+        if c.rate is not None:
+            return self._rate_rows(c, A, weight)
         if gains is not None:
             return self._rows_per_output(c, idx, y, A, gains, weight)
         gain = self.value(c.gain)
@@ -290,6 +295,25 @@ class _Lowering:
                               for k, v in enumerate(c.lower)])
             ub = ca.vertcat(*[ca.inf if _infinite(v) else gain * (self.value(v) - y[k])
                               for k, v in enumerate(c.upper)])
+        return Rows(c.name, c.level, c.kind, A, lb, ub, weight, c.damping)
+
+    def _rate_rows(self, c: ir.Constraint, A: ca.SX, weight: ca.SX) -> Rows:
+        """Velocity-level rows (symbolic/velocity.py): the rates themselves, no gain."""
+        if c.rate == "speed":
+            assert c.upper is not None
+            D, cos_cover = speed_directions(len(c.outputs))
+            rows = ca.mtimes(ca.DM(D), A)
+            ub = ca.repmat(cos_cover * self.value(c.upper[0]), D.shape[0], 1)
+            lb = -ca.inf * ca.DM.ones(D.shape[0], 1)
+            w = weight if weight.numel() == 1 else ca.repmat(weight[0], D.shape[0], 1)
+            return Rows(c.name, c.level, "band", rows, lb, ub, w, c.damping)
+        if c.kind == "equality":
+            assert c.target is not None
+            lb = ub = ca.vertcat(*[self.value(v) for v in c.target.end])
+        else:
+            assert c.lower is not None and c.upper is not None
+            lb = ca.vertcat(*[-ca.inf if _infinite(v) else self.value(v) for v in c.lower])
+            ub = ca.vertcat(*[ca.inf if _infinite(v) else self.value(v) for v in c.upper])
         return Rows(c.name, c.level, c.kind, A, lb, ub, weight, c.damping)
 
     def _rows_per_output(self, c: ir.Constraint, idx: list[int], y: ca.SX, A: ca.SX,

@@ -62,6 +62,9 @@ class Solution:
     outputs: tuple[tuple[str, float], ...]
     levels: tuple[LevelResult, ...]
     ipopt_status: tuple[str, ...]
+    # velocity-level constraints (`rate`, `speed`) of the phase: they bound velocities,
+    # which the position-level problem does not have, so they are left out
+    skipped: tuple[str, ...] = ()
 
     @property
     def feasible(self) -> bool:
@@ -72,7 +75,7 @@ def _value(e: ir.Expr, params: dict[str, float]) -> float:
     if isinstance(e, ir.Num):
         return e.value
     if isinstance(e, ir.ParamRef):
-        return params[e.name]
+        return params[e.name] if e.index is None else params[f"{e.name}[{e.index}]"]
     args = [_value(a, params) for a in e.args]
     ops = {"+": lambda a, b: a + b, "-": lambda a, b: a - b, "*": lambda a, b: a * b,
            "/": lambda a, b: a / b, "neg": lambda a: -a, "sin": math.sin, "cos": math.cos,
@@ -93,12 +96,18 @@ def solve(program: ir.TaskProgram, phase: str | None = None,
     for alias, target in program.aliases:
         out_at[alias] = out_at[target]
     params = {prm.name: prm.default[0] for prm in program.parameters if prm.size == 1}
+    params.update({f"{prm.name}[{k}]": v for prm in program.parameters
+                   if not prm.name.endswith(".pose") for k, v in enumerate(prm.default)})
 
     by_level: dict[int, list[tuple[str, ca.SX, ca.SX]]] = {}
     # The rows themselves, imposed once their level is known to be met: (g, lower, upper).
     exact: dict[int, list[tuple[ca.SX, float, float]]] = {}
+    skipped = []
     for name in ph.active:
         c = program.constraint(name)
+        if c.rate is not None:
+            skipped.append(name)
+            continue
         v = []
         for k, out in enumerate(c.outputs):
             yk = y[out_at[out]]
@@ -162,4 +171,4 @@ def solve(program: ir.TaskProgram, phase: str | None = None,
     yv = np.array(y_fn(x)).ravel()
     return Solution(ph.name, tuple(float(v) for v in x), problem.joint_names,
                     tuple(zip(problem.output_names, (float(v) for v in yv), strict=True)),
-                    tuple(results), tuple(statuses))
+                    tuple(results), tuple(statuses), tuple(skipped))

@@ -27,6 +27,9 @@ def report(sol: Solution) -> str:
         for name, v in lv.violations:
             mark = "" if v <= 1e-6 else "   <- violated"
             lines.append(f"    {name:<24} max |violation| {v:.3g}{mark}")
+    if sol.skipped:
+        lines.append("  left out (they bound velocities, which a position-level problem does "
+                     "not have): " + ", ".join(f"`{n}`" for n in sol.skipped))
     lines.append("  outputs:")
     for name, v in sol.outputs:
         lines.append(f"    {name:<24} {v: .6g}")

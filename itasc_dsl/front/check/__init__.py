@@ -63,6 +63,12 @@ def check(spec: syntax.Spec, source: Source, overrides: Mapping[str, str] | None
             c = ck.guarded(constraints.constraint, item)
             if c is not None:
                 checked.append(c)
+        elif isinstance(item, syntax.Limits):
+            for stmt in item.body:  # rate and speed limits: above every priority
+                if isinstance(stmt, syntax.RateLimit):
+                    c = ck.guarded(constraints.rate_limit, stmt)
+                    if c is not None:
+                        checked.append(c)
     checked = constraints.levels(ck, checked)
     phase_list = phases.phases(ck, checked)
     scene = frames.scene(ck)

@@ -41,6 +41,8 @@ def constraint(ck: Context, item: syntax.Constraint) -> ir.Constraint | None:
         outputs = resolved
     quantities = [ck.outputs[o].quantity for o in outputs]
     dims = QUANTITY_DIMS[quantities[0]] if len(set(quantities)) == 1 else PLAIN
+    if item.rate is not None:
+        return rate_constraint(ck, item, outputs, dims, opts, synergy)
     target = lower = upper = None
     if item.kind == "equality":
         assert item.target is not None
@@ -76,6 +78,16 @@ def constraint(ck: Context, item: syntax.Constraint) -> ir.Constraint | None:
         damping = ck.positive(ck.number(opts["damping"].value, PLAIN,  # type: ignore
                                             "a damping"),
                                 opts["damping"].value.span, "a damping")
+    level, enabled, guard = _priority_and_flag(ck, opts)
+    return ir.Constraint(item.name.name, level, item.kind, outputs, target, lower, upper,
+                         gain, weight, damping, enabled, guard,
+                         synergy.name if synergy is not None else None, item.span,
+                         gains=gains, weights=weights)
+
+
+def _priority_and_flag(ck: Context, opts: dict[str, syntax.Option],
+                       ) -> tuple[int, bool, str | None]:
+    """(level, enabled, guard) of a constraint's `priority` and `if` options."""
     level = 1
     if "priority" in opts:
         p = ck.number(opts["priority"].value, PLAIN, "a priority")  # type: ignore
@@ -90,10 +102,92 @@ def constraint(ck: Context, item: syntax.Constraint) -> ir.Constraint | None:
         fdecl = ck.lookup(ident, ("flag",), "flag")
         guard = ident.name
         enabled = bool(fdecl.value) if fdecl is not None else True
-    return ir.Constraint(item.name.name, level, item.kind, outputs, target, lower, upper,
-                         gain, weight, damping, enabled, guard,
-                         synergy.name if synergy is not None else None, item.span,
-                         gains=gains, weights=weights)
+    return level, enabled, guard
+
+
+def _per_second(dims: Dims) -> Dims:
+    return (dims[0], dims[1], dims[2] - 1)
+
+
+def rate_constraint(ck: Context, item: syntax.Constraint | syntax.RateLimit,
+                    outputs: tuple[str, ...], dims: Dims, opts: dict[str, syntax.Option],
+                    synergy: ir.Synergy | None, level: int | None = None,
+                    ) -> ir.Constraint:
+    """``rate REF -> v``, ``rate REF in [lo, hi]``, ``rate REF <= v`` and
+    ``speed REF <= v``: rows on the outputs' rates ``A qdot``, no gain."""
+    rate = item.rate
+    assert rate is not None
+    if synergy is not None:
+        raise WrongType(f"a {rate} constraint applies to outputs, not to a synergy",
+                        item.ref.span)
+    if "gain" in opts:
+        raise WrongType(f"a {rate} constraint has no gain: it bounds the rate itself",
+                        opts["gain"].key_span)
+    vdims = _per_second(dims)
+    target = lower = upper = None
+    kind = "band"
+    if isinstance(item, syntax.Constraint) and item.kind == "equality":
+        assert item.target is not None
+        if rate == "speed" or not isinstance(item.target, syntax.Constant):
+            raise WrongType("a rate target is a velocity (`rate c.x -> 0.1 m/s`), not a "
+                            "trajectory" if rate == "rate" else
+                            "a speed is capped (`speed REF <= v`), not set", item.target.span)
+        v = ck.sized(item.target.value, len(outputs), vdims, "a rate target", runtime=True)
+        target = ir.Trajectory("constant", v, v, 0.0, item.target.span)
+        kind = "equality"
+    elif rate == "speed":
+        if item.side != "<=":
+            raise WrongType("a speed is capped from above: `speed REF <= v`",
+                            item.band.span if item.band is not None else item.span)
+        if not 1 <= len(outputs) <= 3 or len(set(ck.outputs[o].quantity
+                                                 for o in outputs)) != 1:
+            raise WrongType("`speed` caps the norm of the rate of one to three outputs of "
+                            "one quantity, e.g. `speed c.(x, y, z) <= 0.2 m/s`",
+                            item.ref.span)
+        assert item.band is not None
+        cap = ck.scalar(item.band, vdims, "a speed", runtime=True)
+        if isinstance(cap, ir.Num):
+            ck.positive(cap.value, item.band.span, "a speed")
+        lower, upper = (ir.Num(-math.inf),), (cap,)
+    else:
+        assert item.band is not None
+        if item.side is not None:
+            bound = ck.sized(item.band, len(outputs), vdims, "a rate bound", runtime=True)
+            free = (ir.Num(math.inf if item.side == ">=" else -math.inf),) * len(outputs)
+            lower, upper = (bound, free) if item.side == ">=" else (free, bound)
+        else:
+            v = ck.expect(ck.eval(item.band), vdims, "a rate band")
+            if not v.vector or len(v.items) != 2:
+                raise DimensionMismatch("a band is `[lower, upper]`", item.band.span)
+            lo, hi = v.items
+            if isinstance(lo, ir.Num) and isinstance(hi, ir.Num) and not lo.value < hi.value:
+                raise BadValue(f"the band's lower bound ({show(lo.value)}) must be below "
+                               f"its upper bound ({show(hi.value)})", item.band.span)
+            lower, upper = (lo,) * len(outputs), (hi,) * len(outputs)
+    weight, weights = _per_output(ck, opts.get("weight"), len(outputs), PLAIN, "a weight",
+                                  None)
+    damping = 0.0
+    if "damping" in opts:
+        damping = ck.positive(ck.number(opts["damping"].value, PLAIN,  # type: ignore
+                                        "a damping"), opts["damping"].value.span,
+                              "a damping")
+    prio, enabled, guard = _priority_and_flag(ck, opts)
+    name = (item.name.name if isinstance(item, syntax.Constraint)
+            else f"limits: {rate} {item.ref.text}")
+    return ir.Constraint(name, prio if level is None else level, kind, outputs, target,
+                         lower, upper, ir.Num(0.0), weight, damping, enabled, guard, None,
+                         item.span, weights=weights, rate=rate)
+
+
+def rate_limit(ck: Context, stmt: syntax.RateLimit) -> ir.Constraint | None:
+    """A `rate` or `speed` statement of the `limits` block: a constraint at level 0,
+    above every priority (ranked first by ``levels``), active in every phase."""
+    outputs = resolve(ck, stmt.ref)
+    if outputs is None:
+        return None
+    quantities = [ck.outputs[o].quantity for o in outputs]
+    dims = QUANTITY_DIMS[quantities[0]] if len(set(quantities)) == 1 else PLAIN
+    return rate_constraint(ck, stmt, outputs, dims, {}, None, level=0)
 
 
 def _per_output(ck: Context, option: syntax.Option | None, size: int, dims: Dims, what: str,

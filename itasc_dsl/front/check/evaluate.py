@@ -205,6 +205,10 @@ class Evaluator:
         if decl.kind == "param":
             if decl.value is None:
                 raise Quiet()
+            size = len(decl.value.items)
+            if decl.value.vector:  # a vector parameter: one entry of p per item
+                return Value(tuple(ir.ParamRef(e.name, k) for k in range(size)),
+                             self.param_dims[e.name], True, e.span)
             return Value((ir.ParamRef(e.name),), self.param_dims[e.name], False, e.span)
         if decl.kind in ("index", "output", "chain") and self.output_scope:
             return self.output_value(syntax.Ref((syntax.Ident(e.name, e.span),), e.span))

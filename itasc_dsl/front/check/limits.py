@@ -17,6 +17,8 @@ from .context import Context
 def limits(ck: Context, item: syntax.Limits) -> None:
     for stmt in item.body:
         try:
+            if isinstance(stmt, syntax.RateLimit):  # a row above every priority:
+                continue  # checked with the constraints (constraints.rate_limit)
             if isinstance(stmt, syntax.LimitGain):
                 ck.limit_gain = ck.positive(
                     ck.number(stmt.value, RATE, "the limit gain"), stmt.value.span,

@@ -20,6 +20,9 @@ from .context import Context
 from .outputs import one_scalar, resolve
 from .scope import Quiet
 
+#: the name of a constraint made by a `rate` or `speed` statement of `limits` starts so
+LIMITS_PREFIX = "limits: "
+
 
 def phases(ck: Context, constraints: list[ir.Constraint]) -> tuple[ir.Phase, ...]:
     phases = [i for i in ck.spec.items if isinstance(i, syntax.Phase)]
@@ -32,8 +35,10 @@ def phases(ck: Context, constraints: list[ir.Constraint]) -> tuple[ir.Phase, ...
     result = []
     activated: set[str] = set()
     edges: dict[str, list[str]] = {n: [] for n in names}
+    # the rate and speed limits of the `limits` block hold in every phase
+    limits = [c.name for c in constraints if c.name.startswith(LIMITS_PREFIX) and c.enabled]
     for phase in phases:
-        active: list[str] = []
+        active: list[str] = list(limits)
         transitions: list[ir.Transition] = []
         for stmt in phase.body:
             try:

@@ -50,9 +50,14 @@ def const(ck: Context, item: syntax.Const) -> None:
 
 def param(ck: Context, item: syntax.Param) -> None:
     v = ck.eval(item.value)
-    if v.vector or not v.constant:
-        raise WrongType("a parameter's default must be a scalar number", v.span)
+    if not v.constant:
+        raise WrongType("a parameter's default must be a number or a vector of numbers "
+                        "(known at compile time)", v.span)
     ck.param_dims[item.name.name] = v.dims
     ck.decls[item.name.name].value = v
-    meaning = f"{item.name.name} ({dims_name(v.dims)}, SI)"
-    ck.params.append(ir.Parameter(item.name.name, 1, v.floats(), meaning, item.span))
+    size = len(v.items)
+    if v.vector:  # a 3-D point, a 6-D pose, a twist: one entry of p per item
+        meaning = f"{item.name.name} ({size} values, {dims_name(v.dims)}, SI)"
+    else:
+        meaning = f"{item.name.name} ({dims_name(v.dims)}, SI)"
+    ck.params.append(ir.Parameter(item.name.name, size, v.floats(), meaning, item.span))

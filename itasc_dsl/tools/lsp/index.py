@@ -295,6 +295,10 @@ class _Indexer:
 
     def _limits(self, item: syntax.Limits) -> None:
         for stmt in item.body:
+            if isinstance(stmt, syntax.RateLimit):
+                self._ref(stmt.ref)
+                self._expr(stmt.band)
+                continue
             if isinstance(stmt, (syntax.PositionLimit, syntax.VelocityLimit)):
                 self._joint_or_group(stmt.joint)
             self._expr(stmt.value)

@@ -1,0 +1,79 @@
+"""Velocity-level rows (issue 14, item 4): ``rate`` and ``speed`` constraints.
+
+A ``rate`` constraint bounds or sets the rates of its outputs, ``ydot = A qdot``, with no
+gain: ``lb <= A qdot <= ub`` directly. A ``speed`` constraint caps the norm of the rates
+of k = 1..3 outputs of one quantity, ``|A qdot| <= v``, by a polyhedron inside the ball:
+``d_i' A qdot <= v cos(theta)`` for unit directions d_i whose covering angle is theta
+(every unit vector is within theta of some d_i). Then ``|A qdot| <= v`` holds for every
+solution, and every rate of norm up to ``v cos(theta)`` is allowed:
+
+- k = 1: d = +1, -1 (exact);
+- k = 2: 16 directions, theta = 180/16 deg, cos = 0.981;
+- k = 3: the 42 vertices of a once-subdivided icosahedron, theta = 20.9 deg, cos = 0.935.
+"""
+
+from __future__ import annotations
+
+import functools
+import itertools
+import math
+
+import numpy as np
+
+__all__ = ["speed_directions"]
+
+
+@functools.cache
+def speed_directions(k: int) -> tuple[np.ndarray, float]:
+    """(m, k) unit directions and the cosine of their covering angle, for k = 1, 2, 3."""
+    if k == 1:
+        return np.array([[1.0], [-1.0]]), 1.0
+    if k == 2:
+        n = 16
+        a = 2 * math.pi * np.arange(n) / n
+        return np.stack([np.cos(a), np.sin(a)], axis=1), math.cos(math.pi / n)
+    if k != 3:
+        raise ValueError(f"speed directions for 1 to 3 outputs, not {k}")
+    return _icosphere()
+
+
+def _icosphere() -> tuple[np.ndarray, float]:
+    """The 42 vertices of the icosahedron subdivided once (projected on the sphere), and
+    the exact cosine of their covering angle: the smallest, over the 80 faces, of the
+    cosine between a face's circumcentre direction and its vertices."""
+    phi = (1 + math.sqrt(5)) / 2
+    base = []
+    for s1, s2 in itertools.product((-1, 1), repeat=2):
+        base += [(0, s1, s2 * phi), (s1, s2 * phi, 0), (s2 * phi, 0, s1)]
+    V = np.array(base, float)
+    V /= np.linalg.norm(V, axis=1)[:, None]
+    d = np.linalg.norm(V[:, None] - V[None], axis=2)
+    edge = d[d > 1e-9].min()
+    near = np.abs(d - edge) < 1e-9
+    faces = [f for f in itertools.combinations(range(12), 3)
+             if near[f[0], f[1]] and near[f[1], f[2]] and near[f[0], f[2]]]
+    points = [tuple(v) for v in V]
+    index = {}
+
+    def mid(a: int, b: int) -> int:
+        key = (min(a, b), max(a, b))
+        if key not in index:
+            m = V[a] + V[b]
+            points.append(tuple(m / np.linalg.norm(m)))
+            index[key] = len(points) - 1
+        return index[key]
+
+    fine = []
+    for a, b, c in faces:
+        ab, bc, ca = mid(a, b), mid(b, c), mid(c, a)
+        fine += [(a, ab, ca), (b, bc, ab), (c, ca, bc), (ab, bc, ca)]
+    P = np.array(points)
+    cosines = []
+    for f in fine:
+        a, b, c = P[list(f)]
+        n = np.cross(b - a, c - a)
+        n /= np.linalg.norm(n)
+        if n @ a < 0:
+            n = -n
+        cosines.append(float(n @ a))
+    return P, min(cosines)
