@@ -224,7 +224,74 @@ def _describe(e: Any, source: Source, parser: Any) -> tuple[str, Span]:
 # ---- tree -> AST ------------------------------------------------------------------------
 
 
-class _Builder:
+class _ExpressionBuilder:
+    """The names-and-expressions half of the builder (a mixin of ``_Builder``, which
+    provides ``ident``, ``visit``, ``kids`` and ``_not_keyword``)."""
+
+    file: str
+
+    def r_ref(self, n: Any, s: Span) -> syntax.Ref:
+        subset = None
+        parts = list(n.children)
+        if parts and not hasattr(parts[-1], "type"):  # the `subset` tree
+            subset = self._names(parts.pop().children[0])
+        return syntax.Ref(tuple(self.ident(t) for t in parts), s, subset)
+
+    def r_dotted(self, n: Any, s: Span) -> syntax.Ref:
+        tokens = [n.children[0]]
+        tail = n.children[1]
+        rest = []
+        while True:  # dotted_tail is left-recursive: (((. a) . b) . c)
+            rest.append(tail.children[-1])
+            if len(tail.children) == 1:
+                break
+            tail = tail.children[0]
+        return syntax.Ref(tuple(self.ident(t) for t in tokens + rest[::-1]), s)
+
+    def _names(self, n: Any) -> tuple[syntax.Ident, ...]:
+        return tuple(self.ident(t) for t in n.children)
+
+    def _str(self, tok: Any) -> syntax.Str:
+        return syntax.Str(str(tok)[1:-1], self._tok_span(tok))
+
+    def r_number(self, n: Any, s: Span) -> syntax.Number:
+        return syntax.Number(str(n.children[0]), s)
+
+    def r_name(self, n: Any, s: Span) -> syntax.Name:
+        self._not_keyword(n.children[0])
+        return syntax.Name(str(n.children[0]), s)
+
+    def r_call(self, n: Any, s: Span) -> syntax.Call:
+        return syntax.Call(self.ident(n.children[0]), tuple(self.kids(n)[1:]), s)
+
+    def r_vector(self, n: Any, s: Span) -> syntax.Vector:
+        return syntax.Vector(tuple(self.kids(n)), s)
+
+    def r_with_unit(self, n: Any, s: Span) -> syntax.WithUnit:
+        tok = n.children[1]
+        return syntax.WithUnit(self.visit(n.children[0]), str(tok), s, self._tok_span(tok))
+
+    def r_neg(self, n: Any, s: Span) -> syntax.Unary:
+        return syntax.Unary("-", self.visit(n.children[0]), s)
+
+    def _binary(self, op: str, n: Any, s: Span) -> syntax.Binary:
+        a, b = self.kids(n)
+        return syntax.Binary(op, a, b, s)
+
+    def r_add(self, n: Any, s: Span) -> syntax.Binary:
+        return self._binary("+", n, s)
+
+    def r_sub(self, n: Any, s: Span) -> syntax.Binary:
+        return self._binary("-", n, s)
+
+    def r_mul(self, n: Any, s: Span) -> syntax.Binary:
+        return self._binary("*", n, s)
+
+    def r_div(self, n: Any, s: Span) -> syntax.Binary:
+        return self._binary("/", n, s)
+
+
+class _Builder(_ExpressionBuilder):
     """Turns Lark's tree into AST nodes; one method per grammar rule."""
 
     def __init__(self, file: str, comments: list, keywords: frozenset[str]) -> None:
@@ -486,65 +553,3 @@ class _Builder:
     def r_cond_within(self, n: Any, s: Span) -> syntax.CondWithin:
         ref, tol, value = self.kids(n)
         return syntax.CondWithin(ref, tol, value, s)
-
-    # -- names and expressions
-
-    def r_ref(self, n: Any, s: Span) -> syntax.Ref:
-        subset = None
-        parts = list(n.children)
-        if parts and not hasattr(parts[-1], "type"):  # the `subset` tree
-            subset = self._names(parts.pop().children[0])
-        return syntax.Ref(tuple(self.ident(t) for t in parts), s, subset)
-
-    def r_dotted(self, n: Any, s: Span) -> syntax.Ref:
-        tokens = [n.children[0]]
-        tail = n.children[1]
-        rest = []
-        while True:  # dotted_tail is left-recursive: (((. a) . b) . c)
-            rest.append(tail.children[-1])
-            if len(tail.children) == 1:
-                break
-            tail = tail.children[0]
-        return syntax.Ref(tuple(self.ident(t) for t in tokens + rest[::-1]), s)
-
-    def _names(self, n: Any) -> tuple[syntax.Ident, ...]:
-        return tuple(self.ident(t) for t in n.children)
-
-    def _str(self, tok: Any) -> syntax.Str:
-        return syntax.Str(str(tok)[1:-1], self._tok_span(tok))
-
-    def r_number(self, n: Any, s: Span) -> syntax.Number:
-        return syntax.Number(str(n.children[0]), s)
-
-    def r_name(self, n: Any, s: Span) -> syntax.Name:
-        self._not_keyword(n.children[0])
-        return syntax.Name(str(n.children[0]), s)
-
-    def r_call(self, n: Any, s: Span) -> syntax.Call:
-        return syntax.Call(self.ident(n.children[0]), tuple(self.kids(n)[1:]), s)
-
-    def r_vector(self, n: Any, s: Span) -> syntax.Vector:
-        return syntax.Vector(tuple(self.kids(n)), s)
-
-    def r_with_unit(self, n: Any, s: Span) -> syntax.WithUnit:
-        tok = n.children[1]
-        return syntax.WithUnit(self.visit(n.children[0]), str(tok), s, self._tok_span(tok))
-
-    def r_neg(self, n: Any, s: Span) -> syntax.Unary:
-        return syntax.Unary("-", self.visit(n.children[0]), s)
-
-    def _binary(self, op: str, n: Any, s: Span) -> syntax.Binary:
-        a, b = self.kids(n)
-        return syntax.Binary(op, a, b, s)
-
-    def r_add(self, n: Any, s: Span) -> syntax.Binary:
-        return self._binary("+", n, s)
-
-    def r_sub(self, n: Any, s: Span) -> syntax.Binary:
-        return self._binary("-", n, s)
-
-    def r_mul(self, n: Any, s: Span) -> syntax.Binary:
-        return self._binary("*", n, s)
-
-    def r_div(self, n: Any, s: Span) -> syntax.Binary:
-        return self._binary("/", n, s)

@@ -27,7 +27,7 @@ from .features import UnsupportedChain, chain_type
 from .indices import INDICES
 from .kinematics import build_scene, pose_from_position_quaternion, pose_inverse, twist_jacobian
 from .problem import Phase, Rows, SymbolicProblem, reading_window
-from .velocity import speed_directions
+from .velocity import rate_rows
 
 _POSE_FIELDS = ("x", "y", "z", "qw", "qx", "qy", "qz")
 
@@ -272,7 +272,7 @@ class _Lowering:
         weight = (ca.vertcat(*[self.value(w) for w in c.weights]) if c.weights
                   else self.value(c.weight))
         if c.rate is not None:
-            return self._rate_rows(c, A, weight)
+            return rate_rows(c, A, weight, self.value)
         if gains is not None:
             return self._rows_per_output(c, idx, y, A, gains, weight)
         gain = self.value(c.gain)
@@ -295,25 +295,6 @@ class _Lowering:
                               for k, v in enumerate(c.lower)])
             ub = ca.vertcat(*[ca.inf if _infinite(v) else gain * (self.value(v) - y[k])
                               for k, v in enumerate(c.upper)])
-        return Rows(c.name, c.level, c.kind, A, lb, ub, weight, c.damping)
-
-    def _rate_rows(self, c: ir.Constraint, A: ca.SX, weight: ca.SX) -> Rows:
-        """Velocity-level rows (symbolic/velocity.py): the rates themselves, no gain."""
-        if c.rate == "speed":
-            assert c.upper is not None
-            D, cos_cover = speed_directions(len(c.outputs))
-            rows = ca.mtimes(ca.DM(D), A)
-            ub = ca.repmat(cos_cover * self.value(c.upper[0]), D.shape[0], 1)
-            lb = -ca.inf * ca.DM.ones(D.shape[0], 1)
-            w = weight if weight.numel() == 1 else ca.repmat(weight[0], D.shape[0], 1)
-            return Rows(c.name, c.level, "band", rows, lb, ub, w, c.damping)
-        if c.kind == "equality":
-            assert c.target is not None
-            lb = ub = ca.vertcat(*[self.value(v) for v in c.target.end])
-        else:
-            assert c.lower is not None and c.upper is not None
-            lb = ca.vertcat(*[-ca.inf if _infinite(v) else self.value(v) for v in c.lower])
-            ub = ca.vertcat(*[ca.inf if _infinite(v) else self.value(v) for v in c.upper])
         return Rows(c.name, c.level, c.kind, A, lb, ub, weight, c.damping)
 
     def _rows_per_output(self, c: ir.Constraint, idx: list[int], y: ca.SX, A: ca.SX,

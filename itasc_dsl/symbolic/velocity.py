@@ -17,10 +17,44 @@ from __future__ import annotations
 import functools
 import itertools
 import math
+from collections.abc import Callable
 
+import casadi as ca
 import numpy as np
 
-__all__ = ["speed_directions"]
+from ..front import ir
+from .problem import Rows
+
+__all__ = ["speed_directions", "rate_rows"]
+
+
+def _infinite(e: ir.Expr) -> bool:
+    v = ir.constant_value(e)
+    return v is not None and not math.isfinite(v)
+
+
+def rate_rows(c: ir.Constraint, A: ca.SX, weight: ca.SX,
+              value: Callable[[ir.Expr], ca.SX]) -> Rows:
+    """The rows of a velocity-level constraint: ``A`` (k, n) its outputs' Jacobian,
+    ``value`` the lowering's evaluation of an IR expression. No gain: the rates
+    themselves are bounded (``rate``), or their norm through the directions below
+    (``speed``)."""
+    if c.rate == "speed":
+        assert c.upper is not None
+        D, cos_cover = speed_directions(len(c.outputs))
+        rows = ca.mtimes(ca.DM(D), A)
+        ub = ca.repmat(cos_cover * value(c.upper[0]), D.shape[0], 1)
+        lb = -ca.inf * ca.DM.ones(D.shape[0], 1)
+        w = weight if weight.numel() == 1 else ca.repmat(weight[0], D.shape[0], 1)
+        return Rows(c.name, c.level, "band", rows, lb, ub, w, c.damping)
+    if c.kind == "equality":
+        assert c.target is not None
+        lb = ub = ca.vertcat(*[value(v) for v in c.target.end])
+    else:
+        assert c.lower is not None and c.upper is not None
+        lb = ca.vertcat(*[-ca.inf if _infinite(v) else value(v) for v in c.lower])
+        ub = ca.vertcat(*[ca.inf if _infinite(v) else value(v) for v in c.upper])
+    return Rows(c.name, c.level, c.kind, A, lb, ub, weight, c.damping)
 
 
 @functools.cache

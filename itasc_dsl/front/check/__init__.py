@@ -46,6 +46,7 @@ def check(spec: syntax.Spec, source: Source, overrides: Mapping[str, str] | None
           ) -> tuple[ir.TaskProgram, list[Diagnostic]]:
     """Check a parsed spec. Returns the program and its warnings; raises SpecErrors."""
     ck = Context(spec, source, dict(overrides or {}))
+    ck.output_hook = outputs.output_value
     declare.declare(ck)
     declare.apply_overrides(ck)
     for handlers in DECLARATION_PASSES:

@@ -16,7 +16,7 @@ from ...errors import BadValue, Collector, DuplicateDefinition, SpecError, Unkno
 from .. import ir, syntax
 from ..diagnostics import Note, did_you_mean
 from ..source import Source, Span
-from ..units import ANGLE, FUNCTIONS, LENGTH, PLAIN, QUANTITY_DIMS, Dims
+from ..units import ANGLE, FUNCTIONS, LENGTH, PLAIN, Dims
 from .evaluate import Evaluator, Value
 from .scope import KIND_WORDS, Decl, Quiet
 
@@ -47,27 +47,18 @@ class Context(Evaluator):
         self.vel_limits: dict[str, tuple[float, Span]] = {}
         self.limit_gain = 10.0
         self.band_spans: dict[str, Span] = {}  # constraint -> span of its `[lower, upper]`
+        # outputs.output_value: how an expression reads outputs (set by `check`)
+        self.output_hook: Callable[[Context, syntax.Ref], Value] | None = None
         self.local_names = {i.name.name: KIND_WORDS[k] for i in spec.items
                             for k, cls in (("constraint", syntax.Constraint),
                                            ("phase", syntax.Phase))
                             if isinstance(i, cls)}
 
     def output_value(self, ref: syntax.Ref) -> Value:
-        """The outputs ``ref`` names as a value: one item per output (OutputRef), the
-        quantity's dimensions, a vector for a group, a chain or a chain's subset."""
-        from .outputs import resolve
-
-        names = resolve(self, ref)
-        if names is None:
-            raise Quiet()
-        quantities = {self.outputs[n].quantity for n in names}
-        dims = QUANTITY_DIMS[quantities.pop()] if len(quantities) == 1 else PLAIN
-        first = self.decls.get(ref.parts[0].name)
-        whole_chain = first is not None and first.kind == "chain" and len(ref.parts) == 1
-        group = ref.parts[0].name == "q" and len(ref.parts) == 2 and (
-            ref.parts[1].name not in self.joint_owner)
-        vector = len(names) != 1 or ref.subset is not None or whole_chain or group
-        return Value(tuple(ir.OutputRef(n) for n in names), dims, vector, ref.span)
+        """The outputs ``ref`` names as a value (``outputs.output_value``, which
+        ``check`` installs as ``output_hook``: this module cannot import that family)."""
+        assert self.output_hook is not None
+        return self.output_hook(self, ref)
 
     def frame_value(self, name: syntax.Name, what: str) -> Value:
         frame = self.frame_ref(syntax.Ident(name.name, name.span))

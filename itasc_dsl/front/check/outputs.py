@@ -10,10 +10,12 @@ from ..units import (
     ANGLE,
     LENGTH,
     PLAIN,
+    QUANTITY_DIMS,
     dims_name,
 )
 from .context import Context
-from .scope import KIND_WORDS
+from .evaluate import Value
+from .scope import KIND_WORDS, Quiet
 
 
 def output(ck: Context, item: syntax.Output) -> None:
@@ -40,6 +42,22 @@ def one_scalar(what: str, ck: Context, ref: syntax.Ref, targets: tuple[str, ...]
         coords = ", ".join(f"`{t}`" for t in targets)
         return f"{what}; `{ref.text}` is a chain: name one of its coordinates: {coords}"
     return f"{what}; `{ref.text}` has {len(targets)}"
+
+
+def output_value(ck: Context, ref: syntax.Ref) -> Value:
+    """The outputs ``ref`` names as a value of an expression: one item per output
+    (OutputRef), the quantity's dimensions, a vector for a group, a chain or a subset."""
+    names = resolve(ck, ref)
+    if names is None:
+        raise Quiet()
+    quantities = {ck.outputs[n].quantity for n in names}
+    dims = QUANTITY_DIMS[quantities.pop()] if len(quantities) == 1 else PLAIN
+    first = ck.decls.get(ref.parts[0].name)
+    whole_chain = first is not None and first.kind == "chain" and len(ref.parts) == 1
+    group = ref.parts[0].name == "q" and len(ref.parts) == 2 and (
+        ref.parts[1].name not in ck.joint_owner)
+    vector = len(names) != 1 or ref.subset is not None or whole_chain or group
+    return Value(tuple(ir.OutputRef(n) for n in names), dims, vector, ref.span)
 
 
 def expression_output(ck: Context, item: syntax.Output) -> None:
