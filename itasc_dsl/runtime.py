@@ -31,7 +31,13 @@ class StepResult:
 
     @property
     def ok(self) -> bool:
-        return self.status in (0, 1)
+        """The cascade solved the step (OK, RELAXED, or DONE: solved and finished)."""
+        return self.status in (0, 1, abi.status_value("DONE"))
+
+    @property
+    def done(self) -> bool:
+        """The task is finished: a phase's `finish when` has held (status DONE)."""
+        return self.status == abi.status_value("DONE")
 
 
 _DP = ctypes.POINTER(ctypes.c_double)

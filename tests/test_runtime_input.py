@@ -324,7 +324,7 @@ def test_status_codes_match_the_abi(ctl):
     assert codes == {"ok": OK, "relaxed": RELAXED, "rejected_input": REJECTED,
                      "time_backwards": BACKWARDS, "solver_iterlimit": ITERLIMIT,
                      "solver_failed": FAILED, "nonfinite_data": NONFINITE,
-                     "not_initialized": NOT_INIT}
+                     "not_initialized": NOT_INIT, "done": 8}
 
 
 def test_rejected_input_leaves_the_clock_unchanged(fresh):

@@ -23,8 +23,8 @@ __all__ = ["ABI_VERSION", "Status", "STATUS", "EntryPoint", "ENTRY_POINTS", "sta
 #: version of the generated controller's ABI, written into the header
 #: (``<NAME>_ABI_VERSION``), the manifest (``abi_version``) and the library
 #: (``<name>_abi_version()``). 1: the ABI before this table; 2: the table, the ABI version
-#: and the build id.
-ABI_VERSION = 2
+#: and the build id; 3: the status DONE (a phase's `finish when` has held).
+ABI_VERSION = 3
 
 
 @dataclass(frozen=True)
@@ -65,6 +65,11 @@ STATUS: tuple[Status, ...] = (
     Status("NOT_INITIALIZED", 7,
            "work is NULL or init was not called: qdot = 0",
            "work is NULL or @name@_init was not called on it"),
+    Status("DONE", 8,
+           "solved, and the task is finished: a phase's `finish when` condition has held "
+           "(at this step or before, since init or set_phase); qdot as for OK",
+           "solved, and the task is finished (a phase's `finish when` has held since "
+           "@name@_init or @name@_set_phase)"),
 )
 
 

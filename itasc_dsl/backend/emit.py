@@ -187,6 +187,11 @@ def _tables(syn: ctl.Synthesis, P: str, U: str) -> str:
         + ",\n".join("  {" + ", ".join(f"{{{a}, {b}}}" for a, b in ph) + "}" for ph in trans)
         + "\n};"
     )
+    # `finish when` of each phase (a condition index, -1: none) and each monitor's condition
+    out.append(f"static const int {P}finish[{nph}] = "
+               f"{_array([ph.finish for ph in pr.phases])};")
+    out.append(f"static const int {P}monitor_cond[{max(syn.nmon, 1)}] = "
+               f"{_array(list(pr.monitor_conditions) or [0])};")
     return "\n".join(out) + "\n"
 
 
@@ -228,6 +233,14 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
         **sizes,
         "ITER_CAP": ctl.iteration_cap(nv_max, syn.nq + nr),
         "USES_Y0": int(syn.uses_y0),
+        # the data function's inputs after tau (and y0): the previous step (acceleration
+        # and jerk limits, rate conditions) and the latched monitors
+        "USES_MOTION": int(syn.uses_motion),
+        "ARG_MOTION": 3 + int(syn.uses_y0),
+        "USES_MONITORS": int(syn.uses_monitors),
+        "ARG_MON": 3 + int(syn.uses_y0) + 3 * int(syn.uses_motion),
+        "NMON": syn.nmon,
+        "NMON1": max(syn.nmon, 1),
     }
     defines = "".join(f"#define {U}_{k} {v}\n" for k, v in consts.items())
     defines += (
@@ -335,6 +348,7 @@ def manifest_dict(syn: ctl.Synthesis) -> dict:
                     }
                     for t, c in ph.transitions
                 ],
+                **({"finish": int(ph.finish)} if ph.finish >= 0 else {}),
             }
         )
     versions = {
@@ -357,6 +371,9 @@ def manifest_dict(syn: ctl.Synthesis) -> dict:
         "levels": [int(v) for v in syn.levels],
         "constraints": constraints,
         "phases": phases,
+        **({"monitors": [{"name": n, "condition": int(c)} for n, c in
+                         zip(pr.monitor_names, pr.monitor_conditions, strict=True)]}
+           if pr.monitor_conditions else {}),
         "abi_version": abi.ABI_VERSION,
         "status_codes": {s.name.lower(): {"value": s.value, "meaning": s.meaning}
                          for s in abi.STATUS},

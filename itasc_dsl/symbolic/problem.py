@@ -94,6 +94,7 @@ class Phase:
     name: str
     active: tuple[int, ...]  # indices into SymbolicProblem.constraints
     transitions: tuple[tuple[int, int], ...] = ()  # (target phase, condition index)
+    finish: int = -1  # condition index of `finish when` (status DONE), -1 for none
 
 
 @dataclass(frozen=True)
@@ -122,3 +123,14 @@ class SymbolicProblem:
     y0: ca.SX | None = None
     # (n,) accepted joint readings [lo, hi] (reading_window); empty: +-READING_MAX
     reading_windows: tuple[tuple[float, float], ...] = ()
+    # the previous step: (qdot_prev (n, 1), acc_prev (n, 1), h (1, 1)) symbols, which
+    # acceleration and jerk limits and rate conditions read; None: nothing reads them
+    motion: tuple[ca.SX, ca.SX, ca.SX] | None = None
+    # (nm, 1) the monitors latched at the previous step (0 or 1), and the condition index
+    # of each monitor; None: no monitors
+    monitors: ca.SX | None = None
+    monitor_conditions: tuple[int, ...] = ()
+    monitor_names: tuple[str, ...] = ()
+    # the hard bounds without acceleration and jerk limits (the safe qdot's), functions of
+    # q and p; None: qdot_lo and qdot_hi are those
+    safe_bounds: tuple[ca.SX, ca.SX] | None = None

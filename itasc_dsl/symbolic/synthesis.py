@@ -66,6 +66,10 @@ class Synthesis:
     # row r's A depends on q (a chain, frame or index row; a joint row's A is constant):
     # the rows that take part in the step damping
     row_curved: tuple[bool, ...] = ()
+    # the data function also takes the previous step (qdot_prev, acc_prev, h: acceleration
+    # and jerk limits, rate conditions) and the latched monitors (mon), after y0
+    uses_motion: bool = False
+    uses_monitors: bool = False
 
     @property
     def nq(self) -> int:
@@ -92,6 +96,16 @@ class Synthesis:
         dampings = [self.problem.constraints[self.row_constraint[r]].damping
                     for r in self.phase_rows[phase][level]]
         return max([EPS] + [d * d for d in dampings])
+
+    @property
+    def nmon(self) -> int:
+        return len(self.problem.monitor_conditions)
+
+    def data_inputs(self) -> list[str]:
+        """The names of the data function's inputs, in order."""
+        return (["q", "p", "tau"] + (["y0"] if self.uses_y0 else [])
+                + (["qdot_prev", "acc_prev", "h"] if self.uses_motion else [])
+                + (["mon"] if self.uses_monitors else []))
 
     @property
     def max_level_rows(self) -> int:
@@ -205,6 +219,15 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
     ins, in_names = [q, p, tau], ["q", "p", "tau"]
     if uses_y0:
         ins, in_names = ins + [pr.y0], in_names + ["y0"]
+    reads = ca.vertcat(lb_all, ub_all, cond, lo, hi)
+    uses_motion = pr.motion is not None and any(
+        v.numel() and bool(ca.depends_on(reads, v)) for v in pr.motion)
+    if uses_motion:
+        assert pr.motion is not None
+        ins, in_names = ins + list(pr.motion), in_names + ["qdot_prev", "acc_prev", "h"]
+    uses_monitors = pr.monitors is not None and pr.monitors.numel() > 0
+    if uses_monitors:
+        ins, in_names = ins + [pr.monitors], in_names + ["mon"]
     # ca.cse merges the structurally identical subexpressions that building the rows
     # separately leaves (the same kinematics in several chains, the index and its
     # gradient): the same values with fewer operations, and less C for gcc to compile.
@@ -216,7 +239,12 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
         in_names,
         ["At", "lb", "ub", "w", "lo", "hi", "y", "cond"],
     )
-    bounds = ca.Function(f"{name}_bounds", [q, p], ca.cse([ca.densify(lo), ca.densify(hi)]),
+    # the safe qdot's bounds: without acceleration and jerk limits, which need the
+    # previous step (a rejected input, a failure: the joints stop as fast as they may)
+    safe_lo, safe_hi = (repaired_bounds(ca.SX(pr.safe_bounds[0]), ca.SX(pr.safe_bounds[1]))
+                        if pr.safe_bounds is not None else (lo, hi))
+    bounds = ca.Function(f"{name}_bounds", [q, p],
+                         ca.cse([ca.densify(safe_lo), ca.densify(safe_hi)]),
                          ["q", "p"], ["lo", "hi"])
     outputs = ca.Function(f"{name}_outputs_cg", [q, p],
                           ca.cse([ca.densify(y), ca.densify(ca.jacobian(y, q))]),
@@ -229,7 +257,8 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
             for li in range(len(levels))))
     curved = tuple(bool(ca.depends_on(a_all[r, :], q)) for r in range(nr))
     return Synthesis(pr, data, bounds, outputs, levels, tuple(row_c), tuple(row_i),
-                     tuple(row_l), tuple(phase_rows), uses_y0, curved)
+                     tuple(row_l), tuple(phase_rows), uses_y0, curved, uses_motion,
+                     uses_monitors)
 
 
 def _finite_or_inf(x: ca.MX) -> ca.MX:
@@ -261,7 +290,16 @@ def reference_step_function(syn: Synthesis, phase: int) -> ca.Function:
     hm = ca.MX.sym("h")
     nm = ca.MX.sym("need", len(syn.levels))
     extra = [ym] if syn.uses_y0 else []
-    at, lb, ub, w, lo, hi, _y, _c = syn.data(qm, pm, tm, *extra)
+    # the previous step and the monitors, when the data function reads them (inputs after
+    # h and need: qdot_prev, acc_prev, mon)
+    later = []
+    if syn.uses_motion:
+        later += [ca.MX.sym("qdot_prev", n), ca.MX.sym("acc_prev", n)]
+    if syn.uses_monitors:
+        later.append(ca.MX.sym("mon", syn.nmon))
+    motion = later[:2] + [hm] if syn.uses_motion else []
+    at, lb, ub, w, lo, hi, _y, _c = syn.data(qm, pm, tm, *extra, *motion,
+                                             *later[2 if syn.uses_motion else 0:])
     lb, ub = _finite_or_inf(lb), _finite_or_inf(ub)
     h_eff = ca.fmin(ca.fmax(hm, 0), STEP_H_MAX)
     opts = {"error_on_fail": False, "printLevel": "none"}
@@ -313,7 +351,9 @@ def reference_step_function(syn: Synthesis, phase: int) -> ca.Function:
         fix_hi[own] = ca.if_else(met, ca.fmax(ub[own], v) + FIX_TOL, v)
         fixed_rows += own
     qdot = ca.fmin(ca.fmax(qdot, lo), hi)
-    return ca.Function(f"{pr.name}_ref_step_{phase}", [qm, pm, tm, *extra, hm, nm],
+    later_names = (["qdot_prev", "acc_prev"] if syn.uses_motion else []) + (
+        ["mon"] if syn.uses_monitors else [])
+    return ca.Function(f"{pr.name}_ref_step_{phase}", [qm, pm, tm, *extra, hm, nm, *later],
                        [qdot, slack, need_out],
-                       ["q", "p", "tau"] + (["y0"] if extra else []) + ["h", "need"],
-                       ["qdot", "slack", "need_next"])
+                       ["q", "p", "tau"] + (["y0"] if extra else []) + ["h", "need"]
+                       + later_names, ["qdot", "slack", "need_next"])

@@ -14,10 +14,10 @@ extern "C" {
 #define PINCH_GRASP_NY 21        /* outputs */
 #define PINCH_GRASP_NPHASES 4
 #define PINCH_GRASP_NLEVELS 2  /* priority levels (level 0, the hard bounds, not counted) */
-#define PINCH_GRASP_ABI_VERSION 2  /* the ABI of docs/abi.md this controller implements */
+#define PINCH_GRASP_ABI_VERSION 3  /* the ABI of docs/abi.md this controller implements */
 /* identifies these generated sources: the library (pinch_grasp_build_id()), this header and
  * the manifest (build_id) of one build carry the same string */
-#define PINCH_GRASP_BUILD_ID "pinch_grasp-abi2-nq15-np7-ny21-a5a80a96335ec279"
+#define PINCH_GRASP_BUILD_ID "pinch_grasp-abi3-nq15-np7-ny21-bde89bc3efa81aa1"
 
 /* Return codes of pinch_grasp_step / pinch_grasp_outputs / pinch_grasp_init.
  * OK and RELAXED: qdot is the solution of the cascade.  The others: qdot is the safe
@@ -40,7 +40,10 @@ enum pinch_grasp_status {
     /* the model gave NaN/Inf (or a weight <= 0) for finite input */
     PINCH_GRASP_NONFINITE_DATA = 6,
     /* work is NULL or pinch_grasp_init was not called on it */
-    PINCH_GRASP_NOT_INITIALIZED = 7
+    PINCH_GRASP_NOT_INITIALIZED = 7,
+    /* solved, and the task is finished (a phase's `finish when` has held since
+     * pinch_grasp_init or pinch_grasp_set_phase) */
+    PINCH_GRASP_DONE = 8
 };
 
 /* bytes of the caller's workspace; the buffer must be aligned for double */

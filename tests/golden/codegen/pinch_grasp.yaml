@@ -216,8 +216,8 @@ phases:
   - stay_x
   - stay_y
   transitions: []
-abi_version: 2
-build_id: pinch_grasp-abi2-nq15-np7-ny21-a5a80a96335ec279
+abi_version: 3
+build_id: pinch_grasp-abi3-nq15-np7-ny21-bde89bc3efa81aa1
 status_codes:
   ok:
     value: 0
@@ -245,6 +245,10 @@ status_codes:
   not_initialized:
     value: 7
     meaning: 'work is NULL or init was not called: qdot = 0'
+  done:
+    value: 8
+    meaning: 'solved, and the task is finished: a phase''s `finish when` condition has held (at this step
+      or before, since init or set_phase); qdot as for OK'
 solver:
   eps: 1.0e-06
   fix_tol: 1.0e-09

@@ -9,9 +9,15 @@
 #define PINCH_GRASP_SZ_ARG 4
 #define PINCH_GRASP_SZ_RES 8
 #define PINCH_GRASP_SZ_IW 1
-#define PINCH_GRASP_SZ_W 341
+#define PINCH_GRASP_SZ_W 342
 #define PINCH_GRASP_ITER_CAP 358
 #define PINCH_GRASP_USES_Y0 1
+#define PINCH_GRASP_USES_MOTION 0
+#define PINCH_GRASP_ARG_MOTION 4
+#define PINCH_GRASP_USES_MONITORS 0
+#define PINCH_GRASP_ARG_MON 4
+#define PINCH_GRASP_NMON 0
+#define PINCH_GRASP_NMON1 1
 #define PINCH_GRASP_EPS 1e-06
 #define PINCH_GRASP_FIX_TOL 1e-09
 #define PINCH_GRASP_PRIMAL_TOL 1e-09
@@ -75,6 +81,12 @@ static const int pinch_grasp_trans[4][1][2] = {
   {{3, 2}},
   {{0, 0}}
 };
+static const int pinch_grasp_finish[4] = {
+    -1, -1, -1, -1
+};
+static const int pinch_grasp_monitor_cond[1] = {
+    0
+};
 
 /* ---- itasc-dsl runtime: phase machine and lexicographic QP cascade ----------------
  * Hand-written (the codegen/ templates listed in backend/emit.py, RUNTIME_PARTS),
@@ -118,6 +130,12 @@ struct pinch_grasp_work_s {
     double y[PINCH_GRASP_NY1], cond[PINCH_GRASP_NC1];
     double y0[PINCH_GRASP_NY1];    /* outputs when the current phase started (relative targets) */
     int y0_valid;
+    /* the previous accepted step's command and its acceleration (acceleration and jerk
+     * limits, rate conditions; 0 after init), the monitors latched in the current phase
+     * (0/1), and whether a phase's finish condition has held (status DONE) */
+    double qdot_prev[PINCH_GRASP_NQ], acc_prev[PINCH_GRASP_NQ];
+    double mon[PINCH_GRASP_NMON1];
+    int finished;
     double slack[PINCH_GRASP_NR1];     /* found slack of each active row */
     double vrow[PINCH_GRASP_NR1];      /* A qdot of each row at its level's solution */
     int pin_ineq[PINCH_GRASP_NR1];     /* row met by its level: an inequality in the levels below */
@@ -187,6 +205,7 @@ double pinch_grasp_phase_start(const void *work) {
 
 int pinch_grasp_set_phase(void *work, int phase, double t) {
     pinch_grasp_work_t *w = pinch_grasp_checked(work);
+    int i;
     if (!w) return PINCH_GRASP_NOT_INITIALIZED;
     if (phase < 0 || phase >= PINCH_GRASP_NPHASES || !isfinite(t)) return PINCH_GRASP_REJECTED_INPUT;
     w->phase = phase;
@@ -194,6 +213,8 @@ int pinch_grasp_set_phase(void *work, int phase, double t) {
     w->t_last = t;
     w->started = 1;
     w->y0_valid = 0; /* the outputs at the first step of the phase */
+    for (i = 0; i < PINCH_GRASP_NMON1; ++i) w->mon[i] = 0.0; /* a new phase: nothing latched */
+    w->finished = 0;
     return PINCH_GRASP_OK;
 }
 
@@ -233,6 +254,7 @@ const char *pinch_grasp_status_name(int status) {
     case PINCH_GRASP_SOLVER_FAILED: return "solver_failed";
     case PINCH_GRASP_NONFINITE_DATA: return "nonfinite_data";
     case PINCH_GRASP_NOT_INITIALIZED: return "not_initialized";
+    case PINCH_GRASP_DONE: return "done";
     default: return "unknown";
     }
 }
@@ -1015,6 +1037,14 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
     }
     arg[3] = w->y0;
 #endif
+#if PINCH_GRASP_USES_MOTION
+    arg[PINCH_GRASP_ARG_MOTION] = w->qdot_prev;
+    arg[PINCH_GRASP_ARG_MOTION + 1] = w->acc_prev;
+    arg[PINCH_GRASP_ARG_MOTION + 2] = &w->h;
+#endif
+#if PINCH_GRASP_USES_MONITORS
+    arg[PINCH_GRASP_ARG_MON] = w->mon;
+#endif
     arg[0] = q;
     arg[1] = pp;
     arg[2] = &tau;
@@ -1126,6 +1156,16 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
     }
     if (y)
         for (i = 0; i < PINCH_GRASP_NY; ++i) y[i] = w->y[i];
+    /* the command of this step, and its acceleration, for the next one */
+    for (i = 0; i < PINCH_GRASP_NQ; ++i) {
+        w->acc_prev[i] = w->h > 0.0 ? (qdot[i] - w->qdot_prev[i]) / w->h : 0.0;
+        w->qdot_prev[i] = qdot[i];
+    }
+    /* monitors latch; the task is done once its phase's finish condition holds */
+    for (k = 0; k < PINCH_GRASP_NMON; ++k)
+        if (w->cond[pinch_grasp_monitor_cond[k]] > 0.5) w->mon[k] = 1.0;
+    if (pinch_grasp_finish[w->phase] >= 0 && w->cond[pinch_grasp_finish[w->phase]] > 0.5) w->finished = 1;
+    if (w->finished && (status == PINCH_GRASP_OK || status == PINCH_GRASP_RELAXED)) status = PINCH_GRASP_DONE;
 
     /* transitions of the current phase, in order; the new phase applies from the next step */
     for (i = 0; i < pinch_grasp_ntrans[w->phase]; ++i) {
@@ -1135,6 +1175,7 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
             w->t_phase_start = t;
             for (j = 0; j < PINCH_GRASP_NY; ++j) w->y0[j] = w->y[j];
             w->y0_valid = 1;
+            for (j = 0; j < PINCH_GRASP_NMON1; ++j) w->mon[j] = 0.0; /* monitors: per phase */
             break;
         }
     }
