@@ -222,7 +222,11 @@ def _radial_distance(x: ca.SX, y: ca.SX, theta: ca.SX) -> ca.SX:
     cylindrical chain that starts exactly at r = 0 stuck there (qdot = 0) whatever r's
     target (issue 13.15).
     """
-    return x * ca.cos(theta) + y * ca.sin(theta)
+    r = x * ca.cos(theta) + y * ca.sin(theta)
+    # beyond |d| ~ 1e150 the square overflows: such a distance is a fault (an object pose
+    # of 1e300), reported as NaN data (status NONFINITE_DATA) as the regularised norm did,
+    # rather than a finite row bound past BIG that the cascade would take for no bound
+    return ca.if_else(x * x + y * y <= 1e300, r, float("nan"))
 
 
 def _cylindrical_inverse(T) -> ca.SX:
