@@ -41,9 +41,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ..backend.abi import status_value
 from .defaults import CONTROL_RATE_HZ, MAX_DURATION_S, run_end
 from .progress import Progress
 from .trace import RunResult, common_summary, write_state, write_trace
+
+# the status a controller returns once a phase's `finish when` has held: the run ends
+_DONE = status_value("DONE")
 
 __all__ = ["KinematicTrace", "integrate", "parameter_vector", "simulate_kinematic",
            "run_kinematic"]
@@ -182,7 +186,7 @@ def integrate(ctl, *, q0=None, params=None, duration: float | None = None,
             if not fixed:
                 t_end = run_end(t)
                 bar.total = t_end
-        if t >= t_end - 1e-9:
+        if t >= t_end - 1e-9 or r.status == _DONE:  # DONE: the task says it is finished
             break
         q = q + h * r.qdot
         bar.update(t, phases[phase_now])

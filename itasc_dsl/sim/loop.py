@@ -61,6 +61,7 @@ if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
 
 import mujoco  # noqa: E402
 
+from ..backend.abi import status_value  # noqa: E402
 from ..errors import SceneError  # noqa: E402
 from .defaults import HOLD_TIME_S, MAX_DURATION_S, run_end  # noqa: E402,F401
 from .progress import Progress  # noqa: E402
@@ -73,6 +74,9 @@ from .trace import (  # noqa: E402
     write_state,
     write_trace,
 )
+
+# the status a controller returns once a phase's `finish when` has held: the run ends
+_DONE = status_value("DONE")
 
 __all__ = ["RunResult", "run_spec", "simulate", "Trace", "load_trace", "load_state"]
 
@@ -284,7 +288,7 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
             if not fixed:
                 t_end = run_end(t)
                 bar.total = t_end
-        if t >= t_end - 1e-9:
+        if t >= t_end - 1e-9 or r.status == _DONE:  # DONE: the task says it is finished
             break
         q_cmd = np.clip(q_cmd + r.qdot * ctrl_dt, lo, hi)
         data.ctrl[act] = np.clip(q_cmd + ff * r.qdot, lo, hi)
