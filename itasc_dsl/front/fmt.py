@@ -166,9 +166,13 @@ def _item(item: syntax.Item, lines: list[_Line]) -> None:
         for s in item.body:
             if isinstance(s, syntax.Activate):
                 body.append((f"activate {', '.join(n.name for n in s.names)}", s))
+            elif isinstance(s, syntax.Finish):
+                body.append((f"finish when {condition(s.condition)}", s))
             else:
                 body.append((f"next {s.target.name} when {condition(s.condition)}", s))
         _block(lines, f"phase {item.name.name}", item, body)
+    elif isinstance(item, syntax.Monitor):
+        _add(lines, f"monitor {item.name.name}: {condition(item.condition)}", item)
     else:  # pragma: no cover - every item type is handled above
         raise AssertionError(type(item))
 
@@ -191,6 +195,8 @@ def _limit_stmt(s: syntax.LimitStmt) -> str:
     if isinstance(s, syntax.RateLimit):
         body = f"{s.side} {expr(s.band)}" if s.side else f"in {expr(s.band)}"
         return f"{s.rate} {s.ref.text} {body}"
+    if isinstance(s, syntax.MotionLimit):
+        return f"{s.kind} {s.joint.name} <= {expr(s.value)}"
     return f"gain {expr(s.value)}"
 
 
@@ -199,6 +205,8 @@ def _orientation(o: syntax.Orientation | None) -> str:
 
 
 def _option_value(o: syntax.Option) -> str:
+    if o.key == "while":  # a condition
+        return condition(o.value)  # type: ignore[arg-type]
     return o.value.name if isinstance(o.value, syntax.Ident) else expr(o.value)
 
 
@@ -248,4 +256,10 @@ def condition(c: syntax.Condition, prec: int = 0) -> str:
         return f"elapsed {c.op} {expr(c.value)}"
     if isinstance(c, syntax.CondCompare):
         return f"{c.ref.text} {c.op} {expr(c.value)}"
+    if isinstance(c, syntax.CondRate):
+        if c.tolerance is not None:
+            return f"rate {c.ref.text} within {expr(c.tolerance)} of {expr(c.value)}"
+        return f"{c.kind} {c.ref.text} {c.op} {expr(c.value)}"
+    if isinstance(c, syntax.CondMonitor):
+        return c.name.name
     return f"{c.ref.text} within {expr(c.tolerance)} of {expr(c.value)}"

@@ -16,6 +16,11 @@ from typing import Any, Union
 
 from .source import Span
 
+#: a field whose default value is left out of the IR dump (fields added after the golden
+#: files were written: a program that does not use them dumps as before)
+OMIT_DEFAULT = {"omit_default": True}
+
+
 # ---- runtime-capable scalar expressions ------------------------------------------------
 
 
@@ -110,6 +115,10 @@ class Joint:
     initial: float
     weight: float  # diagonal of W_q in the minimum-norm stage
     span: Span
+    # hard limits on the commanded qdot between steps (`limits`): |qdot - qdot_prev| / h
+    # <= acceleration, and the change of that acceleration per step / h <= jerk
+    acceleration: float = field(default=math.inf, metadata=OMIT_DEFAULT)
+    jerk: float = field(default=math.inf, metadata=OMIT_DEFAULT)
 
 
 @dataclass(frozen=True)
@@ -190,11 +199,6 @@ class Synergy:
     span: Span
 
 
-#: a field whose default value is left out of the IR dump (fields added after the golden
-#: files were written: a program that does not use them dumps as before)
-OMIT_DEFAULT = {"omit_default": True}
-
-
 @dataclass(frozen=True)
 class Output:
     """One scalar of ``y``: a feature coordinate, a joint position, an index, or an
@@ -256,6 +260,8 @@ class Constraint:
     # velocity level: "rate" (target or band on each output's rate, rows on A qdot, no
     # gain) or "speed" (the norm of the outputs' rates at most upper[0], a polyhedron)
     rate: str | None = field(default=None, metadata=OMIT_DEFAULT)
+    # `while CONDITION`: the rows hold only at the steps where it is true (runtime)
+    active: Condition | None = field(default=None, metadata=OMIT_DEFAULT)
 
 
 @dataclass(frozen=True)
@@ -271,12 +277,23 @@ class Condition:
     value: float = 0.0
     tolerance: float = 0.0
     span: Span | None = None
+    # "rate" / "rate_within": the rate of `output` at the previous step; "speed": the norm
+    # of the rates of `outputs`; "monitor": the latched monitor `output`
+    outputs: tuple[str, ...] = ()
 
     def __str__(self) -> str:
         if self.op in ("and", "or"):
             return f"({self.args[0]} {self.op} {self.args[1]})"
         if self.op == "not":
             return f"not {self.args[0]}"
+        if self.op == "monitor":
+            return f"{self.output}"
+        if self.op == "rate":
+            return f"rate {self.output} {self.cmp} {_fmt(self.value)}"
+        if self.op == "rate_within":
+            return f"rate {self.output} within {_fmt(self.tolerance)} of {_fmt(self.value)}"
+        if self.op == "speed":
+            return f"speed ({', '.join(self.outputs)}) {self.cmp} {_fmt(self.value)}"
         if self.op == "elapsed":
             return f"elapsed {self.cmp} {_fmt(self.value)}"
         if self.op == "compare":
@@ -296,6 +313,18 @@ class Phase:
     name: str
     active: tuple[str, ...]  # enabled constraints active in this phase
     transitions: tuple[Transition, ...]
+    span: Span
+    # `finish when`: the task is done (status DONE) once this holds in the phase
+    finish: Condition | None = field(default=None, metadata=OMIT_DEFAULT)
+
+
+@dataclass(frozen=True)
+class Monitor:
+    """``monitor NAME: CONDITION``: latched from the step after the condition first holds
+    until the phase changes (or ``set_phase``/``init``)."""
+
+    name: str
+    condition: Condition
     span: Span
 
 
@@ -324,6 +353,7 @@ class TaskProgram:
     # the loaded robot models (model.robot.RobotModel), one per robot in order, so that
     # later stages never reread the files; not dumped
     models: tuple[Any, ...] = field(default=(), compare=False, repr=False)
+    monitors: tuple[Monitor, ...] = field(default=(), metadata=OMIT_DEFAULT)
 
     @property
     def nq(self) -> int:

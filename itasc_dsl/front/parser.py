@@ -1,5 +1,8 @@
 """Text -> AST. Lark (LALR, positions kept) is used here and nowhere else.
 
+Reading a file into a Source is ``front/reading.py`` (``read_source`` and
+``source_from_bytes`` are re-exported here, the front end's entry points).
+
 Reading is defensive: a file that is missing, too large, binary or not UTF-8 becomes a
 located :class:`SourceProblem`, and every Lark failure becomes one :class:`SyntaxProblem`
 at the offending token. Nothing else escapes.
@@ -8,68 +11,19 @@ at the offending token. Nothing else escapes.
 from __future__ import annotations
 
 import functools
-from pathlib import Path
 from typing import Any
 
-from ..errors import SourceProblem, SpecErrors, SyntaxProblem
+from ..errors import SpecErrors, SyntaxProblem
 from ..resources import grammar_dir
 from . import syntax
-from .source import NotRegularFile, Source, Span, TooLarge, read_bounded, text_lines
+from .reading import MAX_SPEC_BYTES, read_source, source_from_bytes  # noqa: F401 - re-exported
+from .source import Source, Span, text_lines
 
-MAX_SPEC_BYTES = 1_000_000  # a task spec is a page or two; anything this large is a mistake
 # Nesting of operators, vectors and `not` inside one statement. Lark's LALR parser is
 # iterative, but the AST builder, the checker and `fmt` recurse on the tree (a few Python
 # frames per level): without a limit, `1 + 1 + ... + 1` with 2,000 terms or 2,000 `not`s
 # escaped as RecursionError (tests/fuzz_regressions/). A real spec nests a handful.
 MAX_NESTING = 100
-
-
-def read_source(path: str | Path, display: str | None = None) -> Source:
-    """Read a spec file. Raises :class:`SpecErrors` with one located error on failure.
-
-    Only a regular file is read, and never more than ``MAX_SPEC_BYTES + 1`` bytes of it:
-    the size the file system reports is not trusted (it is 0 for a device or a FIFO, so
-    ``/dev/urandom`` grew without bound, ``/dev/zero`` ended in MemoryError and a FIFO
-    blocked forever before this check)."""
-    path = Path(path)
-    name = display if display is not None else str(path)
-    start = Span(1, 1, 1, 2, name)
-    try:
-        data = read_bounded(path, MAX_SPEC_BYTES)
-    except FileNotFoundError:
-        _fail(SourceProblem(f"cannot read `{path}`: no such file", start))
-    except PermissionError:
-        _fail(SourceProblem(f"cannot read `{path}`: permission denied", start))
-    except NotRegularFile as e:
-        _fail(SourceProblem(f"`{path}` is {e.what}, not a spec file", start))
-    except TooLarge:
-        _fail(SourceProblem(
-            f"spec file is too large (over {MAX_SPEC_BYTES / 1e6:.0f} MB, the limit)", start))
-    except OSError as e:
-        _fail(SourceProblem(f"cannot read `{path}`: {e.strerror or e}", start))
-    return source_from_bytes(data, name, path)
-
-
-def source_from_bytes(data: bytes, name: str, path: Path | None = None) -> Source:
-    """Decode spec text; binary or non-UTF-8 content is reported where it starts."""
-    if len(data) > MAX_SPEC_BYTES:
-        _fail(SourceProblem(
-            f"spec is too large ({len(data) / 1e6:.1f} MB; the limit is "
-            f"{MAX_SPEC_BYTES / 1e6:.0f} MB)", Span(1, 1, 1, 2, name)))
-    nul = data.find(b"\0")
-    if nul >= 0:
-        line, col = _position(data[:nul].decode("utf-8", "replace"))
-        _fail(SourceProblem("file contains a NUL byte (binary data?)",
-                            Span(line, col, line, col + 1, name)))
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as e:
-        line, col = _position(data[: e.start].decode("utf-8", "replace"))
-        _fail(SourceProblem("file is not UTF-8 text (binary data?)", Span(line, col, line,
-                                                                           col + 1, name)))
-    if text.startswith("\ufeff"):
-        text = text[1:]
-    return Source(name, text, path)
 
 
 def parse(source: Source) -> syntax.Spec:
@@ -149,12 +103,6 @@ def _check_nesting(tree: Any, file: str) -> None:
 
 def _fail(error: Exception) -> None:
     raise SpecErrors([error.diagnostic])  # type: ignore[attr-defined]
-
-
-def _position(prefix: str) -> tuple[int, int]:
-    line = prefix.count("\n") + 1
-    col = len(prefix) - (prefix.rfind("\n") + 1) + 1
-    return line, col
 
 
 def _describe(e: Any, source: Source, parser: Any) -> tuple[str, Span]:
@@ -237,16 +185,28 @@ class _ExpressionBuilder:
             subset = self._names(parts.pop().children[0])
         return syntax.Ref(tuple(self.ident(t) for t in parts), s, subset)
 
-    def r_dotted(self, n: Any, s: Span) -> syntax.Ref:
-        tokens = [n.children[0]]
-        tail = n.children[1]
+    def r_cond_ref(self, n: Any, s: Span) -> syntax.Ref:
+        parts, subset = [n.children[0]], None
+        for child in n.children[1:]:
+            if child.data == "subset":
+                subset = self._names(child.children[0])
+            else:
+                parts += self._tail(child)
+        return syntax.Ref(tuple(self.ident(t) for t in parts), s, subset)
+
+    @staticmethod
+    def _tail(tail: Any) -> list[Any]:
+        """The NAME tokens of a left-recursive ``. NAME`` tail, in order."""
         rest = []
-        while True:  # dotted_tail is left-recursive: (((. a) . b) . c)
+        while True:  # (((. a) . b) . c)
             rest.append(tail.children[-1])
             if len(tail.children) == 1:
-                break
+                return rest[::-1]
             tail = tail.children[0]
-        return syntax.Ref(tuple(self.ident(t) for t in tokens + rest[::-1]), s)
+
+    def r_dotted(self, n: Any, s: Span) -> syntax.Ref:
+        tokens = [n.children[0]] + self._tail(n.children[1])
+        return syntax.Ref(tuple(self.ident(t) for t in tokens), s)
 
     def _names(self, n: Any) -> tuple[syntax.Ident, ...]:
         return tuple(self.ident(t) for t in n.children)
@@ -502,6 +462,10 @@ class _Builder(_ExpressionBuilder):
     def r_guard(self, n: Any, s: Span) -> syntax.Option:
         return self._constraint_option("if", n, s)
 
+    def r_active_while(self, n: Any, s: Span) -> syntax.Option:
+        # the value is a condition (fmt and the checker know the `while` key)
+        return self._constraint_option("while", n, s)
+
     def r_limits(self, n: Any, s: Span) -> syntax.Limits:
         return syntax.Limits(tuple(self.kids(n)), s)
 
@@ -513,6 +477,40 @@ class _Builder(_ExpressionBuilder):
 
     def r_limit_gain(self, n: Any, s: Span) -> syntax.LimitGain:
         return syntax.LimitGain(self.visit(n.children[0]), s)
+
+    def r_acceleration_limit(self, n: Any, s: Span) -> syntax.MotionLimit:
+        return syntax.MotionLimit("acceleration", self.ident(n.children[0]),
+                                  self.visit(n.children[1]), s)
+
+    def r_jerk_limit(self, n: Any, s: Span) -> syntax.MotionLimit:
+        return syntax.MotionLimit("jerk", self.ident(n.children[0]),
+                                  self.visit(n.children[1]), s)
+
+    def r_monitor(self, n: Any, s: Span) -> syntax.Monitor:
+        return syntax.Monitor(self.ident(n.children[0]), self.visit(n.children[1]), s)
+
+    def r_finish(self, n: Any, s: Span) -> syntax.Finish:
+        return syntax.Finish(self.visit(n.children[0]), s)
+
+    def r_cond_rate(self, n: Any, s: Span) -> syntax.CondRate:
+        kind, ref, op, value = n.children
+        return syntax.CondRate(str(kind.children[0]), self.visit(ref), str(op.children[0]),
+                               self.visit(value), s)
+
+    def r_cond_rate_within(self, n: Any, s: Span) -> syntax.CondRate:
+        kind = str(n.children[0].children[0])
+        ref, tol, value = (self.visit(c) for c in n.children[1:])
+        if kind != "rate":
+            raise SyntaxProblem("`within` compares one output's rate: write `rate REF "
+                                "within TOL of V`, or `speed REF < V`", s)
+        return syntax.CondRate("rate", ref, "within", value, s, tol)
+
+    def r_cond_monitor(self, n: Any, s: Span) -> syntax.CondMonitor:
+        ref = self.visit(n.children[0])
+        if len(ref.parts) != 1 or ref.subset is not None:
+            raise SyntaxProblem(f"`{ref.text}` alone is not a condition: compare it "
+                                f"(`{ref.text} < 1`) or name a monitor", ref.span)
+        return syntax.CondMonitor(ref.parts[0], s)
 
     def r_rate_limit(self, n: Any, s: Span) -> syntax.RateLimit:
         kind, ref, body = n.children

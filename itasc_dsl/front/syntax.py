@@ -340,7 +340,17 @@ class RateLimit:
     span: Span
 
 
-LimitStmt = Union[PositionLimit, VelocityLimit, LimitGain, RateLimit]
+@dataclass(frozen=True)
+class MotionLimit:
+    """``acceleration J <= a`` or ``jerk J <= j`` in ``limits`` (a joint or a group)."""
+
+    kind: str  # "acceleration" | "jerk"
+    joint: Ident
+    value: Expr
+    span: Span
+
+
+LimitStmt = Union[PositionLimit, VelocityLimit, LimitGain, RateLimit, MotionLimit]
 
 
 @dataclass(frozen=True)
@@ -376,6 +386,28 @@ class CondWithin:
 
 
 @dataclass(frozen=True)
+class CondRate:
+    """``rate REF < v`` (one output's rate) or ``speed REF < v`` (the norm of a vector
+    output's rates), the rates of the previous step; ``tolerance`` set for
+    ``rate REF within tol of v``."""
+
+    kind: str  # "rate" | "speed"
+    ref: Ref
+    op: str  # a comparison, or "within"
+    value: Expr
+    span: Span
+    tolerance: Expr | None = None
+
+
+@dataclass(frozen=True)
+class CondMonitor:
+    """A monitor's name: true once its condition has held in the current phase."""
+
+    name: Ident
+    span: Span
+
+
+@dataclass(frozen=True)
 class CondNot:
     operand: Condition
     span: Span
@@ -389,7 +421,8 @@ class CondBinary:
     span: Span
 
 
-Condition = Union[CondElapsed, CondCompare, CondWithin, CondNot, CondBinary]
+Condition = Union[CondElapsed, CondCompare, CondWithin, CondRate, CondMonitor, CondNot,
+                  CondBinary]
 
 
 @dataclass(frozen=True)
@@ -406,15 +439,33 @@ class Transition:
 
 
 @dataclass(frozen=True)
+class Finish:
+    """``finish when CONDITION``: the task is done (status DONE) once it holds."""
+
+    condition: Condition
+    span: Span
+
+
+@dataclass(frozen=True)
 class Phase:
     name: Ident
-    body: tuple[Activate | Transition, ...]
+    body: tuple[Activate | Transition | Finish, ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class Monitor:
+    """``monitor NAME: CONDITION``: latched (true from the step after its condition first
+    held until the phase changes); conditions and ``while`` options read it."""
+
+    name: Ident
+    condition: Condition
     span: Span
 
 
 Item = Union[
     Task, Flag, Const, Param, Robot, Scene, Object, Frame, Chain, Output, Index, Synergy,
-    Constraint, Limits, Phase,
+    Constraint, Limits, Phase, Monitor,
 ]
 
 

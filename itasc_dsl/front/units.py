@@ -1,6 +1,7 @@
 """Units and dimensions of the spec language.
 
-A number may carry `m`, `mm`, `cm`, `deg`, `rad`, `s`, `ms`, `X/s` or `1/s`. Plain numbers
+A number may carry `m`, `mm`, `cm`, `deg`, `rad`, `s`, `ms`, `X/s`, `X/s^2`, `X/s^3` or
+`1/s`. Plain numbers
 are taken as SI (metres, radians, seconds), so units are only ever *checked* when written;
 writing metres where an angle is due is an error. Dimensions are exponents of
 (metre, radian, second).
@@ -18,6 +19,8 @@ TIME: Dims = (0, 0, 1)
 RATE: Dims = (0, 0, -1)
 ANGULAR_VELOCITY: Dims = (0, 1, -1)
 VELOCITY: Dims = (1, 0, -1)
+ANGULAR_ACCELERATION: Dims = (0, 1, -2)
+ACCELERATION: Dims = (1, 0, -2)
 
 _BASE_UNITS: dict[str, tuple[float, Dims]] = {
     "m": (1.0, LENGTH),
@@ -37,6 +40,10 @@ _DIM_NAMES: dict[Dims, str] = {
     RATE: "a rate (1/s)",
     ANGULAR_VELOCITY: "an angular velocity (rad/s)",
     VELOCITY: "a velocity (m/s)",
+    ANGULAR_ACCELERATION: "an angular acceleration (rad/s^2)",
+    ACCELERATION: "an acceleration (m/s^2)",
+    (0, 1, -3): "an angular jerk (rad/s^3)",
+    (1, 0, -3): "a jerk (m/s^3)",
 }
 
 QUANTITY_DIMS: dict[str, Dims] = {"length": LENGTH, "angle": ANGLE, "plain": PLAIN}
@@ -58,9 +65,10 @@ def unit(text: str) -> tuple[float, Dims]:
         return 1.0, RATE
     base, _, per = text.partition("/")
     scale, dims = _BASE_UNITS[base]
-    if per:
-        scale /= _BASE_UNITS[per][0]
-        dims = (dims[0], dims[1], dims[2] - 1)
+    if per:  # "s", "s^2" or "s^3"
+        power = int(per[2:]) if per.startswith("s^") else 1
+        scale /= _BASE_UNITS["s"][0] ** power
+        dims = (dims[0], dims[1], dims[2] - power)
     return scale, dims
 
 

@@ -26,6 +26,7 @@ from ..version import __version__
 from .features import UnsupportedChain, chain_type
 from .indices import INDICES
 from .kinematics import build_scene, pose_from_position_quaternion, pose_inverse, twist_jacobian
+from .motion import has_motion_limits, motion_bounds
 from .problem import Phase, Rows, SymbolicProblem, reading_window
 from .velocity import rate_rows
 
@@ -60,6 +61,16 @@ def _guarded_atan2(y: ca.SX, x: ca.SX) -> ca.SX:
     return ca.atan2(y, ca.if_else(x * x + y * y > 1e-200, x, 1.0))
 
 
+def _compare(op: str, a: ca.SX, b: float) -> ca.SX:
+    return {"<": lambda: a < b, "<=": lambda: a <= b, ">": lambda: a > b,
+            ">=": lambda: a >= b}[op]()
+
+
+def _column(x: ca.SX, m: int) -> ca.SX:
+    x = ca.SX(x)
+    return ca.repmat(x, m, 1) if x.numel() == 1 and m != 1 else x
+
+
 def _pose(position: tuple[float, ...], quaternion: tuple[float, ...]) -> ca.SX:
     return pose_from_position_quaternion(ca.DM(position), ca.DM(quaternion))
 
@@ -72,6 +83,12 @@ class _Lowering:
         self.tau = ca.SX.sym("tau")
         # outputs at the start of the current phase (relative targets: `hold`, `ramp by`)
         self.y0 = ca.SX.sym("y0", program.ny)
+        # the previous step (acceleration and jerk limits, rate conditions) and the
+        # monitors latched at it
+        self.motion = (ca.SX.sym("qdot_prev", program.nq), ca.SX.sym("acc_prev", program.nq),
+                       ca.SX.sym("h"))
+        self.mon = ca.SX.sym("mon", len(program.monitors))
+        self.monitor_at = {m.name: k for k, m in enumerate(program.monitors)}
         self.param_at: dict[str, int] = {}
         start = 0
         for prm in program.parameters:
@@ -109,7 +126,7 @@ class _Lowering:
             self.out_at[alias] = self.out_at[target]
 
         enabled = [c for c in pr.constraints if c.enabled]
-        rows = tuple(self._rows(c) for c in enabled)
+        rows = tuple(self._active_rows(c) for c in enabled)
         position = {c.name: k for k, c in enumerate(enabled)}
         conditions: list[ca.SX] = []
         phase_at = {ph.name: k for k, ph in enumerate(pr.phases)}
@@ -117,35 +134,30 @@ class _Lowering:
         for ph in pr.phases:
             transitions = []
             for tr in ph.transitions:
-                conditions.append(self._condition(tr.condition))
+                conditions.append(_condition(self, tr.condition))
                 transitions.append((phase_at[tr.target], len(conditions) - 1))
+            finish = -1
+            if ph.finish is not None:
+                conditions.append(_condition(self, ph.finish))
+                finish = len(conditions) - 1
             phases.append(Phase(ph.name, tuple(position[n] for n in ph.active),
-                                tuple(transitions)))
-        lo, hi = self._joint_bounds()
+                                tuple(transitions), finish))
+        monitor_conditions = []
+        for m in pr.monitors:
+            conditions.append(_condition(self, m.condition))
+            monitor_conditions.append(len(conditions) - 1)
+        static = self._joint_bounds()
+        lo, hi = static
+        safe = None
+        if has_motion_limits(pr.joints):
+            from .synthesis import repaired_bounds
+
+            lo, hi = motion_bounds(*repaired_bounds(*static), pr.joints, self.q, *self.motion)
+            safe = static
         meta = tuple({"name": c.name, "level": c.level, "kind": c.kind,
                       "outputs": list(c.outputs)} for c in enabled)
-        param_names: list[str] = []
-        groups = []
-        for prm in pr.parameters:
-            if prm.size == 7 and prm.name.endswith(".pose"):  # an object's pose
-                param_names += [f"{prm.name.rsplit('.', 1)[0]}.{f}" for f in _POSE_FIELDS]
-            elif prm.size > 1:  # a vector param: name[k]
-                param_names += [f"{prm.name}[{k}]" for k in range(prm.size)]
-            else:
-                param_names.append(prm.name)
-            groups.append((prm.name, prm.meaning, self.param_at[prm.name], prm.size))
-        extra = {
-            "compiler": f"itascc {__version__}",
-            "spec": pr.source,
-            "initial_configuration": [j.initial for j in pr.joints],
-            "joint_limits": [{"joint": j.name, "lower": j.lower, "upper": j.upper,
-                              "velocity": j.velocity} for j in pr.joints],
-            "limit_gain": pr.limit_gain,
-            "transition_conditions": [str(tr.condition) for ph in pr.phases
-                                      for tr in ph.transitions],
-            "disabled_constraints": [c.name for c in pr.constraints if not c.enabled],
-            "flags": {name: value for name, value in pr.flags},
-        }
+        param_names, groups = _parameters(pr, self.param_at)
+        extra = _manifest_extra(pr)
         return SymbolicProblem(
             name=pr.name, q=self.q, p=self.p, tau=self.tau, y0=self.y0,
             joint_names=tuple(j.name for j in pr.joints),
@@ -159,7 +171,10 @@ class _Lowering:
                                   for j in pr.joints),
             phases=tuple(phases),
             conditions=ca.vertcat(*conditions) if conditions else ca.SX(0, 1),
-            constraint_meta=meta, spec_source=pr.source, extra_manifest=extra)
+            constraint_meta=meta, spec_source=pr.source, extra_manifest=extra,
+            motion=self.motion, monitors=self.mon if pr.monitors else None,
+            monitor_conditions=tuple(monitor_conditions),
+            monitor_names=tuple(m.name for m in pr.monitors), safe_bounds=safe)
 
     # -- scene
 
@@ -264,6 +279,18 @@ class _Lowering:
             ds = 30 * u**2 * (1 - u) ** 2 / t.duration
         return a + (b - a) * s, ca.if_else(moving, (b - a) * ds, 0)
 
+    def _active_rows(self, c: ir.Constraint) -> Rows:
+        """A constraint's rows; with `while CONDITION`, unbounded (no constraint) at the
+        steps where the condition does not hold."""
+        rows = self._rows(c)
+        if c.active is None:
+            return rows
+        on = _condition(self, c.active)
+        m = rows.A.shape[0]
+        lb = ca.if_else(on, _column(rows.lb, m), -ca.inf * ca.DM.ones(m, 1))
+        ub = ca.if_else(on, _column(rows.ub, m), ca.inf * ca.DM.ones(m, 1))
+        return dataclasses.replace(rows, lb=lb, ub=ub)
+
     def _rows(self, c: ir.Constraint) -> Rows:
         idx = [self.out_at[o] for o in c.outputs]
         y = self.y[idx]
@@ -334,19 +361,63 @@ class _Lowering:
             hi.append(ca.fmin(vh, ph))
         return ca.vertcat(*lo), ca.vertcat(*hi)
 
-    def _condition(self, c: ir.Condition) -> ca.SX:
-        if c.op in ("and", "or"):
-            a, b = (self._condition(x) for x in c.args)
-            return ca.logic_and(a, b) if c.op == "and" else ca.logic_or(a, b)
-        if c.op == "not":
-            return ca.logic_not(self._condition(c.args[0]))
-        lhs = self.tau if c.op == "elapsed" else self.y[self.out_at[c.output or ""]]
-        if c.op == "within":
-            diff = lhs - c.value
-            if c.output is not None and self._wraps(c.output):
-                # as targets do: 179.5 deg is within 1 deg of -180 deg (issue 13.10)
-                diff = ca.atan2(ca.sin(diff), ca.cos(diff))
-            return ca.fabs(diff) <= c.tolerance
-        cmp = {"<": lambda a, b: a < b, "<=": lambda a, b: a <= b,
-               ">": lambda a, b: a > b, ">=": lambda a, b: a >= b}[c.cmp or "<"]
-        return cmp(lhs, c.value)
+
+def _condition(lw: _Lowering, c: ir.Condition) -> ca.SX:
+    """A condition as a 0/1 SX of q, p, tau, the previous step and the monitors."""
+    if c.op in ("and", "or"):
+        a, b = (_condition(lw, x) for x in c.args)
+        return ca.logic_and(a, b) if c.op == "and" else ca.logic_or(a, b)
+    if c.op == "not":
+        return ca.logic_not(_condition(lw, c.args[0]))
+    if c.op == "monitor":
+        return lw.mon[lw.monitor_at[c.output or ""]] > 0.5
+    qdot_prev = lw.motion[0]
+    if c.op == "speed":  # the norm of the outputs' rates at the previous step
+        rates = ca.mtimes(lw.A_all[[lw.out_at[o] for o in c.outputs], :], qdot_prev)
+        return _compare(c.cmp or "<", ca.norm_2(rates), c.value)
+    if c.op in ("rate", "rate_within"):
+        lhs = ca.mtimes(lw.A_all[lw.out_at[c.output or ""], :], qdot_prev)
+        if c.op == "rate_within":
+            return ca.fabs(lhs - c.value) <= c.tolerance
+        return _compare(c.cmp or "<", lhs, c.value)
+    lhs = lw.tau if c.op == "elapsed" else lw.y[lw.out_at[c.output or ""]]
+    if c.op == "within":
+        diff = lhs - c.value
+        if c.output is not None and lw._wraps(c.output):
+            # as targets do: 179.5 deg is within 1 deg of -180 deg (issue 13.10)
+            diff = ca.atan2(ca.sin(diff), ca.cos(diff))
+        return ca.fabs(diff) <= c.tolerance
+    return _compare(c.cmp or "<", lhs, c.value)
+
+
+def _parameters(pr: ir.TaskProgram, param_at: dict[str, int],
+                ) -> tuple[list[str], list[tuple[str, str, int, int]]]:
+    """The manifest's name of every entry of p, and its blocks (name, meaning, start,
+    length): an object's pose is x y z qw qx qy qz, a vector parameter name[k]."""
+    param_names: list[str] = []
+    groups = []
+    for prm in pr.parameters:
+        if prm.size == 7 and prm.name.endswith(".pose"):  # an object's pose
+            param_names += [f"{prm.name.rsplit('.', 1)[0]}.{f}" for f in _POSE_FIELDS]
+        elif prm.size > 1:  # a vector param: name[k]
+            param_names += [f"{prm.name}[{k}]" for k in range(prm.size)]
+        else:
+            param_names.append(prm.name)
+        groups.append((prm.name, prm.meaning, param_at[prm.name], prm.size))
+    return param_names, groups
+
+
+def _manifest_extra(pr: ir.TaskProgram) -> dict:
+    """The manifest's `extra` block: what runs and figures need beyond the ABI."""
+    return {
+        "compiler": f"itascc {__version__}",
+        "spec": pr.source,
+        "initial_configuration": [j.initial for j in pr.joints],
+        "joint_limits": [{"joint": j.name, "lower": j.lower, "upper": j.upper,
+                          "velocity": j.velocity} for j in pr.joints],
+        "limit_gain": pr.limit_gain,
+        "transition_conditions": [str(tr.condition) for ph in pr.phases
+                                  for tr in ph.transitions],
+        "disabled_constraints": [c.name for c in pr.constraints if not c.enabled],
+        "flags": {name: value for name, value in pr.flags},
+    }

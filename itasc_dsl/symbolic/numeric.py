@@ -45,6 +45,13 @@ def evaluate(problem: SymbolicProblem, q: np.ndarray, tau: float) -> ProblemValu
     pr = problem
     p = np.array(pr.param_defaults, float)
     args, vals = [pr.q, pr.p, pr.tau], [q, p, float(tau)]
+    if pr.motion is not None:  # the robot at rest, and the bounds without acceleration
+        n = pr.q.numel()      # and jerk limits (those describe the motion, not q)
+        args += list(pr.motion)
+        vals += [np.zeros(n), np.zeros(n), 0.0]
+    if pr.monitors is not None:
+        args.append(pr.monitors)
+        vals.append(np.zeros(pr.monitors.numel()))
     y = ca.densify(ca.SX(pr.y))
     if pr.y0 is not None and pr.y0.numel():
         args.append(pr.y0)
@@ -54,7 +61,8 @@ def evaluate(problem: SymbolicProblem, q: np.ndarray, tau: float) -> ProblemValu
         m = c.A.shape[0]
         outs += [ca.densify(ca.SX(c.A)), ca.densify(_column(c.lb, m)),
                  ca.densify(_column(c.ub, m))]
-    outs += [ca.densify(ca.SX(pr.qdot_lo)), ca.densify(ca.SX(pr.qdot_hi))]
+    lo, hi = pr.safe_bounds if pr.safe_bounds is not None else (pr.qdot_lo, pr.qdot_hi)
+    outs += [ca.densify(ca.SX(lo)), ca.densify(ca.SX(hi))]
     res = [np.array(v) for v in ca.Function("analyze", args, outs)(*vals)]
     yv = res[0].reshape(-1)
     rows = []

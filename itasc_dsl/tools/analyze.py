@@ -303,7 +303,9 @@ def _phase_levels(problem: SymbolicProblem, active: Sequence[int], ev: _Evaluato
                     else:
                         _note(findings, ci, "zero", (), 0.0, row_unit, A.shape[0])
                     continue
-                free = c.kind == "band" and lo_i < -FREE_MARGIN and hi_i > FREE_MARGIN
+                # (an equality whose `while` does not hold has unbounded rows: free too)
+                free = ((c.kind == "band" or (np.isinf(lo_i) and np.isinf(hi_i)))
+                        and lo_i < -FREE_MARGIN and hi_i > FREE_MARGIN)
                 if not free:
                     binding.append(U[i])
                     targets.append(min(max(0.0, lo_i), hi_i))  # the least motion it needs

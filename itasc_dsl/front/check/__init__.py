@@ -39,6 +39,7 @@ DECLARATION_PASSES: tuple[dict[type, Handler], ...] = (
     {syntax.Frame: frames.frame},
     {syntax.Chain: chains.chain, syntax.Index: chains.index, syntax.Synergy: chains.synergy},
     {syntax.Output: outputs.output},
+    {syntax.Monitor: phases.monitor},
 )
 
 

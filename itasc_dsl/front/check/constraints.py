@@ -22,8 +22,19 @@ from .outputs import resolve
 
 
 def constraint(ck: Context, item: syntax.Constraint) -> ir.Constraint | None:
-    opts = ck.options(item.options, ("gain", "priority", "weight", "damping", "if"),
-                         "a constraint")
+    opts = ck.options(item.options, ("gain", "priority", "weight", "damping", "if",
+                                     "while"), "a constraint")
+    c = _constraint(ck, item, opts)
+    if c is not None and "while" in opts:
+        from .phases import condition  # conditions are the phases family's
+
+        active = condition(ck, opts["while"].value)  # type: ignore[arg-type]
+        c = dataclasses.replace(c, active=active)
+    return c
+
+
+def _constraint(ck: Context, item: syntax.Constraint, opts: dict[str, syntax.Option],
+                ) -> ir.Constraint | None:
     synergy = None
     first = item.ref.parts[0].name
     decl = ck.decls.get(first)

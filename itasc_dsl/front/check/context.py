@@ -45,6 +45,10 @@ class Context(Evaluator):
         # the `limits` block
         self.pos_limits: dict[str, tuple[float, float, Span]] = {}
         self.vel_limits: dict[str, tuple[float, Span]] = {}
+        # acceleration and jerk limits: joint -> (limit, span), and the monitors in order
+        self.acc_limits: dict[str, tuple[float, Span]] = {}
+        self.jerk_limits: dict[str, tuple[float, Span]] = {}
+        self.monitors: list[ir.Monitor] = []
         self.limit_gain = 10.0
         self.band_spans: dict[str, Span] = {}  # constraint -> span of its `[lower, upper]`
         # outputs.output_value: how an expression reads outputs (set by `check`)

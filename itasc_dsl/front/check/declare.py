@@ -15,7 +15,7 @@ def declare(ck: Context) -> None:
         syntax.Const: "const", syntax.Param: "param", syntax.Flag: "flag",
         syntax.Robot: "robot", syntax.Object: "object", syntax.Frame: "frame",
         syntax.Chain: "chain", syntax.Index: "index", syntax.Synergy: "synergy",
-        syntax.Output: "output",
+        syntax.Output: "output", syntax.Monitor: "monitor",
     }
     seen_local: dict[tuple[str, str], Span] = {}
     tasks = [i for i in ck.spec.items if isinstance(i, syntax.Task)]

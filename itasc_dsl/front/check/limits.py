@@ -28,6 +28,15 @@ def limits(ck: Context, item: syntax.Limits) -> None:
             if not joints:
                 continue
             dims = ck.joint_dims(joints)
+            if isinstance(stmt, syntax.MotionLimit):
+                power = 2 if stmt.kind == "acceleration" else 3
+                mdims = (dims[0], dims[1], dims[2] - power)
+                what = "an acceleration limit" if stmt.kind == "acceleration" else "a jerk limit"
+                v = ck.positive(ck.number(stmt.value, mdims, what), stmt.value.span, what)
+                table = ck.acc_limits if stmt.kind == "acceleration" else ck.jerk_limits
+                for j in joints:
+                    table[j] = (v, stmt.span)
+                continue
             if isinstance(stmt, syntax.PositionLimit):
                 lo, hi = ck.vector(stmt.value, 2, dims, "a position limit [lower, upper]")
                 if not lo < hi:
@@ -68,5 +77,7 @@ def joints(ck: Context) -> tuple[ir.Joint, ...]:
                 f"[{show(lo)}, {show(hi)}] (SI units: m, rad)", q0_span))
         quantity = "length" if model.kind == "prismatic" else "angle"
         joints.append(ir.Joint(joint, robot, quantity, lo, hi, vmax, q0,
-                               ck.weights.get(joint, 1.0), span))
+                               ck.weights.get(joint, 1.0), span,
+                               acceleration=ck.acc_limits.get(joint, (math.inf,))[0],
+                               jerk=ck.jerk_limits.get(joint, (math.inf,))[0]))
     return tuple(joints)

@@ -13,6 +13,7 @@ from ...errors import (
 from .. import ir, syntax
 from ..diagnostics import did_you_mean
 from ..units import (
+    PLAIN,
     QUANTITY_DIMS,
     TIME,
 )
@@ -40,9 +41,14 @@ def phases(ck: Context, constraints: list[ir.Constraint]) -> tuple[ir.Phase, ...
     for phase in phases:
         active: list[str] = list(limits)
         transitions: list[ir.Transition] = []
+        finish: ir.Condition | None = None
         for stmt in phase.body:
             try:
-                if isinstance(stmt, syntax.Activate):
+                if isinstance(stmt, syntax.Finish):
+                    if finish is not None:
+                        raise DuplicateDefinition("a phase has one `finish`", stmt.span)
+                    finish = condition(ck, stmt.condition)
+                elif isinstance(stmt, syntax.Activate):
                     for n in stmt.names:
                         if n.name not in all_constraints:
                             raise UnknownName(f"unknown constraint `{n.name}`"
@@ -70,7 +76,7 @@ def phases(ck: Context, constraints: list[ir.Constraint]) -> tuple[ir.Phase, ...
             except SpecError as e:
                 ck.error(e)
         result.append(ir.Phase(phase.name.name, tuple(active), tuple(transitions),
-                               phase.span))
+                               phase.span, finish=finish))
     reached = {names[0]}
     frontier = [names[0]]
     while frontier:
@@ -90,12 +96,31 @@ def phases(ck: Context, constraints: list[ir.Constraint]) -> tuple[ir.Phase, ...
     return tuple(result)
 
 
-def condition(ck: Context, c: syntax.Condition) -> ir.Condition:
+def monitor(ck: Context, item: syntax.Monitor) -> None:
+    """``monitor NAME: CONDITION`` (a declaration: conditions and ``while`` read it)."""
+    cond = condition(ck, item.condition, monitors=False)
+    ck.decls[item.name.name].value = item.name.name
+    ck.monitors.append(ir.Monitor(item.name.name, cond, item.span))
+
+
+def condition(ck: Context, c: syntax.Condition, monitors: bool = True) -> ir.Condition:
+    """A condition of a transition, a `finish`, a `while` or a monitor (``monitors``:
+    whether it may read monitors; a monitor's own condition may not)."""
     if isinstance(c, syntax.CondBinary):
-        return ir.Condition(c.op, (condition(ck, c.left), condition(ck, c.right)),
-                            span=c.span)
+        return ir.Condition(c.op, (condition(ck, c.left, monitors),
+                                   condition(ck, c.right, monitors)), span=c.span)
     if isinstance(c, syntax.CondNot):
-        return ir.Condition("not", (condition(ck, c.operand),), span=c.span)
+        return ir.Condition("not", (condition(ck, c.operand, monitors),), span=c.span)
+    if isinstance(c, syntax.CondMonitor):
+        decl = ck.lookup(c.name, ("monitor",), "monitor")
+        if decl is None:
+            raise Quiet()
+        if not monitors:
+            raise WrongType("a monitor's condition cannot read monitors (they are latched "
+                            "after it); combine their conditions instead", c.span)
+        return ir.Condition("monitor", output=c.name.name, span=c.span)
+    if isinstance(c, syntax.CondRate):
+        return _rate_condition(ck, c)
     if isinstance(c, syntax.CondElapsed):
         t = ck.number(c.value, TIME, "the time compared with `elapsed`")
         return ir.Condition("elapsed", cmp=c.op, value=t, span=c.span)
@@ -113,3 +138,28 @@ def condition(ck: Context, c: syntax.Condition) -> ir.Condition:
                         "a tolerance")
     v = ck.number(c.value, dims, f"a value compared with `{c.ref.text}`")
     return ir.Condition("within", output=outputs[0], value=v, tolerance=tol, span=c.span)
+
+
+def _rate_condition(ck: Context, c: syntax.CondRate) -> ir.Condition:
+    """``rate REF < v`` / ``rate REF within tol of v`` on one output's rate, ``speed REF
+    < v`` on the norm of several outputs' rates, at the previous step."""
+    outputs = resolve(ck, c.ref)
+    if outputs is None:
+        raise Quiet()
+    quantities = {ck.outputs[o].quantity for o in outputs}
+    dims = QUANTITY_DIMS[quantities.pop()] if len(quantities) == 1 else PLAIN
+    vdims = (dims[0], dims[1], dims[2] - 1)
+    if c.kind == "speed":
+        v = ck.number(c.value, vdims, f"a speed compared with `{c.ref.text}`")
+        return ir.Condition("speed", cmp=c.op, value=v, outputs=outputs, span=c.span)
+    if len(outputs) != 1:
+        raise WrongType(one_scalar("a rate condition compares one output's rate", ck, c.ref,
+                                   outputs) + "; `speed` compares the norm of several",
+                        c.ref.span)
+    v = ck.number(c.value, vdims, f"a rate compared with `{c.ref.text}`")
+    if c.tolerance is None:
+        return ir.Condition("rate", output=outputs[0], cmp=c.op, value=v, span=c.span)
+    tol = ck.positive(ck.number(c.tolerance, vdims, "a tolerance"), c.tolerance.span,
+                      "a tolerance")
+    return ir.Condition("rate_within", output=outputs[0], value=v, tolerance=tol,
+                        span=c.span)

@@ -57,4 +57,5 @@ def program(ck: Context, joints: tuple[ir.Joint, ...], constraints: list[ir.Cons
         constraints=tuple(constraints), levels=levels, limit_gain=ck.limit_gain,
         phases=phases, scene=scene, span=ck.spec.span,
         spec_dir=str(ck.source.directory.resolve()),
-        models=tuple(ck.robot_models[r.name] for r in of("robot")))
+        models=tuple(ck.robot_models[r.name] for r in of("robot")),
+        monitors=tuple(ck.monitors))

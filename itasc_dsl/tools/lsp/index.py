@@ -39,6 +39,7 @@ DECL_KINDS: dict[type, str] = {
     syntax.Const: "const", syntax.Param: "param", syntax.Flag: "flag", syntax.Robot: "robot",
     syntax.Object: "object", syntax.Frame: "frame", syntax.Chain: "chain",
     syntax.Index: "index", syntax.Synergy: "synergy", syntax.Output: "output",
+    syntax.Monitor: "monitor",
 }
 
 BUILTINS = ("pi", "world", "q")
@@ -216,7 +217,9 @@ class _Indexer:
 
     def _options(self, options: Iterable[syntax.Option]) -> None:
         for o in options:
-            if isinstance(o.value, syntax.Ident):  # `if FLAG`
+            if o.key == "while":  # a condition
+                self._condition(o.value)
+            elif isinstance(o.value, syntax.Ident):  # `if FLAG`
                 self._name(o.value)
             elif o.key == "using" and isinstance(o.value, syntax.Name):
                 self._joint_or_group(syntax.Ident(o.value.name, o.value.span))
@@ -299,7 +302,8 @@ class _Indexer:
                 self._ref(stmt.ref)
                 self._expr(stmt.band)
                 continue
-            if isinstance(stmt, (syntax.PositionLimit, syntax.VelocityLimit)):
+            if isinstance(stmt, (syntax.PositionLimit, syntax.VelocityLimit,
+                                 syntax.MotionLimit)):
                 self._joint_or_group(stmt.joint)
             self._expr(stmt.value)
 
@@ -308,6 +312,8 @@ class _Indexer:
             if isinstance(stmt, syntax.Activate):
                 for n in stmt.names:
                     self._use(n.span, ("constraint", n.name))
+            elif isinstance(stmt, syntax.Finish):
+                self._condition(stmt.condition)
             else:
                 self._use(stmt.target.span, ("phase", stmt.target.name))
                 self._condition(stmt.condition)
@@ -329,6 +335,16 @@ class _Indexer:
                 self._ref(x.ref)
                 self._expr(x.tolerance)
                 self._expr(x.value)
+            elif isinstance(x, syntax.CondRate):
+                self._ref(x.ref)
+                self._expr(x.value)
+                if x.tolerance is not None:
+                    self._expr(x.tolerance)
+            elif isinstance(x, syntax.CondMonitor):
+                self._name(x.name)
+
+    def _monitor(self, item: syntax.Monitor) -> None:
+        self._condition(item.condition)
 
 
 def _default_coordinates(chain_type: str) -> tuple[str, ...]:

@@ -1,0 +1,106 @@
+"""Issue 14, item 8: monitors, `while`, `finish` and the status DONE
+(examples/specs/monitors.itasc).
+
+Oracles: the latching semantics written out on the trace (a goal starts exactly one step
+after its monitor's condition first holds), the first-order law of the second goal from its
+start, the finish condition evaluated independently on the trace (the joint rates of the
+previous step), and the runs of `itascc run` (MuJoCo) and of the kinematic loop ending at
+DONE."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+from cli_helpers import itascc
+from vocab_helpers import ARM, EXAMPLES, build, closed_loop
+
+SPEC = EXAMPLES / "monitors.itasc"
+DONE = 8
+H = 2e-3
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def ctl(tmp_path_factory):
+    return build(SPEC, tmp_path_factory.mktemp("monitors"))
+
+
+def test_goals_start_and_end_on_their_monitors_and_the_task_finishes(ctl):
+    r = closed_loop(ctl, 6000, H, stop_on=DONE)
+    z = r.y[:, ctl.output_names.index("place.z")]
+    y = r.y[:, ctl.output_names.index("place.y")]
+    # `lowered` first holds at step k: latched after it, so `side` acts from step k + 1 on
+    k = int(np.argmax(np.abs(z - 0.75) <= 2e-3))
+    assert k > 0 and np.all(np.abs(y[:k + 2]) < 1e-12) and y[k + 2] > 1e-6
+    # from its start the second goal follows y_i = 0.2 (1 - (1 - K h)^i)
+    i = np.arange(1, 400)
+    np.testing.assert_allclose(y[k + 1 + i], 0.2 * (1 - (1 - 2 * H) ** i), atol=2e-4)
+    # finish: `across` latched (its condition held at an earlier step) and the arm's
+    # joint rates at the previous step below 1 deg/s; DONE from that step on, and only then
+    across = np.abs(y - 0.2) <= 2e-3
+    latched = np.concatenate([[False], np.cumsum(across)[:-1] > 0])
+    slow = np.concatenate([[True], np.linalg.norm(r.qdot[:-1], axis=1) < np.radians(1)])
+    first = int(np.argmax(latched & slow))
+    assert r.status[-1] == DONE and np.all(r.status[:-1] != DONE)
+    assert len(r.status) - 1 == first
+    # condition 0 is the finish, then the monitors
+    assert ctl.manifest["phases"][0]["finish"] == 0
+    assert ctl.manifest["monitors"] == [{"name": "lowered", "condition": 1},
+                                        {"name": "across", "condition": 2}]
+
+
+def test_set_phase_clears_the_monitors_and_done(ctl):
+    ctl.reset()
+    r = closed_loop(ctl, 6000, H, stop_on=DONE)
+    q = r.q[-1]
+    ctl.set_phase("work", 100.0)
+    step = ctl.step(q, 100.0)
+    assert step.status != DONE  # `across` is no longer latched
+
+
+def test_the_kinematic_loop_ends_at_done(ctl):
+    from itasc_dsl.sim.kinematic import integrate
+
+    kt = integrate(ctl, duration=30.0, rate_hz=1 / H, progress=False)
+    assert kt.status[-1] == DONE and kt.t[-1] < 10.0
+    assert np.sum(kt.status == DONE) == 1
+
+
+def test_itascc_run_ends_at_done(tmp_path):
+    # the arm of benchmarks/models/lwr_arm.xml with a position servo per joint
+    text = ARM.read_text()
+    servos = "".join(f'<position name="arm_j{k}" joint="arm_j{k}" kp="500"/>'
+                     for k in range(1, 8))
+    (tmp_path / "scene.xml").write_text(
+        re.sub(r"</mujoco>\s*$", f"<actuator>{servos}</actuator></mujoco>", text))
+    spec = tmp_path / "monitors.itasc"
+    spec.write_text(SPEC.read_text().replace("../../benchmarks/models/lwr_arm.xml", str(ARM)))
+    out = tmp_path / "out"
+    run = itascc("run", str(spec), "--scene", str(tmp_path / "scene.xml"), "--out", str(out),
+                 "--duration", "30", "--no-progress")
+    assert run.code == 0, run.err
+    lines = (out / "trace.csv").read_text().splitlines()
+    header, last = lines[0].split(","), lines[-1].split(",")
+    assert last[header.index("status")] == "done"
+    assert float(last[0]) < 15.0 and sum(ln.endswith(",done") or ",done," in ln
+                                         for ln in lines) == 1
+
+
+def test_misuse_is_located(tmp_path):
+    text = SPEC.read_text().replace("../../benchmarks/models/lwr_arm.xml", str(ARM))
+    text += ("monitor loop: lowered and place.x > 0\n"
+             "constraint c1: place.x -> 0.3 while nowhere\n"
+             "constraint c2: place.x -> 0.3 while place\n"
+             "monitor fast: rate place.(x, y) < 1 m/s\n"
+             "monitor units: speed q.arm < 1 m/s\n")
+    spec = tmp_path / "bad.itasc"
+    spec.write_text(text)
+    run = itascc("check", str(spec))
+    assert run.code == 1
+    assert "a monitor's condition cannot read monitors" in run.err
+    assert "unknown monitor `nowhere`" in run.err
+    assert "`place` is a chain, not a monitor" in run.err
+    assert "a rate condition compares one output's rate" in run.err
+    assert "must be an angular velocity (rad/s), not a velocity (m/s)" in run.err
