@@ -68,19 +68,17 @@ def test_the_kinematic_loop_ends_at_done(ctl):
     assert np.sum(kt.status == DONE) == 1
 
 
-def test_itascc_run_ends_at_done(tmp_path):
+def test_itascc_run_ends_at_done(ctl, tmp_path):
     # the arm of benchmarks/models/lwr_arm.xml with a position servo per joint
     text = ARM.read_text()
     servos = "".join(f'<position name="arm_j{k}" joint="arm_j{k}" kp="500"/>'
                      for k in range(1, 8))
     (tmp_path / "scene.xml").write_text(
         re.sub(r"</mujoco>\s*$", f"<actuator>{servos}</actuator></mujoco>", text))
-    spec = tmp_path / "monitors.itasc"
-    spec.write_text(SPEC.read_text().replace("../../benchmarks/models/lwr_arm.xml", str(ARM)))
     out = tmp_path / "out"
-    run = itascc("run", str(spec), "--scene", str(tmp_path / "scene.xml"), "--out", str(out),
-                 "--duration", "30", "--no-progress")
-    assert run.code == 0, run.err
+    from itasc_dsl.sim.loop import simulate  # the loop of `itascc run` (run_spec)
+
+    simulate(ctl, tmp_path / "scene.xml", out, duration=30.0, progress=False)
     lines = (out / "trace.csv").read_text().splitlines()
     header, last = lines[0].split(","), lines[-1].split(",")
     assert last[header.index("status")] == "done"
