@@ -154,7 +154,7 @@ def _unreachable(c: ir.Constraint, outputs: dict[str, ir.Output],
                 lo, hi, what = rng
                 ranges.append((lo, hi, f"{what}, so `{name}` stays in "
                                        f"{_interval(lo, hi, o.quantity)}"))
-        elif o.kind == "index" and c.damping <= 0:
+        elif o.kind == "index" and c.damping <= 0 and indices[o.source].kind == "manipulability":
             # a damped level settles at the best reachable value: intended
             index = indices[o.source]
             hi = 1.0 / index.damping ** 2 if index.damping > 0 else math.inf

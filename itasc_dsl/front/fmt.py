@@ -156,6 +156,8 @@ def _item(item: syntax.Item, lines: list[_Line]) -> None:
         else:
             assert item.band is not None
             body = f"{item.side} {expr(item.band)}" if item.side else f"in {expr(item.band)}"
+            if item.away:
+                body = f"away from limits by {expr(item.band)}"
         opts = "".join(f" {o.key} {_option_value(o)}" for o in item.options)
         rate = f"{item.rate} " if item.rate else ""
         _add(lines, f"constraint {item.name.name}: {rate}{item.ref.text} {body}{opts}", item)

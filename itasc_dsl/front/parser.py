@@ -185,6 +185,49 @@ class _ExpressionBuilder:
             subset = self._names(parts.pop().children[0])
         return syntax.Ref(tuple(self.ident(t) for t in parts), s, subset)
 
+    def r_cond_rate(self, n: Any, s: Span) -> syntax.CondRate:
+        kind, ref, op, value = n.children
+        return syntax.CondRate(str(kind.children[0]), self.visit(ref), str(op.children[0]),
+                               self.visit(value), s)
+
+    def r_cond_rate_within(self, n: Any, s: Span) -> syntax.CondRate:
+        kind = str(n.children[0].children[0])
+        ref, tol, value = (self.visit(c) for c in n.children[1:])
+        if kind != "rate":
+            raise SyntaxProblem("`within` compares one output's rate: write `rate REF "
+                                "within TOL of V`, or `speed REF < V`", s)
+        return syntax.CondRate("rate", ref, "within", value, s, tol)
+
+    def r_cond_monitor(self, n: Any, s: Span) -> syntax.CondMonitor:
+        ref = self.visit(n.children[0])
+        if len(ref.parts) != 1 or ref.subset is not None:
+            raise SyntaxProblem(f"`{ref.text}` alone is not a condition: compare it "
+                                f"(`{ref.text} < 1`) or name a monitor", ref.span)
+        return syntax.CondMonitor(ref.parts[0], s)
+
+
+    def r_cond_or(self, n: Any, s: Span) -> syntax.CondBinary:
+        a, b = self.kids(n)
+        return syntax.CondBinary("or", a, b, s)
+
+    def r_cond_and(self, n: Any, s: Span) -> syntax.CondBinary:
+        a, b = self.kids(n)
+        return syntax.CondBinary("and", a, b, s)
+
+    def r_cond_not(self, n: Any, s: Span) -> syntax.CondNot:
+        return syntax.CondNot(self.visit(n.children[0]), s)
+
+    def r_cond_elapsed(self, n: Any, s: Span) -> syntax.CondElapsed:
+        return syntax.CondElapsed(str(n.children[0].children[0]), self.visit(n.children[1]), s)
+
+    def r_cond_compare(self, n: Any, s: Span) -> syntax.CondCompare:
+        return syntax.CondCompare(self.visit(n.children[0]), str(n.children[1].children[0]),
+                               self.visit(n.children[2]), s)
+
+    def r_cond_within(self, n: Any, s: Span) -> syntax.CondWithin:
+        ref, tol, value = self.kids(n)
+        return syntax.CondWithin(ref, tol, value, s)
+
     def r_cond_ref(self, n: Any, s: Span) -> syntax.Ref:
         parts, subset = [n.children[0]], None
         for child in n.children[1:]:
@@ -414,6 +457,9 @@ class _Builder(_ExpressionBuilder):
             side, bound = body.children
             return syntax.Constraint(name, ref, "band", None, self.visit(bound), options, s,
                                      side=str(side.children[0]), rate=rate)
+        if body.data == "away":
+            return syntax.Constraint(name, ref, "band", None, self.visit(body.children[0]),
+                                     options, s, rate=rate, away=True)
         return syntax.Constraint(name, ref, "band", None, self.visit(body.children[0]),
                                  options, s, rate=rate)
 
@@ -492,26 +538,6 @@ class _Builder(_ExpressionBuilder):
     def r_finish(self, n: Any, s: Span) -> syntax.Finish:
         return syntax.Finish(self.visit(n.children[0]), s)
 
-    def r_cond_rate(self, n: Any, s: Span) -> syntax.CondRate:
-        kind, ref, op, value = n.children
-        return syntax.CondRate(str(kind.children[0]), self.visit(ref), str(op.children[0]),
-                               self.visit(value), s)
-
-    def r_cond_rate_within(self, n: Any, s: Span) -> syntax.CondRate:
-        kind = str(n.children[0].children[0])
-        ref, tol, value = (self.visit(c) for c in n.children[1:])
-        if kind != "rate":
-            raise SyntaxProblem("`within` compares one output's rate: write `rate REF "
-                                "within TOL of V`, or `speed REF < V`", s)
-        return syntax.CondRate("rate", ref, "within", value, s, tol)
-
-    def r_cond_monitor(self, n: Any, s: Span) -> syntax.CondMonitor:
-        ref = self.visit(n.children[0])
-        if len(ref.parts) != 1 or ref.subset is not None:
-            raise SyntaxProblem(f"`{ref.text}` alone is not a condition: compare it "
-                                f"(`{ref.text} < 1`) or name a monitor", ref.span)
-        return syntax.CondMonitor(ref.parts[0], s)
-
     def r_rate_limit(self, n: Any, s: Span) -> syntax.RateLimit:
         kind, ref, body = n.children
         if body.data == "bound":
@@ -529,25 +555,3 @@ class _Builder(_ExpressionBuilder):
 
     def r_transition(self, n: Any, s: Span) -> syntax.Transition:
         return syntax.Transition(self.ident(n.children[0]), self.visit(n.children[1]), s)
-
-    def r_cond_or(self, n: Any, s: Span) -> syntax.CondBinary:
-        a, b = self.kids(n)
-        return syntax.CondBinary("or", a, b, s)
-
-    def r_cond_and(self, n: Any, s: Span) -> syntax.CondBinary:
-        a, b = self.kids(n)
-        return syntax.CondBinary("and", a, b, s)
-
-    def r_cond_not(self, n: Any, s: Span) -> syntax.CondNot:
-        return syntax.CondNot(self.visit(n.children[0]), s)
-
-    def r_cond_elapsed(self, n: Any, s: Span) -> syntax.CondElapsed:
-        return syntax.CondElapsed(str(n.children[0].children[0]), self.visit(n.children[1]), s)
-
-    def r_cond_compare(self, n: Any, s: Span) -> syntax.CondCompare:
-        return syntax.CondCompare(self.visit(n.children[0]), str(n.children[1].children[0]),
-                               self.visit(n.children[2]), s)
-
-    def r_cond_within(self, n: Any, s: Span) -> syntax.CondWithin:
-        ref, tol, value = self.kids(n)
-        return syntax.CondWithin(ref, tol, value, s)

@@ -306,6 +306,9 @@ class Constraint:
     # "rate": on the output's rate, rows on A qdot (`rate c.z in [-0.1, 0.1] m/s`);
     # "speed": on the norm of a vector output's rate (`speed c.(x, y, z) <= 0.2 m/s`)
     rate: str | None = None
+    # `q.GROUP away from limits by MARGIN`: `band` holds the margin (a fraction of each
+    # joint's range, or a length or angle), `kind` is "band"
+    away: bool = False
 
 
 @dataclass(frozen=True)

@@ -63,6 +63,8 @@ def unit(text: str) -> tuple[float, Dims]:
     """Scale to SI and dimensions of a unit as the grammar lexes it."""
     if text == "1/s":
         return 1.0, RATE
+    if text == "%":
+        return 0.01, PLAIN
     base, _, per = text.partition("/")
     scale, dims = _BASE_UNITS[base]
     if per:  # "s", "s^2" or "s^3"

@@ -18,10 +18,18 @@ DEFAULT_DAMPING = 1e-3
 class IndexKind:
     name: str
     description: str
+    requires: tuple[str, ...] = ("of", "along")  # options the statement must give
+    allows: tuple[str, ...] = ("of", "in", "along", "using", "weights", "damping")
 
 
 INDEX_KINDS: dict[str, IndexKind] = {
     "manipulability": IndexKind(
         "manipulability",
         "directional manipulability 1/m_x^2 = x' (J^+)' J^+ x (paper eq. 16)"),
+    "yoshikawa": IndexKind(
+        "yoshikawa",
+        "Yoshikawa's manipulability measure sqrt(det(J W^-1 J' + lambda^2 I)), the volume "
+        "of the velocity ellipsoid (with fewer than six joints sqrt(det(W^-1/2 J' J W^-1/2 "
+        "+ lambda^2 I))); larger is better",
+        requires=("of",), allows=("of", "in", "using", "weights", "damping")),
 }

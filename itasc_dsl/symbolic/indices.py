@@ -16,7 +16,7 @@ import casadi as ca
 
 from ..model.indices import DEFAULT_DAMPING, INDEX_KINDS
 
-__all__ = ["INDICES", "IndexType", "directional_manipulability", "DEFAULT_DAMPING"]
+__all__ = ["INDICES", "IndexType", "directional_manipulability", "yoshikawa", "DEFAULT_DAMPING"]
 
 
 def _cholesky(M: ca.SX) -> ca.SX:
@@ -133,7 +133,32 @@ class IndexType:
     build: Callable[..., ca.SX]
 
 
-_BUILDERS: dict[str, Callable[..., ca.SX]] = {"manipulability": directional_manipulability}
+def yoshikawa(J: ca.SX, direction: Sequence[float] = (), weights: Sequence[float] | None = None,
+              damping: float = DEFAULT_DAMPING) -> ca.SX:
+    """Yoshikawa's manipulability measure w = sqrt(det(J W^-1 J' + lambda^2 I)) (1, 1).
+
+    J: (6, n) twist Jacobian; W = diag(weights) (None: I). The volume of the ellipsoid of
+    twists that unit-W-norm joint velocities make (times a constant); damped so that it
+    stays positive and smooth at singularities. With fewer joints than twist directions
+    (n < 6) ``J W^-1 J'`` is singular: the measure is then taken in the task space the
+    joints span, ``sqrt(det(W^-1/2 J' J W^-1/2 + lambda^2 I))`` (the same nonzero
+    eigenvalues). Computed as the product of a Cholesky factor's diagonal, so CasADi's AD
+    gives its exact gradient. ``direction`` is unused (the measure has none).
+    """
+    J = J if isinstance(J, ca.SX) else ca.SX(J)
+    m, n = J.shape
+    winv = ca.DM.ones(n) if weights is None else 1.0 / ca.DM(weights)
+    JW = J * ca.repmat(ca.sqrt(winv).T, m, 1)  # J W^-1/2
+    G = ca.mtimes(JW, JW.T) if n >= m else ca.mtimes(JW.T, JW)
+    L = _cholesky(G + (damping * damping) * ca.SX.eye(G.shape[0]))
+    w = ca.SX(1)
+    for k in range(G.shape[0]):
+        w = w * L[k, k]
+    return w
+
+
+_BUILDERS: dict[str, Callable[..., ca.SX]] = {"manipulability": directional_manipulability,
+                                              "yoshikawa": yoshikawa}
 
 INDICES: dict[str, IndexType] = {
     name: IndexType(name, kind.description, _BUILDERS[name]) for name, kind in INDEX_KINDS.items()

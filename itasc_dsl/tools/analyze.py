@@ -130,7 +130,8 @@ class IndexCondition:
     sigma_max: float
     weakest: tuple[float, ...]  # (6,) unit twist [v; w] in the index's `in` frame that
     # needs the largest joint velocity (left singular vector of sigma_min)
-    alignment: float  # |weakest . direction|: 1 when the index's direction is the weak one
+    alignment: float  # |weakest . direction|: 1 when the index's direction is the weak one;
+    # -1 for an index without a direction (yoshikawa)
 
     @property
     def near_singular(self) -> bool:
@@ -488,6 +489,13 @@ def _index_conditions(program: ir.TaskProgram, jacobians: dict[str, np.ndarray],
         full = s[:r]
         x = np.asarray(index.direction, float)
         damp = index.damping ** 2
+        if index.kind == "yoshikawa":  # sqrt(det), in the task space the joints span
+            G = Jw @ Jw.T if len(cols) >= 6 else Jw.T @ Jw
+            value = float(np.sqrt(np.linalg.det(G + damp * np.eye(G.shape[0]))))
+            out.append(IndexCondition(index.name, value, float(full.min()),
+                                      float(full.max()), tuple(float(v) for v in weakest),
+                                      -1.0))  # no direction
+            continue
         if len(cols) < 6:  # measured in the task space the joints span (docs/language.md)
             J, w = jacobians[index.name], np.asarray(index.weights, float)
             g = J.T @ x

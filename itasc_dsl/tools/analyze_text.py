@@ -70,7 +70,8 @@ def _index_line(c: IndexCondition) -> str:
             else "regular")
     return (f"index `{c.index}` = {_g(c.value, 4)}: {near}, its Jacobian's singular values "
             f"{_g(c.sigma_min, 3)} .. {_g(c.sigma_max, 3)}; the twist hardest to produce is "
-            f"{twist} ({c.alignment:.2f} along the index's direction)")
+            f"{twist}" + (f" ({c.alignment:.2f} along the index's direction)"
+                          if c.alignment >= 0 else ""))
 
 
 def render_text(a: Analysis) -> str:

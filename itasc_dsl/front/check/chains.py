@@ -104,26 +104,30 @@ def index(ck: Context, item: syntax.Index) -> None:
     if kind not in kinds:
         raise UnknownName(f"unknown index `{kind}`" + did_you_mean(kind, kinds),
                           item.kind.span)
-    opts = ck.options(item.options, ("of", "in", "along", "using", "weights",
-                                        "damping"), f"index `{kind}`")
-    for required in ("of", "along"):
+    spec_kind = INDEX_KINDS[kind]
+    opts = ck.options(item.options, spec_kind.allows, f"index `{kind}`")
+    for required in spec_kind.requires:
         if required not in opts:
-            raise WrongType(f"index `{kind}` needs `{required}`: e.g. `{kind} of FRAME "
-                            "in FRAME along [0, 0, 1, 0, 0, 0]`", item.kind.span)
+            example = (f"`{kind} of FRAME in FRAME along [0, 0, 1, 0, 0, 0]`"
+                       if "along" in spec_kind.requires else f"`{kind} of FRAME using GROUP`")
+            raise WrongType(f"index `{kind}` needs `{required}`: e.g. {example}",
+                            item.kind.span)
     of = ck.frame_ref(ck.name_option(opts["of"]))
     expressed = ck.frame_ref(ck.name_option(opts["in"])) if "in" in opts else "world"
     if of is None or expressed is None:
         ck.broken.add(item.name.name)
         return
-    direction = ck.vector(opts["along"].value, 6, PLAIN,  # type: ignore[arg-type]
-                            "a twist direction [vx, vy, vz, wx, wy, wz]")
-    norm = math.sqrt(sum(x * x for x in direction))
-    if norm < 1e-12:
-        raise BadValue("the direction must not be zero", opts["along"].value.span)
-    if abs(norm - 1.0) > 1e-9:
-        ck.out.warn(f"direction has norm {norm:.6g}; it is normalised",
-                      opts["along"].value.span)
-        direction = tuple(x / norm for x in direction)
+    direction: tuple[float, ...] = ()  # (the Yoshikawa measure has none)
+    if "along" in opts:
+        direction = ck.vector(opts["along"].value, 6, PLAIN,  # type: ignore[arg-type]
+                              "a twist direction [vx, vy, vz, wx, wy, wz]")
+        norm = math.sqrt(sum(x * x for x in direction))
+        if norm < 1e-12:
+            raise BadValue("the direction must not be zero", opts["along"].value.span)
+        if abs(norm - 1.0) > 1e-9:
+            ck.out.warn(f"direction has norm {norm:.6g}; it is normalised",
+                        opts["along"].value.span)
+            direction = tuple(x / norm for x in direction)
     if "using" in opts:
         joints = ck.joints_of(ck.name_option(opts["using"]))
         if joints is None:

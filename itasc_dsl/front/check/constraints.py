@@ -65,7 +65,9 @@ def _constraint(ck: Context, item: syntax.Constraint, opts: dict[str, syntax.Opt
         assert item.band is not None
         if synergy is not None:
             raise WrongType("a band applies to outputs, not to a synergy", item.ref.span)
-        if item.side is not None:
+        if item.away:
+            lower, upper = _away_from_limits(ck, item, outputs, dims)
+        elif item.side is not None:
             # one-sided: `y >= b` is the band [b, inf), `y <= b` the band (-inf, b]; one
             # bound per output (a scalar applies to all)
             bound = ck.sized(item.band, len(outputs), dims, "a bound", runtime=True)
@@ -94,6 +96,44 @@ def _constraint(ck: Context, item: syntax.Constraint, opts: dict[str, syntax.Opt
                          gain, weight, damping, enabled, guard,
                          synergy.name if synergy is not None else None, item.span,
                          gains=gains, weights=weights)
+
+
+def _away_from_limits(ck: Context, item: syntax.Constraint, outputs: tuple[str, ...],
+                      dims: Dims) -> tuple[tuple[ir.Expr, ...], tuple[ir.Expr, ...]]:
+    """``q.GROUP away from limits by MARGIN``: the band ``[lo + m, hi - m]`` on each joint,
+    ``m`` a fraction of the joint's range (`10 %`, `0.1`) or a length or angle (`5 deg`)."""
+    assert item.band is not None
+    if any(ck.outputs[o].kind != "joint" for o in outputs):
+        raise WrongType("`away from limits` keeps joints away from their position limits: "
+                        "write `q.JOINT` or `q.GROUP`", item.ref.span)
+    margin = ck.eval(item.band)
+    if margin.vector or not margin.constant:
+        raise WrongType("the margin is one number known at compile time (`10 %`, `5 deg`)",
+                        item.band.span)
+    m = margin.items[0].value  # type: ignore[union-attr]
+    fraction = margin.dims == PLAIN
+    if not fraction:
+        ck.expect(margin, dims, "a margin")
+    if not (0 < m < 0.5) and fraction:
+        raise BadValue(f"a margin is a fraction of each joint's range in (0, 50 %), got "
+                       f"{show(100 * m)} %", item.band.span)
+    lower, upper = [], []
+    for o in outputs:
+        joint = ck.outputs[o].source
+        lo, hi = ck.pos_limits.get(joint, (None, None, None))[:2]
+        if lo is None:
+            model = ck.joint_model(joint)
+            lo, hi = model.lower, model.upper
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            raise BadValue(f"joint `{joint}` has no position limits to keep away from",
+                           item.ref.span)
+        d = m * (hi - lo) if fraction else m
+        if not lo + d < hi - d:
+            raise BadValue(f"a margin of {show(d)} leaves nothing of joint `{joint}`'s "
+                           f"range [{show(lo)}, {show(hi)}]", item.band.span)
+        lower.append(ir.Num(lo + d))
+        upper.append(ir.Num(hi - d))
+    return tuple(lower), tuple(upper)
 
 
 def _priority_and_flag(ck: Context, opts: dict[str, syntax.Option],

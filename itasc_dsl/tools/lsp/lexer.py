@@ -39,7 +39,7 @@ class Token:
 
 # The grammar's UNIT terminal: after a number, a bracketed vector or a parenthesised
 # expression (the parser's contextual lexer only takes it there).
-_UNIT = re.compile(r"(?:(?:mm|cm|m|deg|rad|ms|s)(?:/s(?:\^[23])?)?|1/s)(?![A-Za-z0-9_])")
+_UNIT = re.compile(r"(?:(?:mm|cm|m|deg|rad|ms|s)(?:/s(?:\^[23])?)?|1/s)(?![A-Za-z0-9_])|%")
 _PATTERNS = re.compile(r"""
     (?P<ws>[ \t\r\f\v]+)
   | (?P<comment>\#[^\n]*)

@@ -15,7 +15,7 @@ Dims = tuple[int, int, int]  # exponents of (metre, radian, second)
 #: every unit the grammar's UNIT terminal accepts, as written
 UNIT_WORDS = ("m", "cm", "mm", "rad", "deg", "s", "ms", "1/s", "m/s", "cm/s", "mm/s",
               "rad/s", "deg/s", "m/s^2", "rad/s^2", "deg/s^2", "m/s^3", "rad/s^3",
-              "deg/s^3")
+              "deg/s^3", "%")
 
 
 @functools.cache
