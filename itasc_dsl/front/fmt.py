@@ -129,6 +129,8 @@ def _item(item: syntax.Item, lines: list[_Line]) -> None:
         text = f"frame {item.name.name} on {item.on.name}"
         if item.part is not None and item.part_name is not None:
             text += f" {item.part} {item.part_name.name}"
+        elif item.part == "com":
+            text += " com"
         if item.position is not None:
             text += f" at {expr(item.position)}"
         _add(lines, text + _orientation(item.orientation), item)

@@ -399,6 +399,9 @@ class _Builder(_ExpressionBuilder):
             if c.data == "frame_part":
                 part = str(c.children[0].children[0])
                 part_name = self.ident(c.children[1])
+            elif c.data == "com_part":  # the centre of mass, of a joint group if named
+                part = "com"
+                part_name = self.ident(c.children[0]) if c.children else None
             elif c.data == "offset":
                 for o in c.children:
                     if getattr(o, "data", None) == "orientation":

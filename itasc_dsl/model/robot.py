@@ -33,7 +33,7 @@ from pathlib import Path
 
 from ..errors import ModelError
 
-__all__ = ["RobotLoadError", "Joint", "Frame", "RobotModel", "load_robot"]
+__all__ = ["RobotLoadError", "Joint", "Frame", "Body", "RobotModel", "load_robot"]
 
 Matrix4 = tuple[tuple[float, float, float, float], ...]
 
@@ -84,6 +84,18 @@ class Frame:
 
 
 @dataclass(frozen=True)
+class Body:
+    """The mass carried by joint `parent` (-1: fixed to the base): every link rigidly
+    attached to it, merged. `com` (3,) is its centre of mass in that joint's frame (in the
+    base frame for -1), metres; `mass` in kg."""
+
+    name: str  # the joint's name, or "base"
+    parent: int
+    mass: float
+    com: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
 class RobotModel:
     """Kinematic tree of one robot. `joints` are in configuration order (index = q index)."""
 
@@ -92,6 +104,8 @@ class RobotModel:
     joints: tuple[Joint, ...]
     frames: tuple[Frame, ...]
     base: Matrix4 = IDENTITY
+    # the masses the joints carry (centre of mass outputs); empty for a massless model
+    bodies: tuple[Body, ...] = ()
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -434,5 +448,21 @@ def _convert(pm, pin, given, name, fmt, velocity, slide_factor) -> RobotModel:
         )
     robot_name = name or pm.name or Path(given).stem
     return RobotModel(
-        name=robot_name, path=given, joints=tuple(joints), frames=tuple(frames), base=IDENTITY
+        name=robot_name, path=given, joints=tuple(joints), frames=tuple(frames), base=IDENTITY,
+        bodies=_bodies(pm, index_of),
     )
+
+
+def _bodies(pm, index_of: dict[int, int]) -> tuple[Body, ...]:
+    """Per joint (and the base, Pinocchio's universe), the merged inertia's mass and
+    centre of mass (its lever, in the joint's frame); massless ones left out."""
+    out = []
+    for jid in range(pm.njoints):
+        inertia = pm.inertias[jid]
+        mass = float(inertia.mass)
+        if mass <= 0.0:
+            continue
+        lever = tuple(float(v) for v in inertia.lever)
+        out.append(Body("base" if jid == 0 else pm.names[jid], index_of[jid], mass,
+                        lever))  # type: ignore[arg-type]
+    return tuple(out)

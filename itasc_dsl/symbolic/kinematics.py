@@ -171,6 +171,31 @@ class SceneKinematics:
             J = ca.vertcat(ca.mtimes(Rt, J[:3, :]), ca.mtimes(Rt, J[3:, :]))
         return J
 
+    def com_position(self, robot: str, joints: Sequence[str] | None = None) -> ca.SX:
+        """(3, 1) world position of the centre of mass of `robot` (its model's bodies,
+        base included), or of the bodies carried by `joints` (each joint's own links, not
+        those of joints further out): sum m_b p_b / sum m_b."""
+        k = self._robot_index(robot)
+        r = self.robots[k]
+        keep = None if joints is None else {r.joint_names.index(j) for j in joints}
+        total, moment = 0.0, ca.SX.zeros(3, 1)
+        for b in r.bodies:
+            if keep is not None and b.parent not in keep:
+                continue
+            c = ca.SX(_clean(np.array(b.com, dtype=float)))
+            if b.parent < 0:
+                B = np.array(r.base, dtype=float)
+                p = ca.SX(_clean(B[:3, :3])) @ c + ca.SX(_clean(B[:3, 3]))
+            else:
+                Rj, pj = self._joint_pose(k, b.parent)
+                p = pj + ca.mtimes(Rj, c)
+            moment = moment + b.mass * p
+            total += b.mass
+        if total <= 0.0:
+            raise ValueError(f"robot '{robot}' has no mass "
+                             + ("on those joints" if joints is not None else "in its model"))
+        return moment / total
+
     def frame_pose(self, robot: str, frame: str) -> ca.SX:
         """(4, 4) SX pose T_world_frame(q) of a link or site (or, failing those, a joint frame)."""
         k = self._robot_index(robot)

@@ -214,6 +214,14 @@ class _Lowering:
             else:
                 base = _pose(obj.position, obj.quaternion)
             return ca.mtimes(base, offset)
+        if frame.part == "com":  # the centre of mass, world-aligned (kinematics.py)
+            robot = next(r for r in self.program.robots if r.name == frame.owner)
+            groups = dict(robot.groups)
+            joints = (None if frame.part_name is None else
+                      groups.get(frame.part_name, (frame.part_name,)))
+            T = ca.SX.eye(4)
+            T[:3, 3] = self.scene.com_position(frame.owner, joints)
+            return T
         assert frame.part_name is not None
         return ca.mtimes(self.scene.frame_pose(frame.owner, frame.part_name), offset)
 

@@ -41,10 +41,14 @@ def frame(ck: Context, item: syntax.Frame) -> None:
                                 item.span)
             value = ir.Frame(item.name.name, "object", on, None, None, pos, quat,
                              item.span)
+        elif item.part == "com":
+            value = _com_frame(ck, item, on)
+            if value is None:
+                return
         else:
             if item.part is None or item.part_name is None:
                 raise WrongType(f"a frame on robot `{on}` names a part: `on {on} site "
-                                f"NAME` or `on {on} link NAME`", item.on.span)
+                                f"NAME`, `on {on} link NAME` or `on {on} com`", item.on.span)
             model = ck.robot_models.get(on)
             if model is not None:
                 names = model.site_names if item.part == "site" else model.link_names
@@ -55,6 +59,31 @@ def frame(ck: Context, item: syntax.Frame) -> None:
             value = ir.Frame(item.name.name, "robot", on, item.part, item.part_name.name,
                              pos, quat, item.span)
     ck.decls[item.name.name].value = value
+
+
+def _com_frame(ck: Context, item: syntax.Frame, robot: str) -> ir.Frame | None:
+    """``frame F on ROBOT com [GROUP]``: at the centre of mass of the robot (or of the
+    links the group's joints carry), with the world's orientation; no offset."""
+    if item.position is not None or item.orientation is not None:
+        raise WrongType("a centre-of-mass frame has no offset: it is at the centre of mass, "
+                        "with the world's orientation", item.span)
+    group = None
+    if item.part_name is not None:
+        joints = ck.joints_of(item.part_name, robot)
+        if joints is None:
+            ck.broken.add(item.name.name)
+            return None
+        group = item.part_name.name
+    model = ck.robot_models.get(robot)
+    if model is not None:
+        mass = sum(b.mass for b in model.bodies if group is None
+                   or (b.parent >= 0 and model.joint_names[b.parent] in joints))
+        if mass <= 0:
+            raise ModelProblem(f"robot `{robot}` has no mass "
+                               + (f"on the joints of `{group}`" if group else "in its model")
+                               + " (its file gives none)", item.span)
+    return ir.Frame(item.name.name, "robot", robot, "com", group, (0.0, 0.0, 0.0),
+                    (1.0, 0.0, 0.0, 0.0), item.span)
 
 
 def scene(ck: Context) -> str | None:

@@ -255,7 +255,9 @@ class _Indexer:
 
     def _frame(self, item: syntax.Frame) -> None:
         self._name(item.on)
-        if item.part is not None and item.part_name is not None:
+        if item.part == "com" and item.part_name is not None:  # `com GROUP`
+            self._joint_or_group(item.part_name)
+        elif item.part is not None and item.part_name is not None:
             self._use(item.part_name.span, (item.part, item.on.name, item.part_name.name))
         if item.position is not None:
             self._expr(item.position)
