@@ -98,6 +98,8 @@ def _trajectory_values(c: ir.Constraint, k: int) -> list[float]:
     if c.kind != "equality" or t is None or t.relative:
         return []
     ends = (t.start[k],) if t.profile == "constant" else (t.start[k], t.end[k])
+    if t.points:  # waypoints: every point is a target the output passes through
+        ends = tuple(p[k] for p in t.points)
     return [v for v in (ir.constant_value(e) for e in ends) if v is not None]
 
 

@@ -219,6 +219,13 @@ def _target(t: syntax.Target) -> str:
         return expr(t.value)
     if isinstance(t, syntax.Hold):
         return "hold"
+    if isinstance(t, syntax.Profile):
+        limits = f"speed {expr(t.speed)} acceleration {expr(t.acceleration)}"
+        if t.profile == "waypoints":
+            return f"waypoints {', '.join(expr(p) for p in t.points)} {limits}"
+        if t.relative or t.start is None:
+            return f"trapezoid by {expr(t.end)} {limits}"  # type: ignore[arg-type]
+        return f"trapezoid {expr(t.start)} to {expr(t.end)} {limits}"  # type: ignore
     if t.relative or t.start is None:
         return f"{t.profile} by {expr(t.end)} over {expr(t.duration)}"
     return f"{t.profile} {expr(t.start)} to {expr(t.end)} over {expr(t.duration)}"

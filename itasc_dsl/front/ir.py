@@ -233,6 +233,12 @@ class Trajectory:
     # start and end are offsets from the value each output had when the phase started
     # (`hold`, `ramp by`), not absolute values
     relative: bool = False
+    # "trapezoid" and "waypoints": the speed and acceleration of the motion (of the output
+    # that moves farthest; the others in proportion), and the waypoints, per point and
+    # output (start is the first, end the last)
+    speed: float = field(default=math.inf, metadata=OMIT_DEFAULT)
+    acceleration: float = field(default=math.inf, metadata=OMIT_DEFAULT)
+    points: tuple[tuple[Expr, ...], ...] = field(default=(), metadata=OMIT_DEFAULT)
 
 
 @dataclass(frozen=True)

@@ -485,6 +485,26 @@ class _Builder(_ExpressionBuilder):
         b, d = self.kids(n)
         return syntax.Ramp("smooth", None, b, d, s, relative=True)
 
+    def r_trapezoid(self, n: Any, s: Span) -> syntax.Profile:
+        a, b, v, acc = self.kids(n)
+        return syntax.Profile("trapezoid", a, b, v, acc, s)
+
+    def r_trapezoid_by(self, n: Any, s: Span) -> syntax.Profile:
+        d, v, acc = self.kids(n)
+        return syntax.Profile("trapezoid", None, d, v, acc, s, relative=True)
+
+    def r_waypoints(self, n: Any, s: Span) -> syntax.Profile:
+        listed, v, acc = n.children
+        points = []
+        while True:  # waypoint_list is left-recursive: ((p0, p1), p2)
+            points.append(self.visit(listed.children[-1]))
+            if getattr(listed.children[0], "data", None) != "waypoint_list":
+                points.append(self.visit(listed.children[0]))
+                break
+            listed = listed.children[0]
+        return syntax.Profile("waypoints", None, None, self.visit(v), self.visit(acc), s,
+                              points=tuple(points[::-1]))
+
     def r_hold(self, n: Any, s: Span) -> syntax.Hold:
         return syntax.Hold(s)
 

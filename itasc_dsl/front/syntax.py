@@ -284,13 +284,29 @@ class Ramp:
 
 
 @dataclass(frozen=True)
+class Profile:
+    """``trapezoid a to b speed v acceleration a`` (``start`` None: ``trapezoid by d ...``,
+    ``end`` the change), or ``waypoints P0, P1, ... speed v acceleration a`` (``points``):
+    a motion limited in speed and acceleration, all outputs of a vector together."""
+
+    profile: str  # "trapezoid" | "waypoints"
+    start: Expr | None
+    end: Expr | None
+    speed: Expr
+    acceleration: Expr
+    span: Span
+    points: tuple[Expr, ...] = ()
+    relative: bool = False
+
+
+@dataclass(frozen=True)
 class Hold:
     """``-> hold``: keep the value the output had when the phase started."""
 
     span: Span
 
 
-Target = Union[Constant, Ramp, Hold]
+Target = Union[Constant, Ramp, Hold, Profile]
 
 
 @dataclass(frozen=True)

@@ -28,6 +28,7 @@ from .indices import INDICES
 from .kinematics import build_scene, pose_from_position_quaternion, pose_inverse, twist_jacobian
 from .motion import has_motion_limits, motion_bounds
 from .problem import Phase, Rows, SymbolicProblem, reading_window
+from .profiles import trapezoid, waypoints
 from .velocity import rate_rows
 
 _POSE_FIELDS = ("x", "y", "z", "qw", "qx", "qy", "qz")
@@ -270,9 +271,13 @@ class _Lowering:
                "tan": ca.tan, "sqrt": ca.sqrt, "abs": ca.fabs, "atan2": _guarded_atan2}
         return ops[e.op](*args)
 
-    def _trajectory(self, t: ir.Trajectory, k: int, y0: ca.SX) -> tuple[ca.SX, ca.SX]:
+    def _trajectory(self, t: ir.Trajectory, k: int, y0s: list[ca.SX],
+                    ) -> tuple[ca.SX, ca.SX]:
         """Desired value and its exact time derivative at tau, for output k of the target;
-        y0 is that output's value at the start of the phase (for relative targets)."""
+        y0s are the outputs' values at the start of the phase (for relative targets)."""
+        y0 = y0s[k]
+        if t.profile in ("trapezoid", "waypoints"):  # all outputs together (profiles.py)
+            return _profile(self, t, y0s)[0][k], _profile(self, t, y0s)[1][k]
         a, b = self.value(t.start[k]), self.value(t.end[k])
         if t.relative:
             a, b = y0 + a, y0 + b
@@ -315,7 +320,7 @@ class _Lowering:
             assert c.target is not None
             bounds = []
             for k, name in enumerate(c.outputs):
-                yd, ydot = self._trajectory(c.target, k, self.y0[idx[k]])
+                yd, ydot = self._trajectory(c.target, k, [self.y0[i] for i in idx])
                 err = yd - y[k]
                 if self._wraps(name):
                     err = ca.atan2(ca.sin(err), ca.cos(err))  # wrap to (-pi, pi]
@@ -339,7 +344,7 @@ class _Lowering:
         for k, name in enumerate(c.outputs):
             if c.kind == "equality":
                 assert c.target is not None
-                yd, ydot = self._trajectory(c.target, k, self.y0[idx[k]])
+                yd, ydot = self._trajectory(c.target, k, [self.y0[i] for i in idx])
                 err = yd - y[k]
                 if self._wraps(name):
                     err = ca.atan2(ca.sin(err), ca.cos(err))
@@ -429,3 +434,23 @@ def _manifest_extra(pr: ir.TaskProgram) -> dict:
         "disabled_constraints": [c.name for c in pr.constraints if not c.enabled],
         "flags": {name: value for name, value in pr.flags},
     }
+
+
+def _constant(e: ir.Expr) -> float:
+    v = ir.constant_value(e)
+    assert v is not None, "waypoints are known at compile time"
+    return v
+
+
+def _profile(lw: _Lowering, t: ir.Trajectory, y0s: list[ca.SX],
+             ) -> tuple[list[ca.SX], list[ca.SX]]:
+    """Desired values and rates of every output of a trapezoid or waypoint target."""
+    if t.profile == "waypoints":
+        points = np.array([[_constant(e) for e in p] for p in t.points])
+        return waypoints(lw.tau, points, t.speed, t.acceleration)
+    starts = [lw.value(e) for e in t.start]
+    ends = [lw.value(e) for e in t.end]
+    if t.relative:
+        starts = [y + s for y, s in zip(y0s, starts, strict=True)]
+        ends = [y + e for y, e in zip(y0s, ends, strict=True)]
+    return trapezoid(lw.tau, starts, ends, t.speed, t.acceleration)

@@ -265,7 +265,32 @@ def _per_output(ck: Context, option: syntax.Option | None, size: int, dims: Dims
     return items[0], tuple(items)
 
 
+def _profile(ck: Context, t: syntax.Profile, size: int, dims: Dims) -> ir.Trajectory:
+    """A trapezoidal or waypoint motion: its speed and acceleration (the output's quantity
+    per second and per second squared, positive, known at compile time) and its points."""
+    per_s = (dims[0], dims[1], dims[2] - 1)
+    per_s2 = (dims[0], dims[1], dims[2] - 2)
+    v = ck.positive(ck.number(t.speed, per_s, "a profile's speed"), t.speed.span,
+                    "a profile's speed")
+    a = ck.positive(ck.number(t.acceleration, per_s2, "a profile's acceleration"),
+                    t.acceleration.span, "a profile's acceleration")
+    if t.profile == "waypoints":
+        points = tuple(ck.sized(p, size, dims, "a waypoint") for p in t.points)
+        return ir.Trajectory("waypoints", points[0], points[-1], 0.0, t.span, speed=v,
+                             acceleration=a, points=points)
+    assert t.end is not None
+    if t.relative or t.start is None:
+        change = ck.sized(t.end, size, dims, "a profile's change", runtime=True)
+        return ir.Trajectory("trapezoid", (ir.Num(0.0),) * size, change, 0.0, t.span,
+                             relative=True, speed=v, acceleration=a)
+    start = ck.sized(t.start, size, dims, "a profile's start", runtime=True)
+    end = ck.sized(t.end, size, dims, "a profile's end", runtime=True)
+    return ir.Trajectory("trapezoid", start, end, 0.0, t.span, speed=v, acceleration=a)
+
+
 def trajectory(ck: Context, t: syntax.Target, size: int, dims: Dims) -> ir.Trajectory:
+    if isinstance(t, syntax.Profile):
+        return _profile(ck, t, size, dims)
     if isinstance(t, syntax.Constant):
         v = ck.sized(t.value, size, dims, "a target", runtime=True)
         return ir.Trajectory("constant", v, v, 0.0, t.span)
@@ -287,6 +312,9 @@ def trajectory(ck: Context, t: syntax.Target, size: int, dims: Dims) -> ir.Traje
 
 def synergy_target(ck: Context, t: syntax.Target, synergy: ir.Synergy) -> ir.Trajectory:
     # q_hand_d = S s_d + q_so (paper eq. 11): a synergy target becomes joint targets.
+    if isinstance(t, syntax.Profile):
+        raise WrongType(f"a synergy's target is a value, a ramp or `hold`, not a "
+                        f"`{t.profile}`", t.span)
     k = len(synergy.matrix[0])
     s = trajectory(ck, t, k, PLAIN)
 
