@@ -176,9 +176,23 @@ def _load(args: argparse.Namespace) -> tuple[Source, object]:
     return source, pipe.parse(source)
 
 
+def _other_sources(diags: Sequence[Diagnostic], source: Source | None) -> dict[str, Source]:
+    """The texts of the other files the diagnostics point into (imported specs), read
+    again by the names they carry, so that their carets are drawn from the right file."""
+    from .front.parser import read_source
+
+    names = {sp.file for d in diags for sp in (d.span, *(n.span for n in d.notes))}
+    out = {}
+    for name in names - {source.name if source is not None else None}:
+        with contextlib.suppress(ItascError):
+            out[name] = read_source(name)
+    return out
+
+
 def _print_diagnostics(diags: Sequence[Diagnostic], source: Source | None) -> None:
+    others = _other_sources(diags, source)
     for d in diags:
-        print(render(d, source), file=sys.stderr)
+        print(render(d, source, others), file=sys.stderr)
     errors = sum(1 for d in diags if d.severity == "error")
     warnings = len(diags) - errors
     parts = []

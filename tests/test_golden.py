@@ -1,5 +1,6 @@
 """Golden files: the IR dump of every spec in specs/ and the diagnostics of every broken
-spec in tests/ui/ (NAME.itasc beside its expected NAME.stderr). Regenerate with `make golden` and read the diff."""
+spec in tests/ui/ (NAME.itasc beside its expected NAME.stderr). Regenerate with `make golden`
+and read the diff."""
 
 from __future__ import annotations
 
@@ -27,5 +28,7 @@ def test_diagnostics(spec, golden):
     assert run.code == 1, f"exit {run.code}: {run.err}"
     assert "Traceback" not in run.err and "internal error" not in run.err
     first = run.err.splitlines()[0]
-    assert first.startswith(f"{spec.relative_to(ROOT)}:"), first
+    # (an error in a file the spec imports sorts by its own position, maybe first)
+    assert first.startswith(f"{spec.relative_to(ROOT)}:") or first.startswith(
+        "tests/ui/fragments/"), first
     golden(spec.with_suffix(".stderr"), run.err)

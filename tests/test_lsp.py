@@ -167,7 +167,10 @@ async def test_diagnostics_equal_itascc_check_for_every_spec(client: LanguageCli
     for p, u in zip(paths, uris, strict=True):
         text = p.read_bytes().decode("utf-8", "replace")
         want = cli_check(p)
-        have = [lsp_as_cli(d, text) for d in got[u]]
+        # (an error inside an imported file is the CLI's there; the server shows it on the
+        # importing document's first line, naming its place)
+        have = [lsp_as_cli(d, text) for d in got[u]
+                if not d.message.startswith(f"in {p.parent / 'fragments'}")]
         if not text.isascii() or any(w[4] == 0 for w in want):
             # widths in characters are not units of non-ASCII text, and the CLI draws
             # no caret for a file it could not read as text (a NUL byte)

@@ -115,7 +115,8 @@ def test_lexer_and_index_see_what_the_parser_sees(path: Path):
     for n in _nodes(spec):
         if isinstance(n, (syntax.Ident, syntax.Name)) and (n.span.line, n.span.column) not in task:
             tok = toks[(n.span.line, n.span.column)]
-            assert tok.text == n.name and tok.kind in ("name", "keyword"), n
+            # an imported name (`arm.spare`) is several tokens: its span starts at the first
+            assert tok.text == n.name.split(".")[0] and tok.kind in ("name", "keyword"), n
             occ = snap.index.at(n.span.line, n.span.column)
             assert occ is not None and occ.span == n.span, n
             # a declared name resolves to a declaration the index knows

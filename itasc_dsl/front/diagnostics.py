@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import difflib
 import unicodedata
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 from .source import Source, Span
@@ -75,15 +75,20 @@ def printable(text: str, keep: str = "") -> str:
     return "".join(out)
 
 
-def render(diagnostic: Diagnostic, source: Source | None) -> str:
+def render(diagnostic: Diagnostic, source: Source | None,
+           others: Mapping[str, Source] | None = None) -> str:
     """gcc style: ``file:line:col: error: message``, the source line, a caret under the span.
-    Control characters in any of it are escaped (``printable``)."""
+    A span in another file (an imported spec) takes its line from ``others`` (by file
+    name). Control characters in any of it are escaped (``printable``)."""
+    sources = dict(others or {})
+    if source is not None:
+        sources[source.name] = source
     out = [f"{printable(str(diagnostic.span))}: {diagnostic.severity}: "
            f"{printable(diagnostic.message)}"]
-    out.extend(_excerpt(diagnostic.span, source))
+    out.extend(_excerpt(diagnostic.span, sources.get(diagnostic.span.file)))
     for note in diagnostic.notes:
         out.append(f"{printable(str(note.span))}: note: {printable(note.message)}")
-        out.extend(_excerpt(note.span, source))
+        out.extend(_excerpt(note.span, sources.get(note.span.file)))
     return "\n".join(out)
 
 

@@ -107,6 +107,8 @@ def _block(lines: list[_Line], head: str, node: object, body: list[tuple[str, ob
 def _item(item: syntax.Item, lines: list[_Line]) -> None:
     if isinstance(item, syntax.Task):
         _add(lines, f"task {item.name.name}", item)
+    elif isinstance(item, syntax.Import):
+        _add(lines, f'import "{item.path.value}" as {item.alias.name}', item)
     elif isinstance(item, syntax.Scene):
         _add(lines, f'scene "{item.path.value}"', item)
     elif isinstance(item, syntax.Flag):

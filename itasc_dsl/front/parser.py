@@ -178,6 +178,12 @@ class _ExpressionBuilder:
 
     file: str
 
+    def r_import_stmt(self, n: Any, s: Span) -> syntax.Import:
+        return syntax.Import(self._str(n.children[0]), self.ident(n.children[1]), s)
+
+    def r_qname(self, n: Any, s: Span) -> syntax.Ident:
+        return self.ident(n)
+
     def r_ref(self, n: Any, s: Span) -> syntax.Ref:
         subset = None
         parts = list(n.children)
@@ -319,6 +325,17 @@ class _Builder(_ExpressionBuilder):
         return Span(tok.line, tok.column, end_line, end_col, self.file)
 
     def ident(self, tok: Any) -> syntax.Ident:
+        """A NAME token, or a `qname` tree (an imported name `setup.tool`, joined)."""
+        if getattr(tok, "data", None) == "qname":
+            parts = []
+            node = tok
+            while getattr(node, "data", None) == "qname":  # left-recursive: ((a . b) . c)
+                parts.append(node.children[-1])
+                node = node.children[0] if len(node.children) > 1 else None
+            for t in parts:
+                self._not_keyword(t)
+            first, last = self._tok_span(parts[-1]), self._tok_span(parts[0])
+            return syntax.Ident(".".join(str(t) for t in reversed(parts)), first.to(last))
         self._not_keyword(tok)
         return syntax.Ident(str(tok), self._tok_span(tok))
 
@@ -574,7 +591,7 @@ class _Builder(_ExpressionBuilder):
         return syntax.Phase(self.ident(n.children[0]), tuple(self.kids(n)[1:]), s)
 
     def r_activate(self, n: Any, s: Span) -> syntax.Activate:
-        return syntax.Activate(self._names(n.children[0]), s)
+        return syntax.Activate(tuple(self.ident(q) for q in n.children[0].children), s)
 
     def r_transition(self, n: Any, s: Span) -> syntax.Transition:
         return syntax.Transition(self.ident(n.children[0]), self.visit(n.children[1]), s)

@@ -115,6 +115,16 @@ class Task:
 
 
 @dataclass(frozen=True)
+class Import:
+    """``import "PATH" as NAME``: the declarations and constraints of another spec, their
+    names prefixed ``NAME.`` (``front/imports.py``)."""
+
+    path: Str
+    alias: Ident
+    span: Span
+
+
+@dataclass(frozen=True)
 class Flag:
     name: Ident
     value: bool
@@ -483,7 +493,7 @@ class Monitor:
 
 
 Item = Union[
-    Task, Flag, Const, Param, Robot, Scene, Object, Frame, Chain, Output, Index, Synergy,
+    Task, Import, Flag, Const, Param, Robot, Scene, Object, Frame, Chain, Output, Index, Synergy,
     Constraint, Limits, Phase, Monitor,
 ]
 

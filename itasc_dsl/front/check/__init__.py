@@ -46,6 +46,9 @@ DECLARATION_PASSES: tuple[dict[type, Handler], ...] = (
 def check(spec: syntax.Spec, source: Source, overrides: Mapping[str, str] | None = None,
           ) -> tuple[ir.TaskProgram, list[Diagnostic]]:
     """Check a parsed spec. Returns the program and its warnings; raises SpecErrors."""
+    from ..imports import resolve_imports
+
+    spec = resolve_imports(spec, source)  # imported items, their names prefixed
     ck = Context(spec, source, dict(overrides or {}))
     ck.output_hook = outputs.output_value
     declare.declare(ck)

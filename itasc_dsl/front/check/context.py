@@ -159,6 +159,8 @@ class Context(Evaluator):
     def name_option(self, o: syntax.Option) -> syntax.Ident:
         if isinstance(o.value, syntax.Name):
             return syntax.Ident(o.value.name, o.value.span)
+        if isinstance(o.value, syntax.Ref) and len(o.value.parts) == 1:  # `setup.tool`
+            return o.value.parts[0]
         raise WrongType(f"`{o.key}` takes a name", o.value.span)
 
     def define(self, name: syntax.Ident, kind: str, node: Any) -> None:

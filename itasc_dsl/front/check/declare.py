@@ -34,6 +34,8 @@ def declare(ck: Context) -> None:
         kind = kinds.get(type(item))
         if kind is not None:
             ck.define(item.name, kind, item)
+        if isinstance(item, syntax.Import):  # its alias prefixes the imported names
+            ck.define(item.alias, "import", item)
         if isinstance(item, syntax.Robot):
             for stmt in item.body:
                 if isinstance(stmt, syntax.Group):

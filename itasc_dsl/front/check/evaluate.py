@@ -137,6 +137,8 @@ class Evaluator:
         raise NotImplementedError
 
     def _ref_value(self, e: syntax.Ref) -> Value:
+        if len(e.parts) == 1 and e.subset is None:  # an imported name, `setup.k`, joined
+            return self._name_value(syntax.Name(e.parts[0].name, e.span))
         if not self.output_scope:
             raise WrongType(f"`{e.text}` is an output; outputs are combined in "
                             "`output NAME = EXPR` statements, not in values", e.span)

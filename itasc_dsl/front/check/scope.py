@@ -23,7 +23,7 @@ KIND_WORDS = {
     "robot": "a robot", "object": "an object", "frame": "a frame", "chain": "a chain",
     "index": "an index", "synergy": "a synergy", "output": "an output", "group": "a joint group",
     "joint": "a joint", "constraint": "a constraint", "phase": "a phase",
-    "monitor": "a monitor",
+    "monitor": "a monitor", "import": "an imported spec",
 }
 
 

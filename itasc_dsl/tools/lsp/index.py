@@ -165,8 +165,11 @@ class _Indexer:
     # -- uses
 
     def _name(self, ident: syntax.Ident | syntax.Name) -> None:
-        """A name in the global namespace (or a builtin)."""
-        if ident.name in BUILTINS and ("name", ident.name) not in self.ix.symbols:
+        """A name in the global namespace (or a builtin; or an imported one, `setup.tool`,
+        which this document does not declare)."""
+        if "." in ident.name:
+            self._use(ident.span, ("imported", ident.name))
+        elif ident.name in BUILTINS and ("name", ident.name) not in self.ix.symbols:
             self._use(ident.span, ("builtin", ident.name))
         else:
             self._use(ident.span, ("name", ident.name))
@@ -202,6 +205,13 @@ class _Indexer:
 
     def _ref(self, ref: syntax.Ref) -> None:
         first = ref.parts[0]
+        if len(ref.parts) > 1 and any(isinstance(i, syntax.Import)
+                                      and i.alias.name == first.name
+                                      for i in self.spec.items):
+            self._use(first.span, ("name", first.name))  # the alias of `setup.c.z`
+            for part in ref.parts[1:]:
+                self._use(part.span, ("imported", f"{first.name}.{part.name}"))
+            return
         if first.name == "q" and ("name", "q") not in self.ix.symbols:
             self._use(first.span, ("builtin", "q"))
             for p in ref.parts[1:2]:
@@ -231,6 +241,9 @@ class _Indexer:
             self._expr(o.value)
 
     # -- statements (one method per item class, named after it)
+
+    def _import(self, item: syntax.Import) -> None:
+        self._define(("name", item.alias.name), "import", item.alias, item)
 
     def _const(self, item: syntax.Const) -> None:
         self._expr(item.value)
@@ -312,8 +325,9 @@ class _Indexer:
     def _phase(self, item: syntax.Phase) -> None:
         for stmt in item.body:
             if isinstance(stmt, syntax.Activate):
-                for n in stmt.names:
-                    self._use(n.span, ("constraint", n.name))
+                for n in stmt.names:  # (an imported one, `arm.spare`: not this document's)
+                    self._use(n.span, ("imported" if "." in n.name else "constraint",
+                                       n.name))
             elif isinstance(stmt, syntax.Finish):
                 self._condition(stmt.condition)
             else:

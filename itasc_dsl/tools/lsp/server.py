@@ -30,8 +30,9 @@ from pygls.lsp.server import LanguageServer
 from pygls.uris import to_fs_path
 
 from ...front.diagnostics import Diagnostic
+from ...front.source import Span
 from ...version import __version__
-from .analysis import Checked, Parsed, check_document
+from .analysis import Checked, Parsed, check_document, display_name
 from .complete import Entry, complete
 from .document import Snapshot, make_snapshot
 from .formatting import format_text
@@ -143,7 +144,11 @@ class ItascLanguageServer(LanguageServer):
 
     def diagnostic(self, d: Diagnostic, lines: Lines, uri: str, path: Path | None,
                    ) -> lsp.Diagnostic:
-        """The compiler's diagnostic as LSP's: same message, same span."""
+        """The compiler's diagnostic as LSP's: same message, same span. One in another file
+        (an imported spec) is shown at the document's first line, its place named."""
+        if d.span.file != display_name(path):
+            d = Diagnostic(d.kind, f"in {d.span}: {d.message}",
+                           Span(1, 1, 1, 2, display_name(path)), d.severity)
         related = [lsp.DiagnosticRelatedInformation(
             lsp.Location(uri, self.range(n.span, lines)), n.message) for n in d.notes
             if n.span.file == d.span.file]
