@@ -181,9 +181,11 @@ def _other_sources(diags: Sequence[Diagnostic], source: Source | None) -> dict[s
     again by the names they carry, so that their carets are drawn from the right file."""
     from .front.parser import read_source
 
+    if source is None:  # the spec itself could not be read: it imported nothing
+        return {}
     names = {sp.file for d in diags for sp in (d.span, *(n.span for n in d.notes))}
     out = {}
-    for name in names - {source.name if source is not None else None}:
+    for name in names - {source.name}:
         with contextlib.suppress(ItascError):
             out[name] = read_source(name)
     return out

@@ -62,10 +62,12 @@ def _bounds_fixed(lo, hi):
     return lo, hi
 
 
-def _numeric(problem, q, p, tau, y0=None):
+def _numeric(problem, q, p, tau, y0=None, motion=None):
     """Evaluate every constraint's A, lb, ub, w (and which rows of A depend on q) and the
     hard bounds at (q, p, tau), with
-    y0 the outputs at the phase start (default: the outputs at q, a phase just begun)."""
+    y0 the outputs at the phase start (default: the outputs at q, a phase just begun) and
+    motion the previous step (qdot_prev, acc_prev, h; default: at rest, h = 0), with no
+    monitor latched (a phase just begun)."""
     args = [problem.q, problem.p, problem.tau]
     vals = [np.asarray(q, float), np.asarray(p, float), float(tau)]
     if getattr(problem, "y0", None) is not None:
@@ -73,6 +75,13 @@ def _numeric(problem, q, p, tau, y0=None):
             y0 = ca.Function("y", args[:2], [problem.y])(*vals[:2])
         args.append(problem.y0)
         vals.append(np.asarray(y0, float).reshape(-1))
+    if getattr(problem, "motion", None) is not None:
+        n = problem.q.numel()
+        args += list(problem.motion)
+        vals += list(motion) if motion is not None else [np.zeros(n), np.zeros(n), 0.0]
+    if getattr(problem, "monitors", None) is not None:
+        args.append(problem.monitors)
+        vals.append(np.zeros(problem.monitors.numel()))
 
     def ev(e):
         return np.array(ca.Function("e", args, [ca.densify(ca.SX(e))])(*vals))
@@ -156,7 +165,11 @@ def solve(problem, q, p, tau, phase: int, y0=None, h: float = 0.0,
     """One step at (q, p, tau) in `phase`; h and prev: the time since the previous step
     and its result (None: the first step)."""
     n = problem.q.numel()
-    cons, lo, hi = _numeric(problem, q, p, tau, y0)
+    # the previous step's command (at rest before a first step; a first step with h = 0
+    # made no acceleration), for acceleration and jerk limits and rate conditions
+    motion = (prev.qdot if prev is not None else np.zeros(n), np.zeros(n),
+              min(max(h, 0.0), STEP_H_MAX))
+    cons, lo, hi = _numeric(problem, q, p, tau, y0, motion)
     lo, hi = _bounds_fixed(lo, hi)
     wq = np.asarray(problem.joint_weights, float)
     active = sorted(problem.phases[phase].active)

@@ -284,7 +284,7 @@ robot lwr from "{ARM}"
 frame centre on world at [{x!r}, {y!r}, {z - 0.2!r}] m
 frame tip on lwr site flange
 chain c: cylindrical centre -> tip
-constraint away: c.r -> 5 cm gain 2
+constraint leave: c.r -> 5 cm gain 2
 """)
     Pipeline().compile_file(spec, tmp_path / "out")
     ctl = runtime.load_controller(tmp_path / "out")

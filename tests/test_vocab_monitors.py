@@ -102,3 +102,51 @@ def test_misuse_is_located(tmp_path):
     assert "`place` is a chain, not a monitor" in run.err
     assert "a rate condition compares one output's rate" in run.err
     assert "must be an angular velocity (rad/s), not a velocity (m/s)" in run.err
+
+
+def test_the_step_with_monitors_and_the_previous_step_allocates_nothing(ctl, tmp_path):
+    """The generated C of this spec (it reads the previous step and latches monitors) under
+    an LD_PRELOAD-style malloc counter linked in, as tests/test_codegen.py does."""
+    import subprocess
+    import textwrap
+
+    d = ctl.directory
+    hook = tmp_path / "count.c"
+    hook.write_text(textwrap.dedent("""
+        #define _GNU_SOURCE
+        #include <dlfcn.h>
+        #include <stddef.h>
+        long itasc_mallocs = 0;
+        void *malloc(size_t n) {
+            static void *(*real)(size_t) = 0;
+            if (!real) real = (void *(*)(size_t))dlsym(RTLD_NEXT, "malloc");
+            ++itasc_mallocs;
+            return real(n);
+        }
+    """))
+    q0 = ", ".join(repr(v) for v in ctl.manifest["extra"]["initial_configuration"])
+    main = tmp_path / "loop.c"
+    main.write_text(textwrap.dedent(f"""
+        #include <stdio.h>
+        #include "monitors.h"
+        extern long itasc_mallocs;
+        static double work[1 << 18];
+        int main(void) {{
+            double q[MONITORS_NQ] = {{{q0}}}, qd[MONITORS_NQ];
+            long before; int k, i, done = 0;
+            monitors_init(work);
+            monitors_step(work, 0.0, q, 0, qd, 0);
+            before = itasc_mallocs;
+            for (k = 1; k < 3000; ++k) {{
+                done += monitors_step(work, k * 2e-3, q, 0, qd, 0) == MONITORS_DONE;
+                for (i = 0; i < MONITORS_NQ; ++i) q[i] += 2e-3 * qd[i];
+            }}
+            printf("%ld %d\\n", itasc_mallocs - before, done > 0);
+            return 0;
+        }}
+    """))
+    exe = tmp_path / "loop"
+    subprocess.run(["gcc", "-O2", "-I", str(d), str(main), str(hook), "-ldl", "-L", str(d),
+                    "-lmonitors", f"-Wl,-rpath,{d}", "-lm", "-o", str(exe)], check=True)
+    out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["0", "1"]  # no allocation, and the task finished

@@ -172,10 +172,12 @@ def _join_refs(n: Any, aliases: set[str]) -> Any:
     """``setup.c.z`` (a reference whose first part is an import's alias) -> the parts
     ``setup.c``, ``z``: the imported declaration's name is one part."""
     if isinstance(n, syntax.Ref):
-        if len(n.parts) >= 2 and n.parts[0].name in aliases:
-            a, b = n.parts[0], n.parts[1]
+        # `q.setup.arm`: an imported group after `q`
+        at = 1 if n.parts[0].name == "q" and len(n.parts) >= 3 else 0
+        if len(n.parts) >= at + 2 and n.parts[at].name in aliases:
+            a, b = n.parts[at], n.parts[at + 1]
             joined = syntax.Ident(f"{a.name}.{b.name}", a.span.to(b.span))
-            return dataclasses.replace(n, parts=(joined,) + n.parts[2:])
+            return dataclasses.replace(n, parts=n.parts[:at] + (joined,) + n.parts[at + 2:])
         return n
     if isinstance(n, tuple):
         return tuple(_join_refs(x, aliases) for x in n)

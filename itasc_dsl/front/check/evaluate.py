@@ -286,12 +286,15 @@ class Evaluator:
 
     def _frame_call(self, e: syntax.Call) -> Value:
         fn = e.function.name
-        if len(e.args) != 1 or not isinstance(e.args[0], syntax.Name):
+        arg = e.args[0] if len(e.args) == 1 else None
+        if isinstance(arg, syntax.Ref) and len(arg.parts) == 1 and arg.subset is None:
+            arg = syntax.Name(arg.parts[0].name, arg.span)  # an imported frame, `setup.tool`
+        if not isinstance(arg, syntax.Name):
             raise WrongType(f"`{fn}` takes one frame, e.g. `{fn}(tip)`", e.span)
         if not self.output_scope:
             raise WrongType(f"`{fn}(...)` moves with the robot; it can be used in "
                             "`output NAME = EXPR` statements, not in values", e.span)
-        return self.frame_value(e.args[0], fn)
+        return self.frame_value(arg, fn)
 
     def _vector_call(self, e: syntax.Call) -> Value:
         """dot(a, b), cross(a, b) (3-vectors), norm(a), angle(a, b) (3-vectors: the angle
