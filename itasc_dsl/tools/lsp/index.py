@@ -178,6 +178,11 @@ class _Indexer:
         # The checker's order (joints_of): a joint of a robot first, then a group.
         if ident.name in self.joint_robot:
             self._use(ident.span, ("joint", ident.name))
+        elif "." in ident.name or (
+                ("name", ident.name) not in self.ix.symbols
+                and any(isinstance(i, syntax.Import) for i in self.spec.items)):
+            # an imported group (`setup.arm`), or a joint of an imported robot
+            self._use(ident.span, ("imported", ident.name))
         else:
             self._use(ident.span, ("name", ident.name))
 
@@ -205,15 +210,18 @@ class _Indexer:
 
     def _ref(self, ref: syntax.Ref) -> None:
         first = ref.parts[0]
-        if len(ref.parts) > 1 and any(isinstance(i, syntax.Import)
-                                      and i.alias.name == first.name
-                                      for i in self.spec.items):
+        if len(ref.parts) > 1 and self._is_alias(first.name):
             self._use(first.span, ("name", first.name))  # the alias of `setup.c.z`
             for part in ref.parts[1:]:
                 self._use(part.span, ("imported", f"{first.name}.{part.name}"))
             return
         if first.name == "q" and ("name", "q") not in self.ix.symbols:
             self._use(first.span, ("builtin", "q"))
+            if len(ref.parts) > 2 and self._is_alias(ref.parts[1].name):  # q.setup.arm
+                self._use(ref.parts[1].span, ("name", ref.parts[1].name))
+                self._use(ref.parts[2].span,
+                          ("imported", f"{ref.parts[1].name}.{ref.parts[2].name}"))
+                return
             for p in ref.parts[1:2]:
                 self._joint_or_group(p)
             return
@@ -224,6 +232,10 @@ class _Indexer:
         if decl is not None and decl.kind == "chain" and ref.subset:
             for c in ref.subset:  # place.(x, y, z)
                 self._use(c.span, ("coord", first.name, c.name))
+
+    def _is_alias(self, name: str) -> bool:
+        return any(isinstance(i, syntax.Import) and i.alias.name == name
+                   for i in self.spec.items)
 
     def _options(self, options: Iterable[syntax.Option]) -> None:
         for o in options:
@@ -305,6 +317,10 @@ class _Indexer:
             self._expr(t.value)
         elif isinstance(t, syntax.Ramp):
             for e in (t.start, t.end, t.duration):
+                if e is not None:
+                    self._expr(e)
+        elif isinstance(t, syntax.Profile):
+            for e in (t.start, t.end, t.speed, t.acceleration, *t.points):
                 if e is not None:
                     self._expr(e)
         if item.band is not None:
