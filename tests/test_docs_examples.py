@@ -1,5 +1,6 @@
 """Every ```itasc example of docs/language.md and docs/coming-from.md passes `itascc check`
-(saved in specs/, where their robot paths resolve), and is in canonical layout."""
+(saved beside a copy of specs/models and examples/specs/models, where their robot paths
+resolve), and is in canonical layout."""
 
 from __future__ import annotations
 
@@ -25,6 +26,9 @@ def _examples():
 def folder(tmp_path_factory):
     d = tmp_path_factory.mktemp("docs_examples")
     shutil.copytree(ROOT / "specs" / "models", d / "models")
+    for extra in (ROOT / "examples" / "specs" / "models").iterdir():  # rover_arm.urdf, ...
+        if not (d / "models" / extra.name).exists():
+            shutil.copy(extra, d / "models" / extra.name)
     return d
 
 

@@ -1,6 +1,6 @@
 """Issue 13, the front end's and the command line's part: every hostile or mistaken
 input class is refused with a located message and exit 1, never a hang, a traceback,
-a MemoryError or a raw terminal escape (docs/robustness.md, section 6)."""
+a MemoryError or a raw terminal escape (docs/robustness.md, section 7)."""
 
 from __future__ import annotations
 

@@ -110,6 +110,10 @@ def test_lexer_and_index_see_what_the_parser_sees(path: Path):
                   if isinstance(n, syntax.WithUnit)}
     assert units == tree_units
     snap = make_snapshot(text, path, checked)
+    if any(m is None for m in snap.index.models.values()):
+        # joint and site names resolve through the robot model: a spec whose model needs
+        # an optional extra (example-robot-data) cannot be indexed without it
+        pytest.skip("a robot model of this spec is not installed (the `robots` extra)")
     task = {(i.name.span.line, i.name.span.column) for i in spec.items
             if isinstance(i, syntax.Task)}
     for n in _nodes(spec):

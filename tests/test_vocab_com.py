@@ -11,7 +11,7 @@ import mujoco
 import numpy as np
 import pytest
 from cli_helpers import itascc
-from vocab_helpers import ARM, EXAMPLES, ArmOracle, build, closed_loop
+from vocab_helpers import ARM, EXAMPLES, ROOT, ArmOracle, build, closed_loop
 
 SPEC = EXAMPLES / "centre_of_mass.itasc"
 pytestmark = pytest.mark.slow
@@ -65,3 +65,91 @@ def test_misuse_is_located(tmp_path):
     assert run.code == 1
     assert "a centre-of-mass frame has no offset" in run.err
     assert "unknown joint or group `elbow`" in run.err
+
+
+ROVER = ROOT / "examples" / "specs" / "models" / "rover_arm.urdf"
+
+
+def _com_function(tmp_path, robot_line: str):
+    """The lowered centre of mass of the rover arm as a CasADi function of q, and its
+    joint names (no C: the readers and the kinematics are under test)."""
+    import casadi as ca
+
+    from itasc_dsl.pipeline import Pipeline
+
+    spec = tmp_path / "rover_com.itasc"
+    spec.write_text(f"task rover_com\n{robot_line}\nframe c on rover com\n"
+                    "chain cc: cartesian world -> c\n"
+                    "constraint hold_c: cc.(x, y, z) -> [0, 0, 0] m\n")
+    pipe = Pipeline()
+    problem = pipe.lower(pipe.check_file(spec).program)
+    at = [problem.output_names.index(f"cc.{a}") for a in "xyz"]
+    return ca.Function("com", [problem.q], [problem.y[at]]), problem.joint_names
+
+
+def test_urdf_centre_of_mass_matches_pinocchio(tmp_path):
+    """The URDF reader's link masses (model/urdf.py) through the symbolic kinematics equal
+    Pinocchio's centerOfMass (its own URDF reader) at random configurations, the mimic
+    finger included. Pinocchio's leaves out the links fixed to the base (its universe's
+    inertia, which it reads too): they are added back from that inertia."""
+    import pinocchio as pin
+
+    com, names = _com_function(tmp_path, f'robot rover from "{ROVER}"')
+    model = pin.buildModelFromUrdf(str(ROVER))
+    data = model.createData()
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        q = rng.uniform(-0.8, 0.8, len(names))
+        qp = pin.neutral(model)
+        for jid in range(1, model.njoints):
+            name = model.names[jid]
+            v = q[names.index(name)] if name in names else q[names.index("finger")]
+            qp[model.joints[jid].idx_q] = v  # the mimic finger: multiplier 1, offset 0
+        moving = pin.centerOfMass(model, data, qp)
+        fixed = model.inertias[0]
+        m_moving = sum(model.inertias[j].mass for j in range(1, model.njoints))
+        expected = ((m_moving * moving + fixed.mass * fixed.lever)
+                    / (m_moving + fixed.mass))
+        np.testing.assert_allclose(np.array(com(q)).ravel(), expected, atol=1e-12)
+
+
+def test_a_base_carries_the_centre_of_mass(tmp_path):
+    """On a diff-drive base (model/tree.with_base shifts the bodies' joints), the centre
+    of mass at base pose (x, y, yaw) is Rz(yaw) c + (x, y, 0), c the fixed robot's."""
+    fixed, names = _com_function(tmp_path, f'robot rover from "{ROVER}"')
+    moving, mnames = _com_function(
+        tmp_path, f'robot rover from "{ROVER}" {{\n    base diff_drive\n}}')
+    rng = np.random.default_rng(8)
+    for _ in range(3):
+        q = rng.uniform(-0.8, 0.8, len(names))
+        x, y, yaw = 0.7, -0.3, 1.1
+        qm = np.array([{"rover_x": x, "rover_y": y, "rover_yaw": yaw}.get(n, 0.0)
+                       if n not in names else q[names.index(n)] for n in mnames])
+        c = np.array(fixed(q)).ravel()
+        Rz = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0],
+                       [0, 0, 1]])
+        np.testing.assert_allclose(np.array(moving(qm)).ravel(),
+                                   Rz @ c + [x, y, 0], atol=1e-12)
+
+
+def test_masses_left_to_the_geoms_are_refused_by_name(tmp_path):
+    """An MJCF body without `<inertial>` has the mass MuJoCo computes from its geoms, which
+    the reader does not: the checker says so instead of leaving the body out; a sensor
+    cannot sit at a centre of mass."""
+    model = tmp_path / "geoms.xml"
+    model.write_text('<mujoco><worldbody><body name="b"><joint name="j" axis="0 0 1"/>'
+                     '<geom type="sphere" size="0.1"/></body></worldbody></mujoco>')
+    spec = tmp_path / "geoms.itasc"
+    spec.write_text(f'task geoms\nrobot r from "{model}"\nframe c on r com\n')
+    run = itascc("check", str(spec))
+    assert run.code == 1
+    assert "needs the mass of `b`, which its file leaves to be computed from the geoms" \
+        in run.err
+    text = SPEC.read_text().replace("../../benchmarks/models/lwr_arm.xml", str(ARM))
+    text += ("object box at [0.5, 0, 0.3] m\n"
+             "uncertain box: x {\n    prior 0.5 m sigma 1 cm\n}\n"
+             "sensor eye: pose of box in cm noise 1 mm rate 30 Hz\n")
+    spec.write_text(text)
+    run = itascc("check", str(spec))
+    assert run.code == 1, run.err
+    assert "frame `cm` is at a centre of mass, which carries no sensor" in run.err

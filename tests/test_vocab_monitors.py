@@ -16,8 +16,10 @@ import pytest
 from cli_helpers import itascc
 from vocab_helpers import ARM, EXAMPLES, build, closed_loop
 
+from itasc_dsl.backend.abi import status_value
+
 SPEC = EXAMPLES / "monitors.itasc"
-DONE = 8
+DONE = status_value("DONE")
 H = 2e-3
 pytestmark = pytest.mark.slow
 

@@ -22,12 +22,15 @@ import yaml
 from ..resources import codegen_dir
 from ..symbolic import synthesis as ctl
 from . import abi
+from .integrate import integrate_function
 
 #: the hand-written C of every controller, in the order the translation unit needs them:
+#: the estimator of the uncertainty coordinates (its state is part of the work buffer),
 #: the work buffer and its accessors, the null-space elimination and the primal LDP
-#: fallback, the QP cascade (levels, fast path, DAQP), the step and outputs entry points
-RUNTIME_PARTS = ("controller_state.c.in", "nullspace_ldp.c.in", "cascade.c.in",
-                 "step.c.in")
+#: fallback, the QP cascade (levels, fast path, DAQP), the step and outputs entry points,
+#: and the estimator's entry points
+RUNTIME_PARTS = ("estimator.c.in", "controller_state.c.in", "nullspace_ldp.c.in",
+                 "cascade.c.in", "step.c.in", "measure.c.in")
 
 # stands for the build id until it is known (it hashes the text it is written into)
 _BUILD_ID_PENDING = "@@build-id@@"
@@ -152,7 +155,7 @@ def _tables(syn: ctl.Synthesis, P: str, U: str) -> str:
         f"static const double {P}p_default[{max(len(pr.param_defaults), 1)}] = "
         f"{_array(defaults, _num)};"
     )
-    out.append(f"static const double {P}wq[{U}_NQ] = {_array(pr.joint_weights, _num)};")
+    out.append(f"static const double {P}wq[{U}_NV] = {_array(pr.joint_weights, _num)};")
     windows = _reading_windows(syn)
     out.append(f"static const double {P}q_accept_lo[{U}_NQ] = "
                f"{_array([w[0] for w in windows], _num)};")
@@ -195,6 +198,78 @@ def _tables(syn: ctl.Synthesis, P: str, U: str) -> str:
     return "\n".join(out) + "\n"
 
 
+def _estimator_sizes(syn: ctl.Synthesis) -> dict[str, object]:
+    """The estimator's #defines (codegen/estimator.c.in); NU = 0 without one."""
+    model = syn.problem.estimator
+    if model is None:
+        return {"NU": 0}
+    return {
+        "NU": model.nu,
+        "NX": model.nx,
+        "NS": len(model.sensors),
+        "NZMAX": model.max_reading,
+        "NMMAX": model.max_rows,
+        "NBUF": model.buffer,
+        "HORIZON": _num(model.horizon),
+        "NFATES": max(s.value for s in abi.STATUS) + 1,
+        "ARG_U": 3 + int(syn.uses_y0),
+    }
+
+
+def _estimator_defines(syn: ctl.Synthesis, U: str) -> str:
+    """The header's estimator sizes and sensor indices (empty without an estimator)."""
+    model = syn.problem.estimator
+    if model is None:
+        return ""
+    lines = [f"#define {U}_NX {model.nx}  /* estimator state: {' '.join(model.state_names)} */",
+             f"#define {U}_NSENSORS {len(model.sensors)}  /* the `sensor` argument of "
+             "measure() */"]
+    for k, s in enumerate(model.sensors):
+        lines.append(f"#define {U}_SENSOR_{s.name.upper()} {k}  /* {s.kind} of {s.object}: "
+                     f"{s.nz} number{'s' if s.nz > 1 else ''} a reading */")
+    return "\n".join(lines) + "\n"
+
+
+def _estimator_tables(syn: ctl.Synthesis, P: str, U: str) -> str:
+    """The estimator's static tables: prior, motion models, sensors (rows, noise, gates,
+    their measurement functions)."""
+    model = syn.problem.estimator
+    if model is None:
+        return ""
+    ns, mm = len(model.sensors), model.max_rows
+    out = [
+        f"static const double {P}est_x0[{U}_NX] = {_array(model.x0, _num)};",
+        f"static const double {P}est_p0[{U}_NX] = {_array(model.p0, _num)};",
+        f"static const double {P}est_qc[{U}_NU] = {_array(model.density, _num)};",
+        f"static const int {P}est_vel[{U}_NU] = {_array(model.velocity_of)};",
+    ]
+    if ns:
+        def padded(values, fill):
+            return "{" + ", ".join(values + [fill] * (mm - len(values))) + "}"
+
+        out += [
+            f"static const int {P}sensor_nz[{ns}] = {_array([s.nz for s in model.sensors])};",
+            f"static const int {P}sensor_nm[{ns}] = "
+            f"{_array([len(s.rows) for s in model.sensors])};",
+            f"static const int {P}sensor_uses_q[{ns}] = "
+            f"{_array([int(s.uses_q) for s in model.sensors])};",
+            f"static const int {P}sensor_rows[{ns}][{mm}] = {{"
+            + ", ".join(padded([str(r) for r in s.rows], "0") for s in model.sensors) + "};",
+            # R: the noise variances of the modelled rows
+            f"static const double {P}sensor_r[{ns}][{mm}] = {{"
+            + ", ".join(padded([_num(v * v) for v in s.row_noise], "0.0")
+                        for s in model.sensors) + "};",
+            f"static const double {P}sensor_gate2[{ns}] = "
+            f"{_array([s.gate ** 2 for s in model.sensors], _num)};",
+            f"static const {P}hfun_t {P}sensor_h[{ns}] = "
+            f"{_array([f.name() for f in syn.sensors])};",
+        ]
+    # the type of a CasADi function, for the table of measurement functions
+    head = ("typedef int (*" + P + "hfun_t)(const casadi_real **arg, casadi_real **res, "
+            "casadi_int *iw, casadi_real *w, int mem);\n") if ns else ""
+    return head + "\n".join(out) + "\n"
+
+
 def _reading_windows(syn: ctl.Synthesis) -> list[tuple[float, float]]:
     """(NQ,) accepted joint readings [lo, hi]: the problem's, else +-READING_MAX."""
     return list(syn.problem.reading_windows or
@@ -206,21 +281,22 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
     pr = syn.problem
     name = pr.name
     P, U = name + "_", name.upper()
-    funcs = (syn.data, syn.bounds, syn.outputs)
+    # the sensors' measurement functions (estimation.py) before the outputs function
+    funcs = (syn.data, syn.bounds, *syn.sensors, syn.outputs)
     cg = ca.CodeGenerator(f"{name}.c", {"prefix": f"{name}_cg_", "with_header": False})
     for f in funcs:
         cg.add(f)
     body = cg.dump()
-    # CasADi numbers the functions in the order added: casadi_f2 is the outputs function
+    # CasADi numbers the functions in the order added: the last is the outputs function
     # and everything after its definition belongs to it (its ABI wrappers)
-    marker = "\nstatic int casadi_f2("
+    marker = f"\nstatic int casadi_f{len(funcs) - 1}("
     if body.count(marker) != 1:
         raise AssertionError("CasADi code layout changed: outputs function not found")
     cut = body.index(marker) + 1
     body = body[:cut] + _OPT_OUTPUTS + body[cut:]
     nl = len(syn.levels)
     nr = syn.nr
-    nv_max = syn.nq + syn.max_level_rows
+    nv_max = syn.nv + syn.max_level_rows
     sizes = _work_sizes(funcs)
     consts = {
         "NR": nr,
@@ -231,14 +307,15 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
         "NY1": max(syn.ny, 1),
         "NVMAX": nv_max,
         **sizes,
-        "ITER_CAP": ctl.iteration_cap(nv_max, syn.nq + nr),
+        "ITER_CAP": ctl.iteration_cap(nv_max, syn.nv + nr),
         "USES_Y0": int(syn.uses_y0),
+        **_estimator_sizes(syn),
         # the data function's inputs after tau (and y0): the previous step (acceleration
         # and jerk limits, rate conditions) and the latched monitors
         "USES_MOTION": int(syn.uses_motion),
-        "ARG_MOTION": 3 + int(syn.uses_y0),
+        "ARG_MOTION": 3 + int(syn.uses_y0) + int(syn.uses_u),
         "USES_MONITORS": int(syn.uses_monitors),
-        "ARG_MON": 3 + int(syn.uses_y0) + 3 * int(syn.uses_motion),
+        "ARG_MON": 3 + int(syn.uses_y0) + int(syn.uses_u) + 3 * int(syn.uses_motion),
         "NMON": syn.nmon,
         "NMON1": max(syn.nmon, 1),
     }
@@ -260,6 +337,7 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
         "U": U,
         "spec": pr.spec_source or "(no spec)",
         "nq": str(syn.nq),
+        "nv": str(syn.nv),
         "np": str(syn.np_),
         "ny": str(syn.ny),
         "nphases": str(len(pr.phases)),
@@ -269,9 +347,13 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
         "status_enum": abi.header_enum(name),
         "prototypes": abi.header_prototypes(name),
         "status_name_function": abi.status_name_function(name),
+        "estimator_defines": _estimator_defines(syn, U),
     }
     header = _fill(_template("controller.h.in"), values)
-    cascade = "".join(_fill(_template(part), values) for part in RUNTIME_PARTS)
+    # the estimator's core only where there is one (it is all `#if NU > 0` otherwise)
+    parts = [part for part in RUNTIME_PARTS
+             if part != "estimator.c.in" or pr.estimator is not None]
+    cascade = "".join(_fill(_template(part), values) for part in parts)
     c_source = (
         f"/* {name}.c: generated by itasc-dsl from {values['spec']}. Do not edit.\n"
         f" * Generated-code ABI and the QP formulation: docs/abi.md of itasc-dsl.\n"
@@ -286,8 +368,10 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
         + "\n/* ---- problem constants and tables ---- */\n"
         + defines
         + _tables(syn, P, U)
+        + _estimator_tables(syn, P, U)
         + "\n"
         + cascade
+        + integrate_function(P, U, pr.configuration)
         + _OPT_END
     )
     # The build id names these exact sources: a hash of the C, the header and the manifest
@@ -310,6 +394,7 @@ def manifest_dict(syn: ctl.Synthesis) -> dict:
     meta = list(pr.constraint_meta) or [{} for _ in pr.constraints]
     extra = dict(pr.extra_manifest)
     cond_text = list(extra.pop("condition_text", []) or [])
+    estimator = extra.pop("estimator", None)  # docs/uncertainty.md
     params = []
     for gname, meaning, start, length in pr.param_groups:
         params.append(
@@ -356,14 +441,19 @@ def manifest_dict(syn: ctl.Synthesis) -> dict:
         "casadi": ca.__version__,
         "daqp": "bundled with casadi " + ca.__version__,
     }
-    nv_max = syn.nq + syn.max_level_rows
+    nv_max = syn.nv + syn.max_level_rows
     d = {
         "name": pr.name,
         "spec": pr.spec_source,
         "NQ": syn.nq,
+        "NV": syn.nv,
         "NP": syn.np_,
         "NY": syn.ny,
         "joints": list(pr.joint_names),
+        # qdot's entries (NV), and for NV != NQ how q and qdot line up, joint by joint
+        "velocities": list(pr.qdot_names),
+        **({"configuration": [dict(b) for b in pr.configuration]} if pr.configuration
+           else {}),
         "parameters": params,
         "parameter_names": list(pr.param_names),
         "parameter_defaults": [float(v) for v in pr.param_defaults],
@@ -371,6 +461,7 @@ def manifest_dict(syn: ctl.Synthesis) -> dict:
         "levels": [int(v) for v in syn.levels],
         "constraints": constraints,
         "phases": phases,
+        **({"estimator": estimator} if estimator is not None else {}),
         **({"monitors": [{"name": n, "condition": int(c)} for n, c in
                          zip(pr.monitor_names, pr.monitor_conditions, strict=True)]}
            if pr.monitor_conditions else {}),
@@ -384,7 +475,7 @@ def manifest_dict(syn: ctl.Synthesis) -> dict:
             "relax_tol": ctl.RELAX_TOL,
             "step_damping": ctl.STEP_DAMPING,
             "step_h_max": ctl.STEP_H_MAX,
-            "iteration_cap": ctl.iteration_cap(nv_max, syn.nq + syn.nr),
+            "iteration_cap": ctl.iteration_cap(nv_max, syn.nv + syn.nr),
             "joint_weights": [float(v) for v in pr.joint_weights],
             # a reading outside [lo, hi] is REJECTED_INPUT (docs/abi.md)
             "accepted_q": [[float(lo), float(hi)] for lo, hi in _reading_windows(syn)],

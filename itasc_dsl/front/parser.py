@@ -17,6 +17,7 @@ from ..errors import SpecErrors, SyntaxProblem
 from ..resources import grammar_dir
 from . import syntax
 from .reading import MAX_SPEC_BYTES, read_source, source_from_bytes  # noqa: F401 - re-exported
+from .rules import ExpressionRules, MotionRules, UncertaintyRules
 from .source import Source, Span, text_lines
 
 # Nesting of operators, vectors and `not` inside one statement. Lark's LALR parser is
@@ -80,6 +81,9 @@ def _keywords() -> frozenset[str]:
 # Words that are keywords only right after `->` or `ramp`/`smooth`, where a name cannot
 # mean anything else useful; elsewhere they stay free for names (a phase called `hold`).
 _SOFT_KEYWORDS = frozenset({"hold", "by"})
+# ... and a sensor's settings, keywords only inside a `sensor` statement: common words
+# (a chain coordinate `radius`, a constant `rate`) that stay free for names elsewhere
+_SOFT_KEYWORDS |= {"radius", "noise", "rate", "latency", "gate"}
 
 
 def _check_nesting(tree: Any, file: str) -> None:
@@ -172,135 +176,7 @@ def _describe(e: Any, source: Source, parser: Any) -> tuple[str, Span]:
 # ---- tree -> AST ------------------------------------------------------------------------
 
 
-class _ExpressionBuilder:
-    """The names-and-expressions half of the builder (a mixin of ``_Builder``, which
-    provides ``ident``, ``visit``, ``kids`` and ``_not_keyword``)."""
-
-    file: str
-
-    def r_import_stmt(self, n: Any, s: Span) -> syntax.Import:
-        return syntax.Import(self._str(n.children[0]), self.ident(n.children[1]), s)
-
-    def r_qname(self, n: Any, s: Span) -> syntax.Ident:
-        return self.ident(n)
-
-    def r_ref(self, n: Any, s: Span) -> syntax.Ref:
-        subset = None
-        parts = list(n.children)
-        if parts and not hasattr(parts[-1], "type"):  # the `subset` tree
-            subset = self._names(parts.pop().children[0])
-        return syntax.Ref(tuple(self.ident(t) for t in parts), s, subset)
-
-    def r_cond_rate(self, n: Any, s: Span) -> syntax.CondRate:
-        kind, ref, op, value = n.children
-        return syntax.CondRate(str(kind.children[0]), self.visit(ref), str(op.children[0]),
-                               self.visit(value), s)
-
-    def r_cond_rate_within(self, n: Any, s: Span) -> syntax.CondRate:
-        kind = str(n.children[0].children[0])
-        ref, tol, value = (self.visit(c) for c in n.children[1:])
-        if kind != "rate":
-            raise SyntaxProblem("`within` compares one output's rate: write `rate REF "
-                                "within TOL of V`, or `speed REF < V`", s)
-        return syntax.CondRate("rate", ref, "within", value, s, tol)
-
-    def r_cond_monitor(self, n: Any, s: Span) -> syntax.CondMonitor:
-        ref = self.visit(n.children[0])
-        if len(ref.parts) != 1 or ref.subset is not None:
-            raise SyntaxProblem(f"`{ref.text}` alone is not a condition: compare it "
-                                f"(`{ref.text} < 1`) or name a monitor", ref.span)
-        return syntax.CondMonitor(ref.parts[0], s)
-
-
-    def r_cond_or(self, n: Any, s: Span) -> syntax.CondBinary:
-        a, b = self.kids(n)
-        return syntax.CondBinary("or", a, b, s)
-
-    def r_cond_and(self, n: Any, s: Span) -> syntax.CondBinary:
-        a, b = self.kids(n)
-        return syntax.CondBinary("and", a, b, s)
-
-    def r_cond_not(self, n: Any, s: Span) -> syntax.CondNot:
-        return syntax.CondNot(self.visit(n.children[0]), s)
-
-    def r_cond_elapsed(self, n: Any, s: Span) -> syntax.CondElapsed:
-        return syntax.CondElapsed(str(n.children[0].children[0]), self.visit(n.children[1]), s)
-
-    def r_cond_compare(self, n: Any, s: Span) -> syntax.CondCompare:
-        return syntax.CondCompare(self.visit(n.children[0]), str(n.children[1].children[0]),
-                               self.visit(n.children[2]), s)
-
-    def r_cond_within(self, n: Any, s: Span) -> syntax.CondWithin:
-        ref, tol, value = self.kids(n)
-        return syntax.CondWithin(ref, tol, value, s)
-
-    def r_cond_ref(self, n: Any, s: Span) -> syntax.Ref:
-        parts, subset = [n.children[0]], None
-        for child in n.children[1:]:
-            if child.data == "subset":
-                subset = self._names(child.children[0])
-            else:
-                parts += self._tail(child)
-        return syntax.Ref(tuple(self.ident(t) for t in parts), s, subset)
-
-    @staticmethod
-    def _tail(tail: Any) -> list[Any]:
-        """The NAME tokens of a left-recursive ``. NAME`` tail, in order."""
-        rest = []
-        while True:  # (((. a) . b) . c)
-            rest.append(tail.children[-1])
-            if len(tail.children) == 1:
-                return rest[::-1]
-            tail = tail.children[0]
-
-    def r_dotted(self, n: Any, s: Span) -> syntax.Ref:
-        tokens = [n.children[0]] + self._tail(n.children[1])
-        return syntax.Ref(tuple(self.ident(t) for t in tokens), s)
-
-    def _names(self, n: Any) -> tuple[syntax.Ident, ...]:
-        return tuple(self.ident(t) for t in n.children)
-
-    def _str(self, tok: Any) -> syntax.Str:
-        return syntax.Str(str(tok)[1:-1], self._tok_span(tok))
-
-    def r_number(self, n: Any, s: Span) -> syntax.Number:
-        return syntax.Number(str(n.children[0]), s)
-
-    def r_name(self, n: Any, s: Span) -> syntax.Name:
-        self._not_keyword(n.children[0])
-        return syntax.Name(str(n.children[0]), s)
-
-    def r_call(self, n: Any, s: Span) -> syntax.Call:
-        return syntax.Call(self.ident(n.children[0]), tuple(self.kids(n)[1:]), s)
-
-    def r_vector(self, n: Any, s: Span) -> syntax.Vector:
-        return syntax.Vector(tuple(self.kids(n)), s)
-
-    def r_with_unit(self, n: Any, s: Span) -> syntax.WithUnit:
-        tok = n.children[1]
-        return syntax.WithUnit(self.visit(n.children[0]), str(tok), s, self._tok_span(tok))
-
-    def r_neg(self, n: Any, s: Span) -> syntax.Unary:
-        return syntax.Unary("-", self.visit(n.children[0]), s)
-
-    def _binary(self, op: str, n: Any, s: Span) -> syntax.Binary:
-        a, b = self.kids(n)
-        return syntax.Binary(op, a, b, s)
-
-    def r_add(self, n: Any, s: Span) -> syntax.Binary:
-        return self._binary("+", n, s)
-
-    def r_sub(self, n: Any, s: Span) -> syntax.Binary:
-        return self._binary("-", n, s)
-
-    def r_mul(self, n: Any, s: Span) -> syntax.Binary:
-        return self._binary("*", n, s)
-
-    def r_div(self, n: Any, s: Span) -> syntax.Binary:
-        return self._binary("/", n, s)
-
-
-class _Builder(_ExpressionBuilder):
+class _Builder(ExpressionRules, UncertaintyRules, MotionRules):
     """Turns Lark's tree into AST nodes; one method per grammar rule."""
 
     def __init__(self, file: str, comments: list, keywords: frozenset[str]) -> None:
@@ -376,11 +252,19 @@ class _Builder(_ExpressionBuilder):
         return syntax.Param(self.ident(n.children[0]), self.visit(n.children[1]), s)
 
     def r_robot(self, n: Any, s: Span) -> syntax.Robot:
-        body: tuple = ()
-        has_body = len(n.children) > 2
-        if has_body:
-            body = tuple(self.visit(c) for c in n.children[2].children)
-        return syntax.Robot(self.ident(n.children[0]), self._str(n.children[1]), body, s, has_body)
+        rest = list(n.children[2:])
+        prefix = None
+        if rest and not isinstance(rest[0], str) and rest[0].data == "robot_prefix":
+            prefix = self._str(rest.pop(0).children[0])
+        body = tuple(self.visit(c) for c in rest[0].children) if rest else ()
+        return syntax.Robot(self.ident(n.children[0]), self._str(n.children[1]), body, s,
+                            bool(rest), prefix)
+
+    def r_control(self, n: Any, s: Span) -> syntax.Control:
+        return syntax.Control(self._names(n.children[0]), s)
+
+    def r_base_type_only(self, n: Any, s: Span) -> syntax.Base:
+        return syntax.Base(None, None, s, self.ident(n.children[0]))
 
     def r_group(self, n: Any, s: Span) -> syntax.Group:
         return syntax.Group(self.ident(n.children[0]), self._names(n.children[1]), s)
@@ -392,18 +276,21 @@ class _Builder(_ExpressionBuilder):
         return syntax.JointWeight(self.ident(n.children[0]), self.visit(n.children[1]), s)
 
     def r_base(self, n: Any, s: Span) -> syntax.Base:
-        orient = self.visit(n.children[1]) if len(n.children) > 1 else None
-        return syntax.Base(self.visit(n.children[0]), orient, s)
+        ch = list(n.children)
+        kind = self.ident(ch.pop(0)) if isinstance(ch[0], str) else None
+        orient = self.visit(ch[1]) if len(ch) > 1 else None
+        return syntax.Base(self.visit(ch[0]), orient, s, kind)
 
     def r_object(self, n: Any, s: Span) -> syntax.Object:
         ch = list(n.children)
         name = self.ident(ch.pop(0))
-        is_param = bool(ch) and not isinstance(ch[0], str) and ch[0].data == "param_flag"
-        if is_param:
-            ch.pop(0)
+        flags = set()
+        while ch and not isinstance(ch[0], str) and ch[0].data in ("param_flag", "twist_flag"):
+            flags.add(ch.pop(0).data)
         position = self.visit(ch.pop(0))
         orient = self.visit(ch[0]) if ch else None
-        return syntax.Object(name, is_param, position, orient, s)
+        return syntax.Object(name, "param_flag" in flags, position, orient, s,
+                             has_twist="twist_flag" in flags)
 
     def r_orientation(self, n: Any, s: Span) -> syntax.Orientation:
         return syntax.Orientation(str(n.children[0].children[0]), self.visit(n.children[1]), s)
@@ -502,26 +389,6 @@ class _Builder(_ExpressionBuilder):
         b, d = self.kids(n)
         return syntax.Ramp("smooth", None, b, d, s, relative=True)
 
-    def r_trapezoid(self, n: Any, s: Span) -> syntax.Profile:
-        a, b, v, acc = self.kids(n)
-        return syntax.Profile("trapezoid", a, b, v, acc, s)
-
-    def r_trapezoid_by(self, n: Any, s: Span) -> syntax.Profile:
-        d, v, acc = self.kids(n)
-        return syntax.Profile("trapezoid", None, d, v, acc, s, relative=True)
-
-    def r_waypoints(self, n: Any, s: Span) -> syntax.Profile:
-        listed, v, acc = n.children
-        points = []
-        while True:  # waypoint_list is left-recursive: ((p0, p1), p2)
-            points.append(self.visit(listed.children[-1]))
-            if getattr(listed.children[0], "data", None) != "waypoint_list":
-                points.append(self.visit(listed.children[0]))
-                break
-            listed = listed.children[0]
-        return syntax.Profile("waypoints", None, None, self.visit(v), self.visit(acc), s,
-                              points=tuple(points[::-1]))
-
     def r_hold(self, n: Any, s: Span) -> syntax.Hold:
         return syntax.Hold(s)
 
@@ -563,29 +430,6 @@ class _Builder(_ExpressionBuilder):
 
     def r_limit_gain(self, n: Any, s: Span) -> syntax.LimitGain:
         return syntax.LimitGain(self.visit(n.children[0]), s)
-
-    def r_acceleration_limit(self, n: Any, s: Span) -> syntax.MotionLimit:
-        return syntax.MotionLimit("acceleration", self.ident(n.children[0]),
-                                  self.visit(n.children[1]), s)
-
-    def r_jerk_limit(self, n: Any, s: Span) -> syntax.MotionLimit:
-        return syntax.MotionLimit("jerk", self.ident(n.children[0]),
-                                  self.visit(n.children[1]), s)
-
-    def r_monitor(self, n: Any, s: Span) -> syntax.Monitor:
-        return syntax.Monitor(self.ident(n.children[0]), self.visit(n.children[1]), s)
-
-    def r_finish(self, n: Any, s: Span) -> syntax.Finish:
-        return syntax.Finish(self.visit(n.children[0]), s)
-
-    def r_rate_limit(self, n: Any, s: Span) -> syntax.RateLimit:
-        kind, ref, body = n.children
-        if body.data == "bound":
-            side, bound = body.children
-            return syntax.RateLimit(str(kind.children[0]), self.visit(ref), self.visit(bound),
-                                    str(side.children[0]), s)
-        return syntax.RateLimit(str(kind.children[0]), self.visit(ref),
-                                self.visit(body.children[0]), None, s)
 
     def r_phase(self, n: Any, s: Span) -> syntax.Phase:
         return syntax.Phase(self.ident(n.children[0]), tuple(self.kids(n)[1:]), s)

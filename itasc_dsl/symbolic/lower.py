@@ -23,6 +23,7 @@ from ..errors import ModelProblem, SpecErrors, Unsupported
 from ..front import ir
 from ..model.robot import RobotLoadError, load_robot
 from ..version import __version__
+from . import estimation
 from .features import UnsupportedChain, chain_type
 from .indices import INDICES
 from .kinematics import build_scene, pose_from_position_quaternion, pose_inverse, twist_jacobian
@@ -32,6 +33,30 @@ from .profiles import trapezoid, waypoints
 from .velocity import rate_rows
 
 _POSE_FIELDS = ("x", "y", "z", "qw", "qx", "qy", "qz")
+_TWIST_FIELDS = ("vx", "vy", "vz", "wx", "wy", "wz")  # `object NAME param twist`
+# accepted readings of a quaternion's components (the kinematics normalises it)
+_QUATERNION_WINDOW = (-2.0, 2.0)
+
+
+def _blocks(robots, program: ir.TaskProgram) -> tuple[dict, ...]:
+    """How q and qdot line up, joint by joint, for integration (the manifest's
+    `configuration`): kind, first coordinate and count, first velocity and count (-1 and 0
+    for a locked joint)."""
+    at_q = {j.name: i for i, j in enumerate(program.joints)}
+    at_v = {(v.robot, v.name): i for i, v in enumerate(program.dofs)}
+    out = []
+    for m in robots:
+        coords = {c.joint: [] for c in m.coordinates}
+        for c in m.coordinates:
+            coords[c.joint].append(c.name)
+        vels = {v.joint: [] for v in m.velocities}
+        for v in m.velocities:
+            vels[v.joint].append(v.name)
+        for joint, names in coords.items():
+            vs = [at_v[(m.name, n)] for n in vels[joint] if (m.name, n) in at_v]
+            out.append({"joint": joint, "kind": m.joint(joint).kind, "q": at_q[names[0]],
+                        "nq": len(names), "v": vs[0] if vs else -1, "nv": len(vs)})
+    return tuple(out)
 
 
 def lower(program: ir.TaskProgram) -> SymbolicProblem:
@@ -86,7 +111,7 @@ class _Lowering:
         self.y0 = ca.SX.sym("y0", program.ny)
         # the previous step (acceleration and jerk limits, rate conditions) and the
         # monitors latched at it
-        self.motion = (ca.SX.sym("qdot_prev", program.nq), ca.SX.sym("acc_prev", program.nq),
+        self.motion = (ca.SX.sym("qdot_prev", program.nv), ca.SX.sym("acc_prev", program.nv),
                        ca.SX.sym("h"))
         self.mon = ca.SX.sym("mon", len(program.monitors))
         self.monitor_at = {m.name: k for k, m in enumerate(program.monitors)}
@@ -96,15 +121,18 @@ class _Lowering:
             self.param_at[prm.name] = start
             start += prm.size
         self.frames: dict[str, ca.SX] = {}
+        # geometric uncertainty (estimation.py): chi_u and their rates, when declared
+        self.uncertainty = estimation.Uncertainty(program) if program.uncertain else None
+        self.ydot_u: ca.SX | None = None  # outputs' rate due to moving objects
 
     def run(self) -> SymbolicProblem:
         pr = self.program
         self.scene = self._scene()
         for frame in pr.frames:
-            self.frames[frame.name] = self._frame(frame)
+            self.frames[frame.name] = _frame_pose(self, frame)
         self.frames["world"] = ca.SX.eye(4)
         chi = {c.name: self._chain(c) for c in pr.chains}
-        index = {i.name: self._index(i) for i in pr.indices}
+        index = {i.name: _index_value(self, i) for i in pr.indices}
         joint_at = {j.name: k for k, j in enumerate(pr.joints)}
         y_items = []
         self.out_sx: dict[str, ca.SX] = {}  # outputs built so far, for expressions
@@ -121,7 +149,10 @@ class _Lowering:
             self.out_sx[out.name] = y_items[-1]
         y = ca.vertcat(*y_items) if y_items else ca.SX(0, 1)
         A_all = ca.jacobian(y, self.q) if y_items else ca.SX(0, pr.nq)
+        if not pr.trivial_velocities:  # rows per unit of qdot: dy/dq G(q)
+            A_all = ca.mtimes(A_all, self.tangent) if y_items else ca.SX(0, pr.nv)
         self.y, self.A_all = y, A_all
+        self.ydot_u = estimation.feedforward(pr, y, self.p, self.param_at, self.uncertainty)
         self.out_at = {o.name: k for k, o in enumerate(pr.outputs)}
         for alias, target in pr.aliases:
             self.out_at[alias] = self.out_at[target]
@@ -129,37 +160,31 @@ class _Lowering:
         enabled = [c for c in pr.constraints if c.enabled]
         rows = tuple(self._active_rows(c) for c in enabled)
         position = {c.name: k for k, c in enumerate(enabled)}
-        conditions: list[ca.SX] = []
-        phase_at = {ph.name: k for k, ph in enumerate(pr.phases)}
-        phases = []
-        for ph in pr.phases:
-            transitions = []
-            for tr in ph.transitions:
-                conditions.append(_condition(self, tr.condition))
-                transitions.append((phase_at[tr.target], len(conditions) - 1))
-            finish = -1
-            if ph.finish is not None:
-                conditions.append(_condition(self, ph.finish))
-                finish = len(conditions) - 1
-            phases.append(Phase(ph.name, tuple(position[n] for n in ph.active),
-                                tuple(transitions), finish))
-        monitor_conditions = []
-        for m in pr.monitors:
-            conditions.append(_condition(self, m.condition))
-            monitor_conditions.append(len(conditions) - 1)
+        phases, conditions, monitor_conditions = _phases(self, position)
         static = self._joint_bounds()
         lo, hi = static
         safe = None
         if has_motion_limits(pr.joints):
             from .synthesis import repaired_bounds
 
-            lo, hi = motion_bounds(*repaired_bounds(*static), pr.joints, self.q, *self.motion)
+            lo, hi = motion_bounds(*repaired_bounds(*static), pr.joints, pr.dofs, self.q,
+                                   *self.motion)
             safe = static
         meta = tuple({"name": c.name, "level": c.level, "kind": c.kind,
                       "outputs": list(c.outputs)} for c in enabled)
         param_names, groups = _parameters(pr, self.param_at)
         extra = _manifest_extra(pr)
+        unc = self.uncertainty
+        if unc is not None:
+            model = estimation.estimator_model(pr, unc, self.q, self.frames)
+            extra["estimator"] = estimation.manifest_entry(model)
+        velocity = {}
+        if not pr.trivial_velocities:
+            velocity = {"velocity_names": tuple(v.name for v in pr.dofs),
+                        "configuration": self.blocks}
         return SymbolicProblem(
+            u=unc.u if unc is not None else None,
+            estimator=model if unc is not None else None,
             name=pr.name, q=self.q, p=self.p, tau=self.tau, y0=self.y0,
             joint_names=tuple(j.name for j in pr.joints),
             param_names=tuple(param_names),
@@ -167,15 +192,16 @@ class _Lowering:
             param_groups=tuple(groups),
             output_names=tuple(o.name for o in pr.outputs),
             y=y, constraints=rows, qdot_lo=lo, qdot_hi=hi,
-            joint_weights=tuple(j.weight for j in pr.joints),
-            reading_windows=tuple(reading_window(j.lower, j.upper, j.quantity)
+            joint_weights=tuple(v.weight for v in pr.dofs),
+            reading_windows=tuple(_QUATERNION_WINDOW if j.quantity == "quaternion" else
+                                  reading_window(j.lower, j.upper, j.quantity)
                                   for j in pr.joints),
             phases=tuple(phases),
             conditions=ca.vertcat(*conditions) if conditions else ca.SX(0, 1),
             constraint_meta=meta, spec_source=pr.source, extra_manifest=extra,
             motion=self.motion, monitors=self.mon if pr.monitors else None,
             monitor_conditions=tuple(monitor_conditions),
-            monitor_names=tuple(m.name for m in pr.monitors), safe_bounds=safe)
+            monitor_names=tuple(m.name for m in pr.monitors), safe_bounds=safe, **velocity)
 
     # -- scene
 
@@ -191,8 +217,14 @@ class _Lowering:
                                                           for row in base))
             robots.append(model)
         scene = build_scene(robots, self.q)
-        order = tuple(j for m in robots for j in m.joint_names)
+        order = tuple(c.name for m in robots for c in m.coordinates)
         assert order == tuple(j.name for j in self.program.joints), "joint order drifted"
+        # the scene's velocities -> qdot's: every robot's, less those of locked joints
+        names = [(m.name, v.name) for m in robots for v in m.velocities]
+        self.velocity_columns = [names.index((v.robot, v.name)) for v in self.program.dofs]
+        if not self.program.trivial_velocities:
+            self.tangent = scene.tangent_map()[:, self.velocity_columns]
+        self.blocks = _blocks(robots, self.program)
         return scene
 
     def _load(self, r: ir.Robot):
@@ -203,29 +235,6 @@ class _Lowering:
             raise SpecErrors([ModelProblem(f"cannot load robot model `{r.path}`: {e}",
                                            r.span).diagnostic]) from None
 
-    def _frame(self, frame: ir.Frame) -> ca.SX:
-        offset = _pose(frame.position, frame.quaternion)
-        if frame.attached == "world":
-            return offset
-        if frame.attached == "object":
-            obj = next(o for o in self.program.objects if o.name == frame.owner)
-            if obj.parameter is not None:
-                k = self.param_at[obj.parameter]
-                base = pose_from_position_quaternion(self.p[k:k + 3], self.p[k + 3:k + 7])
-            else:
-                base = _pose(obj.position, obj.quaternion)
-            return ca.mtimes(base, offset)
-        if frame.part == "com":  # the centre of mass, world-aligned (kinematics.py)
-            robot = next(r for r in self.program.robots if r.name == frame.owner)
-            groups = dict(robot.groups)
-            joints = (None if frame.part_name is None else
-                      groups.get(frame.part_name, (frame.part_name,)))
-            T = ca.SX.eye(4)
-            T[:3, 3] = self.scene.com_position(frame.owner, joints)
-            return T
-        assert frame.part_name is not None
-        return ca.mtimes(self.scene.frame_pose(frame.owner, frame.part_name), offset)
-
     def _chain(self, chain: ir.Chain) -> ca.SX:
         T = ca.mtimes(pose_inverse(self.frames[chain.source]), self.frames[chain.target])
         try:
@@ -233,22 +242,6 @@ class _Lowering:
         except UnsupportedChain as e:
             raise SpecErrors([Unsupported(str(e), chain.span).diagnostic]) from None
         return kind.inverse(T)
-
-    def _index(self, index: ir.Index) -> ca.SX:
-        of = next((f for f in self.program.frames if f.name == index.of_frame), None)
-        T_in = self.frames[index.in_frame]
-        if of is not None and of.attached == "robot" and of.part_name is not None:
-            # closed form from the joints' axes: the same J, and much less code for the
-            # index's gradient (which differentiates J again) than AD of the pose
-            J = self.scene.frame_twist_jacobian(of.owner, of.part_name,
-                                                self.frames[index.of_frame][:3, 3],
-                                                T_in[:3, :3])
-        else:
-            J = twist_jacobian(self.frames[index.of_frame], self.q, T_in)
-        joint_at = {j.name: k for k, j in enumerate(self.program.joints)}
-        cols = [joint_at[j] for j in index.joints]
-        return INDICES[index.kind].build(J[:, cols], list(index.direction),
-                                         list(index.weights), index.damping)
 
     # -- expressions, trajectories, rows
 
@@ -326,6 +319,8 @@ class _Lowering:
                     err = ca.atan2(ca.sin(err), ca.cos(err))  # wrap to (-pi, pi]
                 bounds.append(ydot + gain * err)
             b = ca.vertcat(*bounds)
+            if self.ydot_u is not None:  # feed-forward of the objects' motion
+                b = b - self.ydot_u[idx]
             lb = ub = b
         else:
             assert c.lower is not None and c.upper is not None
@@ -335,6 +330,12 @@ class _Lowering:
                               for k, v in enumerate(c.lower)])
             ub = ca.vertcat(*[ca.inf if _infinite(v) else gain * (self.value(v) - y[k])
                               for k, v in enumerate(c.upper)])
+            if self.ydot_u is not None:  # feed-forward; an absent bound stays infinite
+                ff = self.ydot_u[idx]
+                lb = ca.vertcat(*[lb[k] if _infinite(v) else lb[k] - ff[k]
+                                  for k, v in enumerate(c.lower)])
+                ub = ca.vertcat(*[ub[k] if _infinite(v) else ub[k] - ff[k]
+                                  for k, v in enumerate(c.upper)])
         return Rows(c.name, c.level, c.kind, A, lb, ub, weight, c.damping)
 
     def _rows_per_output(self, c: ir.Constraint, idx: list[int], y: ca.SX, A: ca.SX,
@@ -348,13 +349,17 @@ class _Lowering:
                 err = yd - y[k]
                 if self._wraps(name):
                     err = ca.atan2(ca.sin(err), ca.cos(err))
-                lbs.append(ydot + gains[k] * err)
+                ff = self.ydot_u[idx[k]] if self.ydot_u is not None else 0  # moving objects
+                lbs.append(ydot + gains[k] * err - ff)
                 ubs.append(lbs[-1])
             else:
                 assert c.lower is not None and c.upper is not None
                 lo, hi = c.lower[k], c.upper[k]
-                lbs.append(-ca.inf if _infinite(lo) else gains[k] * (self.value(lo) - y[k]))
-                ubs.append(ca.inf if _infinite(hi) else gains[k] * (self.value(hi) - y[k]))
+                ff = self.ydot_u[idx[k]] if self.ydot_u is not None else 0
+                lbs.append(-ca.inf if _infinite(lo)
+                           else gains[k] * (self.value(lo) - y[k]) - ff)
+                ubs.append(ca.inf if _infinite(hi)
+                           else gains[k] * (self.value(hi) - y[k]) - ff)
         return Rows(c.name, c.level, c.kind, A, ca.vertcat(*lbs), ca.vertcat(*ubs), weight,
                     c.damping)
 
@@ -363,16 +368,99 @@ class _Lowering:
         return self.program.outputs[self.out_at[output]].wraps
 
     def _joint_bounds(self) -> tuple[ca.SX, ca.SX]:
+        """Per velocity: its limit, and for the rate of a 1-dof coordinate the gain K_lim
+        times the distance to that coordinate's position limits."""
         k = self.program.limit_gain
         lo, hi = [], []
-        for i, j in enumerate(self.program.joints):
-            q = self.q[i]
-            vl, vh = -j.velocity, j.velocity
+        for v in self.program.dofs:
+            vl, vh = -v.limit, v.limit
+            if v.coordinate < 0:
+                lo.append(ca.SX(vl))
+                hi.append(ca.SX(vh))
+                continue
+            j = self.program.joints[v.coordinate]
+            q = self.q[v.coordinate]
             pl = k * (j.lower - q) if np.isfinite(j.lower) else -ca.inf
             ph = k * (j.upper - q) if np.isfinite(j.upper) else ca.inf
             lo.append(ca.fmax(vl, pl))
             hi.append(ca.fmin(vh, ph))
         return ca.vertcat(*lo), ca.vertcat(*hi)
+
+
+def _frame_pose(lw: _Lowering, frame: ir.Frame) -> ca.SX:
+    """(4, 4) world pose of a frame of the program, as SX of q (and p)."""
+    offset = _pose(frame.position, frame.quaternion)
+    if frame.attached == "world":
+        return offset
+    if frame.attached == "object":
+        obj = next(o for o in lw.program.objects if o.name == frame.owner)
+        if obj.parameter is not None:
+            k = lw.param_at[obj.parameter]
+            base = pose_from_position_quaternion(lw.p[k:k + 3], lw.p[k + 3:k + 7])
+        elif lw.uncertainty is not None and obj.name in lw.uncertainty.objects:
+            base = lw.uncertainty.object_pose(obj)
+        else:
+            base = _pose(obj.position, obj.quaternion)
+        return ca.mtimes(base, offset)
+    if frame.part == "com":  # the centre of mass, world-aligned (kinematics.py)
+        robot = next(r for r in lw.program.robots if r.name == frame.owner)
+        groups = dict(robot.groups)
+        joints = (None if frame.part_name is None else
+                  groups.get(frame.part_name, (frame.part_name,)))
+        T = ca.SX.eye(4)
+        T[:3, 3] = lw.scene.com_position(frame.owner, joints)
+        return T
+    assert frame.part_name is not None
+    return ca.mtimes(lw.scene.frame_pose(frame.owner, frame.part_name, frame.part),
+                     offset)
+
+
+def _index_value(lw: _Lowering, index: ir.Index) -> ca.SX:
+    """The value of an index (indices.py) as SX of q."""
+    of = next((f for f in lw.program.frames if f.name == index.of_frame), None)
+    T_in = lw.frames[index.in_frame]
+    if (of is not None and of.attached == "robot" and of.part_name is not None
+            and of.part != "com"):
+        # closed form from the joints' axes: the same J, and much less code for the
+        # index's gradient (which differentiates J again) than AD of the pose
+        J = lw.scene.frame_twist_jacobian(of.owner, of.part_name,
+                                          lw.frames[index.of_frame][:3, 3],
+                                          T_in[:3, :3], kind=of.part)
+    else:
+        J = twist_jacobian(lw.frames[index.of_frame], lw.q, T_in)
+        if not lw.program.trivial_velocities:
+            J = ca.mtimes(J, lw.scene.tangent_map())
+    # J has a column per velocity of the scene (locked joints' too)
+    names = [v.name for m in lw.scene.robots for v in m.velocities]
+    cols = [names.index(j) for j in index.joints]
+    return INDICES[index.kind].build(J[:, cols], list(index.direction),
+                                     list(index.weights), index.damping)
+
+
+def _phases(lw: _Lowering, position: dict[str, int]
+            ) -> tuple[list[Phase], list[ca.SX], list[int]]:
+    """The phases (their constraints by position, transitions and finish condition as
+    indices into the conditions), every condition, and the monitors' conditions."""
+    pr = lw.program
+    conditions: list[ca.SX] = []
+    phase_at = {ph.name: k for k, ph in enumerate(pr.phases)}
+    phases = []
+    for ph in pr.phases:
+        transitions = []
+        for tr in ph.transitions:
+            conditions.append(_condition(lw, tr.condition))
+            transitions.append((phase_at[tr.target], len(conditions) - 1))
+        finish = -1
+        if ph.finish is not None:
+            conditions.append(_condition(lw, ph.finish))
+            finish = len(conditions) - 1
+        phases.append(Phase(ph.name, tuple(position[n] for n in ph.active),
+                            tuple(transitions), finish))
+    monitor_conditions = []
+    for m in pr.monitors:
+        conditions.append(_condition(lw, m.condition))
+        monitor_conditions.append(len(conditions) - 1)
+    return phases, conditions, monitor_conditions
 
 
 def _condition(lw: _Lowering, c: ir.Condition) -> ca.SX:
@@ -412,6 +500,8 @@ def _parameters(pr: ir.TaskProgram, param_at: dict[str, int],
     for prm in pr.parameters:
         if prm.size == 7 and prm.name.endswith(".pose"):  # an object's pose
             param_names += [f"{prm.name.rsplit('.', 1)[0]}.{f}" for f in _POSE_FIELDS]
+        elif prm.size == 6 and prm.name.endswith(".twist"):  # an object's twist
+            param_names += [f"{prm.name.rsplit('.', 1)[0]}.{f}" for f in _TWIST_FIELDS]
         elif prm.size > 1:  # a vector param: name[k]
             param_names += [f"{prm.name}[{k}]" for k in range(prm.size)]
         else:

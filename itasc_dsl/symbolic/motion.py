@@ -55,23 +55,31 @@ def _braking(a: float, h: ca.SX, d: ca.SX) -> ca.SX:
     return 0.5 * (ca.sqrt(a * a * h * h + 8 * a * d) - a * h)
 
 
-def motion_bounds(lo: ca.SX, hi: ca.SX, joints: Sequence[ir.Joint], q: ca.SX,
-                  qdot_prev: ca.SX, acc_prev: ca.SX, h: ca.SX) -> tuple[ca.SX, ca.SX]:
-    """(n, 1) bounds of qdot: the position and velocity bounds ``[lo, hi]`` (already
+def motion_bounds(lo: ca.SX, hi: ca.SX, joints: Sequence[ir.Joint],
+                  velocities: Sequence[ir.Velocity], q: ca.SX, qdot_prev: ca.SX,
+                  acc_prev: ca.SX, h: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """(nv, 1) bounds of qdot: the position and velocity bounds ``[lo, hi]`` (already
     repaired, lo <= hi) tightened by the braking distance, with each joint's acceleration
-    and jerk limits inside them."""
+    and jerk limits inside them. ``velocities`` are qdot's entries (the rate of the 1-dof
+    coordinate ``joints[v.coordinate]``, or of no single coordinate: -1, unlimited)."""
     out_lo, out_hi = [], []
-    for i, j in enumerate(joints):
+    for i, v in enumerate(velocities):
         plo, phi = lo[i], hi[i]
+        if v.coordinate < 0:
+            out_lo.append(plo)
+            out_hi.append(phi)
+            continue
+        j = joints[v.coordinate]
+        qj = q[v.coordinate]
         if math.isfinite(j.acceleration):
             # the speed from which the joint can still stop before its position limit
             # braking at its acceleration limit: without it the position bound
             # K (q_max - q) makes the joint brake harder than `a` near the limit
             a = j.acceleration
             if math.isfinite(j.upper):
-                phi = ca.fmax(ca.fmin(phi, _braking(a, h, j.upper - q[i])), plo)
+                phi = ca.fmax(ca.fmin(phi, _braking(a, h, j.upper - qj)), plo)
             if math.isfinite(j.lower):
-                plo = ca.fmin(ca.fmax(plo, -_braking(a, h, q[i] - j.lower)), phi)
+                plo = ca.fmin(ca.fmax(plo, -_braking(a, h, qj - j.lower)), phi)
         box: tuple[ca.SX, ca.SX] | None = None
         if math.isfinite(j.acceleration):
             box = (qdot_prev[i] - j.acceleration * h, qdot_prev[i] + j.acceleration * h)

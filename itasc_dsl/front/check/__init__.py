@@ -22,7 +22,19 @@ from .. import ir, syntax
 from ..diagnostics import Diagnostic
 from ..feasibility import feasibility_warnings
 from ..source import Source
-from . import chains, constraints, declare, frames, limits, outputs, phases, program, robots, values
+from . import (
+    chains,
+    constraints,
+    declare,
+    frames,
+    limits,
+    outputs,
+    phases,
+    program,
+    robots,
+    uncertainty,
+    values,
+)
 from .context import Context
 
 __all__ = ["check", "DECLARATION_PASSES"]
@@ -58,6 +70,7 @@ def check(spec: syntax.Spec, source: Source, overrides: Mapping[str, str] | None
             handler = handlers.get(type(item))
             if handler is not None and ck.owns(item.name, item):
                 ck.guarded(handler, item)
+    uncertainty.uncertainty(ck)  # `uncertain` blocks, then `sensor`s: on objects and frames
     for item in spec.items:
         if isinstance(item, syntax.Limits):
             ck.guarded(limits.limits, item)
@@ -78,7 +91,8 @@ def check(spec: syntax.Spec, source: Source, overrides: Mapping[str, str] | None
     phase_list = phases.phases(ck, checked)
     scene = frames.scene(ck)
     ck.out.raise_if_errors()
-    result = program.program(ck, joints, checked, phase_list, scene)
+    result = program.program(ck, joints, checked, phase_list, scene,
+                             limits.velocities(ck, joints))
     # Only a spec without errors is complete enough to say what cannot hold together.
     ck.out.items.extend(feasibility_warnings(result, ck.band_spans, ck.robot_models))
     return result, ck.out.warnings

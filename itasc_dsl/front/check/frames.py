@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import math
+
 from ...errors import ModelProblem, UnknownName, WrongType
 from .. import ir, syntax
 from ..diagnostics import did_you_mean
@@ -12,13 +14,21 @@ from .context import Context
 def object_(ck: Context, item: syntax.Object) -> None:
     pos = ck.position(item.position)
     quat = ck.orientation(item.orientation)
-    pname = None
+    pname = twist = None
     if item.is_param:
         pname = f"{item.name.name}.pose"
         ck.params.append(ir.Parameter(
             pname, 7, pos + quat, f"{item.name.name} pose: x y z qw qx qy qz", item.span))
+    if item.has_twist:  # docs/uncertainty.md: a known motion, compensated by feed-forward
+        if not item.is_param:
+            raise WrongType(f"`twist` is the rate of a runtime pose: write `object "
+                            f"{item.name.name} param twist at ...`", item.span)
+        twist = f"{item.name.name}.twist"
+        ck.params.append(ir.Parameter(
+            twist, 6, (0.0,) * 6, f"{item.name.name} twist: vx vy vz wx wy wz (world frame, "
+            "m/s and rad/s)", item.span))
     ck.decls[item.name.name].value = ir.Object(item.name.name, pos, quat, pname,
-                                                 item.span)
+                                                 item.span, twist=twist)
 
 
 def frame(ck: Context, item: syntax.Frame) -> None:
@@ -53,9 +63,15 @@ def frame(ck: Context, item: syntax.Frame) -> None:
             if model is not None:
                 names = model.site_names if item.part == "site" else model.link_names
                 if item.part_name.name not in names:
+                    other = "link" if item.part == "site" else "site"
+                    others = model.link_names if item.part == "site" else model.site_names
+                    hint = (f"; it has a {other} `{item.part_name.name}`: write `on {on} "
+                            f"{other} {item.part_name.name}`"
+                            if item.part_name.name in others else
+                            did_you_mean(item.part_name.name, names))
                     raise UnknownName(
-                        f"robot `{on}` has no {item.part} `{item.part_name.name}`"
-                        + did_you_mean(item.part_name.name, names), item.part_name.span)
+                        f"robot `{on}` has no {item.part} `{item.part_name.name}`" + hint,
+                        item.part_name.span)
             value = ir.Frame(item.name.name, "robot", on, item.part, item.part_name.name,
                              pos, quat, item.span)
     ck.decls[item.name.name].value = value
@@ -76,8 +92,18 @@ def _com_frame(ck: Context, item: syntax.Frame, robot: str) -> ir.Frame | None:
         group = item.part_name.name
     model = ck.robot_models.get(robot)
     if model is not None:
-        mass = sum(b.mass for b in model.bodies if group is None
-                   or (b.parent >= 0 and model.joint_names[b.parent] in joints))
+        bodies = [b for b in model.bodies if group is None
+                  or (b.parent >= 0 and model.joints[b.parent].name in joints)]
+        unknown = [b.name or "(unnamed)" for b in bodies if math.isnan(b.mass)]
+        if unknown:
+            raise ModelProblem(
+                f"the centre of mass of robot `{robot}` needs the mass of "
+                + ", ".join(f"`{n}`" for n in unknown[:3]) + (" ..." if len(unknown) > 3
+                                                                else "")
+                + ", which its file leaves to be computed from the geoms (MuJoCo's "
+                "inertiafromgeom); itascc reads masses from `<inertial>` only: give "
+                + ("it one" if len(unknown) == 1 else "each one"), item.span)
+        mass = sum(b.mass for b in bodies)
         if mass <= 0:
             raise ModelProblem(f"robot `{robot}` has no mass "
                                + (f"on the joints of `{group}`" if group else "in its model")

@@ -39,7 +39,7 @@ DECL_KINDS: dict[type, str] = {
     syntax.Const: "const", syntax.Param: "param", syntax.Flag: "flag", syntax.Robot: "robot",
     syntax.Object: "object", syntax.Frame: "frame", syntax.Chain: "chain",
     syntax.Index: "index", syntax.Synergy: "synergy", syntax.Output: "output",
-    syntax.Monitor: "monitor",
+    syntax.Monitor: "monitor", syntax.Sensor: "sensor",
 }
 
 BUILTINS = ("pi", "world", "q")
@@ -105,7 +105,11 @@ class _Indexer:
         self.ix = SymbolIndex(models=models)
         self.joint_robot: dict[str, str] = {}
         for robot, model in models.items():
-            for j in getattr(model, "joint_names", ()) if model is not None else ():
+            # the coordinates of q (a base's `rover_x` too) and the velocities that are no
+            # coordinate's rate (`rover_v`)
+            names = [c.name for c in getattr(model, "coordinates", ())] + [
+                v.name for v in getattr(model, "velocities", ())]
+            for j in names if model is not None else ():
                 self.joint_robot.setdefault(j, robot)
                 self.ix.symbols.setdefault(("joint", j), Symbol(("joint", j), "joint", j, None,
                                                                 None, robot))
@@ -271,8 +275,14 @@ class _Indexer:
                 self._joint_or_group(stmt.target)
                 self._expr(stmt.value)
             elif isinstance(stmt, syntax.Base):
-                self._expr(stmt.position)
+                if stmt.kind is not None:
+                    self._use(stmt.kind.span, ("base_type", stmt.kind.name))
+                if stmt.position is not None:
+                    self._expr(stmt.position)
                 self._orientation(stmt.orientation)
+            elif isinstance(stmt, syntax.Control):
+                for n in stmt.names:
+                    self._joint_or_group(n)
 
     def _object(self, item: syntax.Object) -> None:
         self._expr(item.position)
@@ -327,6 +337,24 @@ class _Indexer:
             self._expr(item.band)
         self._options(item.options)
 
+    def _uncertain(self, item: syntax.Uncertain) -> None:
+        self._name(item.name)
+        for c in item.coordinates:
+            self._use(c.span, ("uncertain-coordinate", item.name.name, c.name))
+        for stmt in item.body:
+            if isinstance(stmt, syntax.UncertainPrior):
+                self._expr(stmt.mean)
+                self._expr(stmt.sigma)
+            else:
+                self._use(stmt.kind.span, ("motion-model", stmt.kind.name))
+                if stmt.drift is not None:
+                    self._expr(stmt.drift)
+
+    def _sensor(self, item: syntax.Sensor) -> None:
+        self._use(item.kind.span, ("sensor-kind", item.kind.name))
+        self._name(item.target)
+        self._options(item.options)
+
     def _limits(self, item: syntax.Limits) -> None:
         for stmt in item.body:
             if isinstance(stmt, syntax.RateLimit):
@@ -358,22 +386,14 @@ class _Indexer:
                 stack.extend((x.left, x.right))
             elif isinstance(x, syntax.CondNot):
                 stack.append(x.operand)
-            elif isinstance(x, syntax.CondElapsed):
-                self._expr(x.value)
-            elif isinstance(x, syntax.CondCompare):
-                self._ref(x.ref)
-                self._expr(x.value)
-            elif isinstance(x, syntax.CondWithin):
-                self._ref(x.ref)
-                self._expr(x.tolerance)
-                self._expr(x.value)
-            elif isinstance(x, syntax.CondRate):
-                self._ref(x.ref)
-                self._expr(x.value)
-                if x.tolerance is not None:
-                    self._expr(x.tolerance)
             elif isinstance(x, syntax.CondMonitor):
                 self._name(x.name)
+            else:  # elapsed, a comparison, within, a rate: a reference and expressions
+                if not isinstance(x, syntax.CondElapsed):
+                    self._ref(x.ref)
+                for e in (x.value, getattr(x, "tolerance", None)):
+                    if e is not None:
+                        self._expr(e)
 
     def _monitor(self, item: syntax.Monitor) -> None:
         self._condition(item.condition)

@@ -1,9 +1,26 @@
 name: pinch_grasp
 spec: pinch_grasp.itasc
 NQ: 15
+NV: 15
 NP: 7
 NY: 21
 joints:
+- arm_j1
+- arm_j2
+- arm_j3
+- arm_j4
+- arm_j5
+- arm_j6
+- arm_j7
+- f1_rot
+- f1_base
+- f1_distal
+- f2_rot
+- f2_base
+- f2_distal
+- f3_base
+- f3_distal
+velocities:
 - arm_j1
 - arm_j2
 - arm_j3
@@ -216,8 +233,8 @@ phases:
   - stay_x
   - stay_y
   transitions: []
-abi_version: 3
-build_id: pinch_grasp-abi3-nq15-np7-ny21-bde89bc3efa81aa1
+abi_version: 5
+build_id: pinch_grasp-abi5-nq15-np7-ny21-cbadb84fcced3b72
 status_codes:
   ok:
     value: 0
@@ -245,8 +262,19 @@ status_codes:
   not_initialized:
     value: 7
     meaning: 'work is NULL or init was not called: qdot = 0'
-  done:
+  measurement_gated:
     value: 8
+    meaning: 'measure: the reading''s innovation is beyond the sensor''s gate (an outlier): not used'
+  measurement_late:
+    value: 9
+    meaning: 'measure: the reading was taken before the estimator''s horizon (estimator.horizon_s before
+      the last step): not used'
+  measurement_unusable:
+    value: 10
+    meaning: 'measure: the model does not apply to the reading here (a range whose modelled ray misses
+      the object, a singular innovation covariance): not used'
+  done:
+    value: 11
     meaning: 'solved, and the task is finished: a phase''s `finish when` condition has held (at this step
       or before, since init or set_phase); qdot as for OK'
 solver:
