@@ -126,6 +126,11 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--view", action="store_true", help="open the MuJoCo viewer if possible")
     c.add_argument("--no-progress", action="store_true", help="no progress bar")
 
+    _sweep_parser(command("sweep", "many runs of the spec over object poses, parameters, "
+                          "--set values and scene options, on a local process pool or a Ray "
+                          "cluster; one result row per run (docs/sweep.md)", _sweep),
+                  spec_arg)
+
     c = command("lsp", "a Language Server Protocol server over stdio, for editors "
                 "(docs/editors.md)", _lsp)
     c.add_argument("--stdio", action="store_true",
@@ -327,6 +332,138 @@ def _run(args: argparse.Namespace) -> int:
                       rate_hz=args.rate, overrides=_overrides(args),
                       progress=not args.no_progress, view=args.view)
     print(f"itascc: wrote {result.trace_path}", file=sys.stderr)
+    return 0
+
+
+def _sweep_parser(c: argparse.ArgumentParser, spec_arg) -> None:
+    spec_arg(c)
+    c.add_argument("-d", "--description", metavar="FILE",
+                   help="the sweep description (YAML): what varies, metrics, success "
+                        "conditions; the options below add to it and win over it")
+    c.add_argument("--vary", metavar="NAME=RANGE", action="append", default=[],
+                   help="an input and its values: LOW:HIGH:N (a grid), A,B,C (a list), "
+                        "[C+]uniform(LOW,HIGH) or [C+]normal(MEAN,SD) (random draws); NAME is "
+                        "pose.BODY.{x,y,z,roll,pitch,yaw}, param.NAME, set.NAME or "
+                        "scene.ELEMENT.ATTRIBUTE; may be repeated")
+    c.add_argument("--runs", metavar="N", type=int, help="number of random draws")
+    c.add_argument("--seed", metavar="S", type=int, help="seed of the draws (default 0)")
+    c.add_argument("--on", metavar="BODY=GEOM", action="append", default=[],
+                   help="draw again a pose whose BODY would not stand wholly on box GEOM")
+    c.add_argument("--simulation", choices=("physics", "kinematic"),
+                   help="MuJoCo with physics (default) or the ideal kinematic loop")
+    c.add_argument("--scene", metavar="MJCF", help="scene file (default: the spec's `scene`)")
+    c.add_argument("--duration", metavar="S", type=float,
+                   help="simulated seconds (default: until the last phase has run 6 s)")
+    c.add_argument("--rate", metavar="HZ", type=float, help="control rate (default 1000 Hz)")
+    c.add_argument("--metric", metavar="NAME=EXPRESSION", action="append", default=[],
+                   help="a summary number of each run, e.g. `r_end=abs(last(grasp.r))`")
+    c.add_argument("--success", metavar="CONDITION", action="append", default=[],
+                   help="a condition every successful run meets, e.g. `r_end < 0.02`, "
+                        "`no_limit_violation` (default: `reached_final_phase`)")
+    c.add_argument("--backend", choices=("local", "ray"), default="local",
+                   help="local process pool (default) or Ray (pip install "
+                        "'itasc-dsl[cluster]')")
+    c.add_argument("-j", "--jobs", metavar="N", type=int, default=os.cpu_count() or 1,
+                   help="worker processes (local; a local Ray's CPUs); default: all cores")
+    c.add_argument("--address", metavar="ADDR",
+                   help="Ray cluster to connect to (`auto`, or HOST:PORT of its head)")
+    c.add_argument("--retries", metavar="N", type=int, default=1,
+                   help="Ray: times a run whose worker died is tried again (default 1)")
+    c.add_argument("--timeout", metavar="S", type=float,
+                   help="wall-time limit of one run (default 600 s)")
+    c.add_argument("--out", metavar="DIR", default="out/sweep",
+                   help="results folder (default out/sweep): results.csv, summary, figures")
+    again = c.add_mutually_exclusive_group()
+    again.add_argument("--resume", action="store_true",
+                       help="finish the sweep in --out (an error if there is none); "
+                            "rerunning the same command resumes too")
+    again.add_argument("--fresh", action="store_true",
+                       help="discard the results in --out and start over")
+    c.add_argument("--redo", metavar="OUTCOMES", default="",
+                   help="do again the runs recorded with these outcomes (comma-separated: "
+                        "failure, error, timeout, crash)")
+    c.add_argument("--dry-run", action="store_true", help="print the runs and stop")
+    c.add_argument("--no-progress", action="store_true", help="no progress line")
+    c.add_argument("--no-figures", action="store_true", help="no figures")
+
+
+def _sweep_description(args: argparse.Namespace):
+    from .tools.sweep.description import (
+        Description,
+        Law,
+        Variable,
+        load_description,
+        merge,
+        parse_cli_law,
+    )
+
+    base = load_description(args.description) if args.description else Description()
+    variables = [Variable(f"set.{k}", Law("fixed", (v,))) for k, v in _overrides(args).items()]
+    variables += [Variable(n, law) for n, law in map(parse_cli_law, args.vary)]
+    metrics = dict(base.metrics)
+    for item in args.metric:
+        name, eq, text = item.partition("=")
+        if not eq or not name.strip() or not text.strip():
+            raise UsageError(f"--metric expects NAME=EXPRESSION, got `{item}`")
+        metrics[name.strip()] = text.strip()
+    on = dict(base.on)
+    for item in args.on:
+        body, eq, geom = item.partition("=")
+        if not eq or not body.strip() or not geom.strip():
+            raise UsageError(f"--on expects BODY=GEOM, got `{item}`")
+        on[body.strip()] = geom.strip()
+    for name, value in (("--runs", args.runs), ("--jobs", args.jobs), ("--retries", args.retries)):
+        if value is not None and value < (0 if name == "--retries" else 1):
+            raise UsageError(f"{name} must be >= {0 if name == '--retries' else 1}, got {value}")
+    for name, value in (("--duration", args.duration), ("--rate", args.rate),
+                        ("--timeout", args.timeout)):
+        if value is not None and not (value > 0 and value < float("inf")):
+            raise UsageError(f"{name} must be > 0, got {value}")
+    if args.seed is not None and args.seed < 0:
+        raise UsageError(f"--seed must be >= 0, got {args.seed}")
+    return merge(base, variables=variables, runs=args.runs, seed=args.seed,
+                 simulation=args.simulation, duration=args.duration, rate_hz=args.rate,
+                 timeout_s=args.timeout, metrics=tuple(metrics.items()),
+                 success=tuple(base.success) + tuple(args.success), on=tuple(on.items()),
+                 scene=Path(args.scene).resolve() if args.scene else None)
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from .tools.sweep.plan import plan_sweep
+    from .tools.sweep.sweep import run_sweep
+
+    desc = _sweep_description(args)
+    _checked(args)  # the spec's errors with carets, before anything is built
+    out = Path(args.out)
+    plan = plan_sweep(args.spec, desc, out / "build")
+    if args.dry_run:
+        names = [v.name for v in desc.variables]
+        print("\t".join(["run", "seed", *names]))
+        for r in plan.runs:
+            values = dict(r.values)
+            print("\t".join([str(r.index), str(r.seed)]
+                            + [repr(values[n]) if isinstance(values[n], float) else
+                               str(values[n]) for n in names]))
+        return 0
+    redo = [o.strip() for o in args.redo.split(",") if o.strip()]
+    try:
+        report = run_sweep(plan, out, backend=args.backend, jobs=args.jobs,
+                           address=args.address, fresh=args.fresh, resume=args.resume,
+                           redo=redo, progress=not args.no_progress,
+                           figures=not args.no_figures, retries=args.retries)
+    except KeyboardInterrupt:
+        print(f"itascc sweep: interrupted; the finished runs are in {out / 'results.csv'}: "
+              "rerun the same command to do the others", file=sys.stderr)
+        return 130
+    s = report.summary
+    rate = s["success_rate"]
+    lo, hi = s["wilson95"]
+    print(f"itascc sweep: {s['recorded']} of {s['runs']} runs recorded ({report.resumed} "
+          f"resumed, {report.ran} run now"
+          + (f", {report.runs_per_minute:.1f} runs/min" if report.ran else "") + "); success "
+          + (f"{s['successes']}/{s['recorded']} ({100 * rate:.1f} %, Wilson 95 % "
+             f"{100 * lo:.1f}-{100 * hi:.1f} %)" if rate is not None else "-")
+          + f"; {report.results}, {out / 'summary.md'}", file=sys.stderr)
     return 0
 
 
