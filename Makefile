@@ -6,7 +6,8 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: demo test golden lint fmt bench fuzz sanitize montecarlo robustness clean setup
+.PHONY: demo test golden lint fmt bench fuzz sanitize montecarlo montecarlo-wide montecarlo-ray \
+	robustness clean setup
 
 setup: $(STAMP)
 

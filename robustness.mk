@@ -14,8 +14,31 @@ sanitize: $(STAMP)
 	$(BIN)/python tests/test_sanitizers.py --steps 100000 --valgrind-steps 5000 \
 		--json out/sanitize/sanitize.json
 
-# The reference scenario over 200 random glass poses in MuJoCo (about 4 s of CPU a run);
-# writes out/montecarlo/ and docs/montecarlo_success.png.
+# The reference scenario over 200 random glass poses in MuJoCo (about 4 s of CPU a run), on
+# `itascc sweep` (tests/montecarlo.yaml); writes out/montecarlo/ (results.csv, summary.md,
+# study.json, success.png) and docs/montecarlo_success.png, docs/montecarlo_results.csv.
+# Rerunning it resumes an interrupted sweep.
+SWEEP_MC := MUJOCO_GL=egl $(BIN)/itascc sweep specs/pinch_grasp.itasc -d tests/montecarlo.yaml \
+	--jobs 2 --no-progress
+
 montecarlo: $(STAMP)
-	MUJOCO_GL=egl $(BIN)/python tests/montecarlo.py -n 200 --jobs 2 --seed 1 \
-		--out out/montecarlo --doc
+	$(SWEEP_MC) --out out/montecarlo
+	$(BIN)/python tests/montecarlo.py out/montecarlo --doc
+
+# The three wider studies of docs/robustness.md (the edge of the workspace), then the figure
+# and docs/montecarlo_results.csv of all four.
+montecarlo-wide: montecarlo
+	$(SWEEP_MC) --out out/montecarlo_wide --seed 2 --runs 100 \
+		--vary 'pose.glass.x=0.55+uniform(-0.25,0.25)' --vary 'pose.glass.y=0.20+uniform(-0.25,0.25)'
+	$(SWEEP_MC) --out out/montecarlo_far --seed 3 --runs 60 \
+		--vary 'pose.glass.x=0.55+uniform(-0.40,0.40)' --vary 'pose.glass.y=0.20+uniform(-0.35,0.35)'
+	$(SWEEP_MC) --out out/montecarlo_table --seed 4 --runs 100 \
+		--vary 'pose.glass.x=0.55+uniform(-0.45,0.45)' --vary 'pose.glass.y=0.20+uniform(-0.40,0.40)'
+	$(BIN)/python tests/montecarlo.py out/montecarlo out/montecarlo_wide out/montecarlo_far \
+		out/montecarlo_table --doc
+
+# The 200-pose sweep again on Ray (a local Ray with 2 CPUs: Ray is in the test extra), and
+# the check that its rows are those of the local pool except for wall_s (docs/sweep.md).
+montecarlo-ray: montecarlo
+	$(SWEEP_MC) --backend ray --out out/montecarlo_ray
+	$(BIN)/python tests/montecarlo.py --compare out/montecarlo out/montecarlo_ray

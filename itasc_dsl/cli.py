@@ -373,6 +373,9 @@ def _sweep_parser(c: argparse.ArgumentParser, spec_arg) -> None:
                    help="wall-time limit of one run (default 600 s)")
     c.add_argument("--out", metavar="DIR", default="out/sweep",
                    help="results folder (default out/sweep): results.csv, summary, figures")
+    c.add_argument("--build-dir", metavar="DIR",
+                   help="where controllers are built (default OUT/build); a build whose "
+                        "generated code is unchanged is reused, so sweeps may share one")
     again = c.add_mutually_exclusive_group()
     again.add_argument("--resume", action="store_true",
                        help="finish the sweep in --out (an error if there is none); "
@@ -433,9 +436,13 @@ def _sweep(args: argparse.Namespace) -> int:
     from .tools.sweep.sweep import run_sweep
 
     desc = _sweep_description(args)
+    if args.backend == "ray":
+        from .tools.sweep.ray_backend import import_ray
+
+        import_ray()  # before anything is built: a clear error if Ray is missing
     _checked(args)  # the spec's errors with carets, before anything is built
     out = Path(args.out)
-    plan = plan_sweep(args.spec, desc, out / "build")
+    plan = plan_sweep(args.spec, desc, Path(args.build_dir) if args.build_dir else out / "build")
     if args.dry_run:
         names = [v.name for v in desc.variables]
         print("\t".join(["run", "seed", *names]))

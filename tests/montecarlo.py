@@ -1,28 +1,29 @@
-"""Monte Carlo of the reference scenario over random glass poses (`make montecarlo`).
+"""The Monte Carlo of the reference scenario over glass poses, on `itascc sweep`.
 
-    python tests/montecarlo.py -n 200 --jobs 2 --seed 1 --out out/montecarlo
+    make montecarlo       # itascc sweep specs/pinch_grasp.itasc -d tests/montecarlo.yaml ...
+                          # then: python tests/montecarlo.py out/montecarlo --doc
 
-The pinch-grasp spec (``specs/pinch_grasp.itasc``) is compiled once; every run then moves
-the glass body of the scene (``specs/models/pinch_scene.xml``) to a random pose -- x, y
-uniform in a box around the nominal (0.55, 0.20) m, yaw uniform in [-180, 180) deg, on
-the table (z = 0.15 m) -- by writing a copy of the scene (and the robot model it
-includes) to a temporary folder, and runs the closed loop of
-:func:`itasc_dsl.sim.loop.simulate` (physics on, perfect sensing of the glass pose, which the
-controller receives as the parameter ``glass.pose``) for the default duration (until
-the lift phase has run 6 s).
+The runs are an ordinary sweep (``tests/montecarlo.yaml``: the glass at random poses on
+the table, the study's metrics and success conditions; robustness.mk gives the wider
+studies by their ranges and seeds on the command line). This script reads the sweeps'
+results (``results.csv`` and ``sweep.json`` of each folder) and writes what
+docs/robustness.md quotes:
 
-Success of a run (all three):
+- ``study.json`` in the first folder: the study's summary (successes, lift reached,
+  joint-limit violations and the joints, status counts overall and per phase, phase
+  starts, the ranges of every metric, a cause for each failure);
+- ``success.png`` there: success by glass position (the first study filled, the others
+  hollow) and how far the pinch point ended from the glass axis against the glass's
+  distance from the arm base; ``--doc`` copies it to docs/montecarlo_success.png and
+  writes every study's runs to docs/montecarlo_results.csv (column ``run``: the box).
 
-1. the lift phase is reached;
-2. lifted: the glass centre rises >= 8 cm above its height at the start of the lift
-   phase at some time in the lift phase;
-3. still held at the end: at the last step the glass is still >= 8 cm above that height
-   and the hand's pinch point is within 2 cm of the glass axis (|grasp.r| < 0.02 m).
+``--compare A B`` checks that two sweeps of the same description have the same rows
+except for the wall-time column (the local pool against Ray: robustness.mk's
+``montecarlo-ray``).
 
-Also counted: joint-limit violations (samples x joints outside the model's range), and
-the status of every controller step (summed over runs). Results: ``results.json``,
-``results.csv`` (one line per run) and ``success.png`` (success vs glass position) in
-``--out``; ``--doc`` also copies the figure to ``docs/montecarlo_success.png``.
+Success of a run (tests/montecarlo.yaml): the lift phase is reached; the glass centre
+rises >= 8 cm above its height at the start of the lift phase at some time in it; at
+the last step it is still >= 8 cm up and the pinch point is within 2 cm of the glass axis.
 """
 
 from __future__ import annotations
@@ -30,129 +31,78 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
-import re
 import shutil
 import sys
-import tempfile
-import time
 from collections import Counter
 from pathlib import Path
-
-import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-SPEC = ROOT / "specs" / "pinch_grasp.itasc"
 SCENE = ROOT / "specs" / "models" / "pinch_scene.xml"
 NOMINAL = (0.55, 0.20, 0.15)
 LIFT_M = 0.08
 HELD_R_M = 0.02
-
-_GLASS = re.compile(r'(<body\s+name="glass"\s+pos=")([^"]*)(")')
-
-
-def scene_with_glass(folder: Path, x: float, y: float, z: float, yaw: float) -> Path:
-    """Write a copy of the scene with the glass body at (x, y, z), rotated by yaw (rad)."""
-    text = SCENE.read_text(encoding="utf-8")
-    quat = f'{math.cos(yaw / 2):.12g} 0 0 {math.sin(yaw / 2):.12g}'
-    new, n = _GLASS.subn(rf'\g<1>{x:.9g} {y:.9g} {z:.9g}" quat="{quat}\g<3>', text)
-    if n != 1:
-        raise RuntimeError("glass body not found in the scene (pattern changed?)")
-    folder.mkdir(parents=True, exist_ok=True)
-    for f in SCENE.parent.glob("*.xml"):
-        if f.name != SCENE.name:
-            shutil.copy(f, folder / f.name)
-    out = folder / SCENE.name
-    out.write_text(new, encoding="utf-8")
-    return out
+METRICS = ("lift_max_m", "lift_end_m", "r_end_m", "r_end_approach_m", "glass_moved_m",
+           "glass_min_z_m")
 
 
-GLASS_RADIUS_M = 0.034  # specs/models/pinch_scene.xml
+def _f(v: str | None) -> float | None:
+    return None if v in (None, "") else float(v)
 
 
-def sample_poses(n: int, seed: int, dx: float, dy: float) -> list[tuple[float, ...]]:
-    """n glass poses (x, y, z, yaw): x, y uniform in the box around NOMINAL, drawn again
-    where the glass would not stand wholly on the table top (it would fall)."""
-    rng = np.random.default_rng(seed)
-    (tx, ty), (hx, hy) = table_top()
-    poses: list[tuple[float, ...]] = []
-    while len(poses) < n:
-        pose = (NOMINAL[0] + rng.uniform(-dx, dx), NOMINAL[1] + rng.uniform(-dy, dy),
-                NOMINAL[2], rng.uniform(-math.pi, math.pi))
-        if (abs(pose[0] - tx) <= hx - GLASS_RADIUS_M
-                and abs(pose[1] - ty) <= hy - GLASS_RADIUS_M):
-            poses.append(pose)
-    return poses
+def _packed(text: str, sep: str = ";") -> dict[str, str]:
+    return dict(item.split("=", 1) for item in filter(None, (text or "").split(sep)))
 
 
-_CTL = None
+def load_study(folder: Path) -> tuple[dict, list[dict]]:
+    """A sweep folder's description record and its runs (the last row of each run), as
+    the study's run records: x, y, yaw_deg, success, the metrics, the summary numbers."""
+    import csv
+
+    record = json.loads((folder / "sweep.json").read_text(encoding="utf-8"))["sweep"]
+    with open(folder / "results.csv", newline="", encoding="utf-8") as f:
+        last = {int(r["run"]): r for r in csv.DictReader(f)}
+    runs = []
+    for i in sorted(last):
+        r = last[i]
+        run = {"i": i, "x": float(r["pose.glass.x"]), "y": float(r["pose.glass.y"]),
+               "yaw_deg": math.degrees(float(r["pose.glass.yaw"])),
+               "outcome": r["outcome"], "success": r["outcome"] == "success",
+               "reason": r["reason"], "final_phase": r["final_phase"] or None,
+               "steps": int(r["steps"]) if r["steps"] else 0,
+               "joint_limit_violations": int(r["joint_limit_violations"] or 0),
+               "joint_limit_max_excess_rad": float(r["joint_limit_max_excess_rad"] or 0.0),
+               "violating_joints": {j: [int(v.split(":")[0]), float(v.split(":")[1])]
+                                    for j, v in _packed(r["violating_joints"]).items()},
+               "status_counts": {k: int(v) for k, v in _packed(r["status_counts"]).items()},
+               "status_by_phase": {
+                   ph: {k: int(v) for k, v in _packed(counts, ",").items()}
+                   for ph, _, counts in (p.partition(":") for p in
+                                         filter(None, r["status_by_phase"].split("|")))},
+               "phase_start_s": {k: float(v) for k, v in _packed(r["phase_starts"]).items()}}
+        run |= {m: _f(r.get(m)) for m in METRICS}
+        run["cause"] = failure_cause(run)
+        runs.append(run)
+    return record, runs
 
 
-def _controller(build_dir: str):
-    global _CTL
-    if _CTL is None:
-        from itasc_dsl.runtime import load_controller
-
-        _CTL = load_controller(build_dir)
-    return _CTL
-
-
-def one_run(args) -> dict:
-    i, pose, build_dir, work = args
-    from itasc_dsl.sim.loop import load_trace, simulate
-
-    x, y, z, yaw = pose
-    folder = Path(work) / f"run{i:04d}"
-    scene = scene_with_glass(folder / "scene", x, y, z, yaw)
-    t0 = time.perf_counter()
-    res = simulate(_controller(build_dir), scene, folder, progress=False,
-                   param_bodies={"glass.pose": "glass"})
-    tr = load_trace(res.trace_path)
-    s = res.summary
-    lift = np.nonzero(tr.phase == "lift")[0]
-    out = {"i": i, "x": x, "y": y, "yaw_deg": math.degrees(yaw),
-           "final_phase": s["final_phase"], "steps": s["steps"],
-           "status_counts": s["status_counts"],
-           "joint_limit_violations": s["joint_limit_violations"],
-           "joint_limit_max_excess_rad": s["joint_limit_max_excess_rad"],
-           "violating_joints": _violations(tr, _controller(build_dir)),
-           "wall_s": time.perf_counter() - t0}
-    if lift.size:
-        gz = tr["glass.z"]
-        z0 = gz[lift[0]]
-        rise = gz[lift] - z0
-        out["lift_max_m"] = float(rise.max())
-        out["lift_end_m"] = float(rise[-1])
-        out["r_end_m"] = float(abs(tr["grasp.r"][-1]))
-        out["success"] = bool(rise.max() >= LIFT_M and rise[-1] >= LIFT_M
-                              and out["r_end_m"] < HELD_R_M)
-    else:
-        out.update(lift_max_m=None, lift_end_m=None, r_end_m=None, success=False)
-    r_app = tr["grasp.r"][tr.phase == "approach"]
-    out["r_end_approach_m"] = float(abs(r_app[-1])) if r_app.size else None
-    # the glass before the lift: pushed across the table, or tipped (its centre drops)
-    pre = tr.phase != "lift"
-    gx, gy = tr["glass.x"][pre], tr["glass.y"][pre]
-    out["glass_moved_m"] = float(np.hypot(gx - gx[0], gy - gy[0]).max())
-    out["glass_min_z_m"] = float(tr["glass.z"][pre].min())
-    out["phase_start_s"] = s["phase_start_s"]
-    out["status_by_phase"] = {ph: dict(Counter(tr.status[tr.phase == ph].tolist()))
-                              for ph in dict.fromkeys(tr.phase.tolist())}
-    out["cause"] = failure_cause(out)
-    shutil.rmtree(folder, ignore_errors=True)  # the trace is large; keep the numbers only
-    return out
+def box_of(record: dict) -> tuple[float, float]:
+    """The half-widths (dx, dy) of a study's box, from its description record."""
+    laws = {v["name"]: v for v in record["variables"]}
+    return laws["pose.glass.x"]["b"], laws["pose.glass.y"]["b"]
 
 
 def failure_cause(r: dict) -> str | None:
     """A one-phrase reason for a failed run, from its numbers (None for a success)."""
     if r["success"]:
         return None
-    if r["glass_min_z_m"] < NOMINAL[2] - 0.02:
+    if r.get("outcome") in ("error", "timeout", "crash"):
+        return f"{r['outcome']}: {r.get('reason', '')}"
+    if r["glass_min_z_m"] is not None and r["glass_min_z_m"] < NOMINAL[2] - 0.02:
         return "glass tipped over before the lift"
-    if r["glass_moved_m"] > 0.02:
+    if r["glass_moved_m"] is not None and r["glass_moved_m"] > 0.02:
         return "glass pushed > 2 cm before the lift"
     if r["final_phase"] != "lift":
         return f"lift not reached (stopped in {r['final_phase']})"
@@ -163,27 +113,42 @@ def failure_cause(r: dict) -> str | None:
     return "hand off the glass axis at the end"
 
 
-def _violations(tr, ctl) -> dict:
-    """joint -> (samples outside its range, max excess in rad), for the joints that leave it."""
-    out = {}
-    for lim in ctl.manifest["extra"]["joint_limits"]:
-        q = tr[f"q.{lim['joint']}"]
-        over = np.maximum(q - lim["upper"], lim["lower"] - q)
-        if (over > 0).any():
-            out[lim["joint"]] = [int((over > 0).sum()), float(over.max())]
-    return out
+def summarize(runs: list[dict], record: dict) -> dict:
+    """The study's numbers (docs/robustness.md, section 4)."""
+    statuses: Counter = Counter()
+    by_phase: dict = {}
+    for r in runs:
+        statuses.update(r["status_counts"])
+        for ph, c in r["status_by_phase"].items():
+            by_phase.setdefault(ph, Counter()).update(c)
+    ok = [r for r in runs if r["success"]]
+    ranges = {m: [min(vals), max(vals)] for m in METRICS
+              if (vals := [r[m] for r in runs if r[m] is not None])}
+    dx, dy = box_of(record)
+    return {"runs": len(runs), "successes": len(ok),
+            "success_rate": len(ok) / len(runs) if runs else 0.0,
+            "reached_lift": sum(r["final_phase"] == "lift" for r in runs),
+            "joint_limit_violations": sum(r["joint_limit_violations"] for r in runs),
+            "runs_with_violations": sum(r["joint_limit_violations"] > 0 for r in runs),
+            "max_excess_rad": max((r["joint_limit_max_excess_rad"] for r in runs), default=0.0),
+            "violating_joints": dict(Counter(j for r in runs for j in r["violating_joints"])),
+            "status_counts": dict(sorted(statuses.items())),
+            "status_by_phase": {ph: dict(sorted(c.items())) for ph, c in by_phase.items()},
+            "phase_starts": sorted({json.dumps(r["phase_start_s"]) for r in runs}),
+            "ranges": ranges,
+            "distance_from_base_m": [min(math.hypot(r["x"], r["y"]) for r in runs),
+                                     max(math.hypot(r["x"], r["y"]) for r in runs)],
+            "failure_causes": dict(Counter(r["cause"] for r in runs if not r["success"])),
+            "steps": sum(r["steps"] for r in runs), "seed": record["seed"], "dx": dx, "dy": dy,
+            "nominal": NOMINAL, "lift_threshold_m": LIFT_M, "held_r_m": HELD_R_M}
 
 
 def table_top() -> tuple[tuple[float, float], tuple[float, float]]:
-    """(centre x, y), (half-length x, y) of the table top in the scene (m, world)."""
-    text = SCENE.read_text(encoding="utf-8")
-    body = re.search(r'<body\s+name="table"\s+pos="([^"]*)"', text)
-    top = re.search(r'<geom\s+name="table_top"\s+type="box"\s+size="([^"]*)"', text)
-    if not body or not top:
-        raise ValueError(f"{SCENE}: no table body or table_top box geom")
-    bx, by, _ = (float(v) for v in body.group(1).split())
-    hx, hy, _ = (float(v) for v in top.group(1).split())
-    return (bx, by), (hx, hy)
+    """(centre x, y), (half-length x, y) of the table top, as MuJoCo compiles the scene."""
+    from itasc_dsl.sim.placement import scene_facts
+
+    top = scene_facts(SCENE, boxes=["table_top"]).boxes["table_top"]
+    return top.centre, top.half
 
 
 def plot(results: list[dict], path: Path, extra: list[dict] | None = None,
@@ -226,7 +191,7 @@ def plot(results: list[dict], path: Path, extra: list[dict] | None = None,
     every = results + (extra or [])
     d = [math.hypot(r["x"], r["y"]) for r in every]
     r_end = [1000 * r["r_end_m"] if r["r_end_m"] is not None else float("nan") for r in every]
-    low = [100 * (r["lift_max_m"] or 0.0) < 100 * LIFT_M for r in every]
+    low = [(r["lift_max_m"] or 0.0) < LIFT_M for r in every]
     ax.scatter(d, r_end, s=14, c=["tab:red" if not r["success"] else "tab:green"
                                   for r in every])
     ax.axhline(1000 * HELD_R_M, ls="--", color="0.4", lw=1)
@@ -242,103 +207,6 @@ def plot(results: list[dict], path: Path, extra: list[dict] | None = None,
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
-
-
-def summarize(results: list[dict], seconds: float) -> dict:
-    n = len(results)
-    statuses: Counter = Counter()
-    for r in results:
-        statuses.update(r["status_counts"])
-    succ = sum(r["success"] for r in results)
-    by_phase: dict = {}
-    for r in results:
-        for ph, c in r["status_by_phase"].items():
-            by_phase.setdefault(ph, Counter()).update(c)
-    by_phase = {ph: dict(sorted(c.items())) for ph, c in by_phase.items()}
-    return {"runs": n, "successes": succ, "success_rate": succ / n if n else 0.0,
-            "reached_lift": sum(r["final_phase"] == "lift" for r in results),
-            "joint_limit_violations": sum(r["joint_limit_violations"] for r in results),
-            "runs_with_violations": sum(r["joint_limit_violations"] > 0 for r in results),
-            "max_excess_rad": max((r["joint_limit_max_excess_rad"] for r in results),
-                                  default=0.0),
-            "runs_with_excess_over_1mrad": sum(r["joint_limit_max_excess_rad"] > 1e-3
-                                               for r in results),
-            "violating_joints": dict(Counter(j for r in results
-                                             for j in r["violating_joints"])),
-            "status_counts": dict(sorted(statuses.items())),
-            "status_by_phase": by_phase,
-            "failure_causes": dict(Counter(r["cause"] for r in results if not r["success"])),
-            "steps": sum(r["steps"] for r in results), "wall_s": seconds}
-
-
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("-n", type=int, default=200, help="number of runs (default 200)")
-    ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--jobs", type=int, default=max(1, min(4, os.cpu_count() or 1)))
-    ap.add_argument("--dx", type=float, default=0.10, help="x range: nominal +- dx [m]")
-    ap.add_argument("--dy", type=float, default=0.10, help="y range: nominal +- dy [m]")
-    ap.add_argument("--out", default=str(ROOT / "out" / "montecarlo"))
-    ap.add_argument("--doc", action="store_true",
-                    help="also write the figure to docs/montecarlo_success.png (with "
-                         "--replot: and every study's runs to docs/montecarlo_results.csv)")
-    ap.add_argument("--replot", nargs="+", metavar="RESULTS_JSON",
-                    help="only redraw the figure from saved results.json files (the first "
-                         "is the main run, a second is drawn hollow) into --out")
-    args = ap.parse_args(argv)
-    if args.replot:
-        loaded = [json.loads(Path(f).read_text(encoding="utf-8")) for f in args.replot]
-        main_run = loaded[0]
-        fig = plot(main_run["runs"], Path(args.out) / "success.png",
-                   extra=[r for d in loaded[1:] for r in d["runs"]],
-                   box=(main_run["summary"]["dx"], main_run["summary"]["dy"]))
-        if args.doc:
-            shutil.copy(fig, ROOT / "docs" / "montecarlo_success.png")
-            # every study's runs, labelled by its box (half-widths dx x dy, m)
-            write_csv(ROOT / "docs" / "montecarlo_results.csv",
-                      [(f"box_{d['summary']['dx']:.2f}x{d['summary']['dy']:.2f}", d["runs"])
-                       for d in loaded])
-        print(fig)
-        return 0
-    from itasc_dsl.pipeline import Pipeline, check_file
-
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    build = out / "build"
-    program, _ = check_file(SPEC)
-    Pipeline().compile_program(program, build)
-    poses = sample_poses(args.n, args.seed, args.dx, args.dy)
-    work = tempfile.mkdtemp(prefix="itasc_mc_")
-    jobs = [(i, pose, str(build), work) for i, pose in enumerate(poses)]
-    t0 = time.perf_counter()
-    results = []
-    try:
-        if args.jobs > 1:
-            import multiprocessing as mp
-
-            with mp.get_context("fork").Pool(args.jobs) as pool:
-                for r in pool.imap_unordered(one_run, jobs):
-                    results.append(r)
-                    _progress(r, len(results), args.n, t0)
-        else:
-            for j in jobs:
-                r = one_run(j)
-                results.append(r)
-                _progress(r, len(results), args.n, t0)
-    finally:
-        shutil.rmtree(work, ignore_errors=True)
-    results.sort(key=lambda r: r["i"])
-    summary = summarize(results, time.perf_counter() - t0)
-    summary.update(seed=args.seed, dx=args.dx, dy=args.dy, nominal=NOMINAL,
-                   lift_threshold_m=LIFT_M, held_r_m=HELD_R_M)
-    (out / "results.json").write_text(json.dumps({"summary": summary, "runs": results},
-                                                 indent=1), encoding="utf-8")
-    write_csv(out / "results.csv", [(None, results)])
-    fig = plot(results, out / "success.png", box=(args.dx, args.dy))
-    if args.doc:
-        shutil.copy(fig, ROOT / "docs" / "montecarlo_success.png")
-    print(json.dumps(summary, indent=1))
-    return 0
 
 
 CSV_KEYS = ["i", "x", "y", "yaw_deg", "success", "final_phase", "lift_max_m", "lift_end_m",
@@ -361,11 +229,53 @@ def write_csv(path: Path, studies: list[tuple[str | None, list[dict]]]) -> None:
                         + "\n")
 
 
-def _progress(r: dict, k: int, n: int, t0: float) -> None:
-    print(f"[{k}/{n} {time.perf_counter() - t0:.0f} s] run {r['i']}: x {r['x']:.3f} "
-          f"y {r['y']:.3f} yaw {r['yaw_deg']:+.0f} -> "
-          f"{'success' if r['success'] else 'FAIL'} (phase {r['final_phase']}, lift "
-          f"{r['lift_max_m']}, statuses {r['status_counts']})", file=sys.stderr, flush=True)
+def compare(a: Path, b: Path) -> int:
+    """0 if the sweeps in folders ``a`` and ``b`` have the same rows except ``wall_s``."""
+    import csv
+
+    def rows(folder: Path) -> dict[int, dict]:
+        with open(folder / "results.csv", newline="", encoding="utf-8") as f:
+            return {int(r["run"]): {k: v for k, v in r.items() if k != "wall_s"}
+                    for r in csv.DictReader(f)}
+
+    ra, rb = rows(a), rows(b)
+    differ = sorted(i for i in set(ra) | set(rb) if ra.get(i) != rb.get(i))
+    print(f"{a} and {b}: {len(ra)} and {len(rb)} runs; "
+          + (f"{len(differ)} differ (first: run {differ[0]})" if differ
+             else "the rows are identical except for wall_s"))
+    return 1 if differ else 0
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("studies", nargs="*", type=Path,
+                    help="sweep folders (results.csv, sweep.json); the first is the main study")
+    ap.add_argument("--doc", action="store_true",
+                    help="copy the figure to docs/montecarlo_success.png and write every "
+                         "study's runs to docs/montecarlo_results.csv")
+    ap.add_argument("--compare", nargs=2, type=Path, metavar=("A", "B"),
+                    help="only check that two sweeps have the same rows (but wall_s)")
+    args = ap.parse_args(argv)
+    if args.compare:
+        return compare(*args.compare)
+    if not args.studies:
+        ap.error("give at least one sweep folder")
+    loaded = [load_study(folder) for folder in args.studies]
+    (record, runs), others = loaded[0], loaded[1:]
+    summary = summarize(runs, record)
+    out = args.studies[0]
+    (out / "study.json").write_text(json.dumps(
+        {"summary": summary, "others": {str(f): summarize(r, d) for f, (d, r)
+                                        in zip(args.studies[1:], others, strict=True)}},
+        indent=1) + "\n", encoding="utf-8")
+    fig = plot(runs, out / "success.png", extra=[r for _, rs in others for r in rs],
+               box=box_of(record))
+    if args.doc:
+        shutil.copy(fig, ROOT / "docs" / "montecarlo_success.png")
+        write_csv(ROOT / "docs" / "montecarlo_results.csv",
+                  [("box_{:.2f}x{:.2f}".format(*box_of(d)), rs) for d, rs in loaded])
+    print(json.dumps(summary, indent=1))
+    return 0
 
 
 if __name__ == "__main__":

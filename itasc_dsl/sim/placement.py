@@ -69,11 +69,11 @@ def _footprint(model, body: int) -> float:
             continue
         off = float(np.hypot(*model.geom_pos[g][:2]))
         size = model.geom_size[g]
-        kind = model.geom_type[g]
-        if kind in (mujoco.mjtGeom.mjGEOM_CYLINDER, mujoco.mjtGeom.mjGEOM_CAPSULE,
-                    mujoco.mjtGeom.mjGEOM_SPHERE):
+        kind = int(model.geom_type[g])
+        if kind in (int(mujoco.mjtGeom.mjGEOM_CYLINDER), int(mujoco.mjtGeom.mjGEOM_CAPSULE),
+                    int(mujoco.mjtGeom.mjGEOM_SPHERE)):
             r = float(size[0])
-        elif kind == mujoco.mjtGeom.mjGEOM_BOX:
+        elif kind == int(mujoco.mjtGeom.mjGEOM_BOX):
             r = float(np.hypot(size[0], size[1]))
         else:
             r = float(model.geom_rbound[g])
@@ -117,7 +117,7 @@ def scene_facts(scene, bodies=(), boxes=()) -> SceneFacts:
         if g < 0:
             raise SceneError(f"scene `{scene}` has no geom `{name}`"
                              + did_you_mean(name, names(mujoco.mjtObj.mjOBJ_GEOM, model.ngeom)))
-        if model.geom_type[g] != mujoco.mjtGeom.mjGEOM_BOX:
+        if int(model.geom_type[g]) != int(mujoco.mjtGeom.mjGEOM_BOX):
             raise SceneError(f"geom `{name}` of scene `{scene}` is not a box: an object "
                              "can be placed `on` a box's top face only")
         R = data.geom_xmat[g].reshape(3, 3)  # box axes as world columns

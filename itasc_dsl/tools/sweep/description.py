@@ -375,11 +375,13 @@ def _from_mapping(data: dict, path: Path, spans: dict[str, Span]) -> Description
 
 
 def merge(base: Description, *, variables: Sequence[Variable] = (), **items) -> Description:
-    """``base`` with command-line items: variables replace those of the same name (or are
-    added after them), other items (not None) replace the file's."""
-    kept = [v for v in base.variables if v.name not in {w.name for w in variables}]
+    """``base`` with command-line items: a variable replaces the file's of the same name in
+    its place (the draws keep their order), a new one comes after them; other items (not
+    None) replace the file's."""
+    given = {v.name: v for v in variables}
+    merged = [given.pop(v.name, v) for v in base.variables] + list(given.values())
     changes = {k: v for k, v in items.items() if v is not None and v != ()}
-    return replace(base, variables=tuple(kept) + tuple(variables), **changes)
+    return replace(base, variables=tuple(merged), **changes)
 
 
 # ---- expansion into runs ------------------------------------------------------------------

@@ -16,6 +16,7 @@ usage error.
 
 from __future__ import annotations
 
+import logging
 import time
 from collections import deque
 from collections.abc import Callable, Iterable, Mapping
@@ -60,7 +61,7 @@ def run_ray(tasks: Iterable[Task], payloads: Mapping[str, Payload], settings: Ru
     started = False
     if not ray.is_initialized():
         # workers import itasc_dsl from the installed package, as on a cluster
-        kw = dict(include_dashboard=False, log_to_driver=False)
+        kw = dict(include_dashboard=False, log_to_driver=False, logging_level=logging.WARNING)
         if address:
             ray.init(address=address, **kw)
         else:
