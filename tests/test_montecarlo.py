@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 from montecarlo import LIFT_M, NOMINAL, SCENE, failure_cause
 
-from itasc_dsl.tools.sweep.description import load_description, merge, parse_cli_law
 from itasc_dsl.tools.sweep.description import expand as expand_runs
+from itasc_dsl.tools.sweep.description import load_description, merge, parse_cli_law
 from itasc_dsl.tools.sweep.scene import edited_scene
 
 ROOT = Path(__file__).resolve().parent.parent

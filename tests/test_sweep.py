@@ -309,3 +309,99 @@ def test_errors_timeouts_and_crashes_are_rows(tmp_path, build_root):
     assert redone[1] == {**rows[0], "run": "1", "key": redone[1]["key"],
                          "seed": redone[1]["seed"]}
     assert all(redone[i] == rows[i] for i in (0, 2, 3))
+
+
+KINEMATIC = """\
+simulation: kinematic
+duration: 12 s
+seed: 5
+vary:
+  set.manipulability: [on, off]
+  pose.glass.y: [0.15, 0.25]
+  pose.glass.x: {around: 0.55, uniform: [-0.05, 0.05]}
+metrics:
+  r_end: abs(last(grasp.r))
+  iz_end: last(i_z)
+success:
+  - reached(close)
+  - r_end < 0.001
+"""
+
+
+@pytest.fixture(scope="module")
+def kinematic_local(tmp_path_factory, build_root):
+    """A small kinematic sweep (two compile groups x two glass heights x one draw) on the
+    local pool: its description file and its rows."""
+    from itasc_dsl.tools.sweep import plan_sweep, run_sweep
+
+    folder = tmp_path_factory.mktemp("kinematic_local")
+    path = folder / "kinematic.yaml"
+    path.write_text(KINEMATIC, encoding="utf-8")
+    plan = plan_sweep(SPEC, load_description(path), build_root)
+    assert len(plan.builds) == 2  # one build per --set group, shared by its runs
+    report = run_sweep(plan, folder / "out", jobs=2, progress=False, figures=True)
+    assert report.ran == 4 and report.summary["successes"] == 4
+    assert (folder / "out" / "success_pose_glass_y.png").is_file()
+    return path, _rows(folder / "out" / "results.csv")
+
+
+@pytest.mark.slow
+def test_kinematic_sweep_rows(kinematic_local):
+    """The rows are the runs the description asks for, and the set value took effect:
+    the manipulability level (priority 2, `i_z -> 0`) lowers the index, and without it
+    the index ends higher; r converges either way."""
+    _, rows = kinematic_local
+    assert [rows[i]["set.manipulability"] for i in range(4)] == ["on", "on", "off", "off"]
+    assert [float(rows[i]["pose.glass.y"]) for i in range(4)] == [0.15, 0.25, 0.15, 0.25]
+    assert len({rows[i]["pose.glass.x"] for i in range(4)}) == 1  # one draw, shared
+    assert all(rows[i]["final_phase"] == "close" and rows[i]["steps"] == "12001"
+               for i in range(4))
+    for on, off in ((0, 2), (1, 3)):
+        assert float(rows[on]["iz_end"]) < 0.95 * float(rows[off]["iz_end"])
+
+
+@pytest.mark.slow
+def test_the_same_rows_on_ray(kinematic_local, tmp_path, build_root):
+    """The same sweep on a local Ray (2 CPUs): the same rows, wall time aside."""
+    pytest.importorskip("ray")
+    from itasc_dsl.tools.sweep import plan_sweep, run_sweep
+
+    path, rows = kinematic_local
+    plan = plan_sweep(SPEC, load_description(path), build_root)
+    report = run_sweep(plan, tmp_path, backend="ray", jobs=2, progress=False, figures=False)
+    assert report.ran == 4
+    assert _rows(tmp_path / "results.csv") == rows
+
+
+@pytest.mark.slow
+def test_resume_after_a_kill(kinematic_local, tmp_path, build_root):
+    """`itascc sweep` killed (SIGKILL, the whole process group) after its first row;
+    rerunning the same command does the other runs only, and the rows are those of an
+    uninterrupted sweep."""
+    path, rows = kinematic_local
+    out = tmp_path / "out"
+    cmd = [str(Path(sys.executable).with_name("itascc")), "sweep", str(SPEC), "-d", str(path),
+           "--jobs", "1", "--out", str(out), "--build-dir", str(build_root), "--no-figures"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            start_new_session=True)
+    results = out / "results.csv"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if results.is_file() and len(read_rows(results)[1]) >= 1:
+            break
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait(30)
+    proc.stderr.close()
+    before = len(read_rows(results)[1])
+    assert 1 <= before < 4, f"the kill came too late ({before} rows)"
+    with open(results, "a", encoding="utf-8") as f:
+        f.write("3,0123")  # as if the kill had cut a row in the middle
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr
+    assert f"resuming: {before} of 4 runs already in" in again.stderr
+    assert f"({before} resumed, {4 - before} run now" in again.stderr
+    with open(results, newline="", encoding="utf-8") as f:
+        runs = [int(r["run"]) for r in csv.DictReader(f)]
+    assert sorted(runs) == [0, 1, 2, 3]  # nothing done twice, nothing lost
+    assert _rows(results) == rows
