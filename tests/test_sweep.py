@@ -255,6 +255,32 @@ def test_scene_bundle_loads_elsewhere(tmp_path):
     np.testing.assert_array_equal(a.geom_size, b.geom_size)
 
 
+def test_a_runs_parameter_vector():
+    """Scalar parameters and pose entries over the spec's defaults; in a kinematic run the
+    posed object's pose parameter (its orientation from roll, pitch, yaw)."""
+    from itasc_dsl.tools.sweep.description import RunInput
+    from itasc_dsl.tools.sweep.runner import RunSettings, _parameters
+
+    man = {"parameter_defaults": [2.0, 0.55, 0.2, 0.15, 1.0, 0.0, 0.0, 0.0],
+           "parameter_names": ["k", "glass.x", "glass.y", "glass.z", "glass.qw", "glass.qx",
+                               "glass.qy", "glass.qz"],
+           "parameters": [{"name": "k", "start": 0, "length": 1},
+                          {"name": "glass.pose", "start": 1, "length": 7}]}
+    run = RunInput(0, (("param.k", 3.0), ("pose.glass.y", 0.3), ("pose.glass.yaw", 1.0)),
+                   0, ())
+    kin = RunSettings("kinematic", None, 1000.0, 10.0, (), (), "", {},
+                      {"glass": "glass.pose"})
+    p = _parameters(man, run, kin)
+    np.testing.assert_array_equal(p[:4], [3.0, 0.55, 0.3, 0.15])
+    np.testing.assert_allclose(p[4:], [math.cos(0.5), 0, 0, math.sin(0.5)], atol=1e-16)
+    physics = RunSettings("physics", None, 1000.0, 10.0, (), (), "", {"glass.pose": "glass"},
+                          {"glass": "glass.pose"})  # the scene moves the glass: p keeps it
+    np.testing.assert_array_equal(_parameters(man, run, physics),
+                                  [3.0, 0.55, 0.2, 0.15, 1.0, 0.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match="no scalar parameter or entry `glass.pose`"):
+        _parameters(man, RunInput(0, (("param.glass.pose", 1.0),), 0, ()), kin)
+
+
 def test_ray_missing_is_a_clear_error(monkeypatch, capsys):
     monkeypatch.setitem(sys.modules, "ray", None)  # `import ray` raises ImportError
     rc = main(["sweep", str(SPEC), "--backend", "ray", "--vary", "pose.glass.x=0.5,0.6"])
@@ -405,3 +431,28 @@ def test_resume_after_a_kill(kinematic_local, tmp_path, build_root):
         runs = [int(r["run"]) for r in csv.DictReader(f)]
     assert sorted(runs) == [0, 1, 2, 3]  # nothing done twice, nothing lost
     assert _rows(results) == rows
+
+
+@pytest.mark.slow
+def test_a_parameter_reaches_the_controller_with_physics(tmp_path, build_root):
+    """The reference spec with its wrist gain made a runtime `param`, swept with physics
+    over 0.5 and 2 1/s: the first-order constraint `grasp.r -> 0` makes ln(r(T) / r(0))
+    close to -k T, so the logs are in the ratio of the gains (the servos' lag and the
+    controller's damping keep it from being exact)."""
+    from itasc_dsl.tools.sweep import plan_sweep, run_sweep
+
+    text = SPEC.read_text(encoding="utf-8").replace(
+        "const k_wrist = 1.0 1/s", "param k_wrist = 1.0 1/s").replace(
+        'scene "models/', f'scene "{SPEC.parent}/models/').replace(
+        'from "models/', f'from "{SPEC.parent}/models/')
+    spec = tmp_path / "param_gain.itasc"
+    spec.write_text(text, encoding="utf-8")
+    desc = Description(variables=(Variable("param.k_wrist", Law("choices", (0.5, 2.0))),),
+                       simulation="physics", duration=1.0, success=("steps > 0",),
+                       metrics=(("r0", "abs(first(grasp.r))"), ("r1", "abs(last(grasp.r))")))
+    plan = plan_sweep(spec, desc, build_root)
+    run_sweep(plan, tmp_path / "out", jobs=1, progress=False, figures=False)
+    rows = _rows(tmp_path / "out" / "results.csv")
+    logs = [math.log(float(rows[i]["r1"]) / float(rows[i]["r0"])) for i in (0, 1)]
+    assert logs[0] == pytest.approx(-0.5 * 1.0, rel=0.3)
+    assert logs[1] / logs[0] == pytest.approx(4.0, rel=0.25)

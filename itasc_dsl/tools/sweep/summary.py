@@ -77,7 +77,10 @@ def summarize(rows: Sequence[Mapping[str, str]], *, total: int, inputs: Sequence
         ranges[name] = [min(v for v, _ in vals), max(v for v, _ in vals)]
         side = sides.get(name, "high" if name.startswith("joint_limit") else "both")
         picks = []
-        for end in (("low", "high") if side == "both" else (side,)):
+        # every run alike: no worst case to name
+        ends = () if ranges[name][0] == ranges[name][1] else \
+            ("low", "high") if side == "both" else (side,)
+        for end in ends:
             ordered = sorted(vals, key=lambda vr, e=end: (vr[0] if e == "low" else -vr[0],
                                                            int(vr[1]["run"])))
             picks += [{"end": end, "run": int(r["run"]), "value": v,
@@ -131,7 +134,7 @@ def _markdown(s: dict, title: str, figures: Sequence[Path]) -> str:
             picks = ", ".join(f"{p['run']} ({_fmt(p['value'])}"
                               + (f", {p['end']}" if len({q['end'] for q in s['worst'][name]}) > 1
                                  else "") + ")" for p in s["worst"].get(name, []))
-            lines.append(f"| `{name}` | {_fmt(a)} | {_fmt(b)} | {picks} |")
+            lines.append(f"| `{name}` | {_fmt(a)} | {_fmt(b)} | {picks or '-'} |")
         lines.append("")
     if s["not_successful"]:
         lines += ["## Runs that did not succeed", "", "| run | outcome | reason | inputs |",
