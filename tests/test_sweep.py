@@ -51,6 +51,16 @@ def test_wilson_interval_is_newcombes(k, n, lo, hi):
     assert a == pytest.approx(lo, abs=6e-5) and b == pytest.approx(hi, abs=6e-5)
 
 
+def test_wilson_interval_holds_the_proportion():
+    """[lo, hi] contains k/n for every k and n, also where rounding would put the upper
+    end of 1 just below it (found by the 200-pose sweep's figure: 20 successes in 20)."""
+    for n in range(1, 300):
+        for k in (0, 1, n // 2, n - 1, n):
+            lo, hi = wilson(k, n)
+            assert 0.0 <= lo <= k / n <= hi <= 1.0
+        assert wilson(n, n)[1] == 1.0 and wilson(0, n)[0] == 0.0
+
+
 def _desc(*variables, **kw) -> Description:
     return Description(variables=tuple(Variable(*parse_cli_law(v)) for v in variables), **kw)
 

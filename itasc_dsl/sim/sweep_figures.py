@@ -37,7 +37,7 @@ def _wilson(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]
     d = 1 + z * z / n
     c = (p + z * z / (2 * n)) / d
     h = z / d * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
-    return max(0.0, c - h), min(1.0, c + h)
+    return max(0.0, min(p, c - h)), min(1.0, max(p, c + h))  # rounding: keep p inside
 
 
 def success_map(x: Sequence[float], y: Sequence[float], outcome: Sequence[str], path: Path,
@@ -83,8 +83,8 @@ def success_vs(values: Sequence[float], outcome: Sequence[str], path: Path, labe
         a, b = _wilson(k, n)
         keep.append(c)
         rate.append(k / n)
-        lo.append(k / n - a)
-        hi.append(b - k / n)
+        lo.append(max(0.0, k / n - a))
+        hi.append(max(0.0, b - k / n))
     ax.errorbar(keep, rate, yerr=[lo, hi], fmt="o-", color="tab:blue", capsize=3,
                 label="success rate (Wilson 95 %)")
     jitter = 0.02 * (np.arange(len(v)) % 5 - 2)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from collections import Counter
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -28,7 +29,8 @@ def wilson(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
     denom = 1.0 + z * z / n
     centre = (p + z * z / (2 * n)) / denom
     half = z / denom * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
-    return max(0.0, centre - half), min(1.0, centre + half)
+    # the interval holds p (at p = 1 the rounded upper end can fall a bit short of it)
+    return max(0.0, min(p, centre - half)), min(1.0, max(p, centre + half))
 
 
 def _num(text: str | None) -> float | None:
@@ -159,7 +161,11 @@ def write_summary(out_dir: Path, rows: Sequence[Mapping[str, str]], *, total: in
     s.update(extra or {})
     written: list[Path] = []
     if figures and rows:
-        written = _figures(out_dir, rows, inputs)
+        try:
+            written = _figures(out_dir, rows, inputs)
+        except Exception as e:  # noqa: BLE001 - a figure must not cost the summary
+            print(f"itascc sweep: warning: the figures failed ({type(e).__name__}: {e}); "
+                  "the summary is written without them", file=sys.stderr)
         s["figures"] = [f.name for f in written]
     (out_dir / "summary.json").write_text(json.dumps(s, indent=1) + "\n", encoding="utf-8")
     (out_dir / "summary.md").write_text(_markdown(s, title, written), encoding="utf-8")
