@@ -16,17 +16,16 @@ sanitize: $(STAMP)
 
 # The reference scenario over 200 random glass poses in MuJoCo (about 4 s of CPU a run), on
 # `itascc sweep` (tests/montecarlo.yaml); writes out/montecarlo/ (results.csv, summary.md,
-# study.json, success.png) and docs/montecarlo_success.png, docs/montecarlo_results.csv.
-# Rerunning it resumes an interrupted sweep.
+# study.json, success.png). Rerunning it resumes an interrupted sweep.
 SWEEP_MC := MUJOCO_GL=egl $(BIN)/itascc sweep specs/pinch_grasp.itasc -d tests/montecarlo.yaml \
 	--jobs 2 --no-progress
 
 montecarlo: $(STAMP)
 	$(SWEEP_MC) --out out/montecarlo
-	$(BIN)/python tests/montecarlo.py out/montecarlo --doc
+	$(BIN)/python tests/montecarlo.py out/montecarlo
 
-# The three wider studies of docs/robustness.md (the edge of the workspace), then the figure
-# and docs/montecarlo_results.csv of all four.
+# The three wider studies of docs/robustness.md (the edge of the workspace), then the
+# figure of all four (docs/montecarlo_success.png) and their runs (docs/montecarlo_results.csv).
 montecarlo-wide: montecarlo
 	$(SWEEP_MC) --out out/montecarlo_wide --seed 2 --runs 100 \
 		--vary 'pose.glass.x=0.55+uniform(-0.25,0.25)' --vary 'pose.glass.y=0.20+uniform(-0.25,0.25)'

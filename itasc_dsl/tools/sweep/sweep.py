@@ -129,6 +129,7 @@ def run_sweep(plan: Plan, out_dir: str | Path, *, backend: str = "local", jobs: 
         bar.row(row)
 
     info: dict = {}
+    started = time.strftime("%Y-%m-%d %H:%M:%S")
     t0 = time.perf_counter()
     ran = 0
     try:
@@ -154,7 +155,7 @@ def run_sweep(plan: Plan, out_dir: str | Path, *, backend: str = "local", jobs: 
                 "backend": backend, "jobs": jobs if backend == "local" else info.get("cpus"),
                 "address": address, "nodes": info.get("nodes"), "runs": bar.done - len(kept),
                 "wall_s": wall, "runs_per_minute": 60.0 * (bar.done - len(kept)) / wall
-                if wall > 0 else None, "started": time.strftime("%Y-%m-%d %H:%M:%S")})
+                if wall > 0 else None, "started": started})
             _write_json(record_path, record)
     _, rows = read_rows(results)
     last = {int(r["run"]): r for r in rows}
