@@ -437,9 +437,11 @@ def _sweep(args: argparse.Namespace) -> int:
 
     desc = _sweep_description(args)
     if args.backend == "ray":
-        from .tools.sweep.ray_backend import import_ray
+        from .tools.sweep.ray_backend import check_address, import_ray
 
         import_ray()  # before anything is built: a clear error if Ray is missing
+        if args.address:
+            check_address(args.address)
     _checked(args)  # the spec's errors with carets, before anything is built
     out = Path(args.out)
     plan = plan_sweep(args.spec, desc, Path(args.build_dir) if args.build_dir else out / "build")

@@ -17,6 +17,7 @@ usage error.
 from __future__ import annotations
 
 import logging
+import socket
 import time
 from collections import deque
 from collections.abc import Callable, Iterable, Mapping
@@ -37,6 +38,22 @@ def import_ray():
         raise UsageError("--backend ray needs Ray, which is not installed: "
                          "pip install 'itasc-dsl[cluster]' (or pip install ray)") from None
     return ray
+
+
+def check_address(address: str, timeout: float = 10.0) -> None:
+    """A ``HOST:PORT`` address (or ``ray://HOST:PORT``) must answer a TCP connection, or
+    ``UsageError``: ``ray.init`` itself would wait for an absent cluster for many minutes.
+    Other forms (``auto``) are left to Ray."""
+    rest = address.split("://", 1)[-1]
+    host, sep, port = rest.rpartition(":")
+    if not sep or not host or not port.isdigit():
+        return
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout).close()
+    except OSError as e:
+        raise UsageError(f"--address {address}: no Ray cluster answers there "
+                         f"({e.strerror or e}); start its head with `ray start --head "
+                         f"--port={port}`") from None
 
 
 def _remote_run(task: Task, settings: RunSettings, refs: list, version: str) -> dict:
@@ -63,9 +80,16 @@ def run_ray(tasks: Iterable[Task], payloads: Mapping[str, Payload], settings: Ru
         # workers import itasc_dsl from the installed package, as on a cluster
         kw = dict(include_dashboard=False, log_to_driver=False, logging_level=logging.WARNING)
         if address:
-            ray.init(address=address, **kw)
-        else:
-            ray.init(num_cpus=max(1, jobs), **kw)
+            check_address(address)
+        try:
+            if address:
+                ray.init(address=address, **kw)
+            else:
+                ray.init(num_cpus=max(1, jobs), **kw)
+        except (ConnectionError, RuntimeError, ValueError) as e:
+            where = f"the Ray cluster at {address}" if address else "a local Ray"
+            raise UsageError(f"--backend ray: cannot start or reach {where}: "
+                             + " ".join(str(e).split())) from None
         started = True
     try:
         cpus = int(ray.cluster_resources().get("CPU", jobs))

@@ -150,7 +150,7 @@ def run_sweep(plan: Plan, out_dir: str | Path, *, backend: str = "local", jobs: 
     finally:
         bar.close()
         wall = time.perf_counter() - t0
-        if todo:
+        if bar.done > len(kept):  # a session that recorded runs
             record["sessions"].append({
                 "backend": backend, "jobs": jobs if backend == "local" else info.get("cpus"),
                 "address": address, "nodes": info.get("nodes"), "runs": bar.done - len(kept),
