@@ -291,6 +291,20 @@ def test_a_runs_parameter_vector():
         _parameters(man, RunInput(0, (("param.glass.pose", 1.0),), 0, ()), kin)
 
 
+def test_an_address_nobody_answers_is_a_usage_error():
+    import socket
+
+    from itasc_dsl.tools.sweep.ray_backend import check_address
+
+    with socket.socket() as sock:  # a port that was free a moment ago: nothing listens
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    for address in (f"127.0.0.1:{port}", f"ray://127.0.0.1:{port}"):
+        with pytest.raises(UsageError, match="no Ray cluster answers there"):
+            check_address(address, timeout=2.0)
+    check_address("auto")  # Ray finds that one itself
+
+
 def test_ray_missing_is_a_clear_error(monkeypatch, capsys):
     monkeypatch.setitem(sys.modules, "ray", None)  # `import ray` raises ImportError
     rc = main(["sweep", str(SPEC), "--backend", "ray", "--vary", "pose.glass.x=0.5,0.6"])
