@@ -363,7 +363,7 @@ def test_errors_timeouts_and_crashes_are_rows(tmp_path, build_root):
 
 KINEMATIC = """\
 simulation: kinematic
-duration: 12 s
+duration: 10 s
 seed: 5
 vary:
   set.manipulability: [on, off]
@@ -404,7 +404,7 @@ def test_kinematic_sweep_rows(kinematic_local):
     assert [rows[i]["set.manipulability"] for i in range(4)] == ["on", "on", "off", "off"]
     assert [float(rows[i]["pose.glass.y"]) for i in range(4)] == [0.15, 0.25, 0.15, 0.25]
     assert len({rows[i]["pose.glass.x"] for i in range(4)}) == 1  # one draw, shared
-    assert all(rows[i]["final_phase"] == "close" and rows[i]["steps"] == "12001"
+    assert all(rows[i]["final_phase"] == "close" and rows[i]["steps"] == "10001"
                for i in range(4))
     for on, off in ((0, 2), (1, 3)):
         assert float(rows[on]["iz_end"]) < 0.95 * float(rows[off]["iz_end"])

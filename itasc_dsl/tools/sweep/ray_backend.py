@@ -84,8 +84,8 @@ def run_ray(tasks: Iterable[Task], payloads: Mapping[str, Payload], settings: Ru
         try:
             if address:
                 ray.init(address=address, **kw)
-            else:
-                ray.init(num_cpus=max(1, jobs), **kw)
+            else:  # "local": a new instance, even beside a cluster `ray start` left here
+                ray.init(address="local", num_cpus=max(1, jobs), **kw)
         except (ConnectionError, RuntimeError, ValueError) as e:
             where = f"the Ray cluster at {address}" if address else "a local Ray"
             raise UsageError(f"--backend ray: cannot start or reach {where}: "
