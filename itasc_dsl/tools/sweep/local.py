@@ -20,7 +20,7 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from multiprocessing.connection import wait
 
-from .runner import Payload, RunSettings, Task, error_row, execute, install
+from .runner import Payload, RunSettings, Task, error_row, execute, install, remove_work
 
 __all__ = ["run_local", "GRACE_S"]
 
@@ -98,6 +98,7 @@ def run_local(tasks: Iterable[Task], payloads: Mapping[str, Payload], settings: 
         if slot.proc.is_alive():
             slot.proc.kill()
         slot.proc.join(5)
+        remove_work(slot.proc.pid)
         slots[i] = None
 
     try:
@@ -152,3 +153,4 @@ def run_local(tasks: Iterable[Task], payloads: Mapping[str, Payload], settings: 
             if slot.proc.is_alive():
                 slot.proc.kill()
                 slot.proc.join(5)
+            remove_work(slot.proc.pid)

@@ -11,10 +11,10 @@ row's outcome and reason; only a dead process is left to the backend to record.
 
 from __future__ import annotations
 
-import atexit
 import contextlib
 import io
 import math
+import os
 import shutil
 import signal
 import tempfile
@@ -78,19 +78,24 @@ class RunTimeout(Exception):
     """The run overran ``RunSettings.timeout_s`` (raised inside it by a timer)."""
 
 
-# ---- per-process state: installed payloads -----------------------------------------------
+# ---- installed payloads ------------------------------------------------------------------
+#
+# A payload is installed once per machine, in a folder named by its key (a hash of its
+# files) under the temporary directory, written aside and renamed into place, so that the
+# workers of one sweep, or of several, share it and a half-written copy is never used.
+# A run works in a folder of its own there, named by its worker's pid and removed when
+# the run ends (the local backend also removes those of a worker it lost).
 
-_HOME: list[Path] = []
 _INSTALLED: dict[str, Path] = {}
 _CONTROLLERS: dict[str, object] = {}
 _SCENE_MAIN: dict[str, str] = {}  # scene payload -> its scene file's name
 
 
-def _home() -> Path:
-    if not _HOME:
-        _HOME.append(Path(tempfile.mkdtemp(prefix="itasc_sweep_")))
-        atexit.register(shutil.rmtree, _HOME[0], True)
-    return _HOME[0]
+def cache_root() -> Path:
+    """This user's folder for installed payloads and the runs' work folders."""
+    root = Path(tempfile.gettempdir()) / f"itasc_sweep-{os.getuid()}"
+    (root / "runs").mkdir(parents=True, exist_ok=True)
+    return root
 
 
 def installed(key: str) -> bool:
@@ -98,18 +103,30 @@ def installed(key: str) -> bool:
 
 
 def install(payload: Payload) -> Path:
-    """Write a payload's files into this process's folder (once); returns their folder."""
+    """Install a payload's files (once per machine); returns their folder."""
     if payload.key in _INSTALLED:
         return _INSTALLED[payload.key]
-    folder = _home() / payload.key
-    folder.mkdir(parents=True, exist_ok=True)
+    folder = cache_root() / payload.key
+    if not folder.is_dir():
+        tmp = Path(tempfile.mkdtemp(prefix=f".{payload.key}-", dir=cache_root()))
+        if payload.scene is not None:
+            write_bundle(payload.scene, tmp)
+        for name, data in payload.controller:
+            (tmp / name).write_bytes(data)
+        try:
+            tmp.rename(folder)
+        except OSError:  # another worker installed it first
+            shutil.rmtree(tmp, ignore_errors=True)
     if payload.scene is not None:
-        write_bundle(payload.scene, folder)
         _SCENE_MAIN[payload.key] = payload.scene.main
-    for name, data in payload.controller:
-        (folder / name).write_bytes(data)
     _INSTALLED[payload.key] = folder
     return folder
+
+
+def remove_work(pid: int) -> None:
+    """Remove the work folders a (dead) worker process left."""
+    for path in (cache_root() / "runs").glob(f"{pid}-*"):
+        shutil.rmtree(path, ignore_errors=True)
 
 
 def _controller(key: str):
@@ -197,7 +214,9 @@ def _physics(ctl, run: RunInput, settings: RunSettings, scene_dir: Path, bundle_
     edits = run.by_section("scene")
     poses = _poses(run)
     if poses or edits:
-        scene = edited_scene(scene, scene_dir / f".sweep_run{run.index}.xml", poses, edits)
+        # beside the scene's files (their relative paths hold); pid: workers share them
+        scene = edited_scene(scene, scene_dir / f".sweep_{os.getpid()}_{run.index}.xml",
+                             poses, edits)
     try:
         p = _parameters(ctl.manifest, run, settings)
         res = simulate(_WithParameters(ctl, p) if p.size else ctl, scene, work,
@@ -205,7 +224,7 @@ def _physics(ctl, run: RunInput, settings: RunSettings, scene_dir: Path, bundle_
                        param_bodies=settings.param_bodies)
         tr = load_trace(res.trace_path)
     finally:
-        if scene.name.startswith(".sweep_run"):
+        if scene.name.startswith(".sweep_"):
             scene.unlink(missing_ok=True)
     data = RunData(tr.data, tr.phase, tr.status, [ph["name"] for ph in ctl.manifest["phases"]],
                    {})
@@ -282,7 +301,8 @@ def execute(task: Task, settings: RunSettings,
     """Do one run; returns its row (every outcome but ``crash``, which only the backend
     sees). ``fetch(key)`` returns a payload this process has not installed yet."""
     t0 = time.perf_counter()
-    work = Path(tempfile.mkdtemp(prefix=f"run{task.run.index}_", dir=_home()))
+    work = Path(tempfile.mkdtemp(prefix=f"{os.getpid()}-run{task.run.index}-",
+                                 dir=cache_root() / "runs"))
     captured = io.StringIO()  # the simulations' own messages: not onto the progress bar
     try:
         with _time_limit(settings.timeout_s), contextlib.redirect_stdout(captured), \
