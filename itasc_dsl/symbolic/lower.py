@@ -23,12 +23,37 @@ from ..errors import ModelProblem, SpecErrors, Unsupported
 from ..front import ir
 from ..model.robot import RobotLoadError, load_robot
 from ..version import __version__
+from . import estimation
 from .features import UnsupportedChain, chain_type
 from .indices import INDICES
 from .kinematics import build_scene, pose_from_position_quaternion, pose_inverse, twist_jacobian
 from .problem import Phase, Rows, SymbolicProblem, reading_window
 
 _POSE_FIELDS = ("x", "y", "z", "qw", "qx", "qy", "qz")
+_TWIST_FIELDS = ("vx", "vy", "vz", "wx", "wy", "wz")  # `object NAME param twist`
+# accepted readings of a quaternion's components (the kinematics normalises it)
+_QUATERNION_WINDOW = (-2.0, 2.0)
+
+
+def _blocks(robots, program: ir.TaskProgram) -> tuple[dict, ...]:
+    """How q and qdot line up, joint by joint, for integration (the manifest's
+    `configuration`): kind, first coordinate and count, first velocity and count (-1 and 0
+    for a locked joint)."""
+    at_q = {j.name: i for i, j in enumerate(program.joints)}
+    at_v = {(v.robot, v.name): i for i, v in enumerate(program.dofs)}
+    out = []
+    for m in robots:
+        coords = {c.joint: [] for c in m.coordinates}
+        for c in m.coordinates:
+            coords[c.joint].append(c.name)
+        vels = {v.joint: [] for v in m.velocities}
+        for v in m.velocities:
+            vels[v.joint].append(v.name)
+        for joint, names in coords.items():
+            vs = [at_v[(m.name, n)] for n in vels[joint] if (m.name, n) in at_v]
+            out.append({"joint": joint, "kind": m.joint(joint).kind, "q": at_q[names[0]],
+                        "nq": len(names), "v": vs[0] if vs else -1, "nv": len(vs)})
+    return tuple(out)
 
 
 def lower(program: ir.TaskProgram) -> SymbolicProblem:
@@ -59,6 +84,9 @@ class _Lowering:
             self.param_at[prm.name] = start
             start += prm.size
         self.frames: dict[str, ca.SX] = {}
+        # geometric uncertainty (estimation.py): chi_u and their rates, when declared
+        self.uncertainty = estimation.Uncertainty(program) if program.uncertain else None
+        self.ydot_u: ca.SX | None = None  # outputs' rate due to moving objects
 
     def run(self) -> SymbolicProblem:
         pr = self.program
@@ -79,7 +107,10 @@ class _Lowering:
                 y_items.append(self.q[joint_at[out.source]])
         y = ca.vertcat(*y_items) if y_items else ca.SX(0, 1)
         A_all = ca.jacobian(y, self.q) if y_items else ca.SX(0, pr.nq)
+        if not pr.trivial_velocities:  # rows per unit of qdot: dy/dq G(q)
+            A_all = ca.mtimes(A_all, self.tangent) if y_items else ca.SX(0, pr.nv)
         self.y, self.A_all = y, A_all
+        self.ydot_u = estimation.feedforward(pr, y, self.p, self.param_at, self.uncertainty)
         self.out_at = {o.name: k for k, o in enumerate(pr.outputs)}
         for alias, target in pr.aliases:
             self.out_at[alias] = self.out_at[target]
@@ -105,6 +136,8 @@ class _Lowering:
         for prm in pr.parameters:
             if prm.size == 7:
                 param_names += [f"{prm.name.rsplit('.', 1)[0]}.{f}" for f in _POSE_FIELDS]
+            elif prm.size == 6 and prm.name.endswith(".twist"):
+                param_names += [f"{prm.name.rsplit('.', 1)[0]}.{f}" for f in _TWIST_FIELDS]
             else:
                 param_names.append(prm.name)
             groups.append((prm.name, prm.meaning, self.param_at[prm.name], prm.size))
@@ -120,7 +153,17 @@ class _Lowering:
             "disabled_constraints": [c.name for c in pr.constraints if not c.enabled],
             "flags": {name: value for name, value in pr.flags},
         }
+        unc = self.uncertainty
+        if unc is not None:
+            model = estimation.estimator_model(pr, unc, self.q, self.frames)
+            extra["estimator"] = estimation.manifest_entry(model)
+        velocity = {}
+        if not pr.trivial_velocities:
+            velocity = {"velocity_names": tuple(v.name for v in pr.dofs),
+                        "configuration": self.blocks}
         return SymbolicProblem(
+            u=unc.u if unc is not None else None,
+            estimator=model if unc is not None else None,
             name=pr.name, q=self.q, p=self.p, tau=self.tau, y0=self.y0,
             joint_names=tuple(j.name for j in pr.joints),
             param_names=tuple(param_names),
@@ -128,12 +171,13 @@ class _Lowering:
             param_groups=tuple(groups),
             output_names=tuple(o.name for o in pr.outputs),
             y=y, constraints=rows, qdot_lo=lo, qdot_hi=hi,
-            joint_weights=tuple(j.weight for j in pr.joints),
-            reading_windows=tuple(reading_window(j.lower, j.upper, j.quantity)
+            joint_weights=tuple(v.weight for v in pr.dofs),
+            reading_windows=tuple(_QUATERNION_WINDOW if j.quantity == "quaternion" else
+                                  reading_window(j.lower, j.upper, j.quantity)
                                   for j in pr.joints),
             phases=tuple(phases),
             conditions=ca.vertcat(*conditions) if conditions else ca.SX(0, 1),
-            constraint_meta=meta, spec_source=pr.source, extra_manifest=extra)
+            constraint_meta=meta, spec_source=pr.source, extra_manifest=extra, **velocity)
 
     # -- scene
 
@@ -149,8 +193,14 @@ class _Lowering:
                                                           for row in base))
             robots.append(model)
         scene = build_scene(robots, self.q)
-        order = tuple(j for m in robots for j in m.joint_names)
+        order = tuple(c.name for m in robots for c in m.coordinates)
         assert order == tuple(j.name for j in self.program.joints), "joint order drifted"
+        # the scene's velocities -> qdot's: every robot's, less those of locked joints
+        names = [(m.name, v.name) for m in robots for v in m.velocities]
+        self.velocity_columns = [names.index((v.robot, v.name)) for v in self.program.dofs]
+        if not self.program.trivial_velocities:
+            self.tangent = scene.tangent_map()[:, self.velocity_columns]
+        self.blocks = _blocks(robots, self.program)
         return scene
 
     def _load(self, r: ir.Robot):
@@ -170,11 +220,14 @@ class _Lowering:
             if obj.parameter is not None:
                 k = self.param_at[obj.parameter]
                 base = pose_from_position_quaternion(self.p[k:k + 3], self.p[k + 3:k + 7])
+            elif self.uncertainty is not None and obj.name in self.uncertainty.objects:
+                base = self.uncertainty.object_pose(obj)
             else:
                 base = _pose(obj.position, obj.quaternion)
             return ca.mtimes(base, offset)
         assert frame.part_name is not None
-        return ca.mtimes(self.scene.frame_pose(frame.owner, frame.part_name), offset)
+        return ca.mtimes(self.scene.frame_pose(frame.owner, frame.part_name, frame.part),
+                         offset)
 
     def _chain(self, chain: ir.Chain) -> ca.SX:
         T = ca.mtimes(pose_inverse(self.frames[chain.source]), self.frames[chain.target])
@@ -192,11 +245,14 @@ class _Lowering:
             # index's gradient (which differentiates J again) than AD of the pose
             J = self.scene.frame_twist_jacobian(of.owner, of.part_name,
                                                 self.frames[index.of_frame][:3, 3],
-                                                T_in[:3, :3])
+                                                T_in[:3, :3], kind=of.part)
         else:
             J = twist_jacobian(self.frames[index.of_frame], self.q, T_in)
-        joint_at = {j.name: k for k, j in enumerate(self.program.joints)}
-        cols = [joint_at[j] for j in index.joints]
+            if not self.program.trivial_velocities:
+                J = ca.mtimes(J, self.scene.tangent_map())
+        # J has a column per velocity of the scene (locked joints' too)
+        names = [v.name for m in self.scene.robots for v in m.velocities]
+        cols = [names.index(j) for j in index.joints]
         return INDICES[index.kind].build(J[:, cols], list(index.direction),
                                          list(index.weights), index.damping)
 
@@ -245,6 +301,8 @@ class _Lowering:
                     err = ca.atan2(ca.sin(err), ca.cos(err))  # wrap to (-pi, pi]
                 bounds.append(ydot + gain * err)
             b = ca.vertcat(*bounds)
+            if self.ydot_u is not None:  # feed-forward of the objects' motion
+                b = b - self.ydot_u[idx]
             lb = ub = b
         else:
             assert c.lower is not None and c.upper is not None
@@ -254,14 +312,27 @@ class _Lowering:
                               for k, v in enumerate(c.lower)])
             ub = ca.vertcat(*[ca.inf if _infinite(v) else gain * (self.value(v) - y[k])
                               for k, v in enumerate(c.upper)])
+            if self.ydot_u is not None:  # feed-forward; an absent bound stays infinite
+                ff = self.ydot_u[idx]
+                lb = ca.vertcat(*[lb[k] if _infinite(v) else lb[k] - ff[k]
+                                  for k, v in enumerate(c.lower)])
+                ub = ca.vertcat(*[ub[k] if _infinite(v) else ub[k] - ff[k]
+                                  for k, v in enumerate(c.upper)])
         return Rows(c.name, c.level, c.kind, A, lb, ub, self.value(c.weight), c.damping)
 
     def _joint_bounds(self) -> tuple[ca.SX, ca.SX]:
+        """Per velocity: its limit, and for the rate of a 1-dof coordinate the gain K_lim
+        times the distance to that coordinate's position limits."""
         k = self.program.limit_gain
         lo, hi = [], []
-        for i, j in enumerate(self.program.joints):
-            q = self.q[i]
-            vl, vh = -j.velocity, j.velocity
+        for v in self.program.dofs:
+            vl, vh = -v.limit, v.limit
+            if v.coordinate < 0:
+                lo.append(ca.SX(vl))
+                hi.append(ca.SX(vh))
+                continue
+            j = self.program.joints[v.coordinate]
+            q = self.q[v.coordinate]
             pl = k * (j.lower - q) if np.isfinite(j.lower) else -ca.inf
             ph = k * (j.upper - q) if np.isfinite(j.upper) else ca.inf
             lo.append(ca.fmax(vl, pl))

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import casadi as ca
 
@@ -122,3 +123,24 @@ class SymbolicProblem:
     y0: ca.SX | None = None
     # (n,) accepted joint readings [lo, hi] (reading_window); empty: +-READING_MAX
     reading_windows: tuple[tuple[float, float], ...] = ()
+    # geometric uncertainty (docs/uncertainty.md): (2 nu, 1) [chi_u; chi_u rates], an
+    # input of the outputs and rows that the generated estimator fills, and the
+    # estimator's description (symbolic.estimation.EstimatorModel); None without one
+    u: ca.SX | None = None
+    estimator: Any = None
+    # qdot's names when qdot is not the rate of q (NV != NQ, or locked joints: A, the
+    # bounds and the weights have one column / entry per velocity); empty: qdot is the
+    # rate of q, named as q (joint_names)
+    velocity_names: tuple[str, ...] = ()
+    # how q and qdot line up joint by joint (lower._blocks), for integration; empty: q and
+    # qdot entry by entry
+    configuration: tuple[dict, ...] = ()
+
+    @property
+    def nv(self) -> int:
+        """Length of qdot: the columns of every row's A."""
+        return len(self.velocity_names) if self.velocity_names else self.q.numel()
+
+    @property
+    def qdot_names(self) -> tuple[str, ...]:
+        return self.velocity_names or self.joint_names

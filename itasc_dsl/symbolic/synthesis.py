@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
+from . import estimation
 from .problem import (  # noqa: F401 - the formulation's constants, re-exported
     BIG,
     DEP_TOL,
@@ -66,10 +67,20 @@ class Synthesis:
     # row r's A depends on q (a chain, frame or index row; a joint row's A is constant):
     # the rows that take part in the step damping
     row_curved: tuple[bool, ...] = ()
+    # geometric uncertainty (estimation.py): data and outputs take u = [chi; chid] last,
+    # and each sensor has its measurement function (q, chi) -> (h, H, valid)
+    uses_u: bool = False
+    sensors: tuple[ca.Function, ...] = ()
 
     @property
     def nq(self) -> int:
         return self.problem.q.numel()
+
+    @property
+    def nv(self) -> int:
+        """Length of qdot, the QP's variables (NV; NQ unless a joint has more coordinates
+        than velocities or is locked)."""
+        return self.problem.nv
 
     @property
     def np_(self) -> int:
@@ -129,14 +140,16 @@ def validate(problem: SymbolicProblem) -> None:
     pr = problem
     if not _NAME.match(pr.name):
         raise ControllerError(f"name {pr.name!r} is not a C identifier of [a-z_][a-z0-9_]*")
-    n = pr.q.numel()
-    if pr.q.shape != (n, 1) or n == 0:
+    nq = pr.q.numel()
+    if pr.q.shape != (nq, 1) or nq == 0:
         raise ControllerError(f"q must be a non-empty column, got {pr.q.shape}")
-    if len(pr.joint_names) != n or len(pr.joint_weights) != n:
-        raise ControllerError("joint_names and joint_weights need one entry per joint")
+    n = pr.nv
+    if len(pr.joint_names) != nq or len(pr.joint_weights) != n:
+        raise ControllerError("joint_names need one entry per coordinate, joint_weights one "
+                              "per velocity")
     if any(not w > 0 for w in pr.joint_weights):
         raise ControllerError("joint_weights must be > 0")
-    if pr.reading_windows and (len(pr.reading_windows) != n or
+    if pr.reading_windows and (len(pr.reading_windows) != nq or
                                any(not lo < hi for lo, hi in pr.reading_windows)):
         raise ControllerError("reading_windows needs one [lo, hi] with lo < hi per joint")
     if len(pr.param_names) != pr.p.numel() or len(pr.param_defaults) != pr.p.numel():
@@ -176,7 +189,7 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
     """Build the per-step CasADi functions and the row/phase tables."""
     validate(problem)
     pr = problem
-    n = pr.q.numel()
+    n = pr.nv
     q, p, tau = pr.q, pr.p, pr.tau
     levels = tuple(sorted({c.level for c in pr.constraints}))
     row_c, row_i, row_l = [], [], []
@@ -205,6 +218,9 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
     ins, in_names = [q, p, tau], ["q", "p", "tau"]
     if uses_y0:
         ins, in_names = ins + [pr.y0], in_names + ["y0"]
+    uses_u = pr.u is not None
+    u_in = [pr.u] if uses_u else []
+    ins, in_names = ins + u_in, in_names + (["u"] if uses_u else [])
     # ca.cse merges the structurally identical subexpressions that building the rows
     # separately leaves (the same kinematics in several chains, the index and its
     # gradient): the same values with fewer operations, and less C for gcc to compile.
@@ -218,9 +234,11 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
     )
     bounds = ca.Function(f"{name}_bounds", [q, p], ca.cse([ca.densify(lo), ca.densify(hi)]),
                          ["q", "p"], ["lo", "hi"])
-    outputs = ca.Function(f"{name}_outputs_cg", [q, p],
+    outputs = ca.Function(f"{name}_outputs_cg", [q, p, *u_in],
                           ca.cse([ca.densify(y), ca.densify(ca.jacobian(y, q))]),
-                          ["q", "p"], ["y", "dy_dq"])
+                          ["q", "p"] + (["u"] if uses_u else []), ["y", "dy_dq"])
+    sensors = (estimation.sensor_functions(pr.estimator, name, q)
+               if pr.estimator is not None else ())
     phase_rows = []
     for ph in pr.phases:
         act = set(ph.active)
@@ -229,7 +247,7 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
             for li in range(len(levels))))
     curved = tuple(bool(ca.depends_on(a_all[r, :], q)) for r in range(nr))
     return Synthesis(pr, data, bounds, outputs, levels, tuple(row_c), tuple(row_i),
-                     tuple(row_l), tuple(phase_rows), uses_y0, curved)
+                     tuple(row_l), tuple(phase_rows), uses_y0, curved, uses_u, sensors)
 
 
 def _finite_or_inf(x: ca.MX) -> ca.MX:
@@ -240,8 +258,9 @@ def _finite_or_inf(x: ca.MX) -> ca.MX:
 def reference_step_function(syn: Synthesis, phase: int) -> ca.Function:
     """The whole step of ``phase`` as one CasADi function (qpOASES through ``ca.conic``).
 
-    ``(q, p, tau[, y0], h, need) -> (qdot (n), slack (NR; 0 for inactive rows),
-    need_next)``: ``h`` is the time since the previous step and ``need`` (one per level of
+    ``(q, p, tau[, y0][, u], h, need) -> (qdot (n), slack (NR; 0 for inactive rows),
+    need_next)`` (``u`` = [chi; chid], the uncertainty coordinates and their rates, when
+    the program has them): ``h`` is the time since the previous step and ``need`` (one per level of
     ``syn.levels``) the previous step's max w |s| over each level's rows whose A depends
     on q (0 for a first step), which set the step damping; ``need_next`` is this step's,
     for the next. It is the cascade of
@@ -252,15 +271,17 @@ def reference_step_function(syn: Synthesis, phase: int) -> ca.Function:
     such stages, off by up to 2.1 rad/s on specs/reach_cartesian.itasc), nor did qrqp.
     """
     pr = syn.problem
-    n = syn.nq
+    n = syn.nv
     wq = ca.DM(pr.joint_weights)
-    qm = ca.MX.sym("q", n)
+    qm = ca.MX.sym("q", syn.nq)
     pm = ca.MX.sym("p", syn.np_)
     tm = ca.MX.sym("tau")
     ym = ca.MX.sym("y0", syn.ny)
     hm = ca.MX.sym("h")
     nm = ca.MX.sym("need", len(syn.levels))
     extra = [ym] if syn.uses_y0 else []
+    if syn.uses_u:
+        extra.append(ca.MX.sym("u", syn.problem.u.numel()))
     at, lb, ub, w, lo, hi, _y, _c = syn.data(qm, pm, tm, *extra)
     lb, ub = _finite_or_inf(lb), _finite_or_inf(ub)
     h_eff = ca.fmin(ca.fmax(hm, 0), STEP_H_MAX)
@@ -315,5 +336,6 @@ def reference_step_function(syn: Synthesis, phase: int) -> ca.Function:
     qdot = ca.fmin(ca.fmax(qdot, lo), hi)
     return ca.Function(f"{pr.name}_ref_step_{phase}", [qm, pm, tm, *extra, hm, nm],
                        [qdot, slack, need_out],
-                       ["q", "p", "tau"] + (["y0"] if extra else []) + ["h", "need"],
+                       ["q", "p", "tau"] + (["y0"] if syn.uses_y0 else [])
+                       + (["u"] if syn.uses_u else []) + ["h", "need"],
                        ["qdot", "slack", "need_next"])

@@ -39,6 +39,7 @@ DECL_KINDS: dict[type, str] = {
     syntax.Const: "const", syntax.Param: "param", syntax.Flag: "flag", syntax.Robot: "robot",
     syntax.Object: "object", syntax.Frame: "frame", syntax.Chain: "chain",
     syntax.Index: "index", syntax.Synergy: "synergy", syntax.Output: "output",
+    syntax.Sensor: "sensor",
 }
 
 BUILTINS = ("pi", "world", "q")
@@ -104,7 +105,11 @@ class _Indexer:
         self.ix = SymbolIndex(models=models)
         self.joint_robot: dict[str, str] = {}
         for robot, model in models.items():
-            for j in getattr(model, "joint_names", ()) if model is not None else ():
+            # the coordinates of q (a base's `rover_x` too) and the velocities that are no
+            # coordinate's rate (`rover_v`)
+            names = [c.name for c in getattr(model, "coordinates", ())] + [
+                v.name for v in getattr(model, "velocities", ())]
+            for j in names if model is not None else ():
                 self.joint_robot.setdefault(j, robot)
                 self.ix.symbols.setdefault(("joint", j), Symbol(("joint", j), "joint", j, None,
                                                                 None, robot))
@@ -238,8 +243,14 @@ class _Indexer:
                 self._joint_or_group(stmt.target)
                 self._expr(stmt.value)
             elif isinstance(stmt, syntax.Base):
-                self._expr(stmt.position)
+                if stmt.kind is not None:
+                    self._use(stmt.kind.span, ("base_type", stmt.kind.name))
+                if stmt.position is not None:
+                    self._expr(stmt.position)
                 self._orientation(stmt.orientation)
+            elif isinstance(stmt, syntax.Control):
+                for n in stmt.names:
+                    self._joint_or_group(n)
 
     def _object(self, item: syntax.Object) -> None:
         self._expr(item.position)
@@ -283,6 +294,24 @@ class _Indexer:
                     self._expr(e)
         if item.band is not None:
             self._expr(item.band)
+        self._options(item.options)
+
+    def _uncertain(self, item: syntax.Uncertain) -> None:
+        self._name(item.name)
+        for c in item.coordinates:
+            self._use(c.span, ("uncertain-coordinate", item.name.name, c.name))
+        for stmt in item.body:
+            if isinstance(stmt, syntax.UncertainPrior):
+                self._expr(stmt.mean)
+                self._expr(stmt.sigma)
+            else:
+                self._use(stmt.kind.span, ("motion-model", stmt.kind.name))
+                if stmt.drift is not None:
+                    self._expr(stmt.drift)
+
+    def _sensor(self, item: syntax.Sensor) -> None:
+        self._use(item.kind.span, ("sensor-kind", item.kind.name))
+        self._name(item.target)
         self._options(item.options)
 
     def _limits(self, item: syntax.Limits) -> None:
