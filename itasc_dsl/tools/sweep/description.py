@@ -13,7 +13,10 @@ has one name, used alike in the file, on the command line and as the results' co
 - ``set.<name>``: a flag or constant of the spec, as ``--set``: runs are grouped by their
   ``set.*`` values and each group is compiled once;
 - ``scene.<element>.<attribute>``: an attribute of a named element of the MuJoCo scene
-  (``scene.glass_geom.friction``) or of ``option`` (``scene.option.timestep``).
+  (``scene.glass_geom.friction``) or of ``option`` (``scene.option.timestep``);
+- ``sensor.<option>``: how the simulated sensors of an estimator depart from the ideal
+  (``sensor.dropout``, ``sensor.jitter_s``, ``sensor.outliers``, ``sensor.outlier_size``,
+  ``sensor.noise_scale``; docs/uncertainty.md); their noise is drawn from the run's seed.
 
 A value is a number (SI, or a string with a unit: ``"-180 deg"``, ``"5 mm"``), a list
 (one run per entry), ``{grid: [low, high], n: N}`` (N evenly spaced values) or a random
@@ -50,7 +53,9 @@ __all__ = ["Law", "Variable", "Description", "RunInput", "load_description",
 
 POSE_COORDS = ("x", "y", "z", "roll", "pitch", "yaw")
 SIMULATIONS = ("physics", "kinematic")
-SECTIONS = ("pose", "param", "set", "scene")
+SECTIONS = ("pose", "param", "set", "scene", "sensor")
+#: the simulated sensors' options (sim/sensors.py SensorOptions) a sweep may vary
+SENSOR_OPTIONS = ("jitter_s", "dropout", "outliers", "outlier_size", "noise_scale")
 _KEYS = ("spec", "simulation", "duration", "rate", "seed", "runs", "timeout", "set",
          "vary", "on", "metrics", "success", "scene")
 
@@ -251,12 +256,15 @@ def _check_name(name: str, span: Span | None) -> None:
     if section not in SECTIONS or not rest:
         raise UsageError(f"`{name}`: a varied input is named SECTION.NAME with SECTION one "
                          f"of {', '.join(SECTIONS)} (pose.glass.x, param.k, set.k_wrist, "
-                         "scene.glass_geom.friction)", span)
+                         "scene.glass_geom.friction, sensor.dropout)", span)
     if section == "pose":
         body, _, coord = rest.rpartition(".")
         if not body or coord not in POSE_COORDS:
             raise UsageError(f"`{name}`: a pose input is pose.BODY.COORD with COORD one of "
                              f"{', '.join(POSE_COORDS)}", span)
+    if section == "sensor" and rest not in SENSOR_OPTIONS:
+        raise UsageError(f"`{name}`: the sensors' options are "
+                         + ", ".join(f"sensor.{o}" for o in SENSOR_OPTIONS), span)
     if section == "scene" and "." not in rest:
         raise UsageError(f"`{name}`: a scene input is scene.ELEMENT.ATTRIBUTE "
                          "(scene.glass_geom.friction, scene.option.timestep)", span)

@@ -93,9 +93,10 @@ def _check_inputs(desc: Description, program, manifest: dict, scene: Path | None
         assert scene is not None
         check_edits(scene, bodies, attrs)
     else:
-        if attrs:
-            raise UsageError(f"scene.{sorted(attrs)[0]}: scene inputs need the physics "
-                             "simulation (this sweep is kinematic)")
+        for v in desc.variables:
+            if v.section in ("scene", "sensor"):
+                raise UsageError(f"{v.name}: {v.section} inputs need the physics simulation "
+                                 "(this sweep is kinematic)", v.span)
         for body in sorted(bodies):
             if body not in pose_objects:
                 raise UsageError(f"pose.{body}: a kinematic run can move only an object whose "
@@ -216,7 +217,8 @@ def plan_sweep(spec: str | Path, desc: Description, build_root: str | Path) -> P
         desc.simulation, desc.duration, desc.rate_hz, desc.timeout_s, desc.metrics, success,
         spec_hash,
         param_bodies={o.parameter: o.name for o in first.objects if o.parameter},
-        pose_params={o.name: o.parameter for o in first.objects if o.parameter})
+        pose_params={o.name: o.parameter for o in first.objects if o.parameter},
+        robot_joints=tuple(j.name for m in first.models for j in m.joints))
     tasks = []
     for r in runs:
         key = run_key({"spec": spec_hash, "controller": ctl_of[r.overrides],

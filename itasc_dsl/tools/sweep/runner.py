@@ -62,6 +62,7 @@ class RunSettings:
     spec_hash: str
     param_bodies: dict[str, str] = field(default_factory=dict)  # pose parameter -> body
     pose_params: dict[str, str] = field(default_factory=dict)  # body -> pose parameter
+    robot_joints: tuple[str, ...] = ()  # every joint of the robots (gravity compensation)
 
 
 @dataclass(frozen=True)
@@ -218,10 +219,16 @@ def _physics(ctl, run: RunInput, settings: RunSettings, scene_dir: Path, bundle_
         scene = edited_scene(scene, scene_dir / f".sweep_{os.getpid()}_{run.index}.xml",
                              poses, edits)
     try:
+        from ...sim.sensors import SensorOptions
+
         p = _parameters(ctl.manifest, run, settings)
+        # the sensors' noise from the run's own seed: the same on every backend
+        sensors = SensorOptions(seed=run.seed, **{k: float(v) for k, v in
+                                                   run.by_section("sensor").items()})
         res = simulate(_WithParameters(ctl, p) if p.size else ctl, scene, work,
                        duration=settings.duration, rate_hz=settings.rate_hz, progress=False,
-                       param_bodies=settings.param_bodies)
+                       param_bodies=settings.param_bodies,
+                       robot_joints=settings.robot_joints, sensor_options=sensors)
         tr = load_trace(res.trace_path)
     finally:
         if scene.name.startswith(".sweep_"):
@@ -233,7 +240,7 @@ def _physics(ctl, run: RunInput, settings: RunSettings, scene_dir: Path, bundle_
 
 def _kinematic(ctl, run: RunInput, settings: RunSettings):
     from ...sim.kinematic import integrate
-    from ...sim.trace import common_summary
+    from ...sim.trace import common_summary, trace_header
 
     p = _parameters(ctl.manifest, run, settings)
     kt = integrate(ctl, params=p, duration=settings.duration, rate_hz=settings.rate_hz)
@@ -242,11 +249,12 @@ def _kinematic(ctl, run: RunInput, settings: RunSettings):
                              phases=kt.phases, status_names=names,
                              joint_limits=ctl.manifest["extra"]["joint_limits"], t=kt.t,
                              phase=kt.phase, y=kt.y, q=kt.q, status=kt.status)
-    columns = {"t": kt.t}
-    columns |= {f"q.{j}": kt.q[:, i] for i, j in enumerate(kt.joints)}
-    columns |= {f"qdot.{j}": kt.qdot[:, i] for i, j in enumerate(kt.joints)}
-    columns |= {name: kt.y[:, i] for i, name in enumerate(kt.output_names)
-                if name not in columns}
+    # the columns by the names trace.csv gives them (trace_header), so that a metric
+    # reads the same in both simulations
+    velocities = list(getattr(ctl, "velocity_names", kt.joints))
+    header, kept = trace_header(kt.output_names, kt.joints, velocities=velocities)
+    arrays = [kt.y[:, i] for i in kept] + list(kt.q.T) + list(kt.qdot.T)
+    columns = {"t": kt.t} | dict(zip(header[2:2 + len(arrays)], arrays, strict=True))
     phase = np.array(kt.phases, dtype=object)[kt.phase]
     status = np.array([names.get(int(s), str(s)) for s in kt.status], dtype=object)
     return summary, RunData(columns, phase, status, kt.phases, {})
