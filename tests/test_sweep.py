@@ -250,16 +250,21 @@ def test_quaternion_of_roll_pitch_yaw_is_mujocos():
         np.testing.assert_allclose(quat_from_rpy(*rpy), want, atol=1e-15)
 
 
-def test_scene_bundle_loads_elsewhere(tmp_path):
-    """The shipped files of the reference scene (the scene and the robot it includes) are
-    a scene MuJoCo loads in another folder, with every body and geom of the original."""
+@pytest.mark.parametrize("scene, files", [
+    ("specs/models/pinch_scene.xml", ["lwr_sdh.xml", "pinch_scene.xml"]),
+    # its robot is included from another folder (../../../specs/models/lwr_sdh.xml)
+    ("examples/specs/models/conveyor_scene.xml",
+     ["examples/specs/models/conveyor_scene.xml", "specs/models/lwr_sdh.xml"])])
+def test_scene_bundle_loads_elsewhere(tmp_path, scene, files):
+    """The shipped files of a scene (the scene, the files it includes and their assets,
+    in their places relative to each other) are a scene MuJoCo loads in another folder,
+    with every body and geom of the original."""
     mujoco = pytest.importorskip("mujoco")
     from itasc_dsl.tools.sweep.scene import bundle_scene, write_bundle
 
-    scene = ROOT / "specs" / "models" / "pinch_scene.xml"
-    bundle = bundle_scene(scene)
-    assert sorted(n for n, _ in bundle.files) == ["lwr_sdh.xml", "pinch_scene.xml"]
-    a = mujoco.MjModel.from_xml_path(str(scene))
+    bundle = bundle_scene(ROOT / scene)
+    assert sorted(n for n, _ in bundle.files) == files
+    a = mujoco.MjModel.from_xml_path(str(ROOT / scene))
     b = mujoco.MjModel.from_xml_path(str(write_bundle(bundle, tmp_path)))
     assert (a.nbody, a.ngeom, a.njnt, a.nu) == (b.nbody, b.ngeom, b.njnt, b.nu)
     np.testing.assert_array_equal(a.geom_size, b.geom_size)

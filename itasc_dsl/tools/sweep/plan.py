@@ -118,16 +118,20 @@ def _check_inputs(desc: Description, program, manifest: dict, scene: Path | None
 
 
 def _check_expressions(desc: Description, success: tuple[str, ...], manifest: dict,
-                       free_bodies: tuple[str, ...]) -> None:
+                       free_bodies: tuple[str, ...], build: Path) -> None:
     """Evaluate every metric and condition once on a stand-in trace (two rows of zeros
-    with this controller's columns), so that an unknown name or phase stops the sweep
-    before its first run rather than failing every run."""
-    joints = list(manifest["joints"])
-    cols = {"t": np.zeros(2)}
-    cols |= {f"q.{j}": np.zeros(2) for j in joints}
-    cols |= {f"qdot.{j}": np.zeros(2) for j in joints}
-    cols |= {name: np.zeros(2) for name in manifest["outputs"]}
-    cols |= {f"{b}.{c}": np.zeros(2) for b in free_bodies for c in "xyz"}
+    with the columns this controller's trace.csv has: sim/trace.py's ``trace_header``),
+    so that an unknown name or phase stops the sweep before its first run rather than
+    failing every run."""
+    from ...runtime import load_controller
+    from ...sim.trace import trace_header
+
+    ctl = load_controller(build)
+    physics = desc.simulation == "physics"
+    header, _ = trace_header(ctl.output_names, ctl.joint_names, free_bodies if physics else (),
+                             getattr(ctl, "velocity_names", ctl.joint_names),
+                             getattr(ctl, "state_names", ()) if physics else ())
+    cols = {name: np.zeros(2) for name in header if name not in ("phase", "status")}
     phases = [ph["name"] for ph in manifest["phases"]]
     scalars: dict = {n: 0.0 for n in _SUMMARY_SCALARS} | {"final_phase": phases[-1]}
     scalars |= {v.name: (v.law.values[0] if v.law.values else 0.0) for v in desc.variables}
@@ -208,7 +212,7 @@ def plan_sweep(spec: str | Path, desc: Description, build_root: str | Path) -> P
         raise UsageError("`on` needs the scene (the spec has no `scene` statement)",
                          desc.spans.get("on"))
     success = desc.success or DEFAULT_SUCCESS
-    _check_expressions(desc, success, manifest, free)
+    _check_expressions(desc, success, manifest, free, next(iter(builds.values())))
     runs = expand(desc, accept)
     bundle = bundle_scene(scene) if desc.simulation == "physics" else None
     if bundle is not None:

@@ -216,7 +216,7 @@ def _physics(ctl, run: RunInput, settings: RunSettings, scene_dir: Path, bundle_
     poses = _poses(run)
     if poses or edits:
         # beside the scene's files (their relative paths hold); pid: workers share them
-        scene = edited_scene(scene, scene_dir / f".sweep_{os.getpid()}_{run.index}.xml",
+        scene = edited_scene(scene, scene.parent / f".sweep_{os.getpid()}_{run.index}.xml",
                              poses, edits)
     try:
         from ...sim.sensors import SensorOptions

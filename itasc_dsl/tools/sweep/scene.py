@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import os
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -52,7 +53,7 @@ def _parse(path: Path) -> ET.Element:
 
 
 def bundle_scene(scene: Path) -> SceneBundle:
-    """The scene file, its includes and their asset files, relative to the scene's folder."""
+    """The scene file, its includes and their asset files, relative to their common folder."""
     scene = Path(scene).resolve()
     if not scene.is_file():
         raise SceneError(f"scene file `{scene}` not found")
@@ -81,22 +82,21 @@ def bundle_scene(scene: Path) -> SceneBundle:
                         seen.setdefault((root_dir / base / value).resolve(), None)
 
     walk(scene)
+    # the files keep their places relative to each other (an include may reach out of
+    # the scene's folder: ../../specs/models/robot.xml), under their common folder
+    base = Path(os.path.commonpath([str(p.parent) for p in seen]))
     files = []
     for path in seen:
         try:
-            rel = path.relative_to(root_dir)
-        except ValueError:
-            raise SceneError(f"scene file `{path}` lies outside the scene's folder "
-                             f"{root_dir}: a sweep ships only that folder") from None
-        try:
-            files.append((PurePosixPath(rel).as_posix(), path.read_bytes()))
+            files.append((PurePosixPath(path.relative_to(base)).as_posix(), path.read_bytes()))
         except OSError as e:
             raise SceneError(f"cannot read `{path}` (named by the scene): "
                              f"{e.strerror or e}") from None
     h = hashlib.sha256()
     for name, data in sorted(files):
         h.update(name.encode() + b"\0" + hashlib.sha256(data).digest())
-    return SceneBundle(PurePosixPath(scene.name).as_posix(), tuple(files), h.hexdigest()[:16])
+    return SceneBundle(PurePosixPath(scene.relative_to(base)).as_posix(), tuple(files),
+                       h.hexdigest()[:16])
 
 
 def _named(root: ET.Element) -> dict[str, ET.Element]:
