@@ -346,7 +346,7 @@ def test_errors_timeouts_and_crashes_are_rows(tmp_path, build_root):
 
     desc = Description(variables=(Variable("scene.option.timestep", Law(
         "choices", ("0.002", "0.002", "1e-7", "bogus"))),), simulation="physics",
-        duration=0.2, timeout_s=3.0, success=("steps > 0",))
+        duration=0.2, timeout_s=2.0, success=("steps > 0",))
     plan = plan_sweep(SPEC, desc, build_root)
     report = run_sweep(plan, tmp_path, jobs=2, progress=False, figures=False,
                        target=sweep_faults.segfault_on_run_1)
@@ -355,7 +355,7 @@ def test_errors_timeouts_and_crashes_are_rows(tmp_path, build_root):
     assert [rows[i]["outcome"] for i in range(4)] == ["success", "crash", "timeout", "error"]
     assert rows[0]["steps"] == "201" and rows[0]["final_phase"] == "approach"
     assert rows[1]["reason"] == "the worker process died (SIGSEGV)"
-    assert rows[2]["reason"] == "the run exceeded its time limit of 3 s"
+    assert rows[2]["reason"] == "the run exceeded its time limit of 2 s"
     assert rows[3]["reason"].startswith("SceneError: MuJoCo cannot load scene")
     assert report.summary["outcomes"] == {"crash": 1, "error": 1, "success": 1, "timeout": 1}
     again = run_sweep(plan, tmp_path, jobs=2, progress=False, figures=False, redo=["crash"])
