@@ -121,8 +121,9 @@ def open_results(path: Path, header: list[str], keys: Mapping[int, str], *,
                 continue
             if keys.get(i) != row["key"]:
                 raise UsageError(f"{path}: run {i} was recorded with other inputs (the spec, "
-                                 "the scene or the description changed); give another --out, "
-                                 "or --fresh to start over")
+                                 "its models, the generated controller, the scene or the "
+                                 "description changed); give another --out, or --fresh to "
+                                 "start over")
             done[i] = row
         # drop a cut last line so that appended rows start on a line of their own
         data = path.read_bytes()
