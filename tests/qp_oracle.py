@@ -188,6 +188,9 @@ def solve(problem, q, p, tau, phase: int, y0=None, h: float = 0.0,
     cons, lo, hi = _numeric(problem, q, p, tau, y0, motion)
     lo, hi = _bounds_fixed(lo, hi)
     wq = np.asarray(problem.joint_weights, float)
+    if getattr(problem, "joint_weight_expr", None) is not None:  # runtime joint weights
+        wq = np.array(ca.Function("wq", [problem.p], [problem.joint_weight_expr])(
+            np.asarray(p, float))).ravel()
     active = sorted(problem.phases[phase].active)
     levels = sorted({problem.constraints[i].level for i in active})
     E = [np.eye(n)[j] for j in range(n) if lo[j] == hi[j]]

@@ -318,6 +318,8 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
         "ARG_MON": 3 + int(syn.uses_y0) + int(syn.uses_u) + 3 * int(syn.uses_motion),
         "NMON": syn.nmon,
         "NMON1": max(syn.nmon, 1),
+        # the data function's last output (res[8]) is W_q's diagonal (runtime weights)
+        "USES_WQ": int(syn.uses_wq),
     }
     defines = "".join(f"#define {U}_{k} {v}\n" for k, v in consts.items())
     defines += (

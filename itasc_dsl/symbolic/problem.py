@@ -147,6 +147,10 @@ class SymbolicProblem:
     # how q and qdot line up joint by joint (lower._blocks), for integration; empty: q and
     # qdot entry by entry
     configuration: tuple[dict, ...] = ()
+    # (n, 1) W_q's diagonal as a function of p when some joint weights are runtime
+    # parameters (`weight arm = w_arm`); None: joint_weights (which then hold the
+    # parameters' defaults) are constants
+    joint_weight_expr: ca.SX | None = None
 
     @property
     def nv(self) -> int:

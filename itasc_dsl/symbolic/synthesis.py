@@ -75,6 +75,9 @@ class Synthesis:
     # and jerk limits, rate conditions) and the latched monitors (mon), after y0
     uses_motion: bool = False
     uses_monitors: bool = False
+    # the data function's last output is W_q's diagonal, a function of p (runtime joint
+    # weights, problem.joint_weight_expr)
+    uses_wq: bool = False
 
     @property
     def nq(self) -> int:
@@ -164,6 +167,9 @@ def validate(problem: SymbolicProblem) -> None:
                               "per velocity")
     if any(not w > 0 for w in pr.joint_weights):
         raise ControllerError("joint_weights must be > 0")
+    wx = pr.joint_weight_expr
+    if wx is not None and (ca.SX(wx).shape != (n, 1) or ca.depends_on(wx, pr.q)):
+        raise ControllerError("joint_weight_expr must be (n, 1), a function of p only")
     if pr.reading_windows and (len(pr.reading_windows) != nq or
                                any(not lo < hi for lo, hi in pr.reading_windows)):
         raise ControllerError("reading_windows needs one [lo, hi] with lo < hi per joint")
@@ -249,13 +255,15 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
     # ca.cse merges the structurally identical subexpressions that building the rows
     # separately leaves (the same kinematics in several chains, the index and its
     # gradient): the same values with fewer operations, and less C for gcc to compile.
+    uses_wq = pr.joint_weight_expr is not None
+    wq_out = [ca.densify(ca.SX(pr.joint_weight_expr))] if uses_wq else []
     data = ca.Function(
         f"{name}_data",
         ins,
         ca.cse([ca.densify(a_all.T), ca.densify(lb_all), ca.densify(ub_all), ca.densify(w_all),
-                ca.densify(lo), ca.densify(hi), ca.densify(y), ca.densify(cond)]),
+                ca.densify(lo), ca.densify(hi), ca.densify(y), ca.densify(cond), *wq_out]),
         in_names,
-        ["At", "lb", "ub", "w", "lo", "hi", "y", "cond"],
+        ["At", "lb", "ub", "w", "lo", "hi", "y", "cond"] + (["wq"] if uses_wq else []),
     )
     # the safe qdot's bounds: without acceleration and jerk limits, which need the
     # previous step (a rejected input, a failure: the joints stop as fast as they may)
@@ -278,7 +286,7 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
     curved = tuple(bool(ca.depends_on(a_all[r, :], q)) for r in range(nr))
     return Synthesis(pr, data, bounds, outputs, levels, tuple(row_c), tuple(row_i),
                      tuple(row_l), tuple(phase_rows), uses_y0, curved, uses_u, sensors,
-                     uses_motion, uses_monitors)
+                     uses_motion, uses_monitors, uses_wq)
 
 
 def _finite_or_inf(x: ca.MX) -> ca.MX:
@@ -321,8 +329,10 @@ def reference_step_function(syn: Synthesis, phase: int) -> ca.Function:
     if syn.uses_monitors:
         later.append(ca.MX.sym("mon", syn.nmon))
     motion = later[:2] + [hm] if syn.uses_motion else []
-    at, lb, ub, w, lo, hi, _y, _c = syn.data(qm, pm, tm, *extra, *motion,
-                                             *later[2 if syn.uses_motion else 0:])
+    at, lb, ub, w, lo, hi, _y, _c, *wq_p = syn.data(qm, pm, tm, *extra, *motion,
+                                                    *later[2 if syn.uses_motion else 0:])
+    if wq_p:  # runtime joint weights
+        wq = wq_p[0]
     lb, ub = _finite_or_inf(lb), _finite_or_inf(ub)
     h_eff = ca.fmin(ca.fmax(hm, 0), STEP_H_MAX)
     opts = {"error_on_fail": False, "printLevel": "none"}

@@ -19,6 +19,7 @@
 #define PINCH_GRASP_ARG_MON 4
 #define PINCH_GRASP_NMON 0
 #define PINCH_GRASP_NMON1 1
+#define PINCH_GRASP_USES_WQ 0
 #define PINCH_GRASP_EPS 1e-06
 #define PINCH_GRASP_FIX_TOL 1e-09
 #define PINCH_GRASP_PRIMAL_TOL 1e-09
@@ -137,6 +138,7 @@ struct pinch_grasp_work_s {
     double qdot_prev[PINCH_GRASP_NV], acc_prev[PINCH_GRASP_NV];
     double mon[PINCH_GRASP_NMON1];
     int finished;
+    double wq[PINCH_GRASP_NV];         /* joint weights of this step, when parameters (USES_WQ) */
     double slack[PINCH_GRASP_NR1];     /* found slack of each active row */
     double vrow[PINCH_GRASP_NR1];      /* A qdot of each row at its level's solution */
     int pin_ineq[PINCH_GRASP_NR1];     /* row met by its level: an inequality in the levels below */
@@ -1075,7 +1077,15 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
     res[5] = w->hi;
     res[6] = w->y;
     res[7] = w->cond;
+#if PINCH_GRASP_USES_WQ
+    res[8] = w->wq;
+#endif
     if (pinch_grasp_data(arg, res, w->cg_iw, w->cg_w, 0)) return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_NONFINITE_DATA);
+#if PINCH_GRASP_USES_WQ
+    for (i = 0; i < PINCH_GRASP_NV; ++i) /* joint weights read from parameters: finite, > 0 */
+        if (!isfinite(w->wq[i]) || !(w->wq[i] > 0.0))
+            return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_NONFINITE_DATA);
+#endif
     for (i = 0; i < PINCH_GRASP_NR; ++i)
         if (isnan(w->lb[i]) || isnan(w->ub[i]) || !isfinite(w->w[i]) || !(w->w[i] > 0.0))
             return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_NONFINITE_DATA);
@@ -1094,7 +1104,7 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
     for (i = 0; i < PINCH_GRASP_NV * PINCH_GRASP_NV; ++i) w->Q[i] = 0.0;
     for (i = 0; i < PINCH_GRASP_NV; ++i) {
         w->Q[i * PINCH_GRASP_NV + i] = 1.0;
-        w->sw[i] = sqrt(pinch_grasp_wq[i]);
+        w->sw[i] = sqrt(PINCH_GRASP_USES_WQ ? w->wq[i] : pinch_grasp_wq[i]);
         w->isw[i] = 1.0 / w->sw[i];
         /* the first stage's start point (see fallback): 0 clipped to the bounds */
         w->u[i] = pinch_grasp_clip(0.0, w->lo[i], w->hi[i]) * w->sw[i];
