@@ -437,6 +437,9 @@ class TaskProgram:
     # qdot, in order, when it is not one velocity per coordinate of q (locked joints,
     # joints with several coordinates); empty otherwise (see `dofs`)
     velocities: tuple[Velocity, ...] = field(default=(), metadata=OMIT_DEFAULT)
+    # joint weights read from runtime parameters: (velocity name, parameter); the
+    # velocity's `weight` holds the parameter's default
+    weight_params: tuple[tuple[str, ParamRef], ...] = field(default=(), metadata=OMIT_DEFAULT)
 
     @property
     def nq(self) -> int:

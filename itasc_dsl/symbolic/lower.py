@@ -201,7 +201,8 @@ class _Lowering:
             constraint_meta=meta, spec_source=pr.source, extra_manifest=extra,
             motion=self.motion, monitors=self.mon if pr.monitors else None,
             monitor_conditions=tuple(monitor_conditions),
-            monitor_names=tuple(m.name for m in pr.monitors), safe_bounds=safe, **velocity)
+            monitor_names=tuple(m.name for m in pr.monitors), safe_bounds=safe,
+            joint_weight_expr=_joint_weights(self), **velocity)
 
     # -- scene
 
@@ -437,6 +438,21 @@ def _index_value(lw: _Lowering, index: ir.Index) -> ca.SX:
                                      list(index.weights), index.damping)
 
 
+def _joint_weights(lw: _Lowering) -> ca.SX | None:
+    """W_q's diagonal as a function of p when a joint weight is a runtime parameter."""
+    pr = lw.program
+    if not pr.weight_params:
+        return None
+    by = dict(pr.weight_params)
+    items = []
+    for v in pr.dofs:
+        ref = by.get(v.name)
+        if ref is None and v.coordinate >= 0:
+            ref = by.get(pr.joints[v.coordinate].name)
+        items.append(lw.value(ref) if ref is not None else ca.SX(v.weight))
+    return ca.vertcat(*items)
+
+
 def _phases(lw: _Lowering, position: dict[str, int]
             ) -> tuple[list[Phase], list[ca.SX], list[int]]:
     """The phases (their constraints by position, transitions and finish condition as
@@ -512,6 +528,8 @@ def _parameters(pr: ir.TaskProgram, param_at: dict[str, int],
 
 def _manifest_extra(pr: ir.TaskProgram) -> dict:
     """The manifest's `extra` block: what runs and figures need beyond the ABI."""
+    weights = ({"joint_weight_params": {n: str(ref) for n, ref in pr.weight_params}}
+               if pr.weight_params else {})
     return {
         "compiler": f"itascc {__version__}",
         "spec": pr.source,
@@ -523,7 +541,7 @@ def _manifest_extra(pr: ir.TaskProgram) -> dict:
                                   for tr in ph.transitions],
         "disabled_constraints": [c.name for c in pr.constraints if not c.enabled],
         "flags": {name: value for name, value in pr.flags},
-    }
+    } | weights
 
 
 def _constant(e: ir.Expr) -> float:

@@ -37,6 +37,9 @@ class Context(Evaluator):
         self.joint_spans: dict[str, Span] = {}
         self.initial: dict[str, tuple[float, Span]] = {}
         self.weights: dict[str, float] = {}
+        # joint weights read from a runtime parameter (`weight arm = w_arm`): velocity
+        # name -> the parameter; `weights` holds its default
+        self.weight_params: dict[str, ir.ParamRef] = {}
         # coordinates of q: name -> model.robot.Coordinate; robot -> its coordinates in
         # order; mimic joints -> the joint they follow; coordinates `control` leaves out
         self.coordinate_info: dict[str, Any] = {}
@@ -68,6 +71,23 @@ class Context(Evaluator):
                             for k, cls in (("constraint", syntax.Constraint),
                                            ("phase", syntax.Phase))
                             if isinstance(i, cls)}
+
+    def runtime_weight(self, joint: str, v: ir.Expr, span: Span) -> float:
+        """A joint weight: a positive number, or a runtime parameter (recorded in
+        `weight_params`, its default checked); the value to compile in (the default)."""
+        if isinstance(v, ir.Num):
+            return self.positive(v.value, span, "a joint weight")
+        if not isinstance(v, ir.ParamRef):
+            raise WrongType("a joint weight read at runtime is a parameter (`weight arm = "
+                            "w_arm`, or a vector parameter's entry `w[0]`), not an "
+                            "expression of one", span)
+        prm = next(x for x in self.params if x.name == v.name)
+        default = prm.default[v.index or 0]
+        if not default > 0:
+            raise BadValue(f"a joint weight must be positive; parameter `{v}`'s default is "
+                           f"{default:g}", span)
+        self.weight_params[joint] = v
+        return default
 
     def output_value(self, ref: syntax.Ref) -> Value:
         """The outputs ``ref`` names as a value (``outputs.output_value``, which

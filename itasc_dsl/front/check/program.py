@@ -60,4 +60,4 @@ def program(ck: Context, joints: tuple[ir.Joint, ...], constraints: list[ir.Cons
         spec_dir=str(ck.source.directory.resolve()),
         uncertain=tuple(ck.uncertain), sensors=tuple(ck.sensors),
         models=tuple(ck.robot_models[r.name] for r in of("robot")), velocities=velocities,
-        monitors=tuple(ck.monitors))
+        monitors=tuple(ck.monitors), weight_params=tuple(ck.weight_params.items()))

@@ -236,12 +236,11 @@ def initial(ck: Context, stmt: syntax.Initial, robot: str) -> None:
 
 def joint_weight(ck: Context, stmt: syntax.JointWeight, robot: str) -> None:
     if stmt.target.name in ck.velocity_only:  # a base's `_v`, a ball's `_wx`
-        v = ck.number(stmt.value, PLAIN, "a joint weight")
-        ck.weights[stmt.target.name] = ck.positive(v, stmt.value.span, "a joint weight")
-        return
-    joints = ck.joints_of(stmt.target, robot)
-    if not joints:
-        return
-    values = ck.sized(stmt.value, len(joints), PLAIN, "a joint weight")
-    for j, v in zip(joints, values, strict=True):
-        ck.weights[j] = ck.positive(v.value, stmt.value.span, "a joint weight")  # type: ignore
+        names: tuple[str, ...] = (stmt.target.name,)
+    else:
+        names = ck.joints_of(stmt.target, robot) or ()
+        if not names:
+            return
+    values = ck.sized(stmt.value, len(names), PLAIN, "a joint weight", runtime=True)
+    for j, v in zip(names, values, strict=True):
+        ck.weights[j] = ck.runtime_weight(j, v, stmt.value.span)
