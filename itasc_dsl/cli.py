@@ -9,6 +9,7 @@ bug: the message asks for a report, no traceback unless ``ITASC_DEBUG=1``).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 import traceback
@@ -16,7 +17,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from .errors import ItascError, SpecErrors, UsageError
-from .front.diagnostics import Diagnostic, render
+from .front.diagnostics import Diagnostic, printable, render
 from .front.source import Source
 from .version import __version__
 
@@ -34,15 +35,25 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     except ItascError as e:
         where = f"{e.span}: " if e.span is not None else ""
-        print(f"itascc: {where}error: {e.message}", file=sys.stderr)
+        # a path or a name from the spec may hold terminal escapes: never print them raw
+        print(printable(f"itascc: {where}error: {e.message}", keep="\n\t"), file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print("itascc: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `itascc ... | head`: the reader has gone; say nothing
+        with contextlib.suppress(OSError, ValueError, AttributeError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
+    except OSError as e:  # a folder that cannot be written, a full disk: not a bug
+        what = f" `{e.filename}`" if e.filename else ""
+        print(printable(f"itascc: error: cannot write or read{what}: {e.strerror or e}"),
+              file=sys.stderr)
+        return 1
     except Exception as e:  # noqa: BLE001 - last line of defence: no traceback for users
         if os.environ.get("ITASC_DEBUG"):
             traceback.print_exc()
-        print(f"itascc: internal error: {type(e).__name__}: {e}\n"
+        print(printable(f"itascc: internal error: {type(e).__name__}: {e}", keep="\n") + "\n"
               "This is a bug in itascc; please report it with the spec "
               "(set ITASC_DEBUG=1 for a traceback).", file=sys.stderr)
         return 3
@@ -65,8 +76,9 @@ def _parser() -> argparse.ArgumentParser:
     def spec_arg(c: argparse.ArgumentParser) -> None:
         c.add_argument("spec", metavar="SPEC", help="the .itasc file")
         c.add_argument("--set", metavar="NAME=VALUE", action="append", default=[],
-                       help="override a flag (on/off) or a constant (a number in SI units); "
-                            "may be repeated")
+                       help="override a flag (on/off) or a constant (a value, with a unit that "
+                            "fits the constant's, e.g. `k=2 1/s`, or a plain number in SI "
+                            "units); may be repeated")
 
     c = command("check", "check a spec; print every error and warning", _check)
     spec_arg(c)
@@ -132,6 +144,11 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--view", action="store_true", help="open the MuJoCo viewer if possible")
     c.add_argument("--no-progress", action="store_true", help="no progress bar")
 
+    _sweep_parser(command("sweep", "many runs of the spec over object poses, parameters, "
+                          "--set values and scene options, on a local process pool or a Ray "
+                          "cluster; one result row per run (docs/sweep.md)", _sweep),
+                  spec_arg)
+
     c = command("lsp", "a Language Server Protocol server over stdio, for editors "
                 "(docs/editors.md)", _lsp)
     c.add_argument("--stdio", action="store_true",
@@ -170,9 +187,25 @@ def _load(args: argparse.Namespace) -> tuple[Source, object]:
     return source, pipe.parse(source)
 
 
+def _other_sources(diags: Sequence[Diagnostic], source: Source | None) -> dict[str, Source]:
+    """The texts of the other files the diagnostics point into (imported specs), read
+    again by the names they carry, so that their carets are drawn from the right file."""
+    from .front.parser import read_source
+
+    if source is None:  # the spec itself could not be read: it imported nothing
+        return {}
+    names = {sp.file for d in diags for sp in (d.span, *(n.span for n in d.notes))}
+    out = {}
+    for name in names - {source.name}:
+        with contextlib.suppress(ItascError):
+            out[name] = read_source(name)
+    return out
+
+
 def _print_diagnostics(diags: Sequence[Diagnostic], source: Source | None) -> None:
+    others = _other_sources(diags, source)
     for d in diags:
-        print(render(d, source), file=sys.stderr)
+        print(render(d, source, others), file=sys.stderr)
     errors = sum(1 for d in diags if d.severity == "error")
     warnings = len(diags) - errors
     parts = []
@@ -209,17 +242,40 @@ def _fmt(args: argparse.Namespace) -> int:
         return 0 if text == source.text else 1
     if args.in_place:
         if text != source.text:
-            path = Path(args.spec)
-            tmp = path.with_name(path.name + ".itascc-tmp")
-            try:
-                tmp.write_text(text, encoding="utf-8")
-                os.replace(tmp, path)
-            except OSError as e:
-                tmp.unlink(missing_ok=True)
-                raise UsageError(f"cannot rewrite `{path}`: {e.strerror or e}") from None
+            _rewrite(Path(args.spec), text)
         return 0
     sys.stdout.write(text)
     return 0
+
+
+def _rewrite(path: Path, text: str) -> None:
+    """Replace the contents of ``path`` by ``text`` atomically, as ``fmt -i`` does.
+
+    A symlink is written through to its target (and stays a symlink); the new file keeps
+    the old one's permission bits (and owner, where allowed); the temporary file is made
+    by ``mkstemp`` in the target's folder (unpredictable name, O_EXCL, mode 0600 until it
+    is complete), so that no other file can be overwritten through it."""
+    import stat
+    import tempfile
+
+    real = Path(os.path.realpath(path))
+    tmp = None
+    try:
+        st = os.stat(real)
+        fd, tmp = tempfile.mkstemp(dir=real.parent, prefix=f".{real.name}.", suffix=".tmp")
+        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, stat.S_IMODE(st.st_mode))
+        with contextlib.suppress(OSError):  # only root may give a file away
+            os.chown(tmp, st.st_uid, st.st_gid)
+        os.replace(tmp, real)
+    except OSError as e:
+        if tmp is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+        raise UsageError(f"cannot rewrite `{path}`: {e.strerror or e}") from None
 
 
 def _dump(args: argparse.Namespace) -> int:
@@ -252,7 +308,7 @@ def _compile(args: argparse.Namespace) -> int:
     pipe.compile_program(program, out)  # type: ignore[arg-type]
     dt = time.perf_counter() - t0
     name = program.name  # type: ignore[attr-defined]
-    print(f"itascc: wrote {out}/{name}.c, .h, .yaml and lib{name}.so in {dt:.2f} s",
+    print(printable(f"itascc: wrote {out}/{name}.c, .h, .yaml and lib{name}.so in {dt:.2f} s"),
           file=sys.stderr)
     if args.timings:
         for stage, seconds in pipe.timings.items():
@@ -325,15 +381,178 @@ def _analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+#: `itascc run`: the largest control rate and number of control steps (the trace buffers
+#: hold every step: 1e7 steps of a 15-joint spec are about 5 GB)
+MAX_RATE_HZ = 1e6
+MAX_STEPS = 1e7
+
+
+def _check_timing(rate: float, duration: float | None) -> None:
+    """Refuse a control rate or duration that no run can have (UsageError)."""
+    import math
+
+    if not (math.isfinite(rate) and 0 < rate <= MAX_RATE_HZ):
+        raise UsageError(f"--rate must be a rate in (0, {MAX_RATE_HZ:g}] Hz, got {rate:g}")
+    if duration is None:
+        return
+    if not (math.isfinite(duration) and duration >= 0):
+        raise UsageError(f"--duration must be a time >= 0 s, got {duration:g}")
+    if duration * rate > MAX_STEPS:
+        raise UsageError(f"--duration {duration:g} s at {rate:g} Hz is {duration * rate:g} "
+                         f"control steps; the limit is {MAX_STEPS:g}")
+
+
 def _run(args: argparse.Namespace) -> int:
     from .sim.loop import run_spec
 
+    _check_timing(args.rate, args.duration)
     _checked(args)  # report spec errors before anything is built
     result = run_spec(args.spec, Path(args.out), scene=args.scene, duration=args.duration,
                       rate_hz=args.rate, overrides=_overrides(args),
                       progress=not args.no_progress, view=args.view,
                       package_path=args.package_path)
-    print(f"itascc: wrote {result.trace_path}", file=sys.stderr)
+    print(printable(f"itascc: wrote {result.trace_path}"), file=sys.stderr)
+    return 0
+
+
+def _sweep_parser(c: argparse.ArgumentParser, spec_arg) -> None:
+    spec_arg(c)
+    c.add_argument("-d", "--description", metavar="FILE",
+                   help="the sweep description (YAML): what varies, metrics, success "
+                        "conditions; the options below add to it and win over it")
+    c.add_argument("--vary", metavar="NAME=RANGE", action="append", default=[],
+                   help="an input and its values: LOW:HIGH:N (a grid), A,B,C (a list), "
+                        "[C+]uniform(LOW,HIGH) or [C+]normal(MEAN,SD) (random draws); NAME is "
+                        "pose.BODY.{x,y,z,roll,pitch,yaw}, param.NAME, set.NAME or "
+                        "scene.ELEMENT.ATTRIBUTE; may be repeated")
+    c.add_argument("--runs", metavar="N", type=int, help="number of random draws")
+    c.add_argument("--seed", metavar="S", type=int, help="seed of the draws (default 0)")
+    c.add_argument("--on", metavar="BODY=GEOM", action="append", default=[],
+                   help="draw again a pose whose BODY would not stand wholly on box GEOM")
+    c.add_argument("--simulation", choices=("physics", "kinematic"),
+                   help="MuJoCo with physics (default) or the ideal kinematic loop")
+    c.add_argument("--scene", metavar="MJCF", help="scene file (default: the spec's `scene`)")
+    c.add_argument("--duration", metavar="S", type=float,
+                   help="simulated seconds (default: until the last phase has run 6 s)")
+    c.add_argument("--rate", metavar="HZ", type=float, help="control rate (default 1000 Hz)")
+    c.add_argument("--metric", metavar="NAME=EXPRESSION", action="append", default=[],
+                   help="a summary number of each run, e.g. `r_end=abs(last(grasp.r))`")
+    c.add_argument("--success", metavar="CONDITION", action="append", default=[],
+                   help="a condition every successful run meets, e.g. `r_end < 0.02`, "
+                        "`no_limit_violation` (default: `reached_final_phase`)")
+    c.add_argument("--backend", choices=("local", "ray"), default="local",
+                   help="local process pool (default) or Ray (pip install "
+                        "'itasc-dsl[cluster]')")
+    c.add_argument("-j", "--jobs", metavar="N", type=int, default=os.cpu_count() or 1,
+                   help="worker processes (local; a local Ray's CPUs); default: all cores")
+    c.add_argument("--address", metavar="ADDR",
+                   help="Ray cluster to connect to (`auto`, or HOST:PORT of its head)")
+    c.add_argument("--retries", metavar="N", type=int, default=1,
+                   help="Ray: times a run whose worker died is tried again (default 1)")
+    c.add_argument("--timeout", metavar="S", type=float,
+                   help="wall-time limit of one run (default 600 s)")
+    c.add_argument("--out", metavar="DIR", default="out/sweep",
+                   help="results folder (default out/sweep): results.csv, summary, figures")
+    c.add_argument("--build-dir", metavar="DIR",
+                   help="where controllers are built (default OUT/build); a build whose "
+                        "generated code is unchanged is reused, so sweeps may share one")
+    again = c.add_mutually_exclusive_group()
+    again.add_argument("--resume", action="store_true",
+                       help="finish the sweep in --out (an error if there is none); "
+                            "rerunning the same command resumes too")
+    again.add_argument("--fresh", action="store_true",
+                       help="discard the results in --out and start over")
+    c.add_argument("--redo", metavar="OUTCOMES", default="",
+                   help="do again the runs recorded with these outcomes (comma-separated: "
+                        "failure, error, timeout, crash)")
+    c.add_argument("--dry-run", action="store_true", help="print the runs and stop")
+    c.add_argument("--no-progress", action="store_true", help="no progress line")
+    c.add_argument("--no-figures", action="store_true", help="no figures")
+
+
+def _sweep_description(args: argparse.Namespace):
+    from .tools.sweep.description import (
+        Description,
+        Law,
+        Variable,
+        load_description,
+        merge,
+        parse_cli_law,
+    )
+
+    base = load_description(args.description) if args.description else Description()
+    variables = [Variable(f"set.{k}", Law("fixed", (v,))) for k, v in _overrides(args).items()]
+    variables += [Variable(n, law) for n, law in map(parse_cli_law, args.vary)]
+    metrics = dict(base.metrics)
+    for item in args.metric:
+        name, eq, text = item.partition("=")
+        if not eq or not name.strip() or not text.strip():
+            raise UsageError(f"--metric expects NAME=EXPRESSION, got `{item}`")
+        metrics[name.strip()] = text.strip()
+    on = dict(base.on)
+    for item in args.on:
+        body, eq, geom = item.partition("=")
+        if not eq or not body.strip() or not geom.strip():
+            raise UsageError(f"--on expects BODY=GEOM, got `{item}`")
+        on[body.strip()] = geom.strip()
+    for name, value in (("--runs", args.runs), ("--jobs", args.jobs), ("--retries", args.retries)):
+        if value is not None and value < (0 if name == "--retries" else 1):
+            raise UsageError(f"{name} must be >= {0 if name == '--retries' else 1}, got {value}")
+    for name, value in (("--duration", args.duration), ("--rate", args.rate),
+                        ("--timeout", args.timeout)):
+        if value is not None and not (value > 0 and value < float("inf")):
+            raise UsageError(f"{name} must be > 0, got {value}")
+    if args.seed is not None and args.seed < 0:
+        raise UsageError(f"--seed must be >= 0, got {args.seed}")
+    return merge(base, variables=variables, runs=args.runs, seed=args.seed,
+                 simulation=args.simulation, duration=args.duration, rate_hz=args.rate,
+                 timeout_s=args.timeout, metrics=tuple(metrics.items()),
+                 success=tuple(base.success) + tuple(args.success), on=tuple(on.items()),
+                 scene=Path(args.scene).resolve() if args.scene else None)
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from .tools.sweep.plan import plan_sweep
+    from .tools.sweep.sweep import run_sweep
+
+    desc = _sweep_description(args)
+    if args.backend == "ray":
+        from .tools.sweep.ray_backend import check_address, import_ray
+
+        import_ray()  # before anything is built: a clear error if Ray is missing
+        if args.address:
+            check_address(args.address)
+    _checked(args)  # the spec's errors with carets, before anything is built
+    out = Path(args.out)
+    plan = plan_sweep(args.spec, desc, Path(args.build_dir) if args.build_dir else out / "build")
+    if args.dry_run:
+        names = [v.name for v in desc.variables]
+        print("\t".join(["run", "seed", *names]))
+        for r in plan.runs:
+            values = dict(r.values)
+            print("\t".join([str(r.index), str(r.seed)]
+                            + [repr(values[n]) if isinstance(values[n], float) else
+                               str(values[n]) for n in names]))
+        return 0
+    redo = [o.strip() for o in args.redo.split(",") if o.strip()]
+    try:
+        report = run_sweep(plan, out, backend=args.backend, jobs=args.jobs,
+                           address=args.address, fresh=args.fresh, resume=args.resume,
+                           redo=redo, progress=not args.no_progress,
+                           figures=not args.no_figures, retries=args.retries)
+    except KeyboardInterrupt:
+        print(f"itascc sweep: interrupted; the finished runs are in {out / 'results.csv'}: "
+              "rerun the same command to do the others", file=sys.stderr)
+        return 130
+    s = report.summary
+    rate = s["success_rate"]
+    lo, hi = s["wilson95"]
+    print(f"itascc sweep: {s['recorded']} of {s['runs']} runs recorded ({report.resumed} "
+          f"resumed, {report.ran} run now"
+          + (f", {report.runs_per_minute:.1f} runs/min" if report.ran else "") + "); success "
+          + (f"{s['successes']}/{s['recorded']} ({100 * rate:.1f} %, Wilson 95 % "
+             f"{100 * lo:.1f}-{100 * hi:.1f} %)" if rate is not None else "-")
+          + f"; {report.results}, {out / 'summary.md'}", file=sys.stderr)
     return 0
 
 

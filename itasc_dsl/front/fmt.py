@@ -107,6 +107,8 @@ def _block(lines: list[_Line], head: str, node: object, body: list[tuple[str, ob
 def _item(item: syntax.Item, lines: list[_Line]) -> None:
     if isinstance(item, syntax.Task):
         _add(lines, f"task {item.name.name}", item)
+    elif isinstance(item, syntax.Import):
+        _add(lines, f'import "{item.path.value}" as {item.alias.name}', item)
     elif isinstance(item, syntax.Scene):
         _add(lines, f'scene "{item.path.value}"', item)
     elif isinstance(item, syntax.Flag):
@@ -132,6 +134,8 @@ def _item(item: syntax.Item, lines: list[_Line]) -> None:
         text = f"frame {item.name.name} on {item.on.name}"
         if item.part is not None and item.part_name is not None:
             text += f" {item.part} {item.part_name.name}"
+        elif item.part == "com":
+            text += " com"
         if item.position is not None:
             text += f" at {expr(item.position)}"
         _add(lines, text + _orientation(item.orientation), item)
@@ -144,7 +148,8 @@ def _item(item: syntax.Item, lines: list[_Line]) -> None:
             text += f" ({coords})"
         _add(lines, text, item)
     elif isinstance(item, syntax.Output):
-        _add(lines, f"output {item.name.name} = {item.ref.text}", item)
+        value = item.ref.text if item.ref is not None else expr(item.value)  # type: ignore
+        _add(lines, f"output {item.name.name} = {value}", item)
     elif isinstance(item, syntax.Index):
         opts = "".join(f" {o.key} {_option_value(o)}" for o in item.options)
         _add(lines, f"index {item.name.name}: {item.kind.name}{opts}", item)
@@ -158,8 +163,11 @@ def _item(item: syntax.Item, lines: list[_Line]) -> None:
         else:
             assert item.band is not None
             body = f"{item.side} {expr(item.band)}" if item.side else f"in {expr(item.band)}"
+            if item.away:
+                body = f"away from limits by {expr(item.band)}"
         opts = "".join(f" {o.key} {_option_value(o)}" for o in item.options)
-        _add(lines, f"constraint {item.name.name}: {item.ref.text} {body}{opts}", item)
+        rate = f"{item.rate} " if item.rate else ""
+        _add(lines, f"constraint {item.name.name}: {rate}{item.ref.text} {body}{opts}", item)
     elif isinstance(item, syntax.Limits):
         _block(lines, "limits", item, [(_limit_stmt(s), s) for s in item.body])
     elif isinstance(item, syntax.Phase):
@@ -167,9 +175,13 @@ def _item(item: syntax.Item, lines: list[_Line]) -> None:
         for s in item.body:
             if isinstance(s, syntax.Activate):
                 body.append((f"activate {', '.join(n.name for n in s.names)}", s))
+            elif isinstance(s, syntax.Finish):
+                body.append((f"finish when {condition(s.condition)}", s))
             else:
                 body.append((f"next {s.target.name} when {condition(s.condition)}", s))
         _block(lines, f"phase {item.name.name}", item, body)
+    elif isinstance(item, syntax.Monitor):
+        _add(lines, f"monitor {item.name.name}: {condition(item.condition)}", item)
     elif isinstance(item, syntax.Avoid):
         text = "avoid " + ", ".join(n.name for n in item.left)
         if item.right:
@@ -220,6 +232,11 @@ def _limit_stmt(s: syntax.LimitStmt) -> str:
         return f"position {s.joint.name} in {expr(s.value)}"
     if isinstance(s, syntax.VelocityLimit):
         return f"velocity {s.joint.name} <= {expr(s.value)}"
+    if isinstance(s, syntax.RateLimit):
+        body = f"{s.side} {expr(s.band)}" if s.side else f"in {expr(s.band)}"
+        return f"{s.rate} {s.ref.text} {body}"
+    if isinstance(s, syntax.MotionLimit):
+        return f"{s.kind} {s.joint.name} <= {expr(s.value)}"
     return f"gain {expr(s.value)}"
 
 
@@ -228,6 +245,8 @@ def _orientation(o: syntax.Orientation | None) -> str:
 
 
 def _option_value(o: syntax.Option) -> str:
+    if o.key == "while":  # a condition
+        return condition(o.value)  # type: ignore[arg-type]
     return o.value.name if isinstance(o.value, syntax.Ident) else expr(o.value)
 
 
@@ -236,6 +255,13 @@ def _target(t: syntax.Target) -> str:
         return expr(t.value)
     if isinstance(t, syntax.Hold):
         return "hold"
+    if isinstance(t, syntax.Profile):
+        limits = f"speed {expr(t.speed)} acceleration {expr(t.acceleration)}"
+        if t.profile == "waypoints":
+            return f"waypoints {', '.join(expr(p) for p in t.points)} {limits}"
+        if t.relative or t.start is None:
+            return f"trapezoid by {expr(t.end)} {limits}"  # type: ignore[arg-type]
+        return f"trapezoid {expr(t.start)} to {expr(t.end)} {limits}"  # type: ignore
     if t.relative or t.start is None:
         return f"{t.profile} by {expr(t.end)} over {expr(t.duration)}"
     return f"{t.profile} {expr(t.start)} to {expr(t.end)} over {expr(t.duration)}"
@@ -250,6 +276,8 @@ def expr(e: syntax.Expr, prec: int = 0) -> str:
         return e.text
     if isinstance(e, syntax.Name):
         return e.name
+    if isinstance(e, syntax.Ref):
+        return e.text
     if isinstance(e, syntax.Vector):
         return "[" + ", ".join(expr(x) for x in e.items) + "]"
     if isinstance(e, syntax.Call):
@@ -275,4 +303,10 @@ def condition(c: syntax.Condition, prec: int = 0) -> str:
         return f"elapsed {c.op} {expr(c.value)}"
     if isinstance(c, syntax.CondCompare):
         return f"{c.ref.text} {c.op} {expr(c.value)}"
+    if isinstance(c, syntax.CondRate):
+        if c.tolerance is not None:
+            return f"rate {c.ref.text} within {expr(c.tolerance)} of {expr(c.value)}"
+        return f"{c.kind} {c.ref.text} {c.op} {expr(c.value)}"
+    if isinstance(c, syntax.CondMonitor):
+        return c.name.name
     return f"{c.ref.text} within {expr(c.tolerance)} of {expr(c.value)}"

@@ -78,19 +78,25 @@ class WithUnit:
     unit_span: Span
 
 
-Expr = Union[Number, Name, Call, Unary, Binary, Vector, WithUnit]
-
-
 @dataclass(frozen=True)
 class Ref:
-    """A dotted reference to an output: ``grasp.r``, ``q.arm_j1``, ``i_z``."""
+    """A dotted reference to an output: ``grasp.r``, ``q.arm_j1``, ``i_z``, or some
+    coordinates of a chain, ``place.(x, y, z)`` (``subset``). In an expression (an
+    ``output`` statement's) a dotted name is a Ref too."""
 
     parts: tuple[Ident, ...]
     span: Span
+    subset: tuple[Ident, ...] | None = None
 
     @property
     def text(self) -> str:
-        return ".".join(p.name for p in self.parts)
+        head = ".".join(p.name for p in self.parts)
+        if self.subset is None:
+            return head
+        return f"{head}.({', '.join(s.name for s in self.subset)})"
+
+
+Expr = Union[Number, Name, Call, Unary, Binary, Vector, WithUnit, Ref]
 
 
 @dataclass(frozen=True)
@@ -105,6 +111,16 @@ class Comment:
 @dataclass(frozen=True)
 class Task:
     name: Ident
+    span: Span
+
+
+@dataclass(frozen=True)
+class Import:
+    """``import "PATH" as NAME``: the declarations and constraints of another spec, their
+    names prefixed ``NAME.`` (``front/imports.py``)."""
+
+    path: Str
+    alias: Ident
     span: Span
 
 
@@ -234,9 +250,14 @@ class Chain:
 
 @dataclass(frozen=True)
 class Output:
+    """``output NAME = REF`` (an alias: ``ref``) or ``output NAME = EXPR`` (an output
+    defined by an expression over outputs, parameters and constants: ``value``, and
+    ``ref`` None)."""
+
     name: Ident
-    ref: Ref
+    ref: Ref | None
     span: Span
+    value: Expr | None = None
 
 
 @dataclass(frozen=True)
@@ -285,13 +306,29 @@ class Ramp:
 
 
 @dataclass(frozen=True)
+class Profile:
+    """``trapezoid a to b speed v acceleration a`` (``start`` None: ``trapezoid by d ...``,
+    ``end`` the change), or ``waypoints P0, P1, ... speed v acceleration a`` (``points``):
+    a motion limited in speed and acceleration, all outputs of a vector together."""
+
+    profile: str  # "trapezoid" | "waypoints"
+    start: Expr | None
+    end: Expr | None
+    speed: Expr
+    acceleration: Expr
+    span: Span
+    points: tuple[Expr, ...] = ()
+    relative: bool = False
+
+
+@dataclass(frozen=True)
 class Hold:
     """``-> hold``: keep the value the output had when the phase started."""
 
     span: Span
 
 
-Target = Union[Constant, Ramp, Hold]
+Target = Union[Constant, Ramp, Hold, Profile]
 
 
 @dataclass(frozen=True)
@@ -304,6 +341,12 @@ class Constraint:
     options: tuple[Option, ...]  # gain, priority, weight, if
     span: Span
     side: str | None = None  # ">=" or "<=": a one-sided band (`y >= b`, `y <= b`)
+    # "rate": on the output's rate, rows on A qdot (`rate c.z in [-0.1, 0.1] m/s`);
+    # "speed": on the norm of a vector output's rate (`speed c.(x, y, z) <= 0.2 m/s`)
+    rate: str | None = None
+    # `q.GROUP away from limits by MARGIN`: `band` holds the margin (a fraction of each
+    # joint's range, or a length or angle), `kind` is "band"
+    away: bool = False
 
 
 @dataclass(frozen=True)
@@ -326,7 +369,29 @@ class LimitGain:
     span: Span
 
 
-LimitStmt = Union[PositionLimit, VelocityLimit, LimitGain]
+@dataclass(frozen=True)
+class RateLimit:
+    """``rate REF in [lo, hi]``, ``rate REF <= v`` or ``speed REF <= v`` in ``limits``: a
+    velocity-level constraint above every priority. ``side`` as in Constraint."""
+
+    rate: str  # "rate" | "speed"
+    ref: Ref
+    band: Expr
+    side: str | None
+    span: Span
+
+
+@dataclass(frozen=True)
+class MotionLimit:
+    """``acceleration J <= a`` or ``jerk J <= j`` in ``limits`` (a joint or a group)."""
+
+    kind: str  # "acceleration" | "jerk"
+    joint: Ident
+    value: Expr
+    span: Span
+
+
+LimitStmt = Union[PositionLimit, VelocityLimit, LimitGain, RateLimit, MotionLimit]
 
 
 @dataclass(frozen=True)
@@ -409,6 +474,28 @@ class CondWithin:
 
 
 @dataclass(frozen=True)
+class CondRate:
+    """``rate REF < v`` (one output's rate) or ``speed REF < v`` (the norm of a vector
+    output's rates), the rates of the previous step; ``tolerance`` set for
+    ``rate REF within tol of v``."""
+
+    kind: str  # "rate" | "speed"
+    ref: Ref
+    op: str  # a comparison, or "within"
+    value: Expr
+    span: Span
+    tolerance: Expr | None = None
+
+
+@dataclass(frozen=True)
+class CondMonitor:
+    """A monitor's name: true once its condition has held in the current phase."""
+
+    name: Ident
+    span: Span
+
+
+@dataclass(frozen=True)
 class CondNot:
     operand: Condition
     span: Span
@@ -422,7 +509,8 @@ class CondBinary:
     span: Span
 
 
-Condition = Union[CondElapsed, CondCompare, CondWithin, CondNot, CondBinary]
+Condition = Union[CondElapsed, CondCompare, CondWithin, CondRate, CondMonitor, CondNot,
+                  CondBinary]
 
 
 @dataclass(frozen=True)
@@ -439,9 +527,27 @@ class Transition:
 
 
 @dataclass(frozen=True)
+class Finish:
+    """``finish when CONDITION``: the task is done (status DONE) once it holds."""
+
+    condition: Condition
+    span: Span
+
+
+@dataclass(frozen=True)
 class Phase:
     name: Ident
-    body: tuple[Activate | Transition, ...]
+    body: tuple[Activate | Transition | Finish, ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class Monitor:
+    """``monitor NAME: CONDITION``: latched (true from the step after its condition first
+    held until the phase changes); conditions and ``while`` options read it."""
+
+    name: Ident
+    condition: Condition
     span: Span
 
 
@@ -473,8 +579,8 @@ class Clearance:
 
 
 Item = Union[
-    Task, Flag, Const, Param, Robot, Scene, Object, Frame, Chain, Output, Index, Synergy,
-    Constraint, Limits, Phase, Avoid, Clearance, Uncertain, Sensor,
+    Task, Import, Flag, Const, Param, Robot, Scene, Object, Frame, Chain, Output, Index,
+    Synergy, Constraint, Limits, Phase, Monitor, Avoid, Clearance, Uncertain, Sensor,
 ]
 
 

@@ -19,8 +19,8 @@ from dataclasses import dataclass
 
 from ..errors import ModelError
 
-__all__ = ["RobotLoadError", "Joint", "Mimic", "Frame", "Coupling", "Coordinate", "Velocity",
-           "RobotModel", "JOINT_KINDS", "BASE_KINDS", "with_base", "prefixed", "finish",
+__all__ = ["RobotLoadError", "Joint", "Mimic", "Frame", "Body", "Coupling", "Coordinate",
+           "Velocity", "RobotModel", "JOINT_KINDS", "BASE_KINDS", "with_base", "prefixed", "finish",
            "IDENTITY", "Matrix4"]
 
 Matrix4 = tuple[tuple[float, float, float, float], ...]
@@ -112,6 +112,18 @@ class Frame:
 
 
 @dataclass(frozen=True)
+class Body:
+    """The mass of link `name`, rigidly attached to joint `parent` (-1: the base): `mass`
+    in kg (NaN: the file leaves it to be computed from the link's geoms, which is not
+    done here) and its centre of mass `com` (3,) in that joint's frame, metres."""
+
+    name: str
+    parent: int
+    mass: float
+    com: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
 class Coupling:
     """A coupling of the file that the kinematics does not honour (the joints involved are
     controlled independently): ``kind`` the element (``tendon``, ``equality weld``, ...),
@@ -161,6 +173,8 @@ class RobotModel:
     # default coordinates of joints with several (a free joint's pose in the file):
     # (joint name, values); others default to 0 (a quaternion to the identity)
     home: tuple[tuple[str, tuple[float, ...]], ...] = ()
+    # the links' masses (centre-of-mass outputs); massless links are left out
+    bodies: tuple[Body, ...] = ()
 
     @functools.cached_property
     def _joint_at(self) -> dict[str, int]:
@@ -274,7 +288,9 @@ def with_base(model: RobotModel, kind: str, name: str,
     base = Joint(name, kind, -1, mount, (0.0, 0.0, 1.0), -math.inf, math.inf, math.inf)
     joints = [base] + [dataclasses.replace(j, parent=j.parent + 1) for j in model.joints]
     frames = [dataclasses.replace(f, parent=f.parent + 1) for f in model.frames]
-    return dataclasses.replace(model, joints=tuple(joints), frames=tuple(frames))
+    bodies = [dataclasses.replace(b, parent=b.parent + 1) for b in model.bodies]
+    return dataclasses.replace(model, joints=tuple(joints), frames=tuple(frames),
+                               bodies=tuple(bodies))
 
 
 def prefixed(model: RobotModel, prefix: str) -> RobotModel:
@@ -290,11 +306,12 @@ def prefixed(model: RobotModel, prefix: str) -> RobotModel:
     return dataclasses.replace(
         model, joints=tuple(joint(j) for j in model.joints),
         frames=tuple(dataclasses.replace(f, name=prefix + f.name) for f in model.frames),
-        home=tuple((prefix + n, v) for n, v in model.home), prefix=prefix)
+        home=tuple((prefix + n, v) for n, v in model.home), prefix=prefix,
+        bodies=tuple(dataclasses.replace(b, name=prefix + b.name) for b in model.bodies))
 
 
 def finish(name: str, given: str, joints: list[Joint], frames: list[Frame],
-           couplings: list[Coupling]) -> RobotModel:
+           couplings: list[Coupling], bodies: list[Body] = ()) -> RobotModel:
     """The model of a reader's joints and frames: mimic chains resolved to independent
     joints, duplicate names refused."""
     seen: dict[str, str] = {}
@@ -329,4 +346,4 @@ def finish(name: str, given: str, joints: list[Joint], frames: list[Frame],
                                      "a cycle")
         resolved.append(dataclasses.replace(j, mimic=Mimic(lead.name, mult, off)))
     return RobotModel(name=name, path=given, joints=tuple(resolved), frames=tuple(frames),
-                      base=IDENTITY, couplings=tuple(couplings))
+                      base=IDENTITY, couplings=tuple(couplings), bodies=tuple(bodies))

@@ -71,6 +71,7 @@ if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
 
 import mujoco  # noqa: E402
 
+from ..backend.abi import status_value  # noqa: E402
 from ..errors import SceneError  # noqa: E402
 from .defaults import HOLD_TIME_S, MAX_DURATION_S, run_end  # noqa: E402,F401
 from .plant import Plant  # noqa: E402
@@ -88,6 +89,9 @@ from .trace import (  # noqa: E402
     trace_header,
     write_state,
 )
+
+# the status a controller returns once a phase's `finish when` has held: the run ends
+_DONE = status_value("DONE")
 
 __all__ = ["RunResult", "run_spec", "simulate", "Trace", "load_trace", "load_state"]
 
@@ -355,7 +359,7 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
                 if not fixed:
                     t_end = run_end(t)
                     bar.total = t_end
-            if t >= t_end - 1e-9:
+            if t >= t_end - 1e-9 or r.status == _DONE:  # DONE: the task says it is finished
                 break
             q_next = ctl.integrate(q_cmd, r.qdot, ctrl_dt)
             rate = (q_next - q_cmd) / ctrl_dt  # (NQ,) of the 1-dof coordinates: qdot

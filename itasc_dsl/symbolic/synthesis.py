@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import casadi as ca
 
@@ -72,6 +73,13 @@ class Synthesis:
     # and each sensor has its measurement function (q, chi) -> (h, H, valid)
     uses_u: bool = False
     sensors: tuple[ca.Function, ...] = ()
+    # the data function also takes the previous step (qdot_prev, acc_prev, h: acceleration
+    # and jerk limits, rate conditions) and the latched monitors (mon), after y0
+    uses_motion: bool = False
+    uses_monitors: bool = False
+    # the data function's last output is W_q's diagonal, a function of p (runtime joint
+    # weights, problem.joint_weight_expr)
+    uses_wq: bool = False
     # the collision part of the C (docs/collision.md); None without avoid or clearance
     collision: CollisionSynthesis | None = None
 
@@ -106,6 +114,17 @@ class Synthesis:
         dampings = [self.problem.constraints[self.row_constraint[r]].damping
                     for r in self.phase_rows[phase][level]]
         return max([EPS] + [d * d for d in dampings])
+
+    @property
+    def nmon(self) -> int:
+        return len(self.problem.monitor_conditions)
+
+    def data_inputs(self) -> list[str]:
+        """The names of the data function's inputs, in order."""
+        return (["q", "p", "tau"] + (["y0"] if self.uses_y0 else [])
+                + (["u"] if self.uses_u else [])
+                + (["qdot_prev", "acc_prev", "h"] if self.uses_motion else [])
+                + (["mon"] if self.uses_monitors else []))
 
     @property
     def max_level_rows(self) -> int:
@@ -152,6 +171,9 @@ def validate(problem: SymbolicProblem) -> None:
                               "per velocity")
     if any(not w > 0 for w in pr.joint_weights):
         raise ControllerError("joint_weights must be > 0")
+    wx = pr.joint_weight_expr
+    if wx is not None and (ca.SX(wx).shape != (n, 1) or ca.depends_on(wx, pr.q)):
+        raise ControllerError("joint_weight_expr must be (n, 1), a function of p only")
     if pr.reading_windows and (len(pr.reading_windows) != nq or
                                any(not lo < hi for lo, hi in pr.reading_windows)):
         raise ControllerError("reading_windows needs one [lo, hi] with lo < hi per joint")
@@ -207,12 +229,18 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
     cp = pr.collision
     c_rows = {pair.row for pair in cp.pairs if pair.row >= 0} if cp else set()
     c_outs = {k for k, _ in cp.clearances} if cp else set()
-    data, a_all, y, uses_y0 = _data_function(pr, c_rows, c_outs)
+    fn = _data_function(pr, c_rows, c_outs)
+    data, a_all, y, uses_y0 = fn.data, fn.a_all, fn.y, fn.uses_y0
     lo, hi = repaired_bounds(ca.SX(pr.qdot_lo), ca.SX(pr.qdot_hi))
     name = pr.name
     uses_u = pr.u is not None
     u_in = [pr.u] if uses_u else []
-    bounds = ca.Function(f"{name}_bounds", [q, p], ca.cse([ca.densify(lo), ca.densify(hi)]),
+    # the safe qdot's bounds: without acceleration and jerk limits, which need the
+    # previous step (a rejected input, a failure: the joints stop as fast as they may)
+    safe_lo, safe_hi = (repaired_bounds(ca.SX(pr.safe_bounds[0]), ca.SX(pr.safe_bounds[1]))
+                        if pr.safe_bounds is not None else (lo, hi))
+    bounds = ca.Function(f"{name}_bounds", [q, p],
+                         ca.cse([ca.densify(safe_lo), ca.densify(safe_hi)]),
                          ["q", "p"], ["lo", "hi"])
     outputs = ca.Function(f"{name}_outputs_cg", [q, p, *u_in],
                           ca.cse([ca.densify(y), ca.densify(ca.jacobian(y, q))]),
@@ -230,13 +258,25 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
     collision = None if cp is None else synthesize_collision(name, cp, q, p)
     return Synthesis(pr, data, bounds, outputs, levels, tuple(row_c), tuple(row_i),
                      tuple(row_l), tuple(phase_rows), uses_y0, curved, uses_u, sensors,
-                     collision)
+                     fn.uses_motion, fn.uses_monitors, fn.uses_wq, collision)
 
 
-def _data_function(pr: SymbolicProblem, c_rows=frozenset(), c_outs=frozenset()):
-    """``(q, p, tau[, y0][, u]) -> (At, lb, ub, w, lo, hi, y, cond)`` of a problem, with
-    the constraints ``c_rows`` and the outputs ``c_outs`` as placeholders (A = 0, no
-    bounds; y = 0) that the C fills. Returns (function, A (NR, NV), y, uses_y0)."""
+class _Data(NamedTuple):
+    """The QP data function of a problem and what it reads (see :func:`_data_function`)."""
+
+    data: ca.Function
+    a_all: ca.SX  # (NR, NV)
+    y: ca.SX  # (NY, 1), the placeholders 0
+    uses_y0: bool
+    uses_motion: bool
+    uses_monitors: bool
+    uses_wq: bool
+
+
+def _data_function(pr: SymbolicProblem, c_rows=frozenset(), c_outs=frozenset()) -> _Data:
+    """``(q, p, tau[, y0][, u][, qdot_prev, acc_prev, h][, mon]) -> (At, lb, ub, w, lo, hi,
+    y, cond[, wq])`` of a problem, with the constraints ``c_rows`` and the outputs
+    ``c_outs`` as placeholders (A = 0, no bounds; y = 0) that the C fills."""
     n = pr.nv
     a_blocks, lb_blocks, ub_blocks, w_blocks = [], [], [], []
     for ci, c in enumerate(pr.constraints):
@@ -267,6 +307,18 @@ def _data_function(pr: SymbolicProblem, c_rows=frozenset(), c_outs=frozenset()):
         ins, in_names = ins + [pr.y0], in_names + ["y0"]
     if pr.u is not None:
         ins, in_names = ins + [pr.u], in_names + ["u"]
+    # after u: the previous step and the latched monitors, when something reads them
+    reads = ca.vertcat(lb_all, ub_all, cond, lo, hi)
+    uses_motion = pr.motion is not None and any(
+        v.numel() and bool(ca.depends_on(reads, v)) for v in pr.motion)
+    if uses_motion:
+        assert pr.motion is not None
+        ins, in_names = ins + list(pr.motion), in_names + ["qdot_prev", "acc_prev", "h"]
+    uses_monitors = pr.monitors is not None and pr.monitors.numel() > 0
+    if uses_monitors:
+        ins, in_names = ins + [pr.monitors], in_names + ["mon"]
+    uses_wq = pr.joint_weight_expr is not None
+    wq_out = [ca.densify(ca.SX(pr.joint_weight_expr))] if uses_wq else []
     # ca.cse merges the structurally identical subexpressions that building the rows
     # separately leaves (the same kinematics in several chains, the index and its
     # gradient): the same values with fewer operations, and less C for gcc to compile.
@@ -274,11 +326,11 @@ def _data_function(pr: SymbolicProblem, c_rows=frozenset(), c_outs=frozenset()):
         f"{pr.name}_data",
         ins,
         ca.cse([ca.densify(a_all.T), ca.densify(lb_all), ca.densify(ub_all), ca.densify(w_all),
-                ca.densify(lo), ca.densify(hi), ca.densify(y), ca.densify(cond)]),
+                ca.densify(lo), ca.densify(hi), ca.densify(y), ca.densify(cond), *wq_out]),
         in_names,
-        ["At", "lb", "ub", "w", "lo", "hi", "y", "cond"],
+        ["At", "lb", "ub", "w", "lo", "hi", "y", "cond"] + (["wq"] if uses_wq else []),
     )
-    return data, a_all, y, uses_y0
+    return _Data(data, a_all, y, uses_y0, uses_motion, uses_monitors, uses_wq)
 
 
 def _finite_or_inf(x: ca.MX) -> ca.MX:
@@ -313,9 +365,20 @@ def reference_step_function(syn: Synthesis, phase: int) -> ca.Function:
     extra = [ym] if syn.uses_y0 else []
     if syn.uses_u:
         extra.append(ca.MX.sym("u", syn.problem.u.numel()))
+    # the previous step and the monitors, when the data function reads them (inputs after
+    # h and need: qdot_prev, acc_prev, mon)
+    later = []
+    if syn.uses_motion:
+        later += [ca.MX.sym("qdot_prev", n), ca.MX.sym("acc_prev", n)]
+    if syn.uses_monitors:
+        later.append(ca.MX.sym("mon", syn.nmon))
+    motion = later[:2] + [hm] if syn.uses_motion else []
     # the collision rows with their CasADi expressions (the C's data leaves them out)
-    data = syn.data if syn.collision is None else _data_function(pr)[0]
-    at, lb, ub, w, lo, hi, _y, _c = data(qm, pm, tm, *extra)
+    data = syn.data if syn.collision is None else _data_function(pr).data
+    at, lb, ub, w, lo, hi, _y, _c, *wq_p = data(qm, pm, tm, *extra, *motion,
+                                                *later[2 if syn.uses_motion else 0:])
+    if wq_p:  # runtime joint weights
+        wq = wq_p[0]
     lb, ub = _finite_or_inf(lb), _finite_or_inf(ub)
     h_eff = ca.fmin(ca.fmax(hm, 0), STEP_H_MAX)
     opts = {"error_on_fail": False, "printLevel": "none"}
@@ -367,8 +430,10 @@ def reference_step_function(syn: Synthesis, phase: int) -> ca.Function:
         fix_hi[own] = ca.if_else(met, ca.fmax(ub[own], v) + FIX_TOL, v)
         fixed_rows += own
     qdot = ca.fmin(ca.fmax(qdot, lo), hi)
-    return ca.Function(f"{pr.name}_ref_step_{phase}", [qm, pm, tm, *extra, hm, nm],
+    later_names = (["qdot_prev", "acc_prev"] if syn.uses_motion else []) + (
+        ["mon"] if syn.uses_monitors else [])
+    return ca.Function(f"{pr.name}_ref_step_{phase}", [qm, pm, tm, *extra, hm, nm, *later],
                        [qdot, slack, need_out],
                        ["q", "p", "tau"] + (["y0"] if syn.uses_y0 else [])
-                       + (["u"] if syn.uses_u else []) + ["h", "need"],
+                       + (["u"] if syn.uses_u else []) + ["h", "need"] + later_names,
                        ["qdot", "slack", "need_next"])

@@ -17,7 +17,7 @@ from .. import ir, syntax
 from ..diagnostics import Note, did_you_mean
 from ..source import Source, Span
 from ..units import ANGLE, FUNCTIONS, LENGTH, PLAIN, Dims
-from .evaluate import Evaluator
+from .evaluate import Evaluator, Value
 from .scope import KIND_WORDS, Decl, Quiet
 
 
@@ -37,6 +37,9 @@ class Context(Evaluator):
         self.joint_spans: dict[str, Span] = {}
         self.initial: dict[str, tuple[float, Span]] = {}
         self.weights: dict[str, float] = {}
+        # joint weights read from a runtime parameter (`weight arm = w_arm`): velocity
+        # name -> the parameter; `weights` holds its default
+        self.weight_params: dict[str, ir.ParamRef] = {}
         # coordinates of q: name -> model.robot.Coordinate; robot -> its coordinates in
         # order; mimic joints -> the joint they follow; coordinates `control` leaves out
         self.coordinate_info: dict[str, Any] = {}
@@ -53,8 +56,14 @@ class Context(Evaluator):
         # the `limits` block
         self.pos_limits: dict[str, tuple[float, float, Span]] = {}
         self.vel_limits: dict[str, tuple[float, Span]] = {}
+        # acceleration and jerk limits: joint -> (limit, span), and the monitors in order
+        self.acc_limits: dict[str, tuple[float, Span]] = {}
+        self.jerk_limits: dict[str, tuple[float, Span]] = {}
+        self.monitors: list[ir.Monitor] = []
         self.limit_gain = 10.0
         self.band_spans: dict[str, Span] = {}  # constraint -> span of its `[lower, upper]`
+        # outputs.output_value: how an expression reads outputs (set by `check`)
+        self.output_hook: Callable[[Context, syntax.Ref], Value] | None = None
         # geometric uncertainty (check/uncertainty.py): estimated coordinates, sensors
         self.uncertain: list[ir.UncertainCoordinate] = []
         self.sensors: list[ir.Sensor] = []
@@ -62,6 +71,37 @@ class Context(Evaluator):
                             for k, cls in (("constraint", syntax.Constraint),
                                            ("phase", syntax.Phase))
                             if isinstance(i, cls)}
+
+    def runtime_weight(self, joint: str, v: ir.Expr, span: Span) -> float:
+        """A joint weight: a positive number, or a runtime parameter (recorded in
+        `weight_params`, its default checked); the value to compile in (the default)."""
+        if isinstance(v, ir.Num):
+            return self.positive(v.value, span, "a joint weight")
+        if not isinstance(v, ir.ParamRef):
+            raise WrongType("a joint weight read at runtime is a parameter (`weight arm = "
+                            "w_arm`, or a vector parameter's entry `w[0]`), not an "
+                            "expression of one", span)
+        prm = next(x for x in self.params if x.name == v.name)
+        default = prm.default[v.index or 0]
+        if not default > 0:
+            raise BadValue(f"a joint weight must be positive; parameter `{v}`'s default is "
+                           f"{default:g}", span)
+        self.weight_params[joint] = v
+        return default
+
+    def output_value(self, ref: syntax.Ref) -> Value:
+        """The outputs ``ref`` names as a value (``outputs.output_value``, which
+        ``check`` installs as ``output_hook``: this module cannot import that family)."""
+        assert self.output_hook is not None
+        return self.output_hook(self, ref)
+
+    def frame_value(self, name: syntax.Name, what: str) -> Value:
+        frame = self.frame_ref(syntax.Ident(name.name, name.span))
+        if frame is None:
+            raise Quiet()
+        dims = LENGTH if what == "origin" else PLAIN
+        return Value(tuple(ir.FrameRef(frame, what, k) for k in range(3)), dims, True,
+                     name.span)
 
     def owns(self, name: syntax.Ident, node: Any) -> bool:
         """Whether `node` is the declaration of `name` (not a rejected duplicate)."""
@@ -154,6 +194,8 @@ class Context(Evaluator):
     def name_option(self, o: syntax.Option) -> syntax.Ident:
         if isinstance(o.value, syntax.Name):
             return syntax.Ident(o.value.name, o.value.span)
+        if isinstance(o.value, syntax.Ref) and len(o.value.parts) == 1:  # `setup.tool`
+            return o.value.parts[0]
         raise WrongType(f"`{o.key}` takes a name", o.value.span)
 
     def define(self, name: syntax.Ident, kind: str, node: Any) -> None:

@@ -15,7 +15,8 @@ def declare(ck: Context) -> None:
         syntax.Const: "const", syntax.Param: "param", syntax.Flag: "flag",
         syntax.Robot: "robot", syntax.Object: "object", syntax.Frame: "frame",
         syntax.Chain: "chain", syntax.Index: "index", syntax.Synergy: "synergy",
-        syntax.Output: "output", syntax.Clearance: "clearance", syntax.Sensor: "sensor",
+        syntax.Output: "output", syntax.Monitor: "monitor", syntax.Clearance: "clearance",
+        syntax.Sensor: "sensor",
     }
     seen_local: dict[tuple[str, str], Span] = {}
     tasks = [i for i in ck.spec.items if isinstance(i, syntax.Task)]
@@ -34,6 +35,8 @@ def declare(ck: Context) -> None:
         kind = kinds.get(type(item))
         if kind is not None:
             ck.define(item.name, kind, item)
+        if isinstance(item, syntax.Import):  # its alias prefixes the imported names
+            ck.define(item.alias, "import", item)
         if isinstance(item, syntax.Robot):
             for stmt in item.body:
                 if isinstance(stmt, syntax.Group):

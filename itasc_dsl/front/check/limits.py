@@ -19,6 +19,8 @@ from .context import Context
 def limits(ck: Context, item: syntax.Limits) -> None:
     for stmt in item.body:
         try:
+            if isinstance(stmt, syntax.RateLimit):  # a row above every priority:
+                continue  # checked with the constraints (constraints.rate_limit)
             if isinstance(stmt, syntax.LimitGain):
                 ck.limit_gain = ck.positive(
                     ck.number(stmt.value, RATE, "the limit gain"), stmt.value.span,
@@ -38,6 +40,15 @@ def limits(ck: Context, item: syntax.Limits) -> None:
             if not joints:
                 continue
             dims = ck.joint_dims(joints)
+            if isinstance(stmt, syntax.MotionLimit):
+                power = 2 if stmt.kind == "acceleration" else 3
+                mdims = (dims[0], dims[1], dims[2] - power)
+                what = "an acceleration limit" if stmt.kind == "acceleration" else "a jerk limit"
+                v = ck.positive(ck.number(stmt.value, mdims, what), stmt.value.span, what)
+                table = ck.acc_limits if stmt.kind == "acceleration" else ck.jerk_limits
+                for j in joints:
+                    table[j] = (v, stmt.span)
+                continue
             if isinstance(stmt, syntax.PositionLimit):
                 lo, hi = ck.vector(stmt.value, 2, dims, "a position limit [lower, upper]")
                 if not lo < hi:
@@ -81,7 +92,9 @@ def joints(ck: Context) -> tuple[ir.Joint, ...]:
                 f"initial value {show(q0)} of joint `{joint}` is outside its limits "
                 f"[{show(lo)}, {show(hi)}] (SI units: m, rad)", q0_span))
         joints.append(ir.Joint(joint, robot, model.quantity, lo, hi, vmax, q0,
-                               ck.weights.get(joint, 1.0), span, locked=locked))
+                               ck.weights.get(joint, 1.0), span, locked=locked,
+                               acceleration=ck.acc_limits.get(joint, (math.inf,))[0],
+                               jerk=ck.jerk_limits.get(joint, (math.inf,))[0]))
     return tuple(joints)
 
 

@@ -44,9 +44,12 @@ def program(ck: Context, joints: tuple[ir.Joint, ...], constraints: list[ir.Cons
     joint_outputs = sorted((o for o in ck.outputs.values() if o.kind == "joint"),
                            key=lambda o: joint_index[o.source])
     clearances = [o for o in ck.outputs.values() if o.kind == "clearance"]
-    outputs = tuple(features + indices + clearances + joint_outputs)
+    expressions = [o for o in ck.outputs.values() if o.kind == "expression"]
+    outputs = tuple(features + indices + clearances + joint_outputs + expressions)
     levels = max((c.level for c in constraints if c.enabled), default=0)
-    aliases = tuple((n, values[n]) for n in ck.decls if kinds[n] == "output" and values[n])
+    # (an expression output is an output of its own name, not an alias)
+    aliases = tuple((n, values[n]) for n in ck.decls
+                    if kinds[n] == "output" and values[n] and values[n] != n)
     flags = tuple((n, bool(values[n])) for n in ck.decls if kinds[n] == "flag")
     return ir.TaskProgram(
         name=name, source=Path(ck.source.name).name, flags=flags,
@@ -57,4 +60,5 @@ def program(ck: Context, joints: tuple[ir.Joint, ...], constraints: list[ir.Cons
         phases=phases, scene=scene, span=ck.spec.span,
         spec_dir=str(ck.source.directory.resolve()),
         uncertain=tuple(ck.uncertain), sensors=tuple(ck.sensors),
-        models=tuple(ck.robot_models[r.name] for r in of("robot")), velocities=velocities)
+        models=tuple(ck.robot_models[r.name] for r in of("robot")), velocities=velocities,
+        monitors=tuple(ck.monitors), weight_params=tuple(ck.weight_params.items()))

@@ -165,6 +165,10 @@ def sensor(ck: Context, item: syntax.Sensor) -> ir.Sensor | None:
             raise WrongType(f"frame `{name}` is on `{item.target.name}`, the object this "
                             "sensor measures: a sensor's frame is on the world or a robot",
                             o.value.span)
+        if f is not None and f.part == "com":
+            raise WrongType(f"frame `{name}` is at a centre of mass, which carries no "
+                            "sensor: put the sensor on a site or link of the robot",
+                            o.value.span)
     elif kind == "range":
         raise WrongType("a `range` sensor needs the frame its ray starts from: `from FRAME` "
                         "(the ray is the frame's z axis)", item.span)

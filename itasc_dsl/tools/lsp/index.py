@@ -39,7 +39,7 @@ DECL_KINDS: dict[type, str] = {
     syntax.Const: "const", syntax.Param: "param", syntax.Flag: "flag", syntax.Robot: "robot",
     syntax.Object: "object", syntax.Frame: "frame", syntax.Chain: "chain",
     syntax.Index: "index", syntax.Synergy: "synergy", syntax.Output: "output",
-    syntax.Sensor: "sensor", syntax.Clearance: "clearance",
+    syntax.Monitor: "monitor", syntax.Sensor: "sensor", syntax.Clearance: "clearance",
 }
 
 BUILTINS = ("pi", "world", "q")
@@ -99,7 +99,30 @@ def build_index(spec: syntax.Spec, models: dict[str, Any] | None = None) -> Symb
     return _Indexer(spec, dict(models or {})).run()
 
 
-class _Indexer:
+class _CollisionIndexer:
+    """The indexer's visits of `avoid` and `clearance` (docs/collision.md), a mixin of
+    :class:`_Indexer`, whose ``ix``, ``_use`` and ``_options`` they use."""
+
+    def _collision_names(self, names: Iterable[syntax.Ident]) -> None:
+        """Names of `avoid` and `clearance` (docs/collision.md): a declared robot, group
+        or object is that name; a shape, link or scene body comes from the files."""
+        for n in names:
+            if ("name", n.name) in self.ix.symbols:
+                self._use(n.span, ("name", n.name))
+            else:
+                self._use(n.span, ("collision", n.name))
+
+    def _avoid(self, item: syntax.Avoid) -> None:
+        self._collision_names(item.left + item.right)
+        self._options(item.options)
+        for n in item.excepted:
+            self._use(n.span, ("phase", n.name))
+
+    def _clearance(self, item: syntax.Clearance) -> None:
+        self._collision_names(item.left + item.right)
+
+
+class _Indexer(_CollisionIndexer):
     def __init__(self, spec: syntax.Spec, models: dict[str, Any]) -> None:
         self.spec = spec
         self.ix = SymbolIndex(models=models)
@@ -169,8 +192,11 @@ class _Indexer:
     # -- uses
 
     def _name(self, ident: syntax.Ident | syntax.Name) -> None:
-        """A name in the global namespace (or a builtin)."""
-        if ident.name in BUILTINS and ("name", ident.name) not in self.ix.symbols:
+        """A name in the global namespace (or a builtin; or an imported one, `setup.tool`,
+        which this document does not declare)."""
+        if "." in ident.name:
+            self._use(ident.span, ("imported", ident.name))
+        elif ident.name in BUILTINS and ("name", ident.name) not in self.ix.symbols:
             self._use(ident.span, ("builtin", ident.name))
         else:
             self._use(ident.span, ("name", ident.name))
@@ -179,6 +205,11 @@ class _Indexer:
         # The checker's order (joints_of): a joint of a robot first, then a group.
         if ident.name in self.joint_robot:
             self._use(ident.span, ("joint", ident.name))
+        elif "." in ident.name or (
+                ("name", ident.name) not in self.ix.symbols
+                and any(isinstance(i, syntax.Import) for i in self.spec.items)):
+            # an imported group (`setup.arm`), or a joint of an imported robot
+            self._use(ident.span, ("imported", ident.name))
         else:
             self._use(ident.span, ("name", ident.name))
 
@@ -201,11 +232,23 @@ class _Indexer:
                 stack.append(x.value)
             elif isinstance(x, syntax.Ident):
                 self._name(x)
+            elif isinstance(x, syntax.Ref):  # a dotted name in an output's expression
+                self._ref(x)
 
     def _ref(self, ref: syntax.Ref) -> None:
         first = ref.parts[0]
+        if len(ref.parts) > 1 and self._is_alias(first.name):
+            self._use(first.span, ("name", first.name))  # the alias of `setup.c.z`
+            for part in ref.parts[1:]:
+                self._use(part.span, ("imported", f"{first.name}.{part.name}"))
+            return
         if first.name == "q" and ("name", "q") not in self.ix.symbols:
             self._use(first.span, ("builtin", "q"))
+            if len(ref.parts) > 2 and self._is_alias(ref.parts[1].name):  # q.setup.arm
+                self._use(ref.parts[1].span, ("name", ref.parts[1].name))
+                self._use(ref.parts[2].span,
+                          ("imported", f"{ref.parts[1].name}.{ref.parts[2].name}"))
+                return
             for p in ref.parts[1:2]:
                 self._joint_or_group(p)
             return
@@ -213,10 +256,19 @@ class _Indexer:
         decl = self.ix.lookup(first.name)
         if decl is not None and decl.kind == "chain" and len(ref.parts) > 1:
             self._use(ref.parts[1].span, ("coord", first.name, ref.parts[1].name))
+        if decl is not None and decl.kind == "chain" and ref.subset:
+            for c in ref.subset:  # place.(x, y, z)
+                self._use(c.span, ("coord", first.name, c.name))
+
+    def _is_alias(self, name: str) -> bool:
+        return any(isinstance(i, syntax.Import) and i.alias.name == name
+                   for i in self.spec.items)
 
     def _options(self, options: Iterable[syntax.Option]) -> None:
         for o in options:
-            if isinstance(o.value, syntax.Ident):  # `if FLAG`
+            if o.key == "while":  # a condition
+                self._condition(o.value)
+            elif isinstance(o.value, syntax.Ident):  # `if FLAG`
                 self._name(o.value)
             elif o.key == "using" and isinstance(o.value, syntax.Name):
                 self._joint_or_group(syntax.Ident(o.value.name, o.value.span))
@@ -228,6 +280,9 @@ class _Indexer:
             self._expr(o.value)
 
     # -- statements (one method per item class, named after it)
+
+    def _import(self, item: syntax.Import) -> None:
+        self._define(("name", item.alias.name), "import", item.alias, item)
 
     def _const(self, item: syntax.Const) -> None:
         self._expr(item.value)
@@ -258,7 +313,9 @@ class _Indexer:
 
     def _frame(self, item: syntax.Frame) -> None:
         self._name(item.on)
-        if item.part is not None and item.part_name is not None:
+        if item.part == "com" and item.part_name is not None:  # `com GROUP`
+            self._joint_or_group(item.part_name)
+        elif item.part is not None and item.part_name is not None:
             self._use(item.part_name.span, (item.part, item.on.name, item.part_name.name))
         if item.position is not None:
             self._expr(item.position)
@@ -273,7 +330,10 @@ class _Indexer:
                 self._use(c.motion.span, ("motion", c.motion.name))
 
     def _output(self, item: syntax.Output) -> None:
-        self._ref(item.ref)
+        if item.ref is not None:
+            self._ref(item.ref)
+        else:
+            self._expr(item.value)
 
     def _index(self, item: syntax.Index) -> None:
         self._use(item.kind.span, ("index-kind", item.kind.name))
@@ -290,6 +350,10 @@ class _Indexer:
             self._expr(t.value)
         elif isinstance(t, syntax.Ramp):
             for e in (t.start, t.end, t.duration):
+                if e is not None:
+                    self._expr(e)
+        elif isinstance(t, syntax.Profile):
+            for e in (t.start, t.end, t.speed, t.acceleration, *t.points):
                 if e is not None:
                     self._expr(e)
         if item.band is not None:
@@ -314,35 +378,25 @@ class _Indexer:
         self._name(item.target)
         self._options(item.options)
 
-    def _collision_names(self, names: Iterable[syntax.Ident]) -> None:
-        """Names of `avoid` and `clearance` (docs/collision.md): a declared robot, group
-        or object is that name; a shape, link or scene body comes from the files."""
-        for n in names:
-            if ("name", n.name) in self.ix.symbols:
-                self._use(n.span, ("name", n.name))
-            else:
-                self._use(n.span, ("collision", n.name))
-
-    def _avoid(self, item: syntax.Avoid) -> None:
-        self._collision_names(item.left + item.right)
-        self._options(item.options)
-        for n in item.excepted:
-            self._use(n.span, ("phase", n.name))
-
-    def _clearance(self, item: syntax.Clearance) -> None:
-        self._collision_names(item.left + item.right)
-
     def _limits(self, item: syntax.Limits) -> None:
         for stmt in item.body:
-            if isinstance(stmt, (syntax.PositionLimit, syntax.VelocityLimit)):
+            if isinstance(stmt, syntax.RateLimit):
+                self._ref(stmt.ref)
+                self._expr(stmt.band)
+                continue
+            if isinstance(stmt, (syntax.PositionLimit, syntax.VelocityLimit,
+                                 syntax.MotionLimit)):
                 self._joint_or_group(stmt.joint)
             self._expr(stmt.value)
 
     def _phase(self, item: syntax.Phase) -> None:
         for stmt in item.body:
             if isinstance(stmt, syntax.Activate):
-                for n in stmt.names:
-                    self._use(n.span, ("constraint", n.name))
+                for n in stmt.names:  # (an imported one, `arm.spare`: not this document's)
+                    self._use(n.span, ("imported" if "." in n.name else "constraint",
+                                       n.name))
+            elif isinstance(stmt, syntax.Finish):
+                self._condition(stmt.condition)
             else:
                 self._use(stmt.target.span, ("phase", stmt.target.name))
                 self._condition(stmt.condition)
@@ -355,15 +409,17 @@ class _Indexer:
                 stack.extend((x.left, x.right))
             elif isinstance(x, syntax.CondNot):
                 stack.append(x.operand)
-            elif isinstance(x, syntax.CondElapsed):
-                self._expr(x.value)
-            elif isinstance(x, syntax.CondCompare):
-                self._ref(x.ref)
-                self._expr(x.value)
-            elif isinstance(x, syntax.CondWithin):
-                self._ref(x.ref)
-                self._expr(x.tolerance)
-                self._expr(x.value)
+            elif isinstance(x, syntax.CondMonitor):
+                self._name(x.name)
+            else:  # elapsed, a comparison, within, a rate: a reference and expressions
+                if not isinstance(x, syntax.CondElapsed):
+                    self._ref(x.ref)
+                for e in (x.value, getattr(x, "tolerance", None)):
+                    if e is not None:
+                        self._expr(e)
+
+    def _monitor(self, item: syntax.Monitor) -> None:
+        self._condition(item.condition)
 
 
 def _default_coordinates(chain_type: str) -> tuple[str, ...]:

@@ -15,10 +15,10 @@ extern "C" {
 #define PINCH_GRASP_NY 21        /* outputs */
 #define PINCH_GRASP_NPHASES 4
 #define PINCH_GRASP_NLEVELS 2  /* priority levels (level 0, the hard bounds, not counted) */
-#define PINCH_GRASP_ABI_VERSION 4  /* the ABI of docs/abi.md this controller implements */
+#define PINCH_GRASP_ABI_VERSION 5  /* the ABI of docs/abi.md this controller implements */
 /* identifies these generated sources: the library (pinch_grasp_build_id()), this header and
  * the manifest (build_id) of one build carry the same string */
-#define PINCH_GRASP_BUILD_ID "pinch_grasp-abi4-nq15-np7-ny21-e8b06572658570b1"
+#define PINCH_GRASP_BUILD_ID "pinch_grasp-abi5-nq15-np7-ny21-e21886f9cca47bd5"
 
 /* Return codes of pinch_grasp_step / pinch_grasp_outputs / pinch_grasp_init.
  * OK and RELAXED: qdot is the solution of the cascade.  The others: qdot is the safe
@@ -47,7 +47,10 @@ enum pinch_grasp_status {
     /* measure: taken before the estimator's horizon: too late to be used */
     PINCH_GRASP_MEASUREMENT_LATE = 9,
     /* measure: its model does not apply here (a modelled ray that misses): not used */
-    PINCH_GRASP_MEASUREMENT_UNUSABLE = 10
+    PINCH_GRASP_MEASUREMENT_UNUSABLE = 10,
+    /* solved, and the task is finished (a phase's `finish when` has held since
+     * pinch_grasp_init or pinch_grasp_set_phase) */
+    PINCH_GRASP_DONE = 11
 };
 
 /* bytes of the caller's workspace; the buffer must be aligned for double */

@@ -233,8 +233,8 @@ phases:
   - stay_x
   - stay_y
   transitions: []
-abi_version: 4
-build_id: pinch_grasp-abi4-nq15-np7-ny21-e8b06572658570b1
+abi_version: 5
+build_id: pinch_grasp-abi5-nq15-np7-ny21-e21886f9cca47bd5
 status_codes:
   ok:
     value: 0
@@ -273,6 +273,10 @@ status_codes:
     value: 10
     meaning: 'measure: the model does not apply to the reading here (a range whose modelled ray misses
       the object, a singular innovation covariance): not used'
+  done:
+    value: 11
+    meaning: 'solved, and the task is finished: a phase''s `finish when` condition has held (at this step
+      or before, since init or set_phase); qdot as for OK'
 solver:
   eps: 1.0e-06
   fix_tol: 1.0e-09
