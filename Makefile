@@ -6,7 +6,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: demo contacts claim2-map collision collision-mc uncertainty uncertainty-conveyor uncertainty-range test \
+.PHONY: demo contacts claim2-map collision collision-mc collision-sweep uncertainty uncertainty-conveyor uncertainty-range test \
 	golden lint fmt bench fuzz sanitize montecarlo montecarlo-wide montecarlo-ray robustness \
 	clean setup
 
@@ -34,6 +34,12 @@ collision: $(STAMP)
 
 collision-mc: $(STAMP)
 	$(BIN)/python -m scenarios.collision --out out/collision_mc --runs 200 --jobs 2 --doc
+
+# The same 200 placements on `itascc sweep` (examples/sweeps/collision_mc.yaml; the
+# controller's clearance as the measure, docs/collision.md), restartable.
+collision-sweep: $(STAMP)
+	$(BIN)/itascc sweep examples/specs/avoid_glass.itasc -d examples/sweeps/collision_mc.yaml \
+		--out out/collision_sweep
 
 # Claim 2 mapped over the table (docs/scenario.md), ~20 min; --doc refreshes docs/.
 claim2-map: $(STAMP)
