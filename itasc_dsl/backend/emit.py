@@ -320,6 +320,9 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
         "NMON1": max(syn.nmon, 1),
         # the data function's last output (res[8]) is W_q's diagonal (runtime weights)
         "USES_WQ": int(syn.uses_wq),
+        # an output reads `elapsed`: the outputs function takes tau after q, p (and u)
+        "USES_TIME": int(syn.uses_time),
+        "OUT_ARG_TAU": 2 + int(syn.uses_u),
     }
     defines = "".join(f"#define {U}_{k} {v}\n" for k, v in consts.items())
     defines += (

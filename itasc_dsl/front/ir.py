@@ -81,7 +81,16 @@ class FrameRef:
         return f"{self.what}({self.frame})[{self.index}]"
 
 
-Expr = Union[Num, ParamRef, Op, OutputRef, FrameRef]
+@dataclass(frozen=True)
+class Elapsed:
+    """``elapsed``, the time in the current phase (s; 0 when the phase starts), inside an
+    output's expression: outputs that move with time (a circle, a periodic motion)."""
+
+    def __str__(self) -> str:
+        return "elapsed"
+
+
+Expr = Union[Num, ParamRef, Op, OutputRef, FrameRef, Elapsed]
 
 
 def depends_on_state(e: Expr) -> bool:
@@ -90,6 +99,18 @@ def depends_on_state(e: Expr) -> bool:
     while stack:
         x = stack.pop()
         if isinstance(x, (OutputRef, FrameRef)):
+            return True
+        if isinstance(x, Op):
+            stack.extend(x.args)
+    return False
+
+
+def depends_on_time(e: Expr) -> bool:
+    """Whether ``e`` reads ``elapsed`` (the time in the current phase)."""
+    stack = [e]
+    while stack:
+        x = stack.pop()
+        if isinstance(x, Elapsed):
             return True
         if isinstance(x, Op):
             stack.extend(x.args)
@@ -491,7 +512,7 @@ def to_plain(node: Any) -> Any:
     """IR -> nested dicts/lists of str, int, float, bool; field order kept, spans short."""
     if isinstance(node, Span):
         return node.short
-    if isinstance(node, (Num, ParamRef, Op, OutputRef, FrameRef)):
+    if isinstance(node, (Num, ParamRef, Op, OutputRef, FrameRef, Elapsed)):
         return node.value if isinstance(node, Num) else str(node)
     if isinstance(node, Condition):
         return {"when": str(node), "at": node.span.short if node.span else None}

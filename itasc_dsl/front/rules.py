@@ -109,7 +109,10 @@ class ExpressionRules:
         return syntax.Number(str(n.children[0]), s)
 
     def r_name(self, n: Any, s: Span) -> syntax.Name:
-        self._not_keyword(n.children[0])
+        # `elapsed` is a keyword of conditions and, in an output's expression, the time in
+        # the current phase (the checker says where it may be used)
+        if str(n.children[0]) != "elapsed":
+            self._not_keyword(n.children[0])
         return syntax.Name(str(n.children[0]), s)
 
     def r_call(self, n: Any, s: Span) -> syntax.Call:

@@ -123,7 +123,10 @@ class _Lowering:
         self.frames: dict[str, ca.SX] = {}
         # geometric uncertainty (estimation.py): chi_u and their rates, when declared
         self.uncertainty = estimation.Uncertainty(program) if program.uncertain else None
-        self.ydot_u: ca.SX | None = None  # outputs' rate due to moving objects
+        # the outputs' rate at fixed q: from moving objects and from `elapsed` (dy/dtau);
+        # every row subtracts it (the feed-forward)
+        self.ydot_u: ca.SX | None = None
+        self.dy_dt: ca.SX | None = None  # (ny, 1) dy/dtau, when an output reads `elapsed`
 
     def run(self) -> SymbolicProblem:
         pr = self.program
@@ -152,7 +155,10 @@ class _Lowering:
         if not pr.trivial_velocities:  # rows per unit of qdot: dy/dq G(q)
             A_all = ca.mtimes(A_all, self.tangent) if y_items else ca.SX(0, pr.nv)
         self.y, self.A_all = y, A_all
-        self.ydot_u = estimation.feedforward(pr, y, self.p, self.param_at, self.uncertainty)
+        self.dy_dt = ca.jacobian(y, self.tau) if y_items and ca.depends_on(y, self.tau) \
+            else None
+        self.ydot_u = _with_time(estimation.feedforward(
+            pr, y, self.p, self.param_at, self.uncertainty), self.dy_dt)
         self.out_at = {o.name: k for k, o in enumerate(pr.outputs)}
         for alias, target in pr.aliases:
             self.out_at[alias] = self.out_at[target]
@@ -253,6 +259,8 @@ class _Lowering:
             return self.p[self.param_at[e.name] + (e.index or 0)]
         if isinstance(e, ir.OutputRef):
             return self.out_sx[e.name]
+        if isinstance(e, ir.Elapsed):  # the phase clock, the data function's input tau
+            return self.tau
         if isinstance(e, ir.FrameRef):
             T = self.frames[e.frame]
             col = {"origin": 3, "xaxis": 0, "yaxis": 1, "zaxis": 2}[e.what]
@@ -305,8 +313,9 @@ class _Lowering:
         gains = [self.value(g) for g in c.gains] if c.gains else None
         weight = (ca.vertcat(*[self.value(w) for w in c.weights]) if c.weights
                   else self.value(c.weight))
-        if c.rate is not None:
-            return rate_rows(c, A, weight, self.value)
+        if c.rate is not None:  # the rate of y(q, p, tau) is A qdot + dy/dtau
+            ff = self.dy_dt[idx] if self.dy_dt is not None else None
+            return rate_rows(c, A, weight, self.value, ff)
         if gains is not None:
             return self._rows_per_output(c, idx, y, A, gains, weight)
         gain = self.value(c.gain)
@@ -386,6 +395,16 @@ class _Lowering:
             lo.append(ca.fmax(vl, pl))
             hi.append(ca.fmin(vh, ph))
         return ca.vertcat(*lo), ca.vertcat(*hi)
+
+
+def _with_time(ydot_u: ca.SX | None, dy_dt: ca.SX | None) -> ca.SX | None:
+    """The moving objects' feed-forward ``ydot_u`` plus ``dy/dtau`` (None: none) when an
+    output reads ``elapsed``: a row on y(q, p, tau) asks ``A qdot = K (y_d - y) + ydot_d -
+    dy/dtau``, so that the output follows its own motion in time with no lag (exact:
+    CasADi's AD)."""
+    if dy_dt is None:
+        return ydot_u
+    return dy_dt if ydot_u is None else ydot_u + dy_dt
 
 
 def _frame_pose(lw: _Lowering, frame: ir.Frame) -> ca.SX:
@@ -489,11 +508,15 @@ def _condition(lw: _Lowering, c: ir.Condition) -> ca.SX:
     if c.op == "monitor":
         return lw.mon[lw.monitor_at[c.output or ""]] > 0.5
     qdot_prev = lw.motion[0]
+    # the rate of an output that reads `elapsed` has dy/dtau besides A qdot
+    ff = lw.dy_dt if lw.dy_dt is not None else ca.SX.zeros(lw.y.numel())
     if c.op == "speed":  # the norm of the outputs' rates at the previous step
-        rates = ca.mtimes(lw.A_all[[lw.out_at[o] for o in c.outputs], :], qdot_prev)
+        at = [lw.out_at[o] for o in c.outputs]
+        rates = ca.mtimes(lw.A_all[at, :], qdot_prev) + ff[at]
         return _compare(c.cmp or "<", ca.norm_2(rates), c.value)
     if c.op in ("rate", "rate_within"):
-        lhs = ca.mtimes(lw.A_all[lw.out_at[c.output or ""], :], qdot_prev)
+        k = lw.out_at[c.output or ""]
+        lhs = ca.mtimes(lw.A_all[k, :], qdot_prev) + ff[k]
         if c.op == "rate_within":
             return ca.fabs(lhs - c.value) <= c.tolerance
         return _compare(c.cmp or "<", lhs, c.value)

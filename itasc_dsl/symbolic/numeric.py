@@ -59,7 +59,9 @@ def evaluate(problem: SymbolicProblem, q: np.ndarray, tau: float) -> ProblemValu
         args.append(pr.u)
         vals.append(np.array(u_prior(pr.estimator), float))
     if pr.y0 is not None and pr.y0.numel():
-        y_at = ca.Function("y", args[:2] + args[3:], [y])(*vals[:2], *vals[3:])
+        # the outputs where the phase starts (elapsed = 0 for those that read it)
+        y_start = ca.substitute(y, pr.tau, ca.DM(0.0))
+        y_at = ca.Function("y", args[:2] + args[3:], [y_start])(*vals[:2], *vals[3:])
         args.append(pr.y0)
         vals.append(np.array(y_at).ravel())
     outs = [y, ca.densify(ca.jacobian(y, pr.q)) if y.numel() else ca.SX(0, pr.q.numel())]

@@ -183,6 +183,9 @@ def _solve_phase(program: ir.TaskProgram, problem, phase: str, start: np.ndarray
     q, p = problem.q, problem.p
     p_default = ca.DM(problem.param_defaults) if problem.param_defaults else ca.DM(0, 1)
     y = ca.substitute(problem.y, p, p_default) if program.np else problem.y
+    # outputs that read `elapsed` are solved for at the phase's start (elapsed = 0): the
+    # position-level problem has no time (docs/language.md)
+    y = ca.substitute(y, problem.tau, ca.DM(0.0))
     if problem.u is not None:  # uncertain objects: at their prior (docs/uncertainty.md)
         from .estimation import u_prior
 

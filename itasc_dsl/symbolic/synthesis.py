@@ -57,7 +57,7 @@ class Synthesis:
     # outputs at the phase start) only when a relative target uses it (uses_y0)
     data: ca.Function
     bounds: ca.Function  # (q, p) -> (lo, hi): repaired hard bounds, for the safe qdot
-    outputs: ca.Function  # (q, p) -> (y, dy_dq (ny x n))
+    outputs: ca.Function  # (q, p[, u][, tau]) -> (y, dy_dq (ny x n))
     levels: tuple[int, ...]
     row_constraint: tuple[int, ...]
     row_in_constraint: tuple[int, ...]
@@ -78,6 +78,9 @@ class Synthesis:
     # the data function's last output is W_q's diagonal, a function of p (runtime joint
     # weights, problem.joint_weight_expr)
     uses_wq: bool = False
+    # an output reads `elapsed`: the outputs function takes tau (the time in the phase)
+    # last, after u
+    uses_time: bool = False
 
     @property
     def nq(self) -> int:
@@ -272,9 +275,13 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
     bounds = ca.Function(f"{name}_bounds", [q, p],
                          ca.cse([ca.densify(safe_lo), ca.densify(safe_hi)]),
                          ["q", "p"], ["lo", "hi"])
-    outputs = ca.Function(f"{name}_outputs_cg", [q, p, *u_in],
+    uses_time = y.numel() > 0 and bool(ca.depends_on(y, tau))
+    t_in = [tau] if uses_time else []
+    outputs = ca.Function(f"{name}_outputs_cg", [q, p, *u_in, *t_in],
                           ca.cse([ca.densify(y), ca.densify(ca.jacobian(y, q))]),
-                          ["q", "p"] + (["u"] if uses_u else []), ["y", "dy_dq"])
+                          ["q", "p"] + (["u"] if uses_u else []) + (["tau"] if uses_time
+                                                                     else []),
+                          ["y", "dy_dq"])
     sensors = (estimation.sensor_functions(pr.estimator, name, q)
                if pr.estimator is not None else ())
     phase_rows = []
@@ -286,7 +293,7 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
     curved = tuple(bool(ca.depends_on(a_all[r, :], q)) for r in range(nr))
     return Synthesis(pr, data, bounds, outputs, levels, tuple(row_c), tuple(row_i),
                      tuple(row_l), tuple(phase_rows), uses_y0, curved, uses_u, sensors,
-                     uses_motion, uses_monitors, uses_wq)
+                     uses_motion, uses_monitors, uses_wq, uses_time)
 
 
 def _finite_or_inf(x: ca.MX) -> ca.MX:

@@ -34,26 +34,32 @@ def _infinite(e: ir.Expr) -> bool:
 
 
 def rate_rows(c: ir.Constraint, A: ca.SX, weight: ca.SX,
-              value: Callable[[ir.Expr], ca.SX]) -> Rows:
+              value: Callable[[ir.Expr], ca.SX], ff: ca.SX | None = None) -> Rows:
     """The rows of a velocity-level constraint: ``A`` (k, n) its outputs' Jacobian,
-    ``value`` the lowering's evaluation of an IR expression. No gain: the rates
-    themselves are bounded (``rate``), or their norm through the directions below
-    (``speed``)."""
+    ``value`` the lowering's evaluation of an IR expression, ``ff`` (k, 1) the outputs'
+    rate at fixed q (moving objects, ``elapsed``; None: 0), so that the rate is
+    ``A qdot + ff``. No gain: the rates themselves are bounded (``rate``), or their norm
+    through the directions below (``speed``)."""
     if c.rate == "speed":
         assert c.upper is not None
         D, cos_cover = speed_directions(len(c.outputs))
         rows = ca.mtimes(ca.DM(D), A)
         ub = ca.repmat(cos_cover * value(c.upper[0]), D.shape[0], 1)
+        if ff is not None:  # d_i' (A qdot + ff) <= v cos(theta)
+            ub = ub - ca.mtimes(ca.DM(D), ff)
         lb = -ca.inf * ca.DM.ones(D.shape[0], 1)
         w = weight if weight.numel() == 1 else ca.repmat(weight[0], D.shape[0], 1)
         return Rows(c.name, c.level, "band", rows, lb, ub, w, c.damping)
+    f = ff if ff is not None else ca.SX.zeros(len(c.outputs))
     if c.kind == "equality":
         assert c.target is not None
-        lb = ub = ca.vertcat(*[value(v) for v in c.target.end])
-    else:
+        lb = ub = ca.vertcat(*[value(v) - f[k] for k, v in enumerate(c.target.end)])
+    else:  # an absent bound stays infinite
         assert c.lower is not None and c.upper is not None
-        lb = ca.vertcat(*[-ca.inf if _infinite(v) else value(v) for v in c.lower])
-        ub = ca.vertcat(*[ca.inf if _infinite(v) else value(v) for v in c.upper])
+        lb = ca.vertcat(*[-ca.inf if _infinite(v) else value(v) - f[k]
+                          for k, v in enumerate(c.lower)])
+        ub = ca.vertcat(*[ca.inf if _infinite(v) else value(v) - f[k]
+                          for k, v in enumerate(c.upper)])
     return Rows(c.name, c.level, c.kind, A, lb, ub, weight, c.damping)
 
 

@@ -18,7 +18,7 @@ from ..units import (
 )
 from .context import Context
 from .evaluate import fold
-from .outputs import resolve
+from .outputs import reads_time, resolve
 
 
 def constraint(ck: Context, item: syntax.Constraint) -> ir.Constraint | None:
@@ -61,6 +61,8 @@ def _constraint(ck: Context, item: syntax.Constraint, opts: dict[str, syntax.Opt
             target = synergy_target(ck, item.target, synergy)
         else:
             target = trajectory(ck, item.target, len(outputs), dims)
+            if target.relative:
+                _not_timed(ck, outputs, item.target.span)
     else:
         assert item.band is not None
         if synergy is not None:
@@ -96,6 +98,17 @@ def _constraint(ck: Context, item: syntax.Constraint, opts: dict[str, syntax.Opt
                          gain, weight, damping, enabled, guard,
                          synergy.name if synergy is not None else None, item.span,
                          gains=gains, weights=weights)
+
+
+def _not_timed(ck: Context, outputs: tuple[str, ...], span) -> None:
+    """A relative target (`hold`, `by`) starts from the output's value where the phase
+    starts; an output that reads `elapsed` has none there (the clock restarts at 0 as the
+    phase starts, so its value jumps), so such a target on it is refused."""
+    for o in outputs:
+        if reads_time(ck, o):
+            raise WrongType(f"output `{o}` moves with `elapsed`, which restarts at 0 when "
+                            "the phase starts: it has no start value for `hold` or `by`; "
+                            "give the target as a value", span)
 
 
 def _away_from_limits(ck: Context, item: syntax.Constraint, outputs: tuple[str, ...],

@@ -21,6 +21,7 @@ from ..units import (
     FUNCTIONS,
     LENGTH,
     PLAIN,
+    TIME,
     VECTOR_FUNCTIONS,
     Dims,
     compatible,
@@ -197,6 +198,8 @@ class Evaluator:
     def _name_value(self, e: syntax.Name) -> Value:
         if e.name == "pi":
             return Value((ir.Num(math.pi),), PLAIN, False, e.span)
+        if e.name == "elapsed":
+            return self._elapsed(e)
         decl = self.decls.get(e.name)
         if decl is None:
             if e.name in self.broken:
@@ -224,6 +227,18 @@ class Evaluator:
                               [Note("defined here", decl.span)])
         v: Value = decl.value
         return Value(v.items, v.dims, v.vector, e.span)
+
+    def _elapsed(self, e: syntax.Name) -> Value:
+        """``elapsed``: the time in the current phase (s), a value of output expressions
+        only; anywhere else it would be a value that changes while the phase runs."""
+        if not self.output_scope:
+            raise WrongType("`elapsed` (the time in the current phase) can be used in "
+                            "`output NAME = EXPR` statements and in conditions "
+                            "(`elapsed > 2 s`), not in values; for a target that moves with "
+                            "time write an output (`output e = c.x - 0.1 m * "
+                            "cos(1 rad/s * elapsed)`) and constrain it, or use `ramp`",
+                            e.span)
+        return Value((ir.Elapsed(),), TIME, False, e.span)
 
     def _binary(self, e: syntax.Binary) -> Value:
         a, b = self._eval(e.left), self._eval(e.right)

@@ -62,7 +62,8 @@ def output_value(ck: Context, ref: syntax.Ref) -> Value:
 
 def expression_output(ck: Context, item: syntax.Output) -> None:
     """``output NAME = EXPR``: a new scalar output, a function of the configuration (and
-    of parameters), differentiated exactly like the others by the symbolic stage."""
+    of parameters and of ``elapsed``, the time in the phase), differentiated exactly like
+    the others by the symbolic stage."""
     assert item.value is not None
     ck.output_scope = True
     try:
@@ -76,6 +77,11 @@ def expression_output(ck: Context, item: syntax.Output) -> None:
     if quantity is None:
         raise UnitMismatch(f"an output is a length, an angle or a plain number; this one "
                            f"is {dims_name(v.dims)}", item.value.span)
+    if not ir.depends_on_state(v.items[0]) and ir.depends_on_time(v.items[0]):
+        raise WrongType("this expression depends on time but not on the robot's "
+                        "configuration: no motion can change it, so a constraint on it "
+                        "could never be met; combine it with an output (`c.x - 0.1 m * "
+                        "cos(1 rad/s * elapsed)`)", item.value.span)
     if not ir.depends_on_state(v.items[0]):
         raise WrongType("this expression does not depend on the robot's configuration: "
                         "an output reads outputs (`c.x`, `q.j1`, an index) or frames "
@@ -85,6 +91,27 @@ def expression_output(ck: Context, item: syntax.Output) -> None:
     ck.outputs[name] = ir.Output(name, "expression", name, 0, quantity, item.span,
                                  expression=v.items[0])
     ck.decls[name].value = name
+
+
+def reads_time(ck: Context, name: str) -> bool:
+    """Whether output ``name`` reads ``elapsed``, itself or through the outputs it reads."""
+    stack, seen = [name], set()
+    while stack:
+        n = stack.pop()
+        out = ck.outputs.get(n)
+        if n in seen or out is None or out.expression is None:
+            continue
+        seen.add(n)
+        if ir.depends_on_time(out.expression):
+            return True
+        todo = [out.expression]
+        while todo:
+            x = todo.pop()
+            if isinstance(x, ir.OutputRef):
+                stack.append(x.name)
+            elif isinstance(x, ir.Op):
+                todo.extend(x.args)
+    return False
 
 
 def resolve(ck: Context, ref: syntax.Ref) -> tuple[str, ...] | None:

@@ -234,7 +234,7 @@ phases:
   - stay_y
   transitions: []
 abi_version: 5
-build_id: pinch_grasp-abi5-nq15-np7-ny21-e28a8a7f5855683f
+build_id: pinch_grasp-abi5-nq15-np7-ny21-d313e594576d5364
 status_codes:
   ok:
     value: 0

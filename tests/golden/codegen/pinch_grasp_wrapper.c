@@ -20,6 +20,8 @@
 #define PINCH_GRASP_NMON 0
 #define PINCH_GRASP_NMON1 1
 #define PINCH_GRASP_USES_WQ 0
+#define PINCH_GRASP_USES_TIME 0
+#define PINCH_GRASP_OUT_ARG_TAU 2
 #define PINCH_GRASP_EPS 1e-06
 #define PINCH_GRASP_FIX_TOL 1e-09
 #define PINCH_GRASP_PRIMAL_TOL 1e-09
@@ -1050,6 +1052,9 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
 #if PINCH_GRASP_NU > 0
         arg[2] = w->est.u;
 #endif
+#if PINCH_GRASP_USES_TIME
+        arg[PINCH_GRASP_OUT_ARG_TAU] = &tau; /* outputs that read `elapsed`, at this step's */
+#endif
         res[0] = w->y0;
         res[1] = 0;
         if (pinch_grasp_outputs_cg(arg, res, w->cg_iw, w->cg_w, 0) || !pinch_grasp_all_finite(w->y0, PINCH_GRASP_NY))
@@ -1216,6 +1221,9 @@ int pinch_grasp_outputs(void *work, double t, const double *q, const double *p, 
     const casadi_real *arg[PINCH_GRASP_SZ_ARG];
     casadi_real *res[PINCH_GRASP_SZ_RES];
     const double *pp = p ? p : pinch_grasp_p_default;
+#if PINCH_GRASP_USES_TIME
+    double tau;
+#endif
     if (!w) return PINCH_GRASP_NOT_INITIALIZED;
     if (!isfinite(t) || !pinch_grasp_q_usable(q) || !pinch_grasp_all_finite(pp, PINCH_GRASP_NP))
         return PINCH_GRASP_REJECTED_INPUT;
@@ -1223,6 +1231,11 @@ int pinch_grasp_outputs(void *work, double t, const double *q, const double *p, 
     arg[1] = pp;
 #if PINCH_GRASP_NU > 0
     arg[2] = w->est.u; /* the estimate of the last step (the prior before the first) */
+#endif
+#if PINCH_GRASP_USES_TIME
+    /* outputs that read `elapsed`: at t in the current phase (0 before the first step) */
+    tau = w->started ? t - w->t_phase_start : 0.0;
+    arg[PINCH_GRASP_OUT_ARG_TAU] = &tau;
 #endif
     res[0] = y;
     res[1] = dy_dq;
