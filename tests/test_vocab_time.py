@@ -148,3 +148,35 @@ def test_solve_and_analyze_take_time_at_the_phase_start():
     assert outs["c.y"] == pytest.approx(0.0, abs=1e-6)
     problem = lower(program)
     assert problem.tau.numel() == 1
+
+
+def test_rate_rows_and_conditions_bound_the_full_rate(tmp_path):
+    """`rate ex <= v` on an output of time: A qdot <= v - dy/dt, and a rate condition
+    reads A qdot_prev + dy/dt; dy/dt by central differences of y in time (lowering only:
+    CasADi evaluates the rows)."""
+    import casadi as ca
+
+    text = SPEC.read_text().replace('"../../benchmarks/models/lwr_arm.xml"', f'"{MODEL}"')
+    text += ("constraint slow: rate ex <= 0.01 m/s priority 2\n"
+             "phase go {\n    activate round_x, round_y, level, slow\n"
+             "    next rest when rate ex > 0.02 m/s\n}\nphase rest {\n    activate level\n}\n")
+    spec = tmp_path / "rate.itasc"
+    spec.write_text(text)
+    problem = lower(Pipeline({}).check_file(spec).program)
+    rows = next(c for c in problem.constraints if c.name == "slow")
+    ins = [problem.q, problem.p, problem.tau, problem.motion[0]]
+    f = ca.Function("f", ins, [problem.y, rows.ub, problem.conditions])
+    q = np.radians([5.0, 70, -3, -50, 2, 60, 1])
+    k = list(problem.output_names).index("ex")
+    d = 1e-6
+    for tau in (0.4, 3.0):
+        y_p = np.array(f(q, [R], tau + d, np.zeros(7))[0]).ravel()
+        y_m = np.array(f(q, [R], tau - d, np.zeros(7))[0]).ravel()
+        dy_dt = (y_p[k] - y_m[k]) / (2 * d)
+        assert abs(dy_dt) > 1e-3
+        ub = float(f(q, [R], tau, np.zeros(7))[1])
+        assert ub == pytest.approx(0.01 - dy_dt, abs=1e-8)
+        # at rest (qdot_prev = 0) the output still moves at dy/dt: the condition holds
+        # exactly when dy/dt > 0.02 m/s
+        cond = float(f(q, [R], tau, np.zeros(7))[2][0])
+        assert cond == float(dy_dt > 0.02)
