@@ -121,6 +121,9 @@ _BUILTIN = {
     "world": "**world**: the world frame (the scene's origin; z up)",
     "q": "**q**: the joint positions: `q.JOINT` for one joint, `q.GROUP` for a group "
          "(rad for revolute joints, m for prismatic ones)",
+    "elapsed": "**elapsed**: the time in the current phase (s; 0 when it starts), in "
+               "conditions (`elapsed > 2 s`) and in `output` expressions (outputs that "
+               "move with time)",
 }
 _FUNCTION = {
     "sin": "**sin**(angle) -> a plain number", "cos": "**cos**(angle) -> a plain number",

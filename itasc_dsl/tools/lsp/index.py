@@ -42,7 +42,7 @@ DECL_KINDS: dict[type, str] = {
     syntax.Monitor: "monitor", syntax.Sensor: "sensor",
 }
 
-BUILTINS = ("pi", "world", "q")
+BUILTINS = ("pi", "world", "q", "elapsed")
 FUNCTIONS = ("sin", "cos", "tan", "sqrt", "abs", "atan2")
 
 
