@@ -21,7 +21,9 @@ import pytest
 from itasc_dsl.pipeline import Pipeline
 from itasc_dsl.runtime import load_controller
 from itasc_dsl.symbolic.lower import lower
+from itasc_dsl.symbolic.numeric import evaluate
 from itasc_dsl.symbolic.position import solve
+from itasc_dsl.tools.analyze import analyze
 
 ROOT = Path(__file__).resolve().parent.parent
 SPEC = ROOT / "examples" / "specs" / "circle.itasc"
@@ -139,15 +141,28 @@ def test_the_circle_is_tracked_with_no_lag_and_the_term_matters(built):
 
 @pytest.mark.slow
 def test_solve_and_analyze_take_time_at_the_phase_start():
-    """`solve` solves at elapsed = 0 (the circle's start point); the symbolic rows at
-    tau hold the feed-forward (lower: no C)."""
+    """`solve` solves at elapsed = 0 (the circle's start point); `analyze` evaluates the
+    rows at its tau, the feed-forward included."""
     program = Pipeline({}).check_file(SPEC).program
     sol = solve(program)
     outs = dict(sol.outputs)
     assert outs["c.x"] == pytest.approx(0.5 + R, abs=1e-6)
     assert outs["c.y"] == pytest.approx(0.0, abs=1e-6)
+    # analyze's numbers at tau: the round rows' bound is -K y - dy/dt (central
+    # differences of analyze's own y in tau), and the level keeps its rank 3
     problem = lower(program)
-    assert problem.tau.numel() == 1
+    q = np.array([j.initial for j in program.joints])
+    names = list(problem.output_names)
+    at = {c.name: k for k, c in enumerate(problem.constraints)}
+    for tau in (0.0, 1.3):
+        v = evaluate(problem, q, tau)
+        dy_dt = (evaluate(problem, q, tau + 1e-6).y - evaluate(problem, q, tau - 1e-6).y) / 2e-6
+        for row, out in (("round_x", "ex"), ("round_y", "ey")):
+            k = names.index(out)
+            _, lb, ub = v.rows[at[row]]
+            assert lb[0] == ub[0] == pytest.approx(-K * v.y[k] - dy_dt[k], abs=1e-8)
+        level = analyze(program, q, tau).phases[0].levels[0]
+        assert level.rank == 3
 
 
 def test_rate_rows_and_conditions_bound_the_full_rate(tmp_path):
