@@ -107,9 +107,10 @@ def _supported(low) -> None:
         raise SpecErrors([Unsupported(why, statements[0]).diagnostic])
 
 
-def clearance(geo: Geometry, c: ir.Clearance) -> ca.SX:
-    """The smallest signed distance over the clearance's pairs (its derivative: that of
-    the nearest pair)."""
+def clearance(geo: Geometry, name: str) -> ca.SX:
+    """The smallest signed distance over the pairs of the clearance ``name`` (its
+    derivative: that of the nearest pair)."""
+    c = next(c for c in geo.low.program.clearances if c.name == name)
     out = None
     for a, b in c.pairs:
         d = geo.distance(a, b)

@@ -59,7 +59,7 @@ class Synthesis:
     # outputs at the phase start) only when a relative target uses it (uses_y0)
     data: ca.Function
     bounds: ca.Function  # (q, p) -> (lo, hi): repaired hard bounds, for the safe qdot
-    outputs: ca.Function  # (q, p) -> (y, dy_dq (ny x n))
+    outputs: ca.Function  # (q, p[, u][, tau]) -> (y, dy_dq (ny x n))
     levels: tuple[int, ...]
     row_constraint: tuple[int, ...]
     row_in_constraint: tuple[int, ...]
@@ -80,6 +80,9 @@ class Synthesis:
     # the data function's last output is W_q's diagonal, a function of p (runtime joint
     # weights, problem.joint_weight_expr)
     uses_wq: bool = False
+    # an output reads `elapsed`: the outputs function takes tau (the time in the phase)
+    # last, after u
+    uses_time: bool = False
     # the collision part of the C (docs/collision.md); None without avoid or clearance
     collision: CollisionSynthesis | None = None
 
@@ -215,7 +218,7 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
     """Build the per-step CasADi functions and the row/phase tables."""
     validate(problem)
     pr = problem
-    q, p = pr.q, pr.p
+    q, p, tau = pr.q, pr.p, pr.tau
     levels = tuple(sorted({c.level for c in pr.constraints}))
     row_c, row_i, row_l = [], [], []
     for ci, c in enumerate(pr.constraints):
@@ -242,9 +245,13 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
     bounds = ca.Function(f"{name}_bounds", [q, p],
                          ca.cse([ca.densify(safe_lo), ca.densify(safe_hi)]),
                          ["q", "p"], ["lo", "hi"])
-    outputs = ca.Function(f"{name}_outputs_cg", [q, p, *u_in],
+    uses_time = y.numel() > 0 and bool(ca.depends_on(y, tau))
+    t_in = [tau] if uses_time else []
+    outputs = ca.Function(f"{name}_outputs_cg", [q, p, *u_in, *t_in],
                           ca.cse([ca.densify(y), ca.densify(ca.jacobian(y, q))]),
-                          ["q", "p"] + (["u"] if uses_u else []), ["y", "dy_dq"])
+                          ["q", "p"] + (["u"] if uses_u else []) + (["tau"] if uses_time
+                                                                     else []),
+                          ["y", "dy_dq"])
     sensors = (estimation.sensor_functions(pr.estimator, name, q)
                if pr.estimator is not None else ())
     phase_rows = []
@@ -258,7 +265,7 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
     collision = None if cp is None else synthesize_collision(name, cp, q, p)
     return Synthesis(pr, data, bounds, outputs, levels, tuple(row_c), tuple(row_i),
                      tuple(row_l), tuple(phase_rows), uses_y0, curved, uses_u, sensors,
-                     fn.uses_motion, fn.uses_monitors, fn.uses_wq, collision)
+                     fn.uses_motion, fn.uses_monitors, fn.uses_wq, uses_time, collision)
 
 
 class _Data(NamedTuple):

@@ -234,7 +234,7 @@ phases:
   - stay_y
   transitions: []
 abi_version: 5
-build_id: pinch_grasp-abi5-nq15-np7-ny21-e21886f9cca47bd5
+build_id: pinch_grasp-abi5-nq15-np7-ny21-4428f7e37db3dfae
 status_codes:
   ok:
     value: 0
