@@ -90,8 +90,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="output folder (created); receives NAME.c, NAME.h, NAME.yaml, "
                         "libNAME.so")
     c.add_argument("--timings", action="store_true",
-                   help="print the time each stage took (read, parse, check, lower, "
+                   help="print the time each stage took (read, parse, cache, check, lower, "
                         "synthesize, emit, build)")
+    _cache_options(c)
 
     c = command("solve", "position-level check with IPOPT: a configuration that meets the "
                 "constraints of a phase and optimises its lowest-priority rows", _solve)
@@ -230,23 +231,34 @@ def _dump(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cache_options(c: argparse.ArgumentParser) -> None:
+    from .backend.cache import cache_dir
+
+    c.add_argument("--no-cache", action="store_true",
+                   help="neither use nor fill the build cache (also ITASC_NO_CACHE=1; "
+                        f"the cache is in ITASC_CACHE_DIR, here {cache_dir()})")
+
+
 def _compile(args: argparse.Namespace) -> int:
     import time
 
     t0 = time.perf_counter()
-    source, program, warnings = _checked(args)
-    if warnings:
-        _print_diagnostics(warnings, source)
     out = Path(args.output)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise UsageError(f"cannot create `{out}`: {e.strerror or e}") from None
     pipe = _pipeline(args)
-    pipe.compile_program(program, out)  # type: ignore[arg-type]
+    if args.no_cache:
+        pipe.cache = False
+    source, spec = _load(args)
+    built = pipe.compile_parsed(source, spec, out)  # type: ignore[arg-type]
+    if pipe.warnings:
+        _print_diagnostics(pipe.warnings, source)
     dt = time.perf_counter() - t0
-    name = program.name  # type: ignore[attr-defined]
-    print(f"itascc: wrote {out}/{name}.c, .h, .yaml and lib{name}.so in {dt:.2f} s",
+    name = built.name
+    how = " (from the build cache)" if built.cached else ""
+    print(f"itascc: wrote {out}/{name}.c, .h, .yaml and lib{name}.so in {dt:.2f} s{how}",
           file=sys.stderr)
     if args.timings:
         for stage, seconds in pipe.timings.items():

@@ -10,6 +10,12 @@ Each stage is a method taking the previous stage's value, so a caller can stop a
 their modules when first run). The command line, the simulator, the benchmarks and the
 tests all go through this class; ``on_stage(name, seconds)`` is called after every stage
 (progress, benchmarks), and ``timings`` keeps the last duration of each.
+
+Builds use the build cache (``itasc_dsl/backend/cache.py``): ``compile_file`` looks for
+a finished build of the same inputs right after parsing, before the checker (so before
+Pinocchio and CasADi are imported), and every build takes the objects it compiled before
+from it. ``Pipeline(cache=False)`` (``itascc compile --no-cache``) or ``ITASC_NO_CACHE=1``
+turns it off; ``ITASC_CACHE_DIR`` moves it.
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ from .front.source import Source
 
 if TYPE_CHECKING:  # the later stages' types, without importing CasADi here
     from .backend.build import BuildResult
+    from .backend.cache import BuildCache
     from .backend.emit import EmittedSources
     from .symbolic.problem import SymbolicProblem
     from .symbolic.synthesis import Synthesis
@@ -34,7 +41,7 @@ if TYPE_CHECKING:  # the later stages' types, without importing CasADi here
 __all__ = ["Pipeline", "Checked", "STAGES", "check_file", "compile_spec"]
 
 #: the stages in order, as ``timings`` and ``on_stage`` name them
-STAGES = ("read", "parse", "check", "lower", "synthesize", "emit", "build")
+STAGES = ("read", "parse", "cache", "check", "lower", "synthesize", "emit", "build")
 
 
 @dataclass(frozen=True)
@@ -54,6 +61,18 @@ class Pipeline:
     overrides: Mapping[str, str] = field(default_factory=dict)
     on_stage: Callable[[str, float], None] | None = None
     timings: dict[str, float] = field(default_factory=dict)
+    #: True: the cache the environment names (backend/cache.py); False: none; or a cache
+    cache: bool | BuildCache = True
+    #: the checker's warnings of the last ``compile_file`` (also on a cache hit)
+    warnings: tuple[Diagnostic, ...] = ()
+
+    def build_cache(self) -> BuildCache | None:
+        """The cache this pipeline uses, or None."""
+        from .backend.cache import BuildCache
+
+        if isinstance(self.cache, BuildCache):
+            return self.cache if self.cache.enabled else None
+        return BuildCache.default() if self.cache else None
 
     @contextmanager
     def _stage(self, name: str) -> Iterator[None]:
@@ -117,17 +136,50 @@ class Pipeline:
         from .backend.build import build
 
         with self._stage("build"):
-            return build(sources, Path(out_dir), defines)
+            return build(sources, Path(out_dir), defines, self.build_cache())
 
-    def compile_problem(self, problem: SymbolicProblem, out_dir: str | Path) -> BuildResult:
-        return self.build(self.emit(self.synthesize(problem)), out_dir)
+    def compile_problem(self, problem: SymbolicProblem, out_dir: str | Path,
+                        defines: Sequence[str] = ()) -> BuildResult:
+        return self.build(self.emit(self.synthesize(problem)), out_dir, defines)
 
-    def compile_program(self, program: ir.TaskProgram, out_dir: str | Path) -> BuildResult:
-        return self.compile_problem(self.lower(program), out_dir)
+    def compile_program(self, program: ir.TaskProgram, out_dir: str | Path,
+                        defines: Sequence[str] = ()) -> BuildResult:
+        return self.compile_problem(self.lower(program), out_dir, defines)
 
-    def compile_file(self, path: str | Path, out_dir: str | Path) -> BuildResult:
-        """Every stage, from the spec file to the shared library."""
-        return self.compile_program(self.check_file(path).program, out_dir)
+    def compile_file(self, path: str | Path, out_dir: str | Path,
+                     defines: Sequence[str] = ()) -> BuildResult:
+        """Every stage, from the spec file to the shared library; a build of exactly the
+        same inputs comes from the build cache (``BuildResult.cached``)."""
+        source = self.read(path)
+        return self.compile_parsed(source, self.parse(source), out_dir, defines)
+
+    def compile_parsed(self, source: Source, spec: syntax.Spec, out_dir: str | Path,
+                       defines: Sequence[str] = ()) -> BuildResult:
+        """``compile_file`` from a parsed spec; ``warnings`` holds the checker's."""
+        cache = self.build_cache()
+        key = None
+        if cache is not None:
+            from .backend import cache as cache_mod
+            from .backend.toolchain import CFLAGS, find_cc
+
+            with self._stage("cache"):
+                key = cache_mod.build_key(source, spec, self.overrides, defines, find_cc(),
+                                          CFLAGS)
+                entry = cache.get_build(key) if key else None
+            if entry is not None:
+                from .backend.build import install_cached
+
+                with self._stage("build"):
+                    built = install_cached(entry, Path(out_dir))
+                self.warnings = tuple(entry.warnings)
+                return built
+        checked = self.check(spec, source)
+        self.warnings = checked.warnings
+        built = self.compile_program(checked.program, out_dir, defines)
+        if cache is not None and key:
+            cache.put_build(key, (built.c_file, built.h_file, built.manifest_file,
+                                  built.library), checked.warnings)
+        return built
 
 
 def check_file(path: str | Path, overrides: Mapping[str, str] | None = None,

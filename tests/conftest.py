@@ -8,7 +8,10 @@ and its expected stderr tests/ui/NAME.stderr (rustc's tests/ui layout).
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -16,6 +19,12 @@ import pytest
 # MuJoCo picks its OpenGL back end when first imported; a plain `pytest` (no display)
 # renders only offscreen through EGL, as make test and CI do.
 os.environ.setdefault("MUJOCO_GL", "egl")
+
+# Builds share one cache per test session (itasc_dsl/backend/cache.py): the QP kernel is
+# compiled once, and no test sees the user's cache or another session's.
+if "ITASC_CACHE_DIR" not in os.environ:
+    os.environ["ITASC_CACHE_DIR"] = tempfile.mkdtemp(prefix="itasc-test-cache-")
+    atexit.register(shutil.rmtree, os.environ["ITASC_CACHE_DIR"], True)
 
 ROOT = Path(__file__).resolve().parent.parent
 SPECS = ROOT / "specs"

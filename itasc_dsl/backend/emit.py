@@ -1,10 +1,17 @@
 """CasADi functions + tables -> C source, C header and manifest text (no I/O).
 
-``<name>.c`` is one translation unit: CasADi's generated body (QP data, hard bounds,
-outputs), the static tables of the problem, then the hand-written runtime of
-``codegen/`` (``RUNTIME_PARTS``) instantiated for the problem's prefix.  CasADi's part is
-compiled with a few warnings switched off by ``#pragma GCC diagnostic`` around it (it
-has unused parameters); the project's own code passes ``-Wall -Wextra -Werror``.
+``<name>.c`` is one translation unit: CasADi's generated bodies (the QP data and hard
+bounds; the outputs and their Jacobian), the QP cascade kernel (``codegen/kernel.c.in``,
+the same text in every controller), then the problem's constants and tables and the
+entry points (``RUNTIME_PARTS``) instantiated for the problem's prefix. CasADi's parts are
+compiled with a few warnings switched off by ``#pragma GCC diagnostic`` around them (they
+have unused parameters); the project's own code passes ``-Wall -Wextra -Werror``.
+
+The build does not compile that file in one piece: ``EmittedSources.parts`` holds the same
+code as four files that compile separately (in parallel, each at its own optimisation
+level, each object cached by content), the kernel's object being the same for every
+controller (docs/benchmarks.md has the timings). A user compiling ``<name>.c`` alone gets
+the same functions.
 
 Output is a pure function of the problem: no dates, no paths, floats printed with
 ``repr`` (shortest round-trip form).
@@ -14,7 +21,7 @@ from __future__ import annotations
 
 import hashlib
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import yaml
@@ -23,11 +30,11 @@ from ..resources import codegen_dir
 from ..symbolic import synthesis as ctl
 from . import abi
 
-#: the hand-written C of every controller, in the order the translation unit needs them:
-#: the work buffer and its accessors, the null-space elimination and the primal LDP
-#: fallback, the QP cascade (levels, fast path, DAQP), the step and outputs entry points
-RUNTIME_PARTS = ("controller_state.c.in", "nullspace_ldp.c.in", "cascade.c.in",
-                 "step.c.in")
+#: the hand-written C of every controller after the kernel, in the order the translation
+#: unit needs them: the work buffer and its accessors, the step and outputs entry points
+RUNTIME_PARTS = ("controller_state.c.in", "step.c.in")
+#: the QP cascade kernel: null-space elimination, fast path, DAQP stages, primal fallback
+KERNEL = "kernel.c.in"
 
 # stands for the build id until it is known (it hashes the text it is written into)
 _BUILD_ID_PENDING = "@@build-id@@"
@@ -45,45 +52,45 @@ _CASADI_WARNINGS_OFF = (
 )
 _CASADI_WARNINGS_ON = "#if defined(__GNUC__)\n#pragma GCC diagnostic pop\n#endif\n"
 
-# Optimisation levels inside the translation unit (GCC only; other compilers use their
-# command line's).  CasADi's part is long straight-line code whose compile time is
-# mostly gcc's register allocation: -O1 runs the QP data function within ~5 % of -O2 and
-# compiles in well under half the time.  The outputs function (dy/dq: as long as the
-# data function, and not part of `step` but for its first call of a program with
-# relative targets) is compiled at -O0.  The cascade is small and made of loops over
-# the joints, which -O3 vectorises.  No level reassociates floating-point sums (no
-# -ffast-math), so each computes the same numbers; docs/benchmarks.md has the timings.
-_OPT_CASADI = (
-    "#if defined(__GNUC__) && !defined(__clang__)\n"
-    "#pragma GCC push_options\n"
-    '#pragma GCC optimize ("O1")\n'
-    "#endif\n"
-)
-_OPT_OUTPUTS = (
-    "#if defined(__GNUC__) && !defined(__clang__)\n"
-    "#pragma GCC pop_options\n"
-    "#pragma GCC push_options\n"
-    '#pragma GCC optimize ("O0")\n'
-    "#endif\n"
-)
-_OPT_CASCADE = (
-    "#if defined(__GNUC__) && !defined(__clang__)\n"
-    "#pragma GCC pop_options\n"
-    "#pragma GCC push_options\n"
-    '#pragma GCC optimize ("O3")\n'
-    "#endif\n"
-)
-_OPT_END = "#if defined(__GNUC__) && !defined(__clang__)\n#pragma GCC pop_options\n#endif\n"
+# Optimisation level of each part (docs/benchmarks.md, "Compile time"): CasADi's
+# straight-line code is mostly register allocation for gcc, which -O1 does in well under
+# half the time of -O2 for the same speed within ~5 %; the outputs function (dy/dq: as long
+# as the data function, and not part of `step` but for its first call of a program with
+# relative targets) at -O0; the kernel's loops over the joints at -O3, which vectorises
+# them; the tables and entry points at -O2. No level reassociates floating-point sums (no
+# -ffast-math), so each computes the same numbers. In the single translation unit the same
+# levels are set by GCC pragmas around each part.
+OPT_DATA, OPT_OUTPUTS, OPT_KERNEL, OPT_ENTRY = "O1", "O0", "O3", "O2"
+
+
+def _opt(level: str, body: str) -> str:
+    """``body`` compiled at ``level`` inside the single translation unit (GCC only)."""
+    return ("#if defined(__GNUC__) && !defined(__clang__)\n#pragma GCC push_options\n"
+            f'#pragma GCC optimize ("{level}")\n#endif\n' + body
+            + "#if defined(__GNUC__) && !defined(__clang__)\n#pragma GCC pop_options\n"
+            "#endif\n")
+
+
+@dataclass(frozen=True)
+class Part:
+    """One separately compiled piece of ``<name>.c``: its complete text, the optimisation
+    level it is built at, and whether it includes the controller's header."""
+
+    name: str  # data, outputs, kernel, entry
+    text: str
+    opt: str
+    uses_header: bool
 
 
 @dataclass(frozen=True)
 class EmittedSources:
-    """The three text artefacts of one controller."""
+    """The three text artefacts of one controller, and the parts the build compiles."""
 
     name: str
     c_source: str
     header: str
     manifest: str
+    parts: tuple[Part, ...] = field(default=(), compare=False)
 
 
 def _template(name: str) -> str:
@@ -196,23 +203,45 @@ def _reading_windows(syn: ctl.Synthesis) -> list[tuple[float, float]]:
                 [(-ctl.READING_MAX, ctl.READING_MAX)] * syn.nq)
 
 
+def _casadi_body(name: str, prefix: str, funcs) -> str:
+    """CasADi's C for ``funcs``, its internal symbols prefixed with ``prefix``, followed by
+    ``#undef`` of every macro it defines (the next CasADi body defines them again)."""
+    cg = ca.CodeGenerator(f"{name}.c", {"prefix": prefix, "with_header": False})
+    for f in funcs:
+        cg.add(f)
+    body = cg.dump()
+    keep = {"casadi_real", "casadi_int"}  # the entry points' part uses both types
+    macros = sorted(set(re.findall(r"^\s*#define\s+(\w+)", body, re.M)) - keep)
+    return body + "".join(f"#undef {m}\n" for m in macros)
+
+
+def _prototypes(funcs) -> str:
+    return ("#ifndef casadi_real\n#define casadi_real double\n#endif\n"
+            "#ifndef casadi_int\n#define casadi_int long long int\n#endif\n"
+            "/* CasADi's functions, defined above (or compiled apart by itascc) */\n"
+            + "".join(f"int {f.name()}(const casadi_real **arg, casadi_real **res, "
+                      "casadi_int *iw, casadi_real *w, int mem);\n" for f in funcs))
+
+
+def kernel_text() -> str:
+    """The kernel (codegen/kernel.c.in) with the formulation's constants filled in: the
+    same text in every controller."""
+    return _fill(_template(KERNEL), {
+        "fix_tol": _num(ctl.FIX_TOL), "primal_tol": _num(ctl.PRIMAL_TOL),
+        "met_tol": _num(ctl.MET_TOL), "retry_tol": _num(ctl.RETRY_TOL),
+        "dep_tol": _num(ctl.DEP_TOL), "zero_tol": _num(ctl.ZERO_TOL), "big": _num(ctl.BIG)})
+
+
 def emit(syn: ctl.Synthesis) -> EmittedSources:
     """Generate ``<name>.c``, ``<name>.h`` and the manifest text for a synthesis."""
     pr = syn.problem
     name = pr.name
     P, U = name + "_", name.upper()
     funcs = (syn.data, syn.bounds, syn.outputs)
-    cg = ca.CodeGenerator(f"{name}.c", {"prefix": f"{name}_cg_", "with_header": False})
-    for f in funcs:
-        cg.add(f)
-    body = cg.dump()
-    # CasADi numbers the functions in the order added: casadi_f2 is the outputs function
-    # and everything after its definition belongs to it (its ABI wrappers)
-    marker = "\nstatic int casadi_f2("
-    if body.count(marker) != 1:
-        raise AssertionError("CasADi code layout changed: outputs function not found")
-    cut = body.index(marker) + 1
-    body = body[:cut] + _OPT_OUTPUTS + body[cut:]
+    # two CasADi bodies, so that the build compiles the outputs function (long and only
+    # needed now and then) apart, at a lower level
+    data_body = _casadi_body(name, f"{name}_cg_", (syn.data, syn.bounds))
+    outputs_body = _casadi_body(name, f"{name}_cgo_", (syn.outputs,))
     nl = len(syn.levels)
     nr = syn.nr
     nv_max = syn.nq + syn.max_level_rows
@@ -225,19 +254,15 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
         "NC1": max(syn.nc, 1),
         "NY1": max(syn.ny, 1),
         "NVMAX": nv_max,
+        "MAXK": max(syn.max_level_rows, 1),
         **sizes,
         "ITER_CAP": ctl.iteration_cap(nv_max, syn.nq + nr),
         "USES_Y0": int(syn.uses_y0),
     }
     defines = "".join(f"#define {U}_{k} {v}\n" for k, v in consts.items())
     defines += (
-        f"#define {U}_EPS {_num(ctl.EPS)}\n#define {U}_FIX_TOL {_num(ctl.FIX_TOL)}\n"
-        f"#define {U}_PRIMAL_TOL {_num(ctl.PRIMAL_TOL)}\n"
+        f"#define {U}_EPS {_num(ctl.EPS)}\n"
         f"#define {U}_RELAX_TOL {_num(ctl.RELAX_TOL)}\n"
-        f"#define {U}_MET_TOL {_num(ctl.MET_TOL)}\n"
-        f"#define {U}_RETRY_TOL {_num(ctl.RETRY_TOL)}\n"
-        f"#define {U}_DEP_TOL {_num(ctl.DEP_TOL)}\n#define {U}_ZERO_TOL {_num(ctl.ZERO_TOL)}\n"
-        f"#define {U}_BIG {_num(ctl.BIG)}\n"
         f"#define {U}_STEP_DAMPING {_num(ctl.STEP_DAMPING)}\n"
         f"#define {U}_STEP_H_MAX {_num(ctl.STEP_H_MAX)}\n"
     )
@@ -258,24 +283,22 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
         "status_name_function": abi.status_name_function(name),
     }
     header = _fill(_template("controller.h.in"), values)
-    cascade = "".join(_fill(_template(part), values) for part in RUNTIME_PARTS)
+    kernel = kernel_text()
+    entry = "".join(_fill(_template(part), values) for part in RUNTIME_PARTS)
+    tables = (_prototypes(funcs) + "\n/* ---- problem constants and tables ---- */\n"
+              + defines + _tables(syn, P, U) + "\n")
+    banner = (f"/* {name}.c: generated by itasc-dsl from {values['spec']}. Do not edit.\n"
+              f" * Generated-code ABI and the QP formulation: docs/abi.md of itasc-dsl.\n"
+              f" * The CasADi parts below were generated by CasADi {ca.__version__}. */\n\n")
+    casadi_data = ("/* ---- CasADi: QP data and hard bounds of one step ---- */\n"
+                   + _CASADI_WARNINGS_OFF)
+    casadi_outputs = ("/* ---- CasADi: the outputs and their Jacobian ---- */\n"
+                      + _CASADI_WARNINGS_OFF)
     c_source = (
-        f"/* {name}.c: generated by itasc-dsl from {values['spec']}. Do not edit.\n"
-        f" * Generated-code ABI and the QP formulation: docs/abi.md of itasc-dsl.\n"
-        f" * The CasADi part below was generated by CasADi {ca.__version__}. */\n\n"
-        f'#include "{name}.h"\n\n'
-        "/* ---- CasADi: QP data, hard bounds and outputs of one step ---- */\n"
-        + _CASADI_WARNINGS_OFF
-        + _OPT_CASADI
-        + body
-        + _OPT_CASCADE
-        + _CASADI_WARNINGS_ON
-        + "\n/* ---- problem constants and tables ---- */\n"
-        + defines
-        + _tables(syn, P, U)
-        + "\n"
-        + cascade
-        + _OPT_END
+        banner + f'#include "{name}.h"\n\n'
+        + casadi_data + _opt(OPT_DATA, data_body) + _CASADI_WARNINGS_ON + "\n"
+        + casadi_outputs + _opt(OPT_OUTPUTS, outputs_body) + _CASADI_WARNINGS_ON + "\n"
+        + tables + _opt(OPT_KERNEL, kernel) + "\n" + entry
     )
     # The build id names these exact sources: a hash of the C, the header and the manifest
     # as they are without it, so that the runtime can tell a library that does not belong
@@ -287,8 +310,20 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
     # the build id goes right after the ABI version it belongs with
     manifest = {k2: v2 for k, v in manifest.items()
                 for k2, v2 in ((k, v), ("build_id", build_id))[: 2 if k == "abi_version" else 1]}
+    part_head = f"/* {name}.c, compiled in parts by itascc (see {name}.c) */\n"
+    parts = (
+        Part("data", part_head + casadi_data + data_body + _CASADI_WARNINGS_ON, OPT_DATA,
+             False),
+        Part("outputs", part_head + casadi_outputs + outputs_body + _CASADI_WARNINGS_ON,
+             OPT_OUTPUTS, False),
+        Part("kernel", "/* the QP cascade kernel of itasc-dsl */\n#define ITASC_PART 3\n"
+             + kernel, OPT_KERNEL, False),
+        Part("entry", (part_head + f'#include "{name}.h"\n#define ITASC_PART 4\n' + tables
+                       + kernel + "\n" + entry).replace(_BUILD_ID_PENDING, build_id),
+             OPT_ENTRY, True),
+    )
     return EmittedSources(name, c_source.replace(_BUILD_ID_PENDING, build_id),
-                          header.replace(_BUILD_ID_PENDING, build_id), _yaml(manifest))
+                          header.replace(_BUILD_ID_PENDING, build_id), _yaml(manifest), parts)
 
 
 def manifest_dict(syn: ctl.Synthesis) -> dict:

@@ -6,6 +6,7 @@
 #define PINCH_GRASP_NC1 3
 #define PINCH_GRASP_NY1 21
 #define PINCH_GRASP_NVMAX 29
+#define PINCH_GRASP_MAXK 14
 #define PINCH_GRASP_SZ_ARG 4
 #define PINCH_GRASP_SZ_RES 8
 #define PINCH_GRASP_SZ_IW 1
@@ -13,14 +14,7 @@
 #define PINCH_GRASP_ITER_CAP 358
 #define PINCH_GRASP_USES_Y0 1
 #define PINCH_GRASP_EPS 1e-06
-#define PINCH_GRASP_FIX_TOL 1e-09
-#define PINCH_GRASP_PRIMAL_TOL 1e-09
 #define PINCH_GRASP_RELAX_TOL 1e-05
-#define PINCH_GRASP_MET_TOL 1e-07
-#define PINCH_GRASP_RETRY_TOL 1e-07
-#define PINCH_GRASP_DEP_TOL 1e-10
-#define PINCH_GRASP_ZERO_TOL 1e-11
-#define PINCH_GRASP_BIG 1e+20
 #define PINCH_GRASP_STEP_DAMPING 1.0
 #define PINCH_GRASP_STEP_H_MAX 1.0
 static const double pinch_grasp_p_default[7] = {
@@ -76,18 +70,834 @@ static const int pinch_grasp_trans[4][1][2] = {
   {{0, 0}}
 };
 
-/* ---- itasc-dsl runtime: phase machine and lexicographic QP cascade ----------------
- * Hand-written (the codegen/ templates listed in backend/emit.py, RUNTIME_PARTS),
- * instantiated for pinch_grasp.  The formulation is
- * docs/abi.md, "The QP cascade".  Every QP is handed to DAQP as a least-distance
- * problem (min 0.5 |z|^2, H = I) after a diagonal change of variables, so DAQP needs
- * no factorisation and no memory of its own: its workspace points into the caller's
- * work buffer, set up again at every solve (the buffer may be moved between calls). */
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC push_options
+#pragma GCC optimize ("O3")
+#endif
+/* ---- the QP cascade kernel (codegen/kernel.c.in) ------------------------------------
+ * One text for every controller: the sizes come at run time in itasc_rt_t, which the
+ * controller's step fills with pointers into its work buffer (codegen/step.c.in), so
+ * that the build compiles this part once and links the same object into every library
+ * (docs/abi.md, "Building"). In a single-translation-unit build (a user compiling
+ * <name>.c alone) its functions are static, like the rest of the controller.
+ *
+ * The formulation is docs/abi.md, "The QP cascade". Everything runs in scaled joint
+ * velocities u = sqrt(Wq) qdot, so that the final stage's cost qdot' Wq qdot is |u|^2.
+ * Rows pinned as equalities by the levels solved so far are eliminated: u = up + N z,
+ * where the columns rE..n-1 of the orthonormal Q span their null space N and up (in the
+ * span of the columns 0..rE-1) satisfies them. Each stage is then a least-distance
+ * problem for DAQP in z (and the level's slacks) after a diagonal change of variables
+ * (min |zeta|^2, H = I): DAQP needs no factorisation and no memory of its own, its
+ * workspace points into the caller's buffer, set up again at every solve (the buffer may
+ * be moved between calls). Eliminating the equalities (instead of handing DAQP thin bands
+ * or dependent equality rows) keeps every QP non-degenerate in them. */
+
+#if !defined(ITASC_PART) || ITASC_PART == 3 || ITASC_PART == 4
+#ifndef ITASC_RT_KERNEL_DECLARED
+#define ITASC_RT_KERNEL_DECLARED
 
 #include <math.h>
 #include <string.h>
 #include <daqp/api.h>
 #include <daqp/daqp.h>
+
+/* the formulation's constants (itasc_dsl/symbolic/problem.py; the manifest's `solver`) */
+#define ITASC_RT_FIX_TOL 1e-09
+#define ITASC_RT_PRIMAL_TOL 1e-09
+#define ITASC_RT_MET_TOL 1e-07
+#define ITASC_RT_RETRY_TOL 1e-07
+#define ITASC_RT_DEP_TOL 1e-10
+#define ITASC_RT_ZERO_TOL 1e-11
+#define ITASC_RT_BIG 1e+20
+
+#if defined(ITASC_PART)
+#define ITASC_RT_FN __attribute__((visibility("hidden")))
+#else
+#define ITASC_RT_FN static
+#endif
+
+/* One step's cascade: the problem's sizes and tables, the QP data, and the scratch, all
+ * in the caller's work buffer (sizes in comments: n = NQ, nr = NR, nv = NVMAX, ng = n +
+ * nr). Filled by the controller at every step (the buffer may have moved). */
+typedef struct itasc_rt_s {
+    int n;                /* QP velocity dimension (joints) */
+    int nl;               /* priority levels */
+    int maxk;             /* row stride of rows[] */
+    int iter_cap;         /* DAQP's iteration cap and the fallback's */
+    const int *nrows;     /* [nl] active rows of each level in the current phase */
+    const int *rows;      /* [nl][maxk] their indices */
+    const double *at;     /* [nr][n] A transposed: row r of A at at + r n */
+    const double *lb, *ub, *wr; /* [nr] row bounds and weights */
+    const double *lo, *hi;      /* [n] hard bounds on qdot */
+    double *slack, *vrow; /* [nr] each row's slack and A qdot at its level's solution */
+    int *pin_ineq;        /* [nr] met by its level: an inequality in the levels below */
+    double *x;            /* [n] qdot of the last stage solved */
+    double *sw, *isw;     /* [n] sqrt of the joint weights, and their inverses */
+    double *Q;            /* [n][n] orthonormal; columns 0..rE-1 span the pinned rows */
+    double *up, *u;       /* [n] */
+    double *ha, *hb, *hv; /* [n] scratch */
+    int *hidx;            /* [n] nonzeros of a Householder vector */
+    double *M;            /* [ng][nv] one QP's constraint rows in zeta */
+    double *dupper, *dlower; /* [ng] */
+    int *sense;           /* [ng] */
+    double *zeta, *xold;  /* [nv] */
+    double *lam, *lam_star, *D, *xldl, *zldl; /* [nv + 1] */
+    int *WS;              /* [nv + 1] */
+    double *L;            /* [(nv + 1) (nv + 2) / 2] */
+    double *qw, *lw;      /* [nv][nv] polishing and the primal fallback */
+    double *bw, *zr, *dz; /* [nv] */
+    int *wsr;             /* [ng + 1] */
+    int *wss;             /* [nv + 1] */
+    DAQPSettings *settings;
+    DAQPProblem *qp;
+    DAQPWorkspace *daqp;
+    /* scalars of the step */
+    int rE;               /* pinned rank */
+    int iterations;       /* DAQP and fallback iterations, all QPs of the step */
+    double mu;            /* damping of the level being solved */
+    double margin;        /* widening of the hard bounds and of the met rows above */
+} itasc_rt_t;
+
+/* start of a cascade: nothing pinned but joints whose bounds coincide; u = 0 clipped */
+ITASC_RT_FN void itasc_rt_begin(itasc_rt_t *c, const double *wq);
+/* one level (stage < nl) or the final stage (stage == nl); the DAQP exit flag (> 0 ok) */
+ITASC_RT_FN int itasc_rt_solve_level(itasc_rt_t *c, int stage);
+/* pin what level `stage` reached for the levels below */
+ITASC_RT_FN void itasc_rt_pin_level(itasc_rt_t *c, int stage);
+ITASC_RT_FN double itasc_rt_clip(double v, double lo, double hi);
+
+#endif /* ITASC_RT_KERNEL_DECLARED */
+#endif
+
+#if !defined(ITASC_PART) || ITASC_PART == 3
+
+static double itasc_rt_bound(double b) {
+    /* |b| >= BIG (or +-inf) means "no bound"; DAQP's own infinity is 1e30 */
+    if (b >= ITASC_RT_BIG) return DAQP_INF;
+    if (b <= -ITASC_RT_BIG) return -DAQP_INF;
+    return b;
+}
+
+ITASC_RT_FN double itasc_rt_clip(double v, double lo, double hi) {
+    if (isfinite(lo) && v < lo) v = lo;
+    if (isfinite(hi) && v > hi) v = hi;
+    return v;
+}
+
+/* Pin row a (in u-space) as an equality: if it is independent of the rows pinned so far,
+ * a Householder reflection of the null-space columns turns the first of them into the
+ * normalised projection of a, which then joins the pinned span.  A dependent row holds
+ * through the others and is skipped. */
+static void itasc_rt_pin_equality(itasc_rt_t *c, const double *a) {
+    const int n = c->n, nn = n - c->rE;
+    double *b = c->hb, *v = c->hv;
+    double nb = 0.0, na = 0.0, vv, sg;
+    int i, k, j, nz;
+    if (nn <= 0) return;
+    /* b = N' a, accumulated row by row of Q (contiguous) and skipping the zeros of a
+     * (unit rows of the hard bounds, rows of joints a feature does not depend on) */
+    for (k = 0; k < nn; ++k) b[k] = 0.0;
+    for (i = 0; i < n; ++i) {
+        const double ai = a[i];
+        const double *qi = c->Q + i * n + c->rE;
+        if (ai == 0.0) continue;
+        na += ai * ai;
+        for (k = 0; k < nn; ++k) b[k] += qi[k] * ai;
+    }
+    for (k = 0; k < nn; ++k) nb += b[k] * b[k];
+    if (!(nb > ITASC_RT_DEP_TOL * ITASC_RT_DEP_TOL * na) || !(nb > 0.0)) return;
+    nb = sqrt(nb);
+    sg = b[0] >= 0.0 ? 1.0 : -1.0;
+    for (k = 0; k < nn; ++k) v[k] = b[k];
+    v[0] += sg * nb;
+    vv = 0.0;
+    nz = 0;
+    for (k = 0; k < nn; ++k) {
+        vv += v[k] * v[k];
+        if (v[k] != 0.0) c->hidx[nz++] = k;
+    }
+    if (vv > 0.0 && 2 * nz < nn) {
+        /* sparse v (a joint row, or a row on joints no reflection has mixed yet): the
+         * same reflection, touching only v's nonzeros */
+        for (i = 0; i < n; ++i) {
+            double *row = c->Q + i * n + c->rE, t = 0.0;
+            for (j = 0; j < nz; ++j) t += row[c->hidx[j]] * v[c->hidx[j]];
+            t *= 2.0 / vv;
+            for (j = 0; j < nz; ++j) row[c->hidx[j]] -= t * v[c->hidx[j]];
+        }
+    } else if (vv > 0.0) {
+        for (i = 0; i < n; ++i) {
+            double *row = c->Q + i * n + c->rE, t = 0.0;
+            for (k = 0; k < nn; ++k) t += row[k] * v[k];
+            t *= 2.0 / vv;
+            for (k = 0; k < nn; ++k) row[k] -= t * v[k];
+        }
+    }
+    ++c->rE;
+}
+
+/* up = projection of u onto the pinned span (u satisfies every pinned equality) */
+static void itasc_rt_project(itasc_rt_t *c, const double *u) {
+    const int n = c->n;
+    double *t = c->hb; /* t = Q_E' u, then up = Q_E t; both passes along rows of Q */
+    int i, k;
+    for (k = 0; k < c->rE; ++k) t[k] = 0.0;
+    for (i = 0; i < n; ++i) {
+        const double *qi = c->Q + i * n;
+        const double ui = u[i];
+        if (ui == 0.0) continue;
+        for (k = 0; k < c->rE; ++k) t[k] += qi[k] * ui;
+    }
+    for (i = 0; i < n; ++i) {
+        const double *qi = c->Q + i * n;
+        double v = 0.0;
+        for (k = 0; k < c->rE; ++k) v += t[k] * qi[k];
+        c->up[i] = v;
+    }
+}
+
+ITASC_RT_FN void itasc_rt_begin(itasc_rt_t *c, const double *wq) {
+    const int n = c->n;
+    int i, j;
+    c->rE = 0;
+    c->iterations = 0;
+    for (i = 0; i < n * n; ++i) c->Q[i] = 0.0;
+    for (i = 0; i < n; ++i) {
+        c->Q[i * n + i] = 1.0;
+        c->sw[i] = sqrt(wq[i]);
+        c->isw[i] = 1.0 / c->sw[i];
+        /* the first stage's start point (see fallback): 0 clipped to the bounds */
+        c->u[i] = itasc_rt_clip(0.0, c->lo[i], c->hi[i]) * c->sw[i];
+    }
+    for (i = 0; i < n; ++i) {
+        if (c->lo[i] == c->hi[i]) {
+            for (j = 0; j < n; ++j) c->ha[j] = (i == j) ? 1.0 : 0.0;
+            c->u[i] = c->lo[i] * c->sw[i];
+            itasc_rt_pin_equality(c, c->ha);
+        }
+    }
+    itasc_rt_project(c, c->u);
+}
+
+/* Append a general constraint lo <= g' u + (slack) <= hi, u = up + N z, to the QP in the
+ * scaled variables zeta = [z / sz, s_i / ss]; `a` is the row in u-space (unit >= 0: the
+ * row is a[unit] e_unit, a hard bound).  A row without a component in the free
+ * directions is dropped (it is fixed by the pinned rows). */
+static int itasc_rt_add_row(itasc_rt_t *c, int ng, int nv, const double *a, int unit,
+                            double lo, double hi, int slack_col, double ss, double sz,
+                            int equality) {
+    const int n = c->n, nn = n - c->rE;
+    double *row = c->M + (size_t)ng * nv;
+    double off = 0.0, nr = 0.0, na = 0.0, nz = 0.0;
+    int i, k;
+    if (unit >= 0) { /* the same sums with their only nonzero term */
+        const double aj = a[unit];
+        const double *qj = c->Q + unit * n + c->rE;
+        off = aj * c->up[unit];
+        na = aj * aj;
+        for (k = 0; k < nn; ++k) row[k] = aj * qj[k];
+    } else {
+        /* row = N' a, accumulated along rows of Q (contiguous), skipping the zeros of a */
+        for (k = 0; k < nn; ++k) row[k] = 0.0;
+        for (i = 0; i < n; ++i) {
+            const double ai = a[i];
+            const double *qi = c->Q + i * n + c->rE;
+            if (ai == 0.0) continue;
+            off += ai * c->up[i];
+            na += ai * ai;
+            for (k = 0; k < nn; ++k) row[k] += ai * qi[k];
+        }
+    }
+    for (k = 0; k < nn; ++k) nz += row[k] * row[k];
+    /* A row (nearly) inside the pinned span is fixed by the pinned rows: its free part is
+     * rounding noise, which normalising would blow up into a spurious constraint. */
+    if (!(nz > ITASC_RT_DEP_TOL * ITASC_RT_DEP_TOL * na))
+        for (k = 0; k < nn; ++k) row[k] = 0.0;
+    for (k = 0; k < nn; ++k) {
+        const double t = row[k] * sz;
+        row[k] = t;
+        nr += t * t;
+    }
+    for (k = nn; k < nv; ++k) row[k] = 0.0;
+    if (slack_col >= 0) { /* the zeros before it add nothing to nr */
+        row[nn + slack_col] = ss;
+        nr += ss * ss;
+    }
+    if (!(nr > 0.0)) return ng;
+    nr = 1.0 / sqrt(nr); /* unit-norm rows: DAQP's tolerances are then relative */
+    for (k = 0; k < nn; ++k) row[k] *= nr;
+    if (slack_col >= 0) row[nn + slack_col] *= nr;
+    lo = lo <= -DAQP_INF ? -DAQP_INF : (lo - off) * nr;
+    hi = hi >= DAQP_INF ? DAQP_INF : (hi - off) * nr;
+    c->dlower[ng] = lo;
+    c->dupper[ng] = hi;
+    c->sense[ng] = equality ? (ACTIVE + IMMUTABLE) : 0;
+    return ng + 1;
+}
+
+/* Orthogonal factorisation of the working-set rows M_W = L Qw (rows ws[0..na-1] of M;
+ * Qw's rows orthonormal, Gram-Schmidt applied twice; L lower triangular, row-major with
+ * stride nv), for rows from..na-1, those before being factored already.  Returns 0 if a
+ * row is (nearly) dependent on those before it. */
+static int itasc_rt_ws_factor(itasc_rt_t *c, int nv, const int *ws, int from, int na) {
+    double *qw = c->qw, *lw = c->lw;
+    int i, j, k, pass;
+    for (i = from; i < na; ++i) {
+        const double *m = c->M + (size_t)ws[i] * nv;
+        double *qi = qw + (size_t)i * nv, nr = 0.0;
+        for (j = 0; j < nv; ++j) qi[j] = m[j];
+        for (k = 0; k <= i; ++k) lw[(size_t)i * nv + k] = 0.0;
+        for (pass = 0; pass < 2; ++pass)
+            for (k = 0; k < i; ++k) {
+                const double *qk = qw + (size_t)k * nv;
+                double t = 0.0;
+                for (j = 0; j < nv; ++j) t += qk[j] * qi[j];
+                for (j = 0; j < nv; ++j) qi[j] -= t * qk[j];
+                lw[(size_t)i * nv + k] += t;
+            }
+        for (j = 0; j < nv; ++j) nr += qi[j] * qi[j];
+        nr = sqrt(nr);
+        if (!(nr > ITASC_RT_DEP_TOL)) return 0;
+        lw[(size_t)i * nv + i] = nr;
+        for (j = 0; j < nv; ++j) qi[j] /= nr;
+    }
+    return 1;
+}
+
+/* Does zeta meet every row of the stage's LDP to PRIMAL_TOL (rows are unit norm)? */
+static int itasc_rt_ldp_feasible(const itasc_rt_t *c, int nv, int ng, const double *z) {
+    int i, j;
+    for (i = 0; i < ng; ++i) {
+        const double *m = c->M + (size_t)i * nv;
+        double v = 0.0;
+        for (j = 0; j < nv; ++j) v += m[j] * z[j];
+        if (!isfinite(v) || v < c->dlower[i] - ITASC_RT_PRIMAL_TOL ||
+            v > c->dupper[i] + ITASC_RT_PRIMAL_TOL)
+            return 0;
+    }
+    return 1;
+}
+
+/* Polish DAQP's solution on its final working set W: the LDP's minimiser on W is
+ * zeta = M_W' l with (M_W M_W') l = b_W, and DAQP holds that system's factors L D L'.  It
+ * reaches W through rank-one updates and downdates of those factors, whose rounding adds
+ * up, and the system's condition is W's squared: where slack columns make W ill conditioned
+ * (smallest singular value ~1e-5 where a level is infeasible) DAQP's zeta is off by up to
+ * 1e-5 although W is right (and u = sz zeta amplifies that).  Iterative refinement with
+ * DAQP's own factors, zeta += M_W' (L D L')^-1 (b_W - M_W zeta), restores it to rounding
+ * in one to three passes of O(nv |W|) each.  The polished point is kept only if it meets
+ * every row. */
+static void itasc_rt_refine(itasc_rt_t *c, int nv, int ng) {
+    const DAQPWorkspace *d = c->daqp;
+    const int na = d->n_active;
+    double *r = c->bw, *z = c->zr, *dz = c->dz, moved = 0.0, last_step = INFINITY;
+    int i, j, k, pass;
+    if (na <= 0 || na > nv) return;
+    for (i = 0; i < na; ++i) {
+        const int ri = d->WS[i];
+        if (ri < 0 || ri >= ng || !(c->D[i] > 0.0)) return;
+        c->wsr[i] = ri;
+    }
+    for (j = 0; j < nv; ++j) z[j] = c->zeta[j];
+    for (pass = 0; pass < 3; ++pass) {
+        double step = 0.0, zmax = 0.0;
+        for (i = 0; i < na; ++i) {
+            const int ri = c->wsr[i];
+            const double *m = c->M + (size_t)ri * nv;
+            double v = (c->sense[ri] & LOWER) ? c->dlower[ri] : c->dupper[ri];
+            if (!(fabs(v) < DAQP_INF)) return;
+            for (j = 0; j < nv; ++j) v -= m[j] * z[j];
+            r[i] = v;
+        }
+        /* (L D L') l = r: L unit lower triangular, row i packed from i (i + 1) / 2 */
+        for (i = 0; i < na; ++i)
+            for (k = 0; k < i; ++k) r[i] -= c->L[i * (i + 1) / 2 + k] * r[k];
+        for (i = 0; i < na; ++i) r[i] /= c->D[i];
+        for (k = na - 1; k > 0; --k) { /* L' l = ., by columns of L' (rows of L) */
+            const double *lk = c->L + k * (k + 1) / 2, rk = r[k];
+            for (i = 0; i < k; ++i) r[i] -= lk[i] * rk;
+        }
+        for (j = 0; j < nv; ++j) dz[j] = 0.0;
+        for (i = 0; i < na; ++i) { /* dz = M_W' l, along the rows of M */
+            const double *m = c->M + (size_t)c->wsr[i] * nv, li = r[i];
+            for (j = 0; j < nv; ++j) dz[j] += li * m[j];
+        }
+        for (j = 0; j < nv; ++j) {
+            z[j] += dz[j];
+            step += dz[j] * dz[j];
+            zmax = fabs(z[j]) > zmax ? fabs(z[j]) : zmax;
+        }
+        moved += sqrt(step);
+        /* refinement contracts when it works: a growing correction means it does not */
+        if (!isfinite(step) || !(step < last_step)) return;
+        last_step = step;
+        /* one pass shrinks the error by ~cond(M_W M_W') * 1e-16: after a step this small
+         * what is left is below rounding */
+        if (sqrt(step) <= 1e-10 * (1.0 + zmax)) break;
+    }
+    /* DAQP's point meets every row to PRIMAL_TOL; moving it by less keeps it within
+     * twice that, otherwise check */
+    if (moved <= ITASC_RT_PRIMAL_TOL || itasc_rt_ldp_feasible(c, nv, ng, z))
+        for (j = 0; j < nv; ++j) c->zeta[j] = z[j];
+}
+
+/* Primal active-set method for the stage's LDP, min |zeta|^2 over lo <= M zeta <= hi,
+ * started at c->zeta, which meets every row (each stage inherits a feasible point from the
+ * one before).  It is the fallback where DAQP, a dual method, calls such a stage
+ * infeasible: that verdict is then always wrong, and comes from near-degenerate working
+ * sets at a saturated level.  The working set's factorisation is extended by one row per
+ * added constraint (O(nv na)) and refactored from the dropped row on (O(nv na^2) at
+ * most).  Iterations: at most 3 nv + 20 (and the iteration cap); every spec's stages need
+ * fewer than 30 (tests: 25 at most per step, all stages together).  Returns EXIT_OPTIMAL,
+ * EXIT_ITERLIMIT, or EXIT_INFEASIBLE where rounding makes a row that must join the
+ * working set dependent on it; c->zeta holds the last iterate, feasible throughout. */
+static int itasc_rt_primal_ldp(itasc_rt_t *c, int nv, int ng, int *iters) {
+    double *z = c->zeta, *pdir = c->zr, *cc = c->bw;
+    int *ws = c->wsr, *side = c->wss;
+    int na = 0, it, i, j, k, cap;
+    int pass;
+    /* start: the equality rows, then the rows z meets with equality, while independent */
+    for (pass = 0; pass < 2; ++pass)
+        for (i = 0; i < ng; ++i) {
+            const double *m = c->M + (size_t)i * nv;
+            const int eq = (c->sense[i] & IMMUTABLE) != 0;
+            double v = 0.0;
+            int sd = 0;
+            if (eq != (pass == 0) || na >= nv) continue;
+            for (j = 0; j < nv; ++j) v += m[j] * z[j];
+            if (eq) sd = -1;
+            else if (c->dlower[i] > -DAQP_INF && v <= c->dlower[i] + ITASC_RT_ZERO_TOL) sd = -1;
+            else if (c->dupper[i] < DAQP_INF && v >= c->dupper[i] - ITASC_RT_ZERO_TOL) sd = 1;
+            if (!sd) continue;
+            ws[na] = i;
+            side[na] = eq ? 0 : sd;
+            if (itasc_rt_ws_factor(c, nv, ws, na, na + 1)) ++na;
+        }
+    cap = 3 * nv + 20 < c->iter_cap ? 3 * nv + 20 : c->iter_cap;
+    for (it = 0; it < cap; ++it) {
+        double alpha = 1.0, pn = 0.0, zn = 0.0, widen;
+        int block = -1, bside = 0;
+        ++*iters;
+        /* step to the minimum on the working set: pdir = -(z projected onto null(M_W)) */
+        for (i = 0; i < na; ++i) {
+            const double *qi = c->qw + (size_t)i * nv;
+            double t = 0.0;
+            for (j = 0; j < nv; ++j) t += qi[j] * z[j];
+            cc[i] = t;
+        }
+        for (j = 0; j < nv; ++j) {
+            double t = z[j];
+            for (i = 0; i < na; ++i) t -= cc[i] * c->qw[(size_t)i * nv + j];
+            pdir[j] = -t;
+            pn += t * t;
+            zn += z[j] * z[j];
+        }
+        if (pn <= 1e-24 * (1.0 + zn)) {
+            /* at the minimum on W: z = M_W' mu, L' mu = c; drop the row whose multiplier
+             * has the wrong sign the most (mu >= 0 at a lower bound, <= 0 at an upper) */
+            double worst = 0.0;
+            int drop = -1;
+            for (i = na - 1; i >= 0; --i) {
+                for (k = i + 1; k < na; ++k) cc[i] -= c->lw[(size_t)k * nv + i] * cc[k];
+                cc[i] /= c->lw[(size_t)i * nv + i];
+            }
+            for (i = 0; i < na; ++i) {
+                const double bad = side[i] < 0 ? -cc[i] : side[i] > 0 ? cc[i] : 0.0;
+                if (bad > worst + 1e-12 * (1.0 + fabs(cc[i]))) {
+                    worst = bad;
+                    drop = i;
+                }
+            }
+            if (drop < 0) return EXIT_OPTIMAL;
+            for (i = drop; i + 1 < na; ++i) {
+                ws[i] = ws[i + 1];
+                side[i] = side[i + 1];
+            }
+            --na;
+            if (!itasc_rt_ws_factor(c, nv, ws, drop, na)) return EXIT_INFEASIBLE;
+            continue;
+        }
+        /* longest feasible step along pdir, up to 1, against bounds widened by a
+         * tolerance that grows each iteration (EXPAND, Gill, Murray, Saunders and Wright
+         * 1989): at a degenerate vertex (more rows tight than variables) steps are then
+         * longer than zero and the method does not cycle (without it, 6 of 20,000 random
+         * degenerate LDPs spent the cap on zero-length steps; with it, none).  At most
+         * (cap + 1) 1e-15 in zeta, times sz (1e3 at the default EPS) in the scaled joint
+         * velocities: 4e-10 at 100 QP variables, inside FIX_TOL, which the stages below
+         * rely on. */
+        widen = (it + 1) * 1e-15;
+        for (i = 0; i < ng; ++i) {
+            const double *m = c->M + (size_t)i * nv;
+            double v = 0.0, dv = 0.0, t;
+            for (k = 0; k < na; ++k)
+                if (ws[k] == i) break;
+            if (k < na) continue;
+            for (j = 0; j < nv; ++j) {
+                v += m[j] * z[j];
+                dv += m[j] * pdir[j];
+            }
+            if (dv > 1e-14 && c->dupper[i] < DAQP_INF) {
+                t = (c->dupper[i] + widen - v) / dv;
+                if (t < alpha) { alpha = t > 0.0 ? t : 0.0; block = i; bside = 1; }
+            } else if (dv < -1e-14 && c->dlower[i] > -DAQP_INF) {
+                t = (c->dlower[i] - widen - v) / dv;
+                if (t < alpha) { alpha = t > 0.0 ? t : 0.0; block = i; bside = -1; }
+            }
+        }
+        for (j = 0; j < nv; ++j) z[j] += alpha * pdir[j];
+        if (block >= 0 && na < nv) {
+            ws[na] = block;
+            side[na] = bside;
+            /* a blocking row has a component along pdir, in the null space of W: it is
+             * independent of W unless rounding says otherwise */
+            if (!itasc_rt_ws_factor(c, nv, ws, na, na + 1)) return EXIT_INFEASIBLE;
+            ++na;
+        }
+    }
+    return EXIT_ITERLIMIT;
+}
+
+/* Where DAQP declines a stage: the stage's start point, which meets its rows by
+ * construction -- the last solution u (the rows pinned from it hold exactly, the hard
+ * bounds and met bands above with FIX_TOL to spare) in the free directions, and for this
+ * level's rows the slacks that make them hold -- then the primal method from there.  The
+ * start may miss a row by rounding only; its bound is widened by that much (up to
+ * RETRY_TOL), anything more means the stage really is infeasible. */
+static int itasc_rt_fallback(itasc_rt_t *c, int stage, int nn, int nv, int ng, double sz,
+                             int *iters) {
+    const int n = c->n, mk = nv - nn;
+    const int *rows = c->rows + (size_t)stage * c->maxk;
+    int i, j, r;
+    for (i = 0; i < nn; ++i) {
+        double t = 0.0;
+        for (j = 0; j < n; ++j) t += c->Q[j * n + c->rE + i] * (c->u[j] - c->up[j]);
+        c->zeta[i] = t / sz;
+    }
+    for (i = 0; i < mk; ++i) {
+        double v = 0.0, cl;
+        r = rows[i];
+        for (j = 0; j < n; ++j) v += c->at[(size_t)r * n + j] * c->isw[j] * c->u[j];
+        cl = v < c->lb[r] ? c->lb[r] : v > c->ub[r] ? c->ub[r] : v;
+        c->zeta[nn + i] = (cl - v) * sqrt(c->wr[r]);
+    }
+    for (i = 0; i < ng; ++i) {
+        const double *m = c->M + (size_t)i * nv;
+        double v = 0.0;
+        for (j = 0; j < nv; ++j) v += m[j] * c->zeta[j];
+        if (!isfinite(v) || v < c->dlower[i] - ITASC_RT_RETRY_TOL ||
+            v > c->dupper[i] + ITASC_RT_RETRY_TOL)
+            return EXIT_INFEASIBLE;
+        if (c->sense[i] & IMMUTABLE) {
+            c->dlower[i] = c->dupper[i] = v; /* slack rows: exact by construction */
+            continue;
+        }
+        if (v < c->dlower[i]) c->dlower[i] = v;
+        if (v > c->dupper[i]) c->dupper[i] = v;
+    }
+    return itasc_rt_primal_ldp(c, nv, ng, iters);
+}
+
+/* ---- the QP cascade: level slacks, the fast path, DAQP stages, pinning a level ---- */
+
+/* Bounds [l, h] of a band row r of a level above that was met, as a stage inherits it:
+ * its own bounds widened to hold its value v at the last solution, with a margin (a row
+ * met only to FIX_TOL would otherwise sit exactly on its bound, where DAQP may call the QP
+ * infeasible). */
+static void itasc_rt_met_row_bounds(const itasc_rt_t *c, int r, double v, double *l,
+                                    double *h) {
+    *l = itasc_rt_bound(c->lb[r]) - c->margin;
+    *h = itasc_rt_bound(c->ub[r]) + c->margin;
+    if (*l > -DAQP_INF && v - c->margin < *l) *l = v - c->margin;
+    if (*h < DAQP_INF && v + c->margin > *h) *h = v + c->margin;
+}
+
+/* Slacks of the level's rows from the qdot found (c->x), s = clip(v, lb, ub) - v with
+ * v = A qdot: consistent with qdot to rounding, where DAQP's own s is only as accurate as
+ * the solve. */
+static void itasc_rt_level_slacks(itasc_rt_t *c, int stage) {
+    const int n = c->n;
+    const int mk = stage < c->nl ? c->nrows[stage] : 0;
+    const int *rows = c->rows + (size_t)stage * c->maxk;
+    int i, j, r;
+    for (i = 0; i < mk; ++i) {
+        double v = 0.0, cl;
+        r = rows[i];
+        for (j = 0; j < n; ++j) v += c->at[(size_t)r * n + j] * c->x[j];
+        cl = v;
+        if (cl < c->lb[r]) cl = c->lb[r];
+        if (cl > c->ub[r]) cl = c->ub[r];
+        c->slack[r] = cl - v;
+        c->vrow[r] = v;
+    }
+}
+
+/* Fast path of a stage whose own rows are all equalities (a final stage has none): its
+ * minimiser without the inequalities (hard bounds, the met band rows above), where that
+ * meets them all, is the QP's solution (the QP is strictly convex, so a feasible
+ * unconstrained minimiser is the constrained one) and DAQP is not needed. In u = up + N z
+ * (|u|^2 = |up|^2 + |z|^2): min sum w (m'z - c)^2 + mu |z|^2, m = N' a~, c = b - a~' up,
+ * a~ = a / sqrt(Wq), by the normal equations (sum w m m' + mu I) z = sum w c m, factored
+ * by Cholesky (mu >= EPS keeps them positive definite; their condition number is at most
+ * about 1 + max w |m|^2 / mu). Returns 1 with c->u and c->x set, 0 to solve it by DAQP. */
+#if defined(ITASC_FALLBACK_ONLY) || defined(ITASC_NO_FAST_PATH)
+#define ITASC_RT_FAST_PATH 0 /* test switches: every stage through DAQP (or the fallback) */
+#else
+#define ITASC_RT_FAST_PATH 1
+#endif
+static int itasc_rt_fast_path(itasc_rt_t *c, int stage, int nn, int mk) {
+    const int n = c->n;
+    const int *rows = c->rows + (size_t)stage * c->maxk;
+    const double mu = stage < c->nl ? c->mu : 1.0;
+    double *G = c->qw, *g = c->bw, *m = c->dz, *z = c->zr, *ut = c->hv, *a = c->ha;
+    int i, j, k, e, r, l;
+    for (i = 0; i < mk; ++i) {
+        r = rows[i];
+        if (c->lb[r] != c->ub[r] || !(fabs(c->lb[r]) < ITASC_RT_BIG)) return 0;
+    }
+    for (k = 0; k < nn * nn && mk > 0; ++k) G[k] = 0.0;
+    for (k = 0; k < nn; ++k) g[k] = 0.0;
+    for (i = 0; i < mk; ++i) {
+        double cc, ww;
+        r = rows[i];
+        ww = c->wr[r];
+        cc = c->lb[r];
+        for (j = 0; j < n; ++j) {
+            a[j] = c->at[(size_t)r * n + j] * c->isw[j];
+            cc -= a[j] * c->up[j];
+        }
+        /* m = N' a~ along the rows of Q, skipping the zeros of a~ (a joint row has one) */
+        for (k = 0; k < nn; ++k) m[k] = 0.0;
+        for (j = 0; j < n; ++j) {
+            const double aj = a[j];
+            const double *qj = c->Q + j * n + c->rE;
+            if (aj == 0.0) continue;
+            for (k = 0; k < nn; ++k) m[k] += qj[k] * aj;
+        }
+        for (k = 0; k < nn; ++k) {
+            const double wm = ww * m[k];
+            for (e = 0; e <= k; ++e) G[k * nn + e] += wm * m[e];
+            g[k] += wm * cc;
+        }
+    }
+    /* G = L L' in place (lower triangle), then L L' z = g; with no rows of its own (the
+     * final stage) G = mu I and g = 0, so z = 0 */
+    for (k = 0; k < nn && mk == 0; ++k) z[k] = 0.0;
+    for (k = 0; k < nn && mk > 0; ++k) {
+        double dgl = G[k * nn + k] + mu;
+        for (l = 0; l < k; ++l) dgl -= G[k * nn + l] * G[k * nn + l];
+        if (!(dgl > 0.0) || !isfinite(dgl)) return 0;
+        dgl = sqrt(dgl);
+        G[k * nn + k] = dgl;
+        for (e = k + 1; e < nn; ++e) {
+            double t = G[e * nn + k];
+            for (l = 0; l < k; ++l) t -= G[e * nn + l] * G[k * nn + l];
+            G[e * nn + k] = t / dgl;
+        }
+    }
+    for (k = 0; k < nn && mk > 0; ++k) {
+        double t = g[k];
+        for (l = 0; l < k; ++l) t -= G[k * nn + l] * z[l];
+        z[k] = t / G[k * nn + k];
+    }
+    for (k = nn - 1; k >= 0 && mk > 0; --k) {
+        double t = z[k];
+        for (l = k + 1; l < nn; ++l) t -= G[l * nn + k] * z[l];
+        z[k] = t / G[k * nn + k];
+    }
+    for (j = 0; j < n; ++j) {
+        const double *qj = c->Q + j * n + c->rE;
+        double t = c->up[j];
+        for (k = 0; k < nn && mk > 0; ++k) t += qj[k] * z[k];
+        if (!isfinite(t)) return 0;
+        ut[j] = t;
+    }
+    /* the inequalities, widened as the QP has them (solve_stage) */
+    for (j = 0; j < n; ++j) {
+        const double x = ut[j] * c->isw[j];
+        if (!(x >= itasc_rt_bound(c->lo[j]) - c->margin &&
+              x <= itasc_rt_bound(c->hi[j]) + c->margin))
+            return 0;
+    }
+    for (k = 0; k < stage && k < c->nl; ++k) {
+        const int *rk = c->rows + (size_t)k * c->maxk;
+        for (i = 0; i < c->nrows[k]; ++i) {
+            double lw, hw, v = 0.0, vn = 0.0;
+            r = rk[i];
+            if (!c->pin_ineq[r]) continue;
+            for (j = 0; j < n; ++j) {
+                const double aj = c->at[(size_t)r * n + j] * c->isw[j];
+                v += aj * c->u[j];
+                vn += aj * ut[j];
+            }
+            itasc_rt_met_row_bounds(c, r, v, &lw, &hw);
+            if (!(vn >= lw && vn <= hw)) return 0;
+        }
+    }
+    for (j = 0; j < n; ++j) {
+        c->u[j] = ut[j];
+        c->x[j] = ut[j] * c->isw[j];
+    }
+    return 1;
+}
+
+/* One QP of the cascade.  stage < nl: priority level `stage` of the current phase, cost
+ * sum w s^2 + mu |u|^2 (c->mu) with rows lb <= A qdot + s <= ub; stage == nl: the final
+ * stage, cost |u|^2.  On success c->x holds qdot and c->slack the level's slacks.
+ * Returns the DAQP exit flag (> 0 success). */
+static int itasc_rt_solve_stage(itasc_rt_t *c, int stage, int *iters) {
+    const int n = c->n;
+    const int mk = stage < c->nl ? c->nrows[stage] : 0;
+    const int *rows = c->rows + (size_t)stage * c->maxk;
+    const int nn = n - c->rE;
+    const int nv = nn + mk;
+    const double sz = stage < c->nl ? 1.0 / sqrt(c->mu) : 1.0;
+    int ng = 0, i, j, k, r, flag;
+    double *a = c->ha;
+    DAQPWorkspace *d = c->daqp;
+
+    if (nv == 0) { /* everything is pinned: u = up */
+        for (j = 0; j < n; ++j) c->x[j] = c->up[j] * c->isw[j];
+        return EXIT_OPTIMAL;
+    }
+    if (ITASC_RT_FAST_PATH && itasc_rt_fast_path(c, stage, nn, mk)) {
+        itasc_rt_level_slacks(c, stage);
+        return EXIT_OPTIMAL;
+    }
+    /* hard bounds on qdot_j = u_j / sw_j: the rows e_j / sw_j */
+    for (j = 0; j < n; ++j) {
+        a[j] = c->isw[j];
+        ng = itasc_rt_add_row(c, ng, nv, a, j, itasc_rt_bound(c->lo[j]) - c->margin,
+                              itasc_rt_bound(c->hi[j]) + c->margin, -1, 0.0, sz, 0);
+    }
+    /* rows of the levels above that were met: inequalities (met_row_bounds) */
+    for (k = 0; k < stage && k < c->nl; ++k) {
+        const int *rk = c->rows + (size_t)k * c->maxk;
+        for (i = 0; i < c->nrows[k]; ++i) {
+            double l, h, v;
+            r = rk[i];
+            if (!c->pin_ineq[r]) continue;
+            for (j = 0, v = 0.0; j < n; ++j) {
+                a[j] = c->at[(size_t)r * n + j] * c->isw[j];
+                v += a[j] * c->u[j];
+            }
+            itasc_rt_met_row_bounds(c, r, v, &l, &h);
+            ng = itasc_rt_add_row(c, ng, nv, a, -1, l, h, -1, 0.0, sz, 0);
+        }
+    }
+    /* this level's rows, each with its slack s_i = ss_i * zeta_i, ss_i = 1 / sqrt(w_i) */
+    for (i = 0; i < mk; ++i) {
+        r = rows[i];
+        for (j = 0; j < n; ++j) a[j] = c->at[(size_t)r * n + j] * c->isw[j];
+        ng = itasc_rt_add_row(c, ng, nv, a, -1, itasc_rt_bound(c->lb[r]),
+                              itasc_rt_bound(c->ub[r]), i, 1.0 / sqrt(c->wr[r]), sz,
+                              c->lb[r] == c->ub[r]);
+    }
+    c->qp->n = nv;
+    c->qp->m = ng;
+    c->qp->ms = 0;
+    c->qp->H = 0;
+    c->qp->f = 0;
+    c->qp->A = c->M;
+    c->qp->bupper = c->dupper;
+    c->qp->blower = c->dlower;
+    c->qp->sense = c->sense;
+    memset(d, 0, sizeof(*d));
+    d->qp = c->qp;
+    d->n = nv;
+    d->m = ng;
+    d->ms = 0;
+    d->M = c->M;
+    d->dupper = c->dupper;
+    d->dlower = c->dlower;
+    d->sense = c->sense;
+    d->x = c->zeta;
+    d->u = c->zeta; /* H = I, f = 0: x = u */
+    d->xold = c->xold;
+    d->lam = c->lam;
+    d->lam_star = c->lam_star;
+    d->L = c->L;
+    d->D = c->D;
+    d->xldl = c->xldl;
+    d->zldl = c->zldl;
+    d->WS = c->WS;
+    d->settings = c->settings;
+    d->bnb = 0;
+    for (j = 0; j < nv; ++j) c->zeta[j] = 0.0;
+    reset_daqp_workspace(d);
+#ifdef ITASC_FALLBACK_ONLY
+    flag = EXIT_INFEASIBLE; /* test switch: every stage by the primal fallback */
+#else
+    flag = activate_constraints(d);
+#endif
+    if (flag >= 0) {
+        flag = daqp_ldp(d);
+        *iters += d->iterations;
+    }
+    if (flag >= 0) {
+        ldp2qp_solution(d);
+        itasc_rt_refine(c, nv, ng);
+    } else {
+        flag = itasc_rt_fallback(c, stage, nn, nv, ng, sz, iters);
+    }
+    if (flag < 0) return flag;
+    for (j = 0; j < nv; ++j)
+        if (!isfinite(c->zeta[j])) return EXIT_INFEASIBLE;
+    /* u = up + N z, z = sz zeta */
+    for (j = 0; j < n; ++j) {
+        double t = c->up[j];
+        for (i = 0; i < nn; ++i) t += c->Q[j * n + c->rE + i] * c->zeta[i] * sz;
+        c->u[j] = t;
+        c->x[j] = t * c->isw[j];
+    }
+    itasc_rt_level_slacks(c, stage);
+    return flag;
+}
+
+/* After level `stage` is solved: equality rows and the band rows it could not meet keep
+ * the value they reached (pinned equalities, eliminated from the stages below); the band
+ * rows it met stay inequalities at their own bounds. */
+ITASC_RT_FN void itasc_rt_pin_level(itasc_rt_t *c, int stage) {
+    const int n = c->n;
+    const int *rows = c->rows + (size_t)stage * c->maxk;
+    int i, j, r;
+    for (i = 0; i < c->nrows[stage]; ++i) {
+        r = rows[i];
+        c->pin_ineq[r] = 0;
+        if (c->lb[r] != c->ub[r] && fabs(c->slack[r]) <= ITASC_RT_MET_TOL) {
+            c->slack[r] = 0.0;
+            c->pin_ineq[r] = 1;
+            continue;
+        }
+        for (j = 0; j < n; ++j) c->ha[j] = c->at[(size_t)r * n + j] * c->isw[j];
+        itasc_rt_pin_equality(c, c->ha);
+    }
+    itasc_rt_project(c, c->u);
+}
+
+/* solve_stage, and once more with the inherited inequalities widened by RETRY_TOL where
+ * it fails: DAQP can call a degenerate QP infeasible although the last solution is
+ * feasible by construction (the final clip restores the hard bounds) */
+ITASC_RT_FN int itasc_rt_solve_level(itasc_rt_t *c, int stage) {
+    int flag;
+    c->margin = ITASC_RT_FIX_TOL;
+    flag = itasc_rt_solve_stage(c, stage, &c->iterations);
+    if (flag < 0 && flag != EXIT_ITERLIMIT) {
+        c->margin = ITASC_RT_RETRY_TOL;
+        flag = itasc_rt_solve_stage(c, stage, &c->iterations);
+    }
+    return flag;
+}
+
+#endif /* ITASC_PART 3 */
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC pop_options
+#endif
+
+/* ---- itasc-dsl runtime: the work buffer, its accessors and the safe qdot ------------
+ * Hand-written (the codegen/ templates listed in backend/emit.py, RUNTIME_PARTS),
+ * instantiated for pinch_grasp.  The QP cascade itself is the kernel (codegen/kernel.c.in),
+ * which works on pointers into this buffer (pinch_grasp_bind); the formulation is docs/abi.md,
+ * "The QP cascade". */
 
 #define PINCH_GRASP_MAGIC 0x17A5C0DEu
 
@@ -105,7 +915,6 @@ struct pinch_grasp_work_s {
     int stepped;           /* a step has been accepted since init: t_step holds its t */
     double t_step;
     double h;              /* time since the previous accepted step (0 if none), capped */
-    double mu;             /* damping of the level being solved */
     /* step damping: max w |s| over each level's rows whose A depends on q, at the last
      * step (need, valid in phase need_phase; -1: none) and at this one (need_new) */
     double need[PINCH_GRASP_NL1], need_new[PINCH_GRASP_NL1];
@@ -127,10 +936,8 @@ struct pinch_grasp_work_s {
     double isw[PINCH_GRASP_NQ];        /* and their inverses (multiplying beats dividing) */
     double Q[PINCH_GRASP_NQ * PINCH_GRASP_NQ]; /* orthonormal; columns 0..rE-1 span the pinned rows */
     double up[PINCH_GRASP_NQ], u[PINCH_GRASP_NQ];
-    double margin;             /* widening of the hard bounds and of the met rows above */
     double ha[PINCH_GRASP_NQ], hb[PINCH_GRASP_NQ], hv[PINCH_GRASP_NQ];
     int hidx[PINCH_GRASP_NQ];          /* nonzeros of a Householder vector */
-    int rE;
     /* one QP, in the scaled variables zeta */
     double M[PINCH_GRASP_NVMAX * (PINCH_GRASP_NQ + PINCH_GRASP_NR1)];
     double dupper[PINCH_GRASP_NQ + PINCH_GRASP_NR1], dlower[PINCH_GRASP_NQ + PINCH_GRASP_NR1];
@@ -157,14 +964,71 @@ typedef struct pinch_grasp_work_s pinch_grasp_work_t;
 
 size_t pinch_grasp_work_size(void) { return sizeof(pinch_grasp_work_t); }
 
+/* The kernel's view of this step: the phase's row tables and pointers into w (the buffer
+ * may have moved since the last step, so they are set again every time). */
+static void pinch_grasp_bind(pinch_grasp_work_t *w, itasc_rt_t *c) {
+    c->n = PINCH_GRASP_NQ;
+    c->nl = PINCH_GRASP_NLEVELS;
+    c->maxk = PINCH_GRASP_MAXK;
+    c->iter_cap = PINCH_GRASP_ITER_CAP;
+    c->nrows = pinch_grasp_nrows[w->phase];
+    c->rows = &pinch_grasp_rows[w->phase][0][0];
+    c->at = w->at;
+    c->lb = w->lb;
+    c->ub = w->ub;
+    c->wr = w->w;
+    c->lo = w->lo;
+    c->hi = w->hi;
+    c->slack = w->slack;
+    c->vrow = w->vrow;
+    c->pin_ineq = w->pin_ineq;
+    c->x = w->x;
+    c->sw = w->sw;
+    c->isw = w->isw;
+    c->Q = w->Q;
+    c->up = w->up;
+    c->u = w->u;
+    c->ha = w->ha;
+    c->hb = w->hb;
+    c->hv = w->hv;
+    c->hidx = w->hidx;
+    c->M = w->M;
+    c->dupper = w->dupper;
+    c->dlower = w->dlower;
+    c->sense = w->sense;
+    c->zeta = w->zeta;
+    c->xold = w->xold;
+    c->lam = w->lam;
+    c->lam_star = w->lam_star;
+    c->D = w->D;
+    c->xldl = w->xldl;
+    c->zldl = w->zldl;
+    c->WS = w->WS;
+    c->L = w->L;
+    c->qw = w->qw;
+    c->lw = w->lw;
+    c->bw = w->bw;
+    c->zr = w->zr;
+    c->dz = w->dz;
+    c->wsr = w->wsr;
+    c->wss = w->wss;
+    c->settings = &w->settings;
+    c->qp = &w->qp;
+    c->daqp = &w->daqp;
+    c->rE = 0;
+    c->iterations = 0;
+    c->mu = 1.0;
+    c->margin = 0.0;
+}
+
 int pinch_grasp_init(void *work) {
     pinch_grasp_work_t *w = (pinch_grasp_work_t *)work;
     if (!w) return PINCH_GRASP_NOT_INITIALIZED;
     memset(w, 0, sizeof(*w));
     daqp_default_settings(&w->settings);
-    w->settings.primal_tol = PINCH_GRASP_PRIMAL_TOL;
+    w->settings.primal_tol = ITASC_RT_PRIMAL_TOL;
     w->settings.iter_limit = PINCH_GRASP_ITER_CAP;
-    w->settings.zero_tol = PINCH_GRASP_ZERO_TOL;
+    w->settings.zero_tol = ITASC_RT_ZERO_TOL;
     w->magic = PINCH_GRASP_MAGIC;
     w->need_phase = -1;
     return PINCH_GRASP_OK;
@@ -257,19 +1121,6 @@ static int pinch_grasp_q_usable(const double *q) {
     return 1;
 }
 
-static double pinch_grasp_bound(double b) {
-    /* |b| >= BIG (or +-inf) means "no bound"; DAQP's own infinity is 1e30 */
-    if (b >= PINCH_GRASP_BIG) return DAQP_INF;
-    if (b <= -PINCH_GRASP_BIG) return -DAQP_INF;
-    return b;
-}
-
-static double pinch_grasp_clip(double v, double lo, double hi) {
-    if (isfinite(lo) && v < lo) v = lo;
-    if (isfinite(hi) && v > hi) v = hi;
-    return v;
-}
-
 /* Safe qdot: 0 clipped to the hard bounds at q (p's defaults if p is not usable);
  * 0 for every joint whose bounds are not finite, and everywhere if q is not usable. */
 static void pinch_grasp_safe_qdot(pinch_grasp_work_t *w, const double *q, const double *p, double *qdot) {
@@ -286,684 +1137,7 @@ static void pinch_grasp_safe_qdot(pinch_grasp_work_t *w, const double *q, const 
     if (pinch_grasp_bounds(arg, res, w->cg_iw, w->cg_w, 0)) return;
     for (i = 0; i < PINCH_GRASP_NQ; ++i)
         if (isfinite(w->lo[i]) && isfinite(w->hi[i]) && w->lo[i] <= w->hi[i])
-            qdot[i] = pinch_grasp_clip(0.0, w->lo[i], w->hi[i]);
-}
-
-/* ---- null-space elimination of pinned rows; the primal LDP fallback (codegen/nullspace_ldp.c.in) ---- */
-
-/* The cascade works in scaled joint velocities u = sqrt(Wq) qdot, so that the final
- * stage's cost qdot' Wq qdot is |u|^2.  Rows pinned as equalities by the levels solved so
- * far are eliminated: u = up + N z, where the columns rE..NQ-1 of the orthonormal Q span
- * their null space N and up (in the span of the columns 0..rE-1) satisfies them.  Each
- * stage is then a least-distance problem in z (and the level's slacks), with the hard
- * bounds, the rows pinned as inequalities and the level's own rows as general
- * constraints.  Eliminating the equalities (instead of handing DAQP thin bands or
- * dependent equality rows) keeps every QP non-degenerate in them. */
-
-/* Pin row a (in u-space) as an equality: if it is independent of the rows pinned so far,
- * a Householder reflection of the null-space columns turns the first of them into the
- * normalised projection of a, which then joins the pinned span.  A dependent row holds
- * through the others and is skipped. */
-static void pinch_grasp_pin_equality(pinch_grasp_work_t *w, const double *a) {
-    const int nn = PINCH_GRASP_NQ - w->rE;
-    double *b = w->hb, *v = w->hv;
-    double nb = 0.0, na = 0.0, vv, sg;
-    int i, c, k, nz;
-    if (nn <= 0) return;
-    /* b = N' a, accumulated row by row of Q (contiguous) and skipping the zeros of a
-     * (unit rows of the hard bounds, rows of joints a feature does not depend on) */
-    for (c = 0; c < nn; ++c) b[c] = 0.0;
-    for (i = 0; i < PINCH_GRASP_NQ; ++i) {
-        const double ai = a[i];
-        const double *qi = w->Q + i * PINCH_GRASP_NQ + w->rE;
-        if (ai == 0.0) continue;
-        na += ai * ai;
-        for (c = 0; c < nn; ++c) b[c] += qi[c] * ai;
-    }
-    for (c = 0; c < nn; ++c) nb += b[c] * b[c];
-    if (!(nb > PINCH_GRASP_DEP_TOL * PINCH_GRASP_DEP_TOL * na) || !(nb > 0.0)) return;
-    nb = sqrt(nb);
-    sg = b[0] >= 0.0 ? 1.0 : -1.0;
-    for (c = 0; c < nn; ++c) v[c] = b[c];
-    v[0] += sg * nb;
-    vv = 0.0;
-    nz = 0;
-    for (c = 0; c < nn; ++c) {
-        vv += v[c] * v[c];
-        if (v[c] != 0.0) w->hidx[nz++] = c;
-    }
-    if (vv > 0.0 && 2 * nz < nn) {
-        /* sparse v (a joint row, or a row on joints no reflection has mixed yet): the
-         * same reflection, touching only v's nonzeros */
-        for (i = 0; i < PINCH_GRASP_NQ; ++i) {
-            double *row = w->Q + i * PINCH_GRASP_NQ + w->rE, t = 0.0;
-            for (k = 0; k < nz; ++k) t += row[w->hidx[k]] * v[w->hidx[k]];
-            t *= 2.0 / vv;
-            for (k = 0; k < nz; ++k) row[w->hidx[k]] -= t * v[w->hidx[k]];
-        }
-    } else if (vv > 0.0) {
-        for (i = 0; i < PINCH_GRASP_NQ; ++i) {
-            double *row = w->Q + i * PINCH_GRASP_NQ + w->rE, t = 0.0;
-            for (c = 0; c < nn; ++c) t += row[c] * v[c];
-            t *= 2.0 / vv;
-            for (c = 0; c < nn; ++c) row[c] -= t * v[c];
-        }
-    }
-    ++w->rE;
-}
-
-/* up = projection of u onto the pinned span (u satisfies every pinned equality) */
-static void pinch_grasp_project(pinch_grasp_work_t *w, const double *u) {
-    double *t = w->hb; /* t = Q_E' u, then up = Q_E t; both passes along rows of Q */
-    int i, c;
-    for (c = 0; c < w->rE; ++c) t[c] = 0.0;
-    for (i = 0; i < PINCH_GRASP_NQ; ++i) {
-        const double *qi = w->Q + i * PINCH_GRASP_NQ;
-        const double ui = u[i];
-        if (ui == 0.0) continue;
-        for (c = 0; c < w->rE; ++c) t[c] += qi[c] * ui;
-    }
-    for (i = 0; i < PINCH_GRASP_NQ; ++i) {
-        const double *qi = w->Q + i * PINCH_GRASP_NQ;
-        double v = 0.0;
-        for (c = 0; c < w->rE; ++c) v += t[c] * qi[c];
-        w->up[i] = v;
-    }
-}
-
-/* Append a general constraint lo <= g' u + (slack) <= hi, u = up + N z, to the QP in the
- * scaled variables zeta = [z / sz, s_i / ss]; `a` is the row in u-space (unit >= 0: the
- * row is a[unit] e_unit, a hard bound).  A row without a component in the free
- * directions is dropped (it is fixed by the pinned rows). */
-static int pinch_grasp_add_row(pinch_grasp_work_t *w, int ng, int nv, const double *a, int unit, double lo,
-                      double hi, int slack_col, double ss, double sz, int equality) {
-    const int nn = PINCH_GRASP_NQ - w->rE;
-    double *row = w->M + (size_t)ng * nv;
-    double off = 0.0, nr = 0.0, na = 0.0, nz = 0.0;
-    int i, c;
-    if (unit >= 0) { /* the same sums with their only nonzero term */
-        const double aj = a[unit];
-        const double *qj = w->Q + unit * PINCH_GRASP_NQ + w->rE;
-        off = aj * w->up[unit];
-        na = aj * aj;
-        for (c = 0; c < nn; ++c) row[c] = aj * qj[c];
-    } else {
-        /* row = N' a, accumulated along rows of Q (contiguous), skipping the zeros of a */
-        for (c = 0; c < nn; ++c) row[c] = 0.0;
-        for (i = 0; i < PINCH_GRASP_NQ; ++i) {
-            const double ai = a[i];
-            const double *qi = w->Q + i * PINCH_GRASP_NQ + w->rE;
-            if (ai == 0.0) continue;
-            off += ai * w->up[i];
-            na += ai * ai;
-            for (c = 0; c < nn; ++c) row[c] += ai * qi[c];
-        }
-    }
-    for (c = 0; c < nn; ++c) nz += row[c] * row[c];
-    /* A row (nearly) inside the pinned span is fixed by the pinned rows: its free part is
-     * rounding noise, which normalising would blow up into a spurious constraint. */
-    if (!(nz > PINCH_GRASP_DEP_TOL * PINCH_GRASP_DEP_TOL * na))
-        for (c = 0; c < nn; ++c) row[c] = 0.0;
-    for (c = 0; c < nn; ++c) {
-        const double t = row[c] * sz;
-        row[c] = t;
-        nr += t * t;
-    }
-    for (c = nn; c < nv; ++c) row[c] = 0.0;
-    if (slack_col >= 0) { /* the zeros before it add nothing to nr */
-        row[nn + slack_col] = ss;
-        nr += ss * ss;
-    }
-    if (!(nr > 0.0)) return ng;
-    nr = 1.0 / sqrt(nr); /* unit-norm rows: DAQP's tolerances are then relative */
-    for (c = 0; c < nn; ++c) row[c] *= nr;
-    if (slack_col >= 0) row[nn + slack_col] *= nr;
-    lo = lo <= -DAQP_INF ? -DAQP_INF : (lo - off) * nr;
-    hi = hi >= DAQP_INF ? DAQP_INF : (hi - off) * nr;
-    w->dlower[ng] = lo;
-    w->dupper[ng] = hi;
-    w->sense[ng] = equality ? (ACTIVE + IMMUTABLE) : 0;
-    return ng + 1;
-}
-
-/* Orthogonal factorisation of the working-set rows M_W = L Qw (rows ws[0..na-1] of M;
- * Qw's rows orthonormal, Gram-Schmidt applied twice; L lower triangular, row-major with
- * stride nv), for rows from..na-1, those before being factored already.  Returns 0 if a
- * row is (nearly) dependent on those before it. */
-static int pinch_grasp_ws_factor(pinch_grasp_work_t *w, int nv, const int *ws, int from, int na) {
-    double *qw = w->qw, *lw = w->lw;
-    int i, j, k, pass;
-    for (i = from; i < na; ++i) {
-        const double *m = w->M + (size_t)ws[i] * nv;
-        double *qi = qw + (size_t)i * nv, nr = 0.0;
-        for (j = 0; j < nv; ++j) qi[j] = m[j];
-        for (k = 0; k <= i; ++k) lw[(size_t)i * nv + k] = 0.0;
-        for (pass = 0; pass < 2; ++pass)
-            for (k = 0; k < i; ++k) {
-                const double *qk = qw + (size_t)k * nv;
-                double t = 0.0;
-                for (j = 0; j < nv; ++j) t += qk[j] * qi[j];
-                for (j = 0; j < nv; ++j) qi[j] -= t * qk[j];
-                lw[(size_t)i * nv + k] += t;
-            }
-        for (j = 0; j < nv; ++j) nr += qi[j] * qi[j];
-        nr = sqrt(nr);
-        if (!(nr > PINCH_GRASP_DEP_TOL)) return 0;
-        lw[(size_t)i * nv + i] = nr;
-        for (j = 0; j < nv; ++j) qi[j] /= nr;
-    }
-    return 1;
-}
-
-/* Does zeta meet every row of the stage's LDP to PRIMAL_TOL (rows are unit norm)? */
-static int pinch_grasp_ldp_feasible(const pinch_grasp_work_t *w, int nv, int ng, const double *z) {
-    int i, j;
-    for (i = 0; i < ng; ++i) {
-        const double *m = w->M + (size_t)i * nv;
-        double v = 0.0;
-        for (j = 0; j < nv; ++j) v += m[j] * z[j];
-        if (!isfinite(v) || v < w->dlower[i] - PINCH_GRASP_PRIMAL_TOL || v > w->dupper[i] + PINCH_GRASP_PRIMAL_TOL)
-            return 0;
-    }
-    return 1;
-}
-
-/* Polish DAQP's solution on its final working set W: the LDP's minimiser on W is
- * zeta = M_W' l with (M_W M_W') l = b_W, and DAQP holds that system's factors L D L'.  It
- * reaches W through rank-one updates and downdates of those factors, whose rounding adds
- * up, and the system's condition is W's squared: where slack columns make W ill conditioned
- * (smallest singular value ~1e-5 where a level is infeasible) DAQP's zeta is off by up to
- * 1e-5 although W is right (and u = sz zeta amplifies that).  Iterative refinement with
- * DAQP's own factors, zeta += M_W' (L D L')^-1 (b_W - M_W zeta), restores it to rounding
- * in one to three passes of O(nv |W|) each.  The polished point is kept only if it meets
- * every row. */
-static void pinch_grasp_refine(pinch_grasp_work_t *w, int nv, int ng) {
-    const DAQPWorkspace *d = &w->daqp;
-    const int na = d->n_active;
-    double *r = w->bw, *z = w->zr, *dz = w->dz, moved = 0.0, last_step = INFINITY;
-    int i, j, k, pass;
-    if (na <= 0 || na > nv) return;
-    for (i = 0; i < na; ++i) {
-        const int ri = d->WS[i];
-        if (ri < 0 || ri >= ng || !(w->D[i] > 0.0)) return;
-        w->wsr[i] = ri;
-    }
-    for (j = 0; j < nv; ++j) z[j] = w->zeta[j];
-    for (pass = 0; pass < 3; ++pass) {
-        double step = 0.0, zmax = 0.0;
-        for (i = 0; i < na; ++i) {
-            const int ri = w->wsr[i];
-            const double *m = w->M + (size_t)ri * nv;
-            double v = (w->sense[ri] & LOWER) ? w->dlower[ri] : w->dupper[ri];
-            if (!(fabs(v) < DAQP_INF)) return;
-            for (j = 0; j < nv; ++j) v -= m[j] * z[j];
-            r[i] = v;
-        }
-        /* (L D L') l = r: L unit lower triangular, row i packed from i (i + 1) / 2 */
-        for (i = 0; i < na; ++i)
-            for (k = 0; k < i; ++k) r[i] -= w->L[i * (i + 1) / 2 + k] * r[k];
-        for (i = 0; i < na; ++i) r[i] /= w->D[i];
-        for (k = na - 1; k > 0; --k) { /* L' l = ., by columns of L' (rows of L) */
-            const double *lk = w->L + k * (k + 1) / 2, rk = r[k];
-            for (i = 0; i < k; ++i) r[i] -= lk[i] * rk;
-        }
-        for (j = 0; j < nv; ++j) dz[j] = 0.0;
-        for (i = 0; i < na; ++i) { /* dz = M_W' l, along the rows of M */
-            const double *m = w->M + (size_t)w->wsr[i] * nv, li = r[i];
-            for (j = 0; j < nv; ++j) dz[j] += li * m[j];
-        }
-        for (j = 0; j < nv; ++j) {
-            z[j] += dz[j];
-            step += dz[j] * dz[j];
-            zmax = fabs(z[j]) > zmax ? fabs(z[j]) : zmax;
-        }
-        moved += sqrt(step);
-        /* refinement contracts when it works: a growing correction means it does not */
-        if (!isfinite(step) || !(step < last_step)) return;
-        last_step = step;
-        /* one pass shrinks the error by ~cond(M_W M_W') * 1e-16: after a step this small
-         * what is left is below rounding */
-        if (sqrt(step) <= 1e-10 * (1.0 + zmax)) break;
-    }
-    /* DAQP's point meets every row to PRIMAL_TOL; moving it by less keeps it within
-     * twice that, otherwise check */
-    if (moved <= PINCH_GRASP_PRIMAL_TOL || pinch_grasp_ldp_feasible(w, nv, ng, z))
-        for (j = 0; j < nv; ++j) w->zeta[j] = z[j];
-}
-
-/* Primal active-set method for the stage's LDP, min |zeta|^2 over lo <= M zeta <= hi,
- * started at w->zeta, which meets every row (each stage inherits a feasible point from the
- * one before).  It is the fallback where DAQP, a dual method, calls such a stage
- * infeasible: that verdict is then always wrong, and comes from near-degenerate working
- * sets at a saturated level.  The working set's factorisation is extended by one row per
- * added constraint (O(nv na)) and refactored from the dropped row on (O(nv na^2) at
- * most).  Iterations: at most 3 nv + 20 (and ITER_CAP); every spec's stages need fewer
- * than 30 (tests: 25 at most per step, all stages together).  Returns EXIT_OPTIMAL,
- * EXIT_ITERLIMIT, or EXIT_INFEASIBLE where rounding makes a row that must join the
- * working set dependent on it; w->zeta holds the last iterate, feasible throughout. */
-static int pinch_grasp_primal_ldp(pinch_grasp_work_t *w, int nv, int ng, int *iters) {
-    double *z = w->zeta, *pdir = w->zr, *c = w->bw;
-    int *ws = w->wsr, *side = w->wss;
-    int na = 0, it, i, j, k;
-    int pass;
-    /* start: the equality rows, then the rows z meets with equality, while independent */
-    for (pass = 0; pass < 2; ++pass)
-        for (i = 0; i < ng; ++i) {
-            const double *m = w->M + (size_t)i * nv;
-            const int eq = (w->sense[i] & IMMUTABLE) != 0;
-            double v = 0.0;
-            int sd = 0;
-            if (eq != (pass == 0) || na >= nv) continue;
-            for (j = 0; j < nv; ++j) v += m[j] * z[j];
-            if (eq) sd = -1;
-            else if (w->dlower[i] > -DAQP_INF && v <= w->dlower[i] + PINCH_GRASP_ZERO_TOL) sd = -1;
-            else if (w->dupper[i] < DAQP_INF && v >= w->dupper[i] - PINCH_GRASP_ZERO_TOL) sd = 1;
-            if (!sd) continue;
-            ws[na] = i;
-            side[na] = eq ? 0 : sd;
-            if (pinch_grasp_ws_factor(w, nv, ws, na, na + 1)) ++na;
-        }
-    const int cap = 3 * nv + 20 < PINCH_GRASP_ITER_CAP ? 3 * nv + 20 : PINCH_GRASP_ITER_CAP;
-    for (it = 0; it < cap; ++it) {
-        double alpha = 1.0, pn = 0.0, zn = 0.0;
-        int block = -1, bside = 0;
-        ++*iters;
-        /* step to the minimum on the working set: pdir = -(z projected onto null(M_W)) */
-        for (i = 0; i < na; ++i) {
-            const double *qi = w->qw + (size_t)i * nv;
-            double t = 0.0;
-            for (j = 0; j < nv; ++j) t += qi[j] * z[j];
-            c[i] = t;
-        }
-        for (j = 0; j < nv; ++j) {
-            double t = z[j];
-            for (i = 0; i < na; ++i) t -= c[i] * w->qw[(size_t)i * nv + j];
-            pdir[j] = -t;
-            pn += t * t;
-            zn += z[j] * z[j];
-        }
-        if (pn <= 1e-24 * (1.0 + zn)) {
-            /* at the minimum on W: z = M_W' mu, L' mu = c; drop the row whose multiplier
-             * has the wrong sign the most (mu >= 0 at a lower bound, <= 0 at an upper) */
-            double worst = 0.0;
-            int drop = -1;
-            for (i = na - 1; i >= 0; --i) {
-                for (k = i + 1; k < na; ++k) c[i] -= w->lw[(size_t)k * nv + i] * c[k];
-                c[i] /= w->lw[(size_t)i * nv + i];
-            }
-            for (i = 0; i < na; ++i) {
-                const double bad = side[i] < 0 ? -c[i] : side[i] > 0 ? c[i] : 0.0;
-                if (bad > worst + 1e-12 * (1.0 + fabs(c[i]))) {
-                    worst = bad;
-                    drop = i;
-                }
-            }
-            if (drop < 0) return EXIT_OPTIMAL;
-            for (i = drop; i + 1 < na; ++i) {
-                ws[i] = ws[i + 1];
-                side[i] = side[i + 1];
-            }
-            --na;
-            if (!pinch_grasp_ws_factor(w, nv, ws, drop, na)) return EXIT_INFEASIBLE;
-            continue;
-        }
-        /* longest feasible step along pdir, up to 1, against bounds widened by a
-         * tolerance that grows each iteration (EXPAND, Gill, Murray, Saunders and Wright
-         * 1989): at a degenerate vertex (more rows tight than variables) steps are then
-         * longer than zero and the method does not cycle (without it, 6 of 20,000 random
-         * degenerate LDPs spent the cap on zero-length steps; with it, none).  At most
-         * (cap + 1) 1e-15 in zeta, times sz (1e3 at the default EPS) in the scaled joint
-         * velocities: 4e-10 at 100 QP variables, inside FIX_TOL, which the stages below
-         * rely on. */
-        const double widen = (it + 1) * 1e-15;
-        for (i = 0; i < ng; ++i) {
-            const double *m = w->M + (size_t)i * nv;
-            double v = 0.0, dv = 0.0, t;
-            for (k = 0; k < na; ++k)
-                if (ws[k] == i) break;
-            if (k < na) continue;
-            for (j = 0; j < nv; ++j) {
-                v += m[j] * z[j];
-                dv += m[j] * pdir[j];
-            }
-            if (dv > 1e-14 && w->dupper[i] < DAQP_INF) {
-                t = (w->dupper[i] + widen - v) / dv;
-                if (t < alpha) { alpha = t > 0.0 ? t : 0.0; block = i; bside = 1; }
-            } else if (dv < -1e-14 && w->dlower[i] > -DAQP_INF) {
-                t = (w->dlower[i] - widen - v) / dv;
-                if (t < alpha) { alpha = t > 0.0 ? t : 0.0; block = i; bside = -1; }
-            }
-        }
-        for (j = 0; j < nv; ++j) z[j] += alpha * pdir[j];
-        if (block >= 0 && na < nv) {
-            ws[na] = block;
-            side[na] = bside;
-            /* a blocking row has a component along pdir, in the null space of W: it is
-             * independent of W unless rounding says otherwise */
-            if (!pinch_grasp_ws_factor(w, nv, ws, na, na + 1)) return EXIT_INFEASIBLE;
-            ++na;
-        }
-    }
-    return EXIT_ITERLIMIT;
-}
-
-/* Where DAQP declines a stage: the stage's start point, which meets its rows by
- * construction -- the last solution u (the rows pinned from it hold exactly, the hard
- * bounds and met bands above with FIX_TOL to spare) in the free directions, and for this
- * level's rows the slacks that make them hold -- then the primal method from there.  The
- * start may miss a row by rounding only; its bound is widened by that much (up to
- * RETRY_TOL), anything more means the stage really is infeasible. */
-static int pinch_grasp_fallback(pinch_grasp_work_t *w, int stage, int nn, int nv, int ng, double sz, int *iters) {
-    const int ph = w->phase;
-    const int mk = nv - nn;
-    int i, j, r;
-    for (i = 0; i < nn; ++i) {
-        double t = 0.0;
-        for (j = 0; j < PINCH_GRASP_NQ; ++j) t += w->Q[j * PINCH_GRASP_NQ + w->rE + i] * (w->u[j] - w->up[j]);
-        w->zeta[i] = t / sz;
-    }
-    for (i = 0; i < mk; ++i) {
-        double v = 0.0, cl;
-        r = pinch_grasp_rows[ph][stage][i];
-        for (j = 0; j < PINCH_GRASP_NQ; ++j) v += w->at[(size_t)r * PINCH_GRASP_NQ + j] * w->isw[j] * w->u[j];
-        cl = v < w->lb[r] ? w->lb[r] : v > w->ub[r] ? w->ub[r] : v;
-        w->zeta[nn + i] = (cl - v) * sqrt(w->w[r]);
-    }
-    for (i = 0; i < ng; ++i) {
-        const double *m = w->M + (size_t)i * nv;
-        double v = 0.0;
-        for (j = 0; j < nv; ++j) v += m[j] * w->zeta[j];
-        if (!isfinite(v) || v < w->dlower[i] - PINCH_GRASP_RETRY_TOL || v > w->dupper[i] + PINCH_GRASP_RETRY_TOL)
-            return EXIT_INFEASIBLE;
-        if (w->sense[i] & IMMUTABLE) {
-            w->dlower[i] = w->dupper[i] = v; /* slack rows: exact by construction */
-            continue;
-        }
-        if (v < w->dlower[i]) w->dlower[i] = v;
-        if (v > w->dupper[i]) w->dupper[i] = v;
-    }
-    return pinch_grasp_primal_ldp(w, nv, ng, iters);
-}
-
-/* ---- the QP cascade: level slacks, the fast path, DAQP stages, pinning a level (codegen/cascade.c.in) ---- */
-
-/* Bounds [l, h] of a band row r of a level above that was met, as a stage inherits it:
- * its own bounds widened to hold its value v at the last solution, with a margin (a row
- * met only to FIX_TOL would otherwise sit exactly on its bound, where DAQP may call the QP
- * infeasible). */
-static void pinch_grasp_met_row_bounds(const pinch_grasp_work_t *w, int r, double v, double *l, double *h) {
-    *l = pinch_grasp_bound(w->lb[r]) - w->margin;
-    *h = pinch_grasp_bound(w->ub[r]) + w->margin;
-    if (*l > -DAQP_INF && v - w->margin < *l) *l = v - w->margin;
-    if (*h < DAQP_INF && v + w->margin > *h) *h = v + w->margin;
-}
-
-/* Slacks of the level's rows from the qdot found (w->x), s = clip(v, lb, ub) - v with
- * v = A qdot: consistent with qdot to rounding, where DAQP's own s is only as accurate as
- * the solve. */
-static void pinch_grasp_level_slacks(pinch_grasp_work_t *w, int stage) {
-    const int ph = w->phase;
-    const int mk = stage < PINCH_GRASP_NLEVELS ? pinch_grasp_nrows[ph][stage] : 0;
-    int i, j, r;
-    for (i = 0; i < mk; ++i) {
-        double v = 0.0, c;
-        r = pinch_grasp_rows[ph][stage][i];
-        for (j = 0; j < PINCH_GRASP_NQ; ++j) v += w->at[(size_t)r * PINCH_GRASP_NQ + j] * w->x[j];
-        c = v;
-        if (c < w->lb[r]) c = w->lb[r];
-        if (c > w->ub[r]) c = w->ub[r];
-        w->slack[r] = c - v;
-        w->vrow[r] = v;
-    }
-}
-
-/* Fast path of a stage whose own rows are all equalities (a final stage has none): its
- * minimiser without the inequalities (hard bounds, the met band rows above), where that
- * meets them all, is the QP's solution (the QP is strictly convex, so a feasible
- * unconstrained minimiser is the constrained one) and DAQP is not needed. In u = up + N z
- * (|u|^2 = |up|^2 + |z|^2): min sum w (m'z - c)^2 + mu |z|^2, m = N' a~, c = b - a~' up,
- * a~ = a / sqrt(Wq), by the normal equations (sum w m m' + mu I) z = sum w c m, factored
- * by Cholesky (mu >= EPS keeps them positive definite; their condition number is at most
- * about 1 + max w |m|^2 / mu). Returns 1 with w->u and w->x set, 0 to solve it by DAQP. */
-#if defined(ITASC_FALLBACK_ONLY) || defined(ITASC_NO_FAST_PATH)
-#define pinch_grasp_FAST_PATH 0 /* test switches: every stage through DAQP (or the fallback) */
-#else
-#define pinch_grasp_FAST_PATH 1
-#endif
-static int pinch_grasp_fast_path(pinch_grasp_work_t *w, int stage, int nn, int mk) {
-    const int ph = w->phase;
-    const double mu = stage < PINCH_GRASP_NLEVELS ? w->mu : 1.0;
-    double *G = w->qw, *g = w->bw, *m = w->dz, *z = w->zr, *ut = w->hv, *a = w->ha;
-    int i, j, c, e, r, k;
-    for (i = 0; i < mk; ++i) {
-        r = pinch_grasp_rows[ph][stage][i];
-        if (w->lb[r] != w->ub[r] || !(fabs(w->lb[r]) < PINCH_GRASP_BIG)) return 0;
-    }
-    for (c = 0; c < nn * nn && mk > 0; ++c) G[c] = 0.0;
-    for (c = 0; c < nn; ++c) g[c] = 0.0;
-    for (i = 0; i < mk; ++i) {
-        double cc, ww;
-        r = pinch_grasp_rows[ph][stage][i];
-        ww = w->w[r];
-        cc = w->lb[r];
-        for (j = 0; j < PINCH_GRASP_NQ; ++j) {
-            a[j] = w->at[(size_t)r * PINCH_GRASP_NQ + j] * w->isw[j];
-            cc -= a[j] * w->up[j];
-        }
-        /* m = N' a~ along the rows of Q, skipping the zeros of a~ (a joint row has one) */
-        for (c = 0; c < nn; ++c) m[c] = 0.0;
-        for (j = 0; j < PINCH_GRASP_NQ; ++j) {
-            const double aj = a[j];
-            const double *qj = w->Q + j * PINCH_GRASP_NQ + w->rE;
-            if (aj == 0.0) continue;
-            for (c = 0; c < nn; ++c) m[c] += qj[c] * aj;
-        }
-        for (c = 0; c < nn; ++c) {
-            const double wm = ww * m[c];
-            for (e = 0; e <= c; ++e) G[c * nn + e] += wm * m[e];
-            g[c] += wm * cc;
-        }
-    }
-    /* G = L L' in place (lower triangle), then L L' z = g; with no rows of its own (the
-     * final stage) G = mu I and g = 0, so z = 0 */
-    for (c = 0; c < nn && mk == 0; ++c) z[c] = 0.0;
-    for (c = 0; c < nn && mk > 0; ++c) {
-        double dgl = G[c * nn + c] + mu;
-        for (k = 0; k < c; ++k) dgl -= G[c * nn + k] * G[c * nn + k];
-        if (!(dgl > 0.0) || !isfinite(dgl)) return 0;
-        dgl = sqrt(dgl);
-        G[c * nn + c] = dgl;
-        for (e = c + 1; e < nn; ++e) {
-            double t = G[e * nn + c];
-            for (k = 0; k < c; ++k) t -= G[e * nn + k] * G[c * nn + k];
-            G[e * nn + c] = t / dgl;
-        }
-    }
-    for (c = 0; c < nn && mk > 0; ++c) {
-        double t = g[c];
-        for (k = 0; k < c; ++k) t -= G[c * nn + k] * z[k];
-        z[c] = t / G[c * nn + c];
-    }
-    for (c = nn - 1; c >= 0 && mk > 0; --c) {
-        double t = z[c];
-        for (k = c + 1; k < nn; ++k) t -= G[k * nn + c] * z[k];
-        z[c] = t / G[c * nn + c];
-    }
-    for (j = 0; j < PINCH_GRASP_NQ; ++j) {
-        const double *qj = w->Q + j * PINCH_GRASP_NQ + w->rE;
-        double t = w->up[j];
-        for (c = 0; c < nn && mk > 0; ++c) t += qj[c] * z[c];
-        if (!isfinite(t)) return 0;
-        ut[j] = t;
-    }
-    /* the inequalities, widened as the QP has them (solve_stage) */
-    for (j = 0; j < PINCH_GRASP_NQ; ++j) {
-        const double x = ut[j] * w->isw[j];
-        if (!(x >= pinch_grasp_bound(w->lo[j]) - w->margin && x <= pinch_grasp_bound(w->hi[j]) + w->margin))
-            return 0;
-    }
-    for (k = 0; k < stage && k < PINCH_GRASP_NLEVELS; ++k) {
-        for (i = 0; i < pinch_grasp_nrows[ph][k]; ++i) {
-            double l, h, v = 0.0, vn = 0.0;
-            r = pinch_grasp_rows[ph][k][i];
-            if (!w->pin_ineq[r]) continue;
-            for (j = 0; j < PINCH_GRASP_NQ; ++j) {
-                const double aj = w->at[(size_t)r * PINCH_GRASP_NQ + j] * w->isw[j];
-                v += aj * w->u[j];
-                vn += aj * ut[j];
-            }
-            pinch_grasp_met_row_bounds(w, r, v, &l, &h);
-            if (!(vn >= l && vn <= h)) return 0;
-        }
-    }
-    for (j = 0; j < PINCH_GRASP_NQ; ++j) {
-        w->u[j] = ut[j];
-        w->x[j] = ut[j] * w->isw[j];
-    }
-    return 1;
-}
-
-/* One QP of the cascade.  stage < NLEVELS: priority level `stage` of the current phase,
- * cost sum w s^2 + mu |u|^2 (w->mu) with rows lb <= A qdot + s <= ub; stage == NLEVELS: the
- * final stage, cost |u|^2.  On success w->x holds qdot and w->slack the level's slacks.
- * Returns the DAQP exit flag (> 0 success). */
-static int pinch_grasp_solve_stage(pinch_grasp_work_t *w, int stage, int *iters) {
-    const int ph = w->phase;
-    const int mk = stage < PINCH_GRASP_NLEVELS ? pinch_grasp_nrows[ph][stage] : 0;
-    const int nn = PINCH_GRASP_NQ - w->rE;
-    const int nv = nn + mk;
-    const double sz = stage < PINCH_GRASP_NLEVELS ? 1.0 / sqrt(w->mu) : 1.0;
-    int ng = 0, i, j, k, r, flag;
-    double *a = w->ha;
-    DAQPWorkspace *d = &w->daqp;
-
-    if (nv == 0) { /* everything is pinned: u = up */
-        for (j = 0; j < PINCH_GRASP_NQ; ++j) w->x[j] = w->up[j] * w->isw[j];
-        return EXIT_OPTIMAL;
-    }
-    if (pinch_grasp_FAST_PATH && pinch_grasp_fast_path(w, stage, nn, mk)) {
-        pinch_grasp_level_slacks(w, stage);
-        return EXIT_OPTIMAL;
-    }
-    /* hard bounds on qdot_j = u_j / sw_j: the rows e_j / sw_j */
-    for (j = 0; j < PINCH_GRASP_NQ; ++j) {
-        a[j] = w->isw[j];
-        ng = pinch_grasp_add_row(w, ng, nv, a, j, pinch_grasp_bound(w->lo[j]) - w->margin,
-                        pinch_grasp_bound(w->hi[j]) + w->margin, -1, 0.0, sz, 0);
-    }
-    /* rows of the levels above that were met: inequalities (met_row_bounds) */
-    for (k = 0; k < stage && k < PINCH_GRASP_NLEVELS; ++k) {
-        for (i = 0; i < pinch_grasp_nrows[ph][k]; ++i) {
-            double l, h, v;
-            r = pinch_grasp_rows[ph][k][i];
-            if (!w->pin_ineq[r]) continue;
-            for (j = 0, v = 0.0; j < PINCH_GRASP_NQ; ++j) {
-                a[j] = w->at[(size_t)r * PINCH_GRASP_NQ + j] * w->isw[j];
-                v += a[j] * w->u[j];
-            }
-            pinch_grasp_met_row_bounds(w, r, v, &l, &h);
-            ng = pinch_grasp_add_row(w, ng, nv, a, -1, l, h, -1, 0.0, sz, 0);
-        }
-    }
-    /* this level's rows, each with its slack s_i = ss_i * zeta_i, ss_i = 1 / sqrt(w_i) */
-    for (i = 0; i < mk; ++i) {
-        r = pinch_grasp_rows[ph][stage][i];
-        for (j = 0; j < PINCH_GRASP_NQ; ++j) a[j] = w->at[(size_t)r * PINCH_GRASP_NQ + j] * w->isw[j];
-        ng = pinch_grasp_add_row(w, ng, nv, a, -1, pinch_grasp_bound(w->lb[r]), pinch_grasp_bound(w->ub[r]), i,
-                        1.0 / sqrt(w->w[r]), sz, w->lb[r] == w->ub[r]);
-    }
-    w->qp.n = nv;
-    w->qp.m = ng;
-    w->qp.ms = 0;
-    w->qp.H = 0;
-    w->qp.f = 0;
-    w->qp.A = w->M;
-    w->qp.bupper = w->dupper;
-    w->qp.blower = w->dlower;
-    w->qp.sense = w->sense;
-    memset(d, 0, sizeof(*d));
-    d->qp = &w->qp;
-    d->n = nv;
-    d->m = ng;
-    d->ms = 0;
-    d->M = w->M;
-    d->dupper = w->dupper;
-    d->dlower = w->dlower;
-    d->sense = w->sense;
-    d->x = w->zeta;
-    d->u = w->zeta; /* H = I, f = 0: x = u */
-    d->xold = w->xold;
-    d->lam = w->lam;
-    d->lam_star = w->lam_star;
-    d->L = w->L;
-    d->D = w->D;
-    d->xldl = w->xldl;
-    d->zldl = w->zldl;
-    d->WS = w->WS;
-    d->settings = &w->settings;
-    d->bnb = 0;
-    for (j = 0; j < nv; ++j) w->zeta[j] = 0.0;
-    reset_daqp_workspace(d);
-#ifdef ITASC_FALLBACK_ONLY
-    flag = EXIT_INFEASIBLE; /* test switch: every stage by the primal fallback */
-#else
-    flag = activate_constraints(d);
-#endif
-    if (flag >= 0) {
-        flag = daqp_ldp(d);
-        *iters += d->iterations;
-    }
-    if (flag >= 0) {
-        ldp2qp_solution(d);
-        pinch_grasp_refine(w, nv, ng);
-    } else {
-        flag = pinch_grasp_fallback(w, stage, nn, nv, ng, sz, iters);
-    }
-    if (flag < 0) return flag;
-    if (!pinch_grasp_all_finite(w->zeta, nv)) return EXIT_INFEASIBLE;
-    /* u = up + N z, z = sz zeta */
-    for (j = 0; j < PINCH_GRASP_NQ; ++j) {
-        double t = w->up[j];
-        for (i = 0; i < nn; ++i) t += w->Q[j * PINCH_GRASP_NQ + w->rE + i] * w->zeta[i] * sz;
-        w->u[j] = t;
-        w->x[j] = t * w->isw[j];
-    }
-    pinch_grasp_level_slacks(w, stage);
-    return flag;
-}
-
-/* After level `stage` is solved: equality rows and the band rows it could not meet keep
- * the value they reached (pinned equalities, eliminated from the stages below); the band
- * rows it met stay inequalities at their own bounds. */
-static void pinch_grasp_pin_level(pinch_grasp_work_t *w, int stage) {
-    const int ph = w->phase;
-    int i, j, r;
-    for (i = 0; i < pinch_grasp_nrows[ph][stage]; ++i) {
-        r = pinch_grasp_rows[ph][stage][i];
-        w->pin_ineq[r] = 0;
-        if (w->lb[r] != w->ub[r] && fabs(w->slack[r]) <= PINCH_GRASP_MET_TOL) {
-            w->slack[r] = 0.0;
-            w->pin_ineq[r] = 1;
-            continue;
-        }
-        for (j = 0; j < PINCH_GRASP_NQ; ++j) w->ha[j] = w->at[(size_t)r * PINCH_GRASP_NQ + j] * w->isw[j];
-        pinch_grasp_pin_equality(w, w->ha);
-    }
-    pinch_grasp_project(w, w->u);
-}
-
-/* solve_stage, and once more with the inherited inequalities widened by RETRY_TOL where
- * it fails: DAQP can call a degenerate QP infeasible although the last solution is
- * feasible by construction (the final clip restores the hard bounds) */
-static int pinch_grasp_solve_level(pinch_grasp_work_t *w, int stage) {
-    int flag;
-    w->margin = PINCH_GRASP_FIX_TOL;
-    flag = pinch_grasp_solve_stage(w, stage, &w->iterations);
-    if (flag < 0 && flag != EXIT_ITERLIMIT) {
-        w->margin = PINCH_GRASP_RETRY_TOL;
-        flag = pinch_grasp_solve_stage(w, stage, &w->iterations);
-    }
-    return flag;
+            qdot[i] = itasc_rt_clip(0.0, w->lo[i], w->hi[i]);
 }
 
 /* ---- the entry points step and outputs (codegen/step.c.in) ---- */
@@ -980,6 +1154,7 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
     const double *pp = p ? p : pinch_grasp_p_default;
     double tau;
     int k, i, flag, status = PINCH_GRASP_OK, solved = 0, relaxed_level = 0;
+    itasc_rt_t c;
 
     if (!qdot) return PINCH_GRASP_REJECTED_INPUT;
     if (!w) {
@@ -999,7 +1174,7 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
     w->t_last = t;
     tau = t - w->t_phase_start;
     /* set_phase moves t_last but is not a step: h counts from the previous step */
-    w->h = w->stepped ? pinch_grasp_clip(t - w->t_step, 0.0, PINCH_GRASP_STEP_H_MAX) : 0.0;
+    w->h = w->stepped ? itasc_rt_clip(t - w->t_step, 0.0, PINCH_GRASP_STEP_H_MAX) : 0.0;
     w->stepped = 1;
     w->t_step = t;
 
@@ -1040,28 +1215,12 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
         w->need_new[k] = 0.0;
     }
     w->solved_any = 0;
+    pinch_grasp_bind(w, &c);
     /* start of the cascade: nothing pinned but joints whose bounds coincide */
-    w->rE = 0;
-    for (i = 0; i < PINCH_GRASP_NQ * PINCH_GRASP_NQ; ++i) w->Q[i] = 0.0;
-    for (i = 0; i < PINCH_GRASP_NQ; ++i) {
-        w->Q[i * PINCH_GRASP_NQ + i] = 1.0;
-        w->sw[i] = sqrt(pinch_grasp_wq[i]);
-        w->isw[i] = 1.0 / w->sw[i];
-        /* the first stage's start point (see fallback): 0 clipped to the bounds */
-        w->u[i] = pinch_grasp_clip(0.0, w->lo[i], w->hi[i]) * w->sw[i];
-    }
-    for (i = 0; i < PINCH_GRASP_NQ; ++i) {
-        if (w->lo[i] == w->hi[i]) {
-            int j;
-            for (j = 0; j < PINCH_GRASP_NQ; ++j) w->ha[j] = (i == j) ? 1.0 : 0.0;
-            w->u[i] = w->lo[i] * w->sw[i];
-            pinch_grasp_pin_equality(w, w->ha);
-        }
-    }
-    pinch_grasp_project(w, w->u);
+    itasc_rt_begin(&c, pinch_grasp_wq);
     for (k = 0; k <= PINCH_GRASP_NLEVELS; ++k) {
         if (k < PINCH_GRASP_NLEVELS && pinch_grasp_nrows[w->phase][k] == 0) continue;
-        w->mu = k < PINCH_GRASP_NLEVELS ? pinch_grasp_level_eps[w->phase][k] : 1.0;
+        c.mu = k < PINCH_GRASP_NLEVELS ? pinch_grasp_level_eps[w->phase][k] : 1.0;
         if (k < PINCH_GRASP_NLEVELS && w->need_phase == w->phase) {
             /* Step damping (docs/abi.md): mu >= STEP_DAMPING h max w |s| over the level's
              * rows whose A depends on q, |s| their slack at the previous step. Without
@@ -1069,9 +1228,9 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
              * singular direction (the velocity along it grows like w |s| / mu) and the
              * arm chatters at its velocity limits. */
             const double need = PINCH_GRASP_STEP_DAMPING * w->h * w->need[k];
-            if (need > w->mu) w->mu = need;
+            if (need > c.mu) c.mu = need;
         }
-        flag = pinch_grasp_solve_level(w, k);
+        flag = itasc_rt_solve_level(&c, k);
         w->exitflag = flag;
         if (flag < 0 && k == PINCH_GRASP_NLEVELS && solved) {
             /* The final stage only polishes: it moves qdot by O(EPS) within the set the
@@ -1096,7 +1255,7 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
                 if (pinch_grasp_row_curved[r] && w->w[r] * s > need) need = w->w[r] * s;
             }
             w->need_new[k] = need;
-            pinch_grasp_pin_level(w, k);
+            itasc_rt_pin_level(&c, k);
             for (i = 0; i < pinch_grasp_nrows[w->phase][k]; ++i) {
                 const int r = pinch_grasp_rows[w->phase][k][i];
                 const double s = fabs(w->slack[r]);
@@ -1112,6 +1271,7 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
             }
         }
     }
+    w->iterations = c.iterations;
     /* the slacks of this step damp the next one (in the same phase) */
     for (k = 0; k < PINCH_GRASP_NLEVELS; ++k) w->need[k] = w->need_new[k];
     w->need_phase = w->phase;
@@ -1120,7 +1280,7 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
         w->last_level = relaxed_level;
     }
     if (solved) {
-        for (i = 0; i < PINCH_GRASP_NQ; ++i) qdot[i] = pinch_grasp_clip(w->qdot_ok[i], w->lo[i], w->hi[i]);
+        for (i = 0; i < PINCH_GRASP_NQ; ++i) qdot[i] = itasc_rt_clip(w->qdot_ok[i], w->lo[i], w->hi[i]);
     } else {
         pinch_grasp_safe_qdot(w, q, p, qdot);
     }
@@ -1156,6 +1316,3 @@ int pinch_grasp_outputs(void *work, double t, const double *q, const double *p, 
     if (pinch_grasp_outputs_cg(arg, res, w->cg_iw, w->cg_w, 0)) return PINCH_GRASP_NONFINITE_DATA;
     return PINCH_GRASP_OK;
 }
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC pop_options
-#endif

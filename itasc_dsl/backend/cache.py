@@ -1,0 +1,300 @@
+"""The build cache: compiled objects and whole builds, addressed by what they were made of.
+
+    cache = BuildCache.default()       # None when disabled (ITASC_NO_CACHE=1)
+    cache.root                         # $ITASC_CACHE_DIR, else $XDG_CACHE_HOME/itasc-dsl,
+                                       # else ~/.cache/itasc-dsl
+
+Two stores under ``root``:
+
+* ``objects/``: one object file per compiled part of a controller (backend/build.py), named
+  by a hash of its source text, the compiler's identity and the flags. The QP kernel is
+  the same text in every controller, so its object is compiled once per compiler and
+  reused by every build after that.
+* ``builds/``: complete builds (``NAME.c``, ``NAME.h``, ``NAME.yaml``, ``libNAME.so`` and
+  the checker's warnings), named by :func:`build_key`: the spec's text, the files it
+  reads, the ``--set`` overrides, the compiler, the flags, and the compiler's own code.
+  ``Pipeline.compile_file`` looks here after parsing and before the checker, so a
+  recompile of an unchanged spec imports neither Pinocchio nor CasADi.
+
+Safe against concurrent use: every entry is written under ``tmp/`` and moved into place
+with one ``rename`` (a reader sees a whole entry or none); an entry that disappears while
+it is read (pruned by another process) is a miss. Any failure of the cache itself (a
+read-only or full disk) turns it off for that build; it never fails a build.
+
+Plain Python: no CasADi, no Pinocchio (the key is decided before they are imported).
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import importlib.metadata
+import os
+import pickle
+import shutil
+import subprocess
+import tempfile
+import xml.etree.ElementTree as ET
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..front import syntax
+from ..front.source import Source
+
+__all__ = ["BuildCache", "build_key", "compiler_identity", "code_fingerprint", "cache_dir",
+           "disabled_by_environment"]
+
+#: entries kept in each store; the least recently used go first
+MAX_BUILDS = 200
+MAX_OBJECTS = 800
+#: bumped when the layout of an entry changes
+_LAYOUT = "itasc-build-cache-1"
+
+
+def disabled_by_environment() -> bool:
+    """``ITASC_NO_CACHE`` set to anything but ``""``/``0``."""
+    return os.environ.get("ITASC_NO_CACHE", "") not in ("", "0")
+
+
+def cache_dir() -> Path:
+    """Where the cache lives: ``$ITASC_CACHE_DIR``, else ``$XDG_CACHE_HOME/itasc-dsl``,
+    else ``~/.cache/itasc-dsl``."""
+    given = os.environ.get("ITASC_CACHE_DIR")
+    if given:
+        return Path(given)
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg else Path.home() / ".cache") / "itasc-dsl"
+
+
+def _sha(*chunks: bytes | str) -> str:
+    h = hashlib.sha256()
+    for c in chunks:
+        b = c.encode("utf-8", "surrogateescape") if isinstance(c, str) else c
+        h.update(len(b).to_bytes(8, "little"))
+        h.update(b)
+    return h.hexdigest()
+
+
+@functools.lru_cache(maxsize=8)
+def _compiler_identity(path: str, mtime: int, size: int) -> str:
+    try:
+        out = subprocess.run([path, "--version"], capture_output=True, text=True, timeout=30)
+        machine = subprocess.run([path, "-dumpmachine"], capture_output=True, text=True,
+                                 timeout=30)
+    except (OSError, subprocess.SubprocessError):
+        return f"{path} (unknown)"
+    first = (out.stdout.splitlines() or ["?"])[0]
+    return f"{path} {size} {mtime} {first} {machine.stdout.strip()}"
+
+
+def compiler_identity(cc: str) -> str:
+    """The compiler at path ``cc``: its version line, target and file identity."""
+    try:
+        st = os.stat(cc)
+    except OSError:
+        return f"{cc} (missing)"
+    return _compiler_identity(cc, st.st_mtime_ns, st.st_size)
+
+
+@functools.lru_cache(maxsize=1)
+def code_fingerprint() -> str:
+    """A hash of the compiler's own code: every module of itasc_dsl, the grammar and the C
+    templates, and the versions of the libraries whose output ends up in a build. A
+    change to any of them (a new release, or an edit in a checkout) changes every key."""
+    from ..resources import codegen_dir, grammar_dir
+
+    package = Path(__file__).resolve().parent.parent
+    files = sorted(package.rglob("*.py")) + sorted(grammar_dir().glob("*")) + sorted(
+        codegen_dir().glob("*"))
+    chunks: list[bytes | str] = [_LAYOUT]
+    for f in files:
+        if f.is_file():
+            chunks += [str(f.relative_to(f.parents[1])), f.read_bytes()]
+    for dist in ("casadi", "pin", "numpy", "pyyaml"):
+        try:
+            chunks.append(f"{dist} {importlib.metadata.version(dist)}")
+        except importlib.metadata.PackageNotFoundError:
+            chunks.append(f"{dist} -")
+    return _sha(*chunks)
+
+
+def _xml_includes(path: Path, seen: set[Path]) -> None:
+    """``path`` and the files its MJCF ``<include file=...>`` pull in, recursively (paths
+    relative to the first file's folder, as MuJoCo and model/robot.py resolve them)."""
+    base = path.parent
+    todo = [path]
+    while todo:
+        p = todo.pop()
+        if p in seen or len(seen) > 200:
+            continue
+        seen.add(p)
+        try:
+            root = ET.parse(p).getroot()
+        except (OSError, ET.ParseError):
+            continue
+        for inc in root.iter("include"):
+            name = inc.get("file")
+            if name:
+                todo.append((base / name).resolve())
+
+
+def files_read(source: Source, spec: syntax.Spec) -> list[Path]:
+    """Every file compiling ``spec`` reads besides the spec itself: its robot models (with
+    their MJCF includes) and its scene."""
+    named = [i.path.value for i in spec.items if isinstance(i, (syntax.Robot, syntax.Scene))]
+    seen: set[Path] = set()
+    for rel in named:
+        p = (source.directory / rel).resolve()
+        if p.suffix.lower() == ".xml":
+            _xml_includes(p, seen)
+        else:
+            seen.add(p)
+    return sorted(seen)
+
+
+def build_key(source: Source, spec: syntax.Spec, overrides: Mapping[str, str],
+              defines: Sequence[str], cc: str, cflags: Sequence[str]) -> str | None:
+    """The key of a whole build, or None if one of its inputs cannot be read (the build
+    then runs without the cache and reports the problem itself)."""
+    chunks: list[bytes | str] = [code_fingerprint(), compiler_identity(cc), *cflags, "|",
+                                 *sorted(defines), "|"]
+    for k in sorted(overrides):
+        chunks += [k, str(overrides[k])]
+    chunks += ["|", Path(source.name).name, source.text]
+    for f in files_read(source, spec):
+        try:
+            chunks += [str(f), f.read_bytes()]
+        except OSError:
+            return None
+    return _sha(*chunks)
+
+
+@dataclass(frozen=True)
+class CachedBuild:
+    """A build found in the cache: its folder and the checker's warnings."""
+
+    folder: Path
+    files: tuple[str, ...]
+    warnings: tuple
+
+
+class BuildCache:
+    """The two stores of the module docstring under one root."""
+
+    def __init__(self, root: Path):
+        self.root = Path(root)
+        self.enabled = True
+
+    @classmethod
+    def default(cls) -> BuildCache | None:
+        """The cache the environment asks for, or None (``ITASC_NO_CACHE``)."""
+        return None if disabled_by_environment() else cls(cache_dir())
+
+    # -- helpers
+
+    def _tmp(self) -> Path | None:
+        try:
+            (self.root / "tmp").mkdir(parents=True, exist_ok=True)
+            return Path(tempfile.mkdtemp(dir=self.root / "tmp"))
+        except OSError:
+            self.enabled = False
+            return None
+
+    @staticmethod
+    def _touch(path: Path) -> None:
+        try:
+            os.utime(path)
+        except OSError:
+            pass
+
+    def _prune(self, store: Path, keep: int) -> None:
+        try:
+            entries = [(e.stat().st_mtime, e) for e in store.iterdir()]
+        except OSError:
+            return
+        if len(entries) <= keep:
+            return
+        entries.sort()
+        for _, e in entries[: len(entries) - keep]:
+            if e.is_dir():
+                shutil.rmtree(e, ignore_errors=True)
+            else:
+                try:
+                    e.unlink()
+                except OSError:
+                    pass
+
+    # -- objects
+
+    def object_key(self, *chunks: bytes | str) -> str:
+        return _sha(_LAYOUT, *chunks)
+
+    def get_object(self, key: str) -> Path | None:
+        """The cached object of ``key``, or None."""
+        if not self.enabled:
+            return None
+        p = self.root / "objects" / f"{key}.o"
+        if p.is_file():
+            self._touch(p)
+            return p
+        return None
+
+    def put_object(self, key: str, obj: Path) -> None:
+        """Store a compiled object (copied; ``obj`` stays where it is)."""
+        tmp = self._tmp()
+        if tmp is None:
+            return
+        try:
+            store = self.root / "objects"
+            store.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(obj, tmp / "o")
+            os.replace(tmp / "o", store / f"{key}.o")
+            self._prune(store, MAX_OBJECTS)
+        except OSError:
+            self.enabled = False
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+
+    # -- whole builds
+
+    def get_build(self, key: str) -> CachedBuild | None:
+        """The build stored under ``key``, or None."""
+        if not self.enabled:
+            return None
+        folder = self.root / "builds" / key
+        try:
+            with open(folder / "entry.pickle", "rb") as f:
+                files, warnings = pickle.load(f)
+        except (OSError, pickle.PickleError, EOFError, ValueError, TypeError, AttributeError):
+            return None
+        if not all((folder / n).is_file() for n in files):
+            return None
+        self._touch(folder)
+        return CachedBuild(folder, tuple(files), tuple(warnings))
+
+    def put_build(self, key: str, files: Iterable[Path], warnings: Sequence) -> None:
+        """Store a finished build (the files are copied) with the checker's warnings."""
+        tmp = self._tmp()
+        if tmp is None:
+            return
+        try:
+            names = []
+            for f in files:
+                shutil.copyfile(f, tmp / f.name)
+                names.append(f.name)
+            with open(tmp / "entry.pickle", "wb") as fh:
+                pickle.dump((names, list(warnings)), fh)
+            store = self.root / "builds"
+            store.mkdir(parents=True, exist_ok=True)
+            try:
+                os.rename(tmp, store / key)
+                tmp = None
+            except OSError:  # another process stored the same build first
+                pass
+            self._prune(store, MAX_BUILDS)
+        except (OSError, pickle.PickleError):
+            self.enabled = False
+        finally:
+            if tmp is not None:
+                shutil.rmtree(tmp, ignore_errors=True)
