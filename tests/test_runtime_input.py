@@ -525,9 +525,11 @@ if __name__ == "__main__":
 
 def test_iteration_cap_gives_iterlimit_and_a_documented_qdot(ctl, limits, tmp_path):
     """The reference controller rebuilt with its QP iteration cap lowered from the
-    manifest's value to 1: the first level cannot be solved within it, by DAQP or by the
-    primal fallback, so the step says SOLVER_ITERLIMIT at level 1 and gives the safe qdot
-    (no level solved); with the cap restored the same step is solved."""
+    manifest's value to 1 and without the fast path (which solves this level without
+    iterating, where no hard bound binds): the first level cannot be solved within the
+    cap, by DAQP or by the primal fallback, so the step says SOLVER_ITERLIMIT at level 1
+    and gives the safe qdot (no level solved); with the cap restored the same step is
+    solved."""
     name = ctl.name
     src = (ctl.directory / f"{name}.c").read_text(encoding="utf-8")
     define = f"#define {name.upper()}_ITER_CAP "
@@ -535,7 +537,8 @@ def test_iteration_cap_gives_iterlimit_and_a_documented_qdot(ctl, limits, tmp_pa
     start = src.index(define) + len(define)
     end = src.index("\n", start)
     assert int(src[start:end]) == ctl.manifest["solver"]["iteration_cap"]
-    capped = rebuilt(ctl, tmp_path / "capped", edit=lambda s: s[:start] + "1" + s[end:])
+    capped = rebuilt(ctl, tmp_path / "capped", defines=["ITASC_NO_FAST_PATH"],
+                     edit=lambda s: s[:start] + "1" + s[end:])
     q = q0(capped)
     r = capped.step(q, 0.0, p0(capped))
     assert r.status == ITERLIMIT, NAMES[r.status]

@@ -185,6 +185,8 @@ def _tables(syn: ctl.Synthesis, P: str, U: str) -> str:
                f"{_array(list(syn.row_constraint) or [0])};")
     out.append(f"static const int {P}row_curved[{max(syn.nr, 1)}] = "
                f"{_array([int(c) for c in syn.row_curved] or [0])};")
+    joint = list(syn.row_joint) or [-1] * syn.nr
+    out.append(f"static const int {P}row_joint[{max(syn.nr, 1)}] = {_array(joint or [-1])};")
     out.append(
         f"static const int {P}ntrans[{nph}] = "
         "{" + ", ".join(str(len(ph.transitions)) for ph in pr.phases) + "};"

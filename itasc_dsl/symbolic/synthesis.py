@@ -66,6 +66,10 @@ class Synthesis:
     # row r's A depends on q (a chain, frame or index row; a joint row's A is constant):
     # the rows that take part in the step damping
     row_curved: tuple[bool, ...] = ()
+    # row r's A is constant with one nonzero, at joint row_joint[r] (a joint row: a
+    # posture or synergy target, a joint band); -1 otherwise. The cascade's kernel skips
+    # the zeros of such rows and knows when joint rows fix every joint.
+    row_joint: tuple[int, ...] = ()
 
     @property
     def nq(self) -> int:
@@ -229,7 +233,17 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
             for li in range(len(levels))))
     curved = tuple(bool(ca.depends_on(a_all[r, :], q)) for r in range(nr))
     return Synthesis(pr, data, bounds, outputs, levels, tuple(row_c), tuple(row_i),
-                     tuple(row_l), tuple(phase_rows), uses_y0, curved)
+                     tuple(row_l), tuple(phase_rows), uses_y0, curved,
+                     tuple(_joint_of_row(a_all[r, :]) for r in range(nr)))
+
+
+def _joint_of_row(row: ca.SX) -> int:
+    """The joint of a constant row with one nonzero (a joint row), else -1."""
+    if not row.is_constant():
+        return -1
+    values = [float(v) for v in ca.DM(row).full().ravel()]
+    nonzero = [j for j, v in enumerate(values) if v != 0.0]
+    return nonzero[0] if len(nonzero) == 1 else -1
 
 
 def _finite_or_inf(x: ca.MX) -> ca.MX:

@@ -62,6 +62,13 @@ static const int pinch_grasp_row_curved[33] = {
     0, 0, 0, 0, 0, 1, 1, 1,
     1
 };
+static const int pinch_grasp_row_joint[33] = {
+    -1, -1, -1, -1, -1, 8, 9, 11,
+    12, 13, 14, 7, 10, 8, 9, 11,
+    12, 13, 14, 7, 10, 8, 9, 11,
+    12, 13, 14, 7, 10, -1, -1, -1,
+    -1
+};
 static const int pinch_grasp_ntrans[4] = {1, 1, 1, 0};
 static const int pinch_grasp_trans[4][1][2] = {
   {{1, 0}},
@@ -129,14 +136,19 @@ typedef struct itasc_rt_s {
     const double *at;     /* [nr][n] A transposed: row r of A at at + r n */
     const double *lb, *ub, *wr; /* [nr] row bounds and weights */
     const double *lo, *hi;      /* [n] hard bounds on qdot */
+    const int *row_joint; /* [nr] the joint of a joint row (A constant, one nonzero), or -1 */
     double *slack, *vrow; /* [nr] each row's slack and A qdot at its level's solution */
     int *pin_ineq;        /* [nr] met by its level: an inequality in the levels below */
+    int *bstate;          /* [nr] side a band row ended on at its last solve (-1, 0, 1),
+                           * the fast path's first guess at the next step */
+    int *jpin;            /* [n] joint fixed by a pinned joint row (or equal bounds) */
     double *x;            /* [n] qdot of the last stage solved */
     double *sw, *isw;     /* [n] sqrt of the joint weights, and their inverses */
     double *Q;            /* [n][n] orthonormal; columns 0..rE-1 span the pinned rows */
     double *up, *u;       /* [n] */
     double *ha, *hb, *hv; /* [n] scratch */
     int *hidx;            /* [n] nonzeros of a Householder vector */
+    int *iscr;            /* [n] scratch */
     double *M;            /* [ng][nv] one QP's constraint rows in zeta */
     double *dupper, *dlower; /* [ng] */
     int *sense;           /* [ng] */
@@ -153,6 +165,7 @@ typedef struct itasc_rt_s {
     DAQPWorkspace *daqp;
     /* scalars of the step */
     int rE;               /* pinned rank */
+    int njpin;            /* joints fixed by pinned joint rows: at n the rank is n */
     int iterations;       /* DAQP and fallback iterations, all QPs of the step */
     double mu;            /* damping of the level being solved */
     double margin;        /* widening of the hard bounds and of the met rows above */
@@ -182,6 +195,25 @@ ITASC_RT_FN double itasc_rt_clip(double v, double lo, double hi) {
     if (isfinite(lo) && v < lo) v = lo;
     if (isfinite(hi) && v > hi) v = hi;
     return v;
+}
+
+/* a~' v for row r in u-space, a~ = a / sqrt(Wq): one product for a joint row */
+static double itasc_rt_row_dot(const itasc_rt_t *c, int r, const double *v) {
+    const int n = c->n, j = c->row_joint[r];
+    const double *ar = c->at + (size_t)r * n;
+    double t = 0.0;
+    int k;
+    if (j >= 0) return ar[j] * c->isw[j] * v[j];
+    for (k = 0; k < n; ++k) t += ar[k] * c->isw[k] * v[k];
+    return t;
+}
+
+/* a~ = a / sqrt(Wq) of row r into a (n) */
+static void itasc_rt_row_scaled(const itasc_rt_t *c, int r, double *a) {
+    const int n = c->n;
+    const double *ar = c->at + (size_t)r * n;
+    int k;
+    for (k = 0; k < n; ++k) a[k] = ar[k] * c->isw[k];
 }
 
 /* Pin row a (in u-space) as an equality: if it is independent of the rows pinned so far,
@@ -222,6 +254,7 @@ static void itasc_rt_pin_equality(itasc_rt_t *c, const double *a) {
         for (i = 0; i < n; ++i) {
             double *row = c->Q + i * n + c->rE, t = 0.0;
             for (j = 0; j < nz; ++j) t += row[c->hidx[j]] * v[c->hidx[j]];
+            if (t == 0.0) continue; /* a row the reflection does not reach */
             t *= 2.0 / vv;
             for (j = 0; j < nz; ++j) row[c->hidx[j]] -= t * v[c->hidx[j]];
         }
@@ -229,6 +262,7 @@ static void itasc_rt_pin_equality(itasc_rt_t *c, const double *a) {
         for (i = 0; i < n; ++i) {
             double *row = c->Q + i * n + c->rE, t = 0.0;
             for (k = 0; k < nn; ++k) t += row[k] * v[k];
+            if (t == 0.0) continue; /* a row the reflection does not reach */
             t *= 2.0 / vv;
             for (k = 0; k < nn; ++k) row[k] -= t * v[k];
         }
@@ -236,11 +270,59 @@ static void itasc_rt_pin_equality(itasc_rt_t *c, const double *a) {
     ++c->rE;
 }
 
+/* Pin the joint row a_j e_j (in u-space). Once joint rows fix every joint the pinned
+ * span is everything (rank n) whatever else was pinned, and no reflection is needed. While
+ * no reflection has mixed joint j in, row j of the null-space basis N has one nonzero, at
+ * column p: the reflection that pins e_j is then a swap of N's columns 0 and p (with a
+ * sign), done as one. */
+static void itasc_rt_pin_joint(itasc_rt_t *c, int j, double aj) {
+    const int n = c->n, nn = n - c->rE;
+    const double *qj = c->Q + j * n + c->rE;
+    int i, k, p = -1, nz = 0;
+    if (c->jpin[j]) return; /* e_j is pinned already: dependent */
+    c->jpin[j] = 1;
+    if (++c->njpin >= n) {
+        c->rE = n;
+        return;
+    }
+    if (nn <= 0) return;
+    for (k = 0; k < nn; ++k)
+        if (qj[k] != 0.0) {
+            p = k;
+            ++nz;
+        }
+    if (nz == 0 || (nz == 1 && !(fabs(qj[p]) > ITASC_RT_DEP_TOL))) return; /* dependent */
+    if (nz == 1) {
+        /* b = N' a_j e_j = beta e_p: the reflection maps column 0 to -sign(beta) column p
+         * and column p to -sign(beta) column 0 (p = 0: column 0 to minus itself) */
+        const double s = aj * qj[p] > 0.0 ? -1.0 : 1.0;
+        for (i = 0; i < n; ++i) {
+            double *row = c->Q + i * n + c->rE;
+            const double t0 = row[0];
+            if (p == 0) {
+                row[0] = -t0;
+            } else {
+                row[0] = s * row[p];
+                row[p] = s * t0;
+            }
+        }
+        ++c->rE;
+        return;
+    }
+    for (k = 0; k < n; ++k) c->ha[k] = 0.0;
+    c->ha[j] = aj;
+    itasc_rt_pin_equality(c, c->ha);
+}
+
 /* up = projection of u onto the pinned span (u satisfies every pinned equality) */
 static void itasc_rt_project(itasc_rt_t *c, const double *u) {
     const int n = c->n;
     double *t = c->hb; /* t = Q_E' u, then up = Q_E t; both passes along rows of Q */
     int i, k;
+    if (c->rE >= n) { /* everything pinned (joint rows fix every joint): up = u */
+        for (i = 0; i < n; ++i) c->up[i] = u[i];
+        return;
+    }
     for (k = 0; k < c->rE; ++k) t[k] = 0.0;
     for (i = 0; i < n; ++i) {
         const double *qi = c->Q + i * n;
@@ -258,9 +340,11 @@ static void itasc_rt_project(itasc_rt_t *c, const double *u) {
 
 ITASC_RT_FN void itasc_rt_begin(itasc_rt_t *c, const double *wq) {
     const int n = c->n;
-    int i, j;
+    int i;
     c->rE = 0;
+    c->njpin = 0;
     c->iterations = 0;
+    for (i = 0; i < n; ++i) c->jpin[i] = 0;
     for (i = 0; i < n * n; ++i) c->Q[i] = 0.0;
     for (i = 0; i < n; ++i) {
         c->Q[i * n + i] = 1.0;
@@ -271,9 +355,8 @@ ITASC_RT_FN void itasc_rt_begin(itasc_rt_t *c, const double *wq) {
     }
     for (i = 0; i < n; ++i) {
         if (c->lo[i] == c->hi[i]) {
-            for (j = 0; j < n; ++j) c->ha[j] = (i == j) ? 1.0 : 0.0;
             c->u[i] = c->lo[i] * c->sw[i];
-            itasc_rt_pin_equality(c, c->ha);
+            itasc_rt_pin_joint(c, i, 1.0);
         }
     }
     itasc_rt_project(c, c->u);
@@ -613,7 +696,7 @@ static void itasc_rt_met_row_bounds(const itasc_rt_t *c, int r, double v, double
 
 /* Slacks of the level's rows from the qdot found (c->x), s = clip(v, lb, ub) - v with
  * v = A qdot: consistent with qdot to rounding, where DAQP's own s is only as accurate as
- * the solve. */
+ * the solve. The side each band row ended on is the fast path's guess at the next step. */
 static void itasc_rt_level_slacks(itasc_rt_t *c, int stage) {
     const int n = c->n;
     const int mk = stage < c->nl ? c->nrows[stage] : 0;
@@ -622,23 +705,169 @@ static void itasc_rt_level_slacks(itasc_rt_t *c, int stage) {
     for (i = 0; i < mk; ++i) {
         double v = 0.0, cl;
         r = rows[i];
-        for (j = 0; j < n; ++j) v += c->at[(size_t)r * n + j] * c->x[j];
+        j = c->row_joint[r];
+        if (j >= 0) {
+            v = c->at[(size_t)r * n + j] * c->x[j];
+        } else {
+            for (j = 0; j < n; ++j) v += c->at[(size_t)r * n + j] * c->x[j];
+        }
         cl = v;
         if (cl < c->lb[r]) cl = c->lb[r];
         if (cl > c->ub[r]) cl = c->ub[r];
         c->slack[r] = cl - v;
         c->vrow[r] = v;
+        c->bstate[r] = cl > v ? -1 : cl < v ? 1 : 0;
     }
 }
 
-/* Fast path of a stage whose own rows are all equalities (a final stage has none): its
- * minimiser without the inequalities (hard bounds, the met band rows above), where that
- * meets them all, is the QP's solution (the QP is strictly convex, so a feasible
- * unconstrained minimiser is the constrained one) and DAQP is not needed. In u = up + N z
- * (|u|^2 = |up|^2 + |z|^2): min sum w (m'z - c)^2 + mu |z|^2, m = N' a~, c = b - a~' up,
- * a~ = a / sqrt(Wq), by the normal equations (sum w m m' + mu I) z = sum w c m, factored
- * by Cholesky (mu >= EPS keeps them positive definite; their condition number is at most
- * about 1 + max w |m|^2 / mu). Returns 1 with c->u and c->x set, 0 to solve it by DAQP. */
+/* Cholesky G = L L' in place (lower triangle, row-major, stride ld), G (k x k) with mu
+ * added to its diagonal; then L L' z = g. Returns 0 if G is not positive definite. */
+static int itasc_rt_chol_solve(double *G, int k, int ld, double mu, const double *g,
+                               double *z) {
+    int i, e, l;
+    for (i = 0; i < k; ++i) {
+        double dgl = G[i * ld + i] + mu;
+        for (l = 0; l < i; ++l) dgl -= G[i * ld + l] * G[i * ld + l];
+        if (!(dgl > 0.0) || !isfinite(dgl)) return 0;
+        dgl = sqrt(dgl);
+        G[i * ld + i] = dgl;
+        for (e = i + 1; e < k; ++e) {
+            double t = G[e * ld + i];
+            for (l = 0; l < i; ++l) t -= G[e * ld + l] * G[i * ld + l];
+            G[e * ld + i] = t / dgl;
+        }
+    }
+    for (i = 0; i < k; ++i) {
+        double t = g[i];
+        for (l = 0; l < i; ++l) t -= G[i * ld + l] * z[l];
+        z[i] = t / G[i * ld + i];
+    }
+    for (i = k - 1; i >= 0; --i) {
+        double t = z[i];
+        for (l = i + 1; l < k; ++l) t -= G[l * ld + i] * z[l];
+        z[i] = t / G[i * ld + i];
+    }
+    return 1;
+}
+
+/* The minimiser z (nn) of sum_i w_i (m_i'z - t_i)^2 + mu |z|^2 over the `na` rows
+ * act[0..na-1] of the stage (m_i = mrow + act[i] nn, targets t, weights wa, dj = w a~_j^2
+ * of a joint row on joint jrow[i]). Normal
+ * equations (sum w m m' + mu I) z = sum w t m where the rows are many; their dual form
+ * z = M'y, (M M' + mu W^-1) y = t (the same z: (mu I + M'WM) M' = M'W (M M' + mu W^-1))
+ * where they are few, so that a level of 6 rows in 60 joints costs a 6 x 6 system; and
+ * z = sum w t m / (d + mu) where they are joint rows, one on every joint, with one d
+ * (a posture on all joints: sum w m m' = N' diag(d) N = d I, N's columns orthonormal).
+ * 0 if the system is not positive definite. */
+static int itasc_rt_fast_solve(itasc_rt_t *c, const double *mrow, int nn, const int *act,
+                               const int *jrow, const double *t, const double *wa,
+                               const double *dj, const int *nzm, int na, double mu,
+                               double *z) {
+    double *G = c->qw, *g = c->bw, *y = c->dz, *dd = c->dupper, *lv = c->dlower;
+    int *cmap = c->hidx, *li = c->iscr;
+    int i, k, e, nc;
+    for (k = 0; k < nn; ++k) z[k] = 0.0;
+    if (na == 0 || nn == 0) return 1;
+    if (na == c->n) { /* joint rows on every joint with one d: sum w m m' = d N'N = d I */
+        int uniform = 1;
+        for (k = 0; k < c->n; ++k) c->hidx[k] = 0;
+        for (i = 0; i < na && uniform; ++i) {
+            const int j = jrow[i];
+            if (j < 0 || c->hidx[j] || dj[i] != dj[0]) uniform = 0;
+            else c->hidx[j] = 1;
+        }
+        if (uniform) {
+            for (i = 0; i < na; ++i) {
+                const double *m = mrow + (size_t)act[i] * nn;
+                const double s = wa[i] * t[i];
+                for (k = 0; k < nn; ++k) z[k] += s * m[k];
+            }
+            for (k = 0; k < nn; ++k) z[k] /= dj[0] + mu;
+            return 1;
+        }
+    }
+    if (2 * na <= nn) {
+        for (i = 0; i < na; ++i) {
+            const double *mi = mrow + (size_t)act[i] * nn;
+            for (e = 0; e <= i; ++e) {
+                const double *me = mrow + (size_t)act[e] * nn;
+                double dot = 0.0;
+                for (k = 0; k < nn; ++k) dot += mi[k] * me[k];
+                G[i * na + e] = dot;
+            }
+            G[i * na + i] += mu / wa[i] - mu; /* chol_solve adds mu to every diagonal */
+        }
+        if (!itasc_rt_chol_solve(G, na, na, mu, t, y)) return 0;
+        for (i = 0; i < na; ++i) {
+            const double *m = mrow + (size_t)act[i] * nn;
+            for (k = 0; k < nn; ++k) z[k] += y[i] * m[k];
+        }
+        return 1;
+    }
+    /* Normal equations. A variable only rows with a single nonzero in m touch (a joint
+     * row while its joint's column of Q is still a unit vector) is decoupled from the
+     * others: its equation is G_kk z_k = g_k. The coupled ones, those a row with several
+     * nonzeros reaches, form a smaller dense system (the arm's joints, beside a hand's
+     * synergy rows). */
+    for (k = 0; k < nn; ++k) {
+        cmap[k] = 0;
+        g[k] = 0.0;
+        dd[k] = 0.0;
+    }
+    for (i = 0; i < na; ++i) {
+        const double *m = mrow + (size_t)act[i] * nn;
+        if (nzm[act[i]] > 1)
+            for (k = 0; k < nn; ++k)
+                if (m[k] != 0.0) cmap[k] = 1;
+    }
+    for (k = 0, nc = 0; k < nn; ++k) cmap[k] = cmap[k] ? nc++ : -1;
+    for (k = 0; k < nc * nc; ++k) G[k] = 0.0;
+    for (i = 0; i < na; ++i) {
+        const double *m = mrow + (size_t)act[i] * nn;
+        int nl = 0;
+        for (k = 0; k < nn; ++k) {
+            const double wm = wa[i] * m[k];
+            if (wm == 0.0) continue; /* zeros of m: a joint row, joints a row misses */
+            g[k] += wm * t[i];
+            if (cmap[k] < 0) {
+                dd[k] += wm * m[k];
+                continue;
+            }
+            lv[nl] = m[k]; /* the row's coupled nonzeros, in order */
+            li[nl++] = cmap[k];
+        }
+        for (k = 0; k < nl; ++k) {
+            const double wm = wa[i] * lv[k];
+            double *gk = G + li[k] * nc;
+            for (e = 0; e <= k; ++e) gk[li[e]] += wm * lv[e];
+        }
+    }
+    for (k = 0; k < nn; ++k) {
+        if (cmap[k] >= 0) {
+            y[cmap[k]] = g[k];
+        } else {
+            if (!(dd[k] + mu > 0.0)) return 0;
+            z[k] = g[k] / (dd[k] + mu);
+        }
+    }
+    if (!itasc_rt_chol_solve(G, nc, nc, mu, y, g)) return 0;
+    for (k = 0; k < nn; ++k)
+        if (cmap[k] >= 0) z[k] = g[cmap[k]];
+    return 1;
+}
+
+/* Fast path: the stage solved without DAQP where no hard inequality binds (docs/abi.md,
+ * "Fast path"). Its own rows are soft: an equality row costs w (v - b)^2, a band row
+ * w dist(v, [lb, ub])^2 (v = a~'u, a~ = a / sqrt(Wq)), so the stage without its
+ * inequalities (the hard bounds, the met band rows above) minimises a convex piecewise
+ * quadratic in z (u = up + N z). Guess the side of its band each band row ends on (the
+ * one it ended on at the last step, then the side the last minimiser left it on), and
+ * minimise that guess's quadratic, sum w (m'z - t)^2 + mu |z|^2 (m = N' a~, t the guessed
+ * target minus a~'up): where every band row lands on its guessed side (to rounding) that
+ * point minimises the piecewise quadratic as well (the two agree there and the guess's is
+ * never below it), and where it also meets the inequalities (widened as the QP has them)
+ * it is the QP's solution: the QP is strictly convex. Returns 1 with c->u and c->x set,
+ * 0 to solve the stage by DAQP. */
 #if defined(ITASC_FALLBACK_ONLY) || defined(ITASC_NO_FAST_PATH)
 #define ITASC_RT_FAST_PATH 0 /* test switches: every stage through DAQP (or the fallback) */
 #else
@@ -648,68 +877,112 @@ static int itasc_rt_fast_path(itasc_rt_t *c, int stage, int nn, int mk) {
     const int n = c->n;
     const int *rows = c->rows + (size_t)stage * c->maxk;
     const double mu = stage < c->nl ? c->mu : 1.0;
-    double *G = c->qw, *g = c->bw, *m = c->dz, *z = c->zr, *ut = c->hv, *a = c->ha;
-    int i, j, k, e, r, l;
+    double *mrow = c->M;        /* [mk][nn] m of every own row */
+    double *cup = c->lam;       /* [mk] a~'up */
+    double *t = c->lam_star;    /* [na] targets of the active rows, minus a~'up */
+    double *wa = c->xldl;       /* [na] their weights */
+    double *dj = c->D;          /* [na] w a~_j^2 of a joint row, 0 for the others */
+    double *z = c->zr, *ut = c->hv, *a = c->ha;
+    int *act = c->wsr, *side = c->wss, *jrow = c->WS;
+    int *nzm = c->sense;        /* [mk] nonzeros of each m */
+    int i, j, k, r, round;
     for (i = 0; i < mk; ++i) {
+        double *m = mrow + (size_t)i * nn;
         r = rows[i];
-        if (c->lb[r] != c->ub[r] || !(fabs(c->lb[r]) < ITASC_RT_BIG)) return 0;
-    }
-    for (k = 0; k < nn * nn && mk > 0; ++k) G[k] = 0.0;
-    for (k = 0; k < nn; ++k) g[k] = 0.0;
-    for (i = 0; i < mk; ++i) {
-        double cc, ww;
-        r = rows[i];
-        ww = c->wr[r];
-        cc = c->lb[r];
-        for (j = 0; j < n; ++j) {
-            a[j] = c->at[(size_t)r * n + j] * c->isw[j];
-            cc -= a[j] * c->up[j];
+        if (c->lb[r] == c->ub[r]) {
+            if (!(fabs(c->lb[r]) < ITASC_RT_BIG)) return 0;
+            side[i] = 2; /* an equality: always active */
+        } else {
+            side[i] = c->bstate[r];
+            if ((side[i] < 0 && !(c->lb[r] > -ITASC_RT_BIG)) ||
+                (side[i] > 0 && !(c->ub[r] < ITASC_RT_BIG)))
+                side[i] = 0;
         }
-        /* m = N' a~ along the rows of Q, skipping the zeros of a~ (a joint row has one) */
+        /* m = N' a~ along the rows of Q, skipping the zeros of a~ (a joint row has one);
+         * with nothing pinned yet N = I and m = a~ */
         for (k = 0; k < nn; ++k) m[k] = 0.0;
-        for (j = 0; j < n; ++j) {
-            const double aj = a[j];
+        j = c->row_joint[r];
+        if (j >= 0) {
+            const double aj = c->at[(size_t)r * n + j] * c->isw[j];
             const double *qj = c->Q + j * n + c->rE;
-            if (aj == 0.0) continue;
-            for (k = 0; k < nn; ++k) m[k] += qj[k] * aj;
+            cup[i] = aj * c->up[j];
+            if (c->rE == 0) {
+                m[j] = aj;
+                nzm[i] = aj != 0.0;
+                continue;
+            }
+            for (k = 0; k < nn; ++k) m[k] = qj[k] * aj;
+        } else if (c->rE == 0) {
+            itasc_rt_row_scaled(c, r, m);
+            cup[i] = 0.0;
+            for (k = 0; k < n; ++k) cup[i] += m[k] * c->up[k];
+        } else {
+            itasc_rt_row_scaled(c, r, a);
+            cup[i] = 0.0;
+            for (j = 0; j < n; ++j) {
+                const double aj = a[j];
+                const double *qj = c->Q + j * n + c->rE;
+                if (aj == 0.0) continue;
+                cup[i] += aj * c->up[j];
+                for (k = 0; k < nn; ++k) m[k] += qj[k] * aj;
+            }
         }
-        for (k = 0; k < nn; ++k) {
-            const double wm = ww * m[k];
-            for (e = 0; e <= k; ++e) G[k * nn + e] += wm * m[e];
-            g[k] += wm * cc;
+        nzm[i] = 0;
+        for (k = 0; k < nn; ++k) nzm[i] += m[k] != 0.0;
+    }
+    for (round = 0;; ++round) {
+        int na = 0, changed = 0;
+        for (i = 0; i < mk; ++i) {
+            double b;
+            r = rows[i];
+            if (side[i] == 0) continue;
+            b = side[i] > 0 ? c->ub[r] : c->lb[r];
+            j = c->row_joint[r];
+            act[na] = i;
+            jrow[na] = j;
+            t[na] = b - cup[i];
+            wa[na] = c->wr[r];
+            dj[na] = 0.0;
+            if (j >= 0) {
+                const double aj = c->at[(size_t)r * n + j] * c->isw[j];
+                dj[na] = c->wr[r] * aj * aj;
+            }
+            ++na;
         }
-    }
-    /* G = L L' in place (lower triangle), then L L' z = g; with no rows of its own (the
-     * final stage) G = mu I and g = 0, so z = 0 */
-    for (k = 0; k < nn && mk == 0; ++k) z[k] = 0.0;
-    for (k = 0; k < nn && mk > 0; ++k) {
-        double dgl = G[k * nn + k] + mu;
-        for (l = 0; l < k; ++l) dgl -= G[k * nn + l] * G[k * nn + l];
-        if (!(dgl > 0.0) || !isfinite(dgl)) return 0;
-        dgl = sqrt(dgl);
-        G[k * nn + k] = dgl;
-        for (e = k + 1; e < nn; ++e) {
-            double t = G[e * nn + k];
-            for (l = 0; l < k; ++l) t -= G[e * nn + l] * G[k * nn + l];
-            G[e * nn + k] = t / dgl;
+        if (!itasc_rt_fast_solve(c, mrow, nn, act, jrow, t, wa, dj, nzm, na, mu, z))
+            return 0;
+        for (j = 0; j < n; ++j) {
+            const double *qj = c->Q + j * n + c->rE;
+            double s = c->up[j];
+            if (c->rE == 0) {
+                s += z[j];
+            } else {
+                for (k = 0; k < nn; ++k) s += qj[k] * z[k];
+            }
+            if (!isfinite(s)) return 0;
+            ut[j] = s;
         }
-    }
-    for (k = 0; k < nn && mk > 0; ++k) {
-        double t = g[k];
-        for (l = 0; l < k; ++l) t -= G[k * nn + l] * z[l];
-        z[k] = t / G[k * nn + k];
-    }
-    for (k = nn - 1; k >= 0 && mk > 0; --k) {
-        double t = z[k];
-        for (l = k + 1; l < nn; ++l) t -= G[l * nn + k] * z[l];
-        z[k] = t / G[k * nn + k];
-    }
-    for (j = 0; j < n; ++j) {
-        const double *qj = c->Q + j * n + c->rE;
-        double t = c->up[j];
-        for (k = 0; k < nn && mk > 0; ++k) t += qj[k] * z[k];
-        if (!isfinite(t)) return 0;
-        ut[j] = t;
+        /* every band row on its guessed side? (to rounding) */
+        for (i = 0; i < mk; ++i) {
+            double v, lo, hi, tol;
+            int want;
+            if (side[i] == 2) continue;
+            r = rows[i];
+            v = itasc_rt_row_dot(c, r, ut);
+            lo = c->lb[r] > -ITASC_RT_BIG ? c->lb[r] : -INFINITY;
+            hi = c->ub[r] < ITASC_RT_BIG ? c->ub[r] : INFINITY;
+            tol = 1e-12 * (1.0 + fabs(v));
+            want = side[i];
+            if (side[i] == 0) want = v > hi + tol ? 1 : v < lo - tol ? -1 : 0;
+            else if (side[i] > 0 && v < hi - tol) want = v < lo - tol ? -1 : 0;
+            else if (side[i] < 0 && v > lo + tol) want = v > hi + tol ? 1 : 0;
+            if (want != side[i]) {
+                side[i] = want;
+                changed = 1;
+            }
+        }
+        if (!changed) break;
+        if (round >= 3) return 0;
     }
     /* the inequalities, widened as the QP has them (solve_stage) */
     for (j = 0; j < n; ++j) {
@@ -721,14 +994,11 @@ static int itasc_rt_fast_path(itasc_rt_t *c, int stage, int nn, int mk) {
     for (k = 0; k < stage && k < c->nl; ++k) {
         const int *rk = c->rows + (size_t)k * c->maxk;
         for (i = 0; i < c->nrows[k]; ++i) {
-            double lw, hw, v = 0.0, vn = 0.0;
+            double lw, hw, v, vn;
             r = rk[i];
             if (!c->pin_ineq[r]) continue;
-            for (j = 0; j < n; ++j) {
-                const double aj = c->at[(size_t)r * n + j] * c->isw[j];
-                v += aj * c->u[j];
-                vn += aj * ut[j];
-            }
+            v = itasc_rt_row_dot(c, r, c->u);
+            vn = itasc_rt_row_dot(c, r, ut);
             itasc_rt_met_row_bounds(c, r, v, &lw, &hw);
             if (!(vn >= lw && vn <= hw)) return 0;
         }
@@ -776,19 +1046,17 @@ static int itasc_rt_solve_stage(itasc_rt_t *c, int stage, int *iters) {
             double l, h, v;
             r = rk[i];
             if (!c->pin_ineq[r]) continue;
-            for (j = 0, v = 0.0; j < n; ++j) {
-                a[j] = c->at[(size_t)r * n + j] * c->isw[j];
-                v += a[j] * c->u[j];
-            }
+            itasc_rt_row_scaled(c, r, a);
+            v = itasc_rt_row_dot(c, r, c->u);
             itasc_rt_met_row_bounds(c, r, v, &l, &h);
-            ng = itasc_rt_add_row(c, ng, nv, a, -1, l, h, -1, 0.0, sz, 0);
+            ng = itasc_rt_add_row(c, ng, nv, a, c->row_joint[r], l, h, -1, 0.0, sz, 0);
         }
     }
     /* this level's rows, each with its slack s_i = ss_i * zeta_i, ss_i = 1 / sqrt(w_i) */
     for (i = 0; i < mk; ++i) {
         r = rows[i];
-        for (j = 0; j < n; ++j) a[j] = c->at[(size_t)r * n + j] * c->isw[j];
-        ng = itasc_rt_add_row(c, ng, nv, a, -1, itasc_rt_bound(c->lb[r]),
+        itasc_rt_row_scaled(c, r, a);
+        ng = itasc_rt_add_row(c, ng, nv, a, c->row_joint[r], itasc_rt_bound(c->lb[r]),
                               itasc_rt_bound(c->ub[r]), i, 1.0 / sqrt(c->wr[r]), sz,
                               c->lb[r] == c->ub[r]);
     }
@@ -855,21 +1123,48 @@ static int itasc_rt_solve_stage(itasc_rt_t *c, int stage, int *iters) {
 
 /* After level `stage` is solved: equality rows and the band rows it could not meet keep
  * the value they reached (pinned equalities, eliminated from the stages below); the band
- * rows it met stay inequalities at their own bounds. */
+ * rows it met stay inequalities at their own bounds. Joint rows are pinned first: while
+ * no reflection has mixed their joint's column in yet, each costs O(n), and the dense
+ * rows pinned after them reflect fewer columns. */
 ITASC_RT_FN void itasc_rt_pin_level(itasc_rt_t *c, int stage) {
     const int n = c->n;
     const int *rows = c->rows + (size_t)stage * c->maxk;
-    int i, j, r;
-    for (i = 0; i < c->nrows[stage]; ++i) {
+    int i, j, r, pass, covered = c->njpin;
+    /* joint rows that fix, with those pinned before, every joint: the pinned span is then
+     * everything, and none of the level's rows needs a reflection */
+    for (j = 0; j < n; ++j) c->iscr[j] = c->jpin[j];
+    for (i = 0; i < c->nrows[stage] && covered < n; ++i) {
         r = rows[i];
-        c->pin_ineq[r] = 0;
-        if (c->lb[r] != c->ub[r] && fabs(c->slack[r]) <= ITASC_RT_MET_TOL) {
-            c->slack[r] = 0.0;
-            c->pin_ineq[r] = 1;
-            continue;
+        j = c->row_joint[r];
+        if (j < 0 || c->iscr[j]) continue;
+        if (c->lb[r] != c->ub[r] && fabs(c->slack[r]) <= ITASC_RT_MET_TOL) continue;
+        if (!(fabs(c->at[(size_t)r * n + j]) > 0.0)) continue;
+        c->iscr[j] = 1;
+        ++covered;
+    }
+    if (covered >= n && n > 0) {
+        for (j = 0; j < n; ++j) c->jpin[j] = 1;
+        c->njpin = n;
+        c->rE = n;
+    }
+    for (pass = 0; pass < 2; ++pass) {
+        for (i = 0; i < c->nrows[stage]; ++i) {
+            r = rows[i];
+            j = c->row_joint[r];
+            if ((j >= 0) != (pass == 0)) continue;
+            c->pin_ineq[r] = 0;
+            if (c->lb[r] != c->ub[r] && fabs(c->slack[r]) <= ITASC_RT_MET_TOL) {
+                c->slack[r] = 0.0;
+                c->pin_ineq[r] = 1;
+                continue;
+            }
+            if (j >= 0) {
+                itasc_rt_pin_joint(c, j, c->at[(size_t)r * n + j] * c->isw[j]);
+                continue;
+            }
+            itasc_rt_row_scaled(c, r, c->ha);
+            itasc_rt_pin_equality(c, c->ha);
         }
-        for (j = 0; j < n; ++j) c->ha[j] = c->at[(size_t)r * n + j] * c->isw[j];
-        itasc_rt_pin_equality(c, c->ha);
     }
     itasc_rt_project(c, c->u);
 }
@@ -930,6 +1225,8 @@ struct pinch_grasp_work_s {
     double slack[PINCH_GRASP_NR1];     /* found slack of each active row */
     double vrow[PINCH_GRASP_NR1];      /* A qdot of each row at its level's solution */
     int pin_ineq[PINCH_GRASP_NR1];     /* row met by its level: an inequality in the levels below */
+    int bstate[PINCH_GRASP_NR1];       /* side of its band a row ended on at its last solve */
+    int jpin[PINCH_GRASP_NQ];          /* joints fixed by pinned joint rows (this step) */
     double qdot_ok[PINCH_GRASP_NQ];    /* solution of the last QP that succeeded */
     /* null-space elimination of the pinned equalities, in u = sqrt(Wq) qdot */
     double sw[PINCH_GRASP_NQ];         /* sqrt of the joint weights */
@@ -938,6 +1235,7 @@ struct pinch_grasp_work_s {
     double up[PINCH_GRASP_NQ], u[PINCH_GRASP_NQ];
     double ha[PINCH_GRASP_NQ], hb[PINCH_GRASP_NQ], hv[PINCH_GRASP_NQ];
     int hidx[PINCH_GRASP_NQ];          /* nonzeros of a Householder vector */
+    int iscr[PINCH_GRASP_NQ];
     /* one QP, in the scaled variables zeta */
     double M[PINCH_GRASP_NVMAX * (PINCH_GRASP_NQ + PINCH_GRASP_NR1)];
     double dupper[PINCH_GRASP_NQ + PINCH_GRASP_NR1], dlower[PINCH_GRASP_NQ + PINCH_GRASP_NR1];
@@ -979,9 +1277,12 @@ static void pinch_grasp_bind(pinch_grasp_work_t *w, itasc_rt_t *c) {
     c->wr = w->w;
     c->lo = w->lo;
     c->hi = w->hi;
+    c->row_joint = pinch_grasp_row_joint;
     c->slack = w->slack;
     c->vrow = w->vrow;
     c->pin_ineq = w->pin_ineq;
+    c->bstate = w->bstate;
+    c->jpin = w->jpin;
     c->x = w->x;
     c->sw = w->sw;
     c->isw = w->isw;
@@ -992,6 +1293,7 @@ static void pinch_grasp_bind(pinch_grasp_work_t *w, itasc_rt_t *c) {
     c->hb = w->hb;
     c->hv = w->hv;
     c->hidx = w->hidx;
+    c->iscr = w->iscr;
     c->M = w->M;
     c->dupper = w->dupper;
     c->dlower = w->dlower;
