@@ -32,9 +32,9 @@ from .front.diagnostics import Diagnostic
 from .front.source import Source
 
 if TYPE_CHECKING:  # the later stages' types, without importing CasADi here
-    from .backend.build import BuildResult
     from .backend.cache import BuildCache
     from .backend.emit import EmittedSources
+    from .backend.install import BuildResult
     from .symbolic.problem import SymbolicProblem
     from .symbolic.synthesis import Synthesis
 
@@ -167,7 +167,7 @@ class Pipeline:
                                           CFLAGS)
                 entry = cache.get_build(key) if key else None
             if entry is not None:
-                from .backend.build import install_cached
+                from .backend.install import install_cached
 
                 with self._stage("build"):
                     built = install_cached(entry, Path(out_dir))

@@ -17,16 +17,10 @@ system's.
 
 from __future__ import annotations
 
-import contextlib
 import os
-import shutil
-import signal
 import subprocess
-import tempfile
-import threading
 import time
-from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Sequence
 from pathlib import Path
 
 import casadi as ca
@@ -34,25 +28,10 @@ import casadi as ca
 from ..errors import BuildError
 from . import cache as cache_mod
 from . import emit as em
+from .install import BuildResult, install, staging
 from .toolchain import CFLAGS, SINGLE_TU_OPT, find_cc
 
-#: name of the lock file in an output folder (held while a build moves its files in)
-LOCK_NAME = ".itascc.lock"
 _TIMEOUT_S = 300
-
-
-@dataclass(frozen=True)
-class BuildResult:
-    name: str
-    out_dir: Path
-    c_file: Path
-    h_file: Path
-    manifest_file: Path
-    library: Path
-    seconds: float  # wall time of writing the sources and compiling them
-    cached: bool = False  # the whole build came from the build cache
-    # part name -> "compiled" or "cached" (the object cache)
-    parts: dict[str, str] = field(default_factory=dict, compare=False)
 
 
 def casadi_dir() -> Path:
@@ -132,6 +111,27 @@ def compile_c(c_file: Path, library: Path, include_dirs=(), defines=()) -> None:
         Path(str(library) + ".o").unlink(missing_ok=True)
 
 
+def _part_flags(part: em.Part, defines: Sequence[str]) -> list[str]:
+    flags = [*CFLAGS, f"-{part.opt}", *[f"-D{m}" for m in defines]]
+    if part.name == "kernel":
+        flags.append("-fvisibility=hidden")
+    return flags
+
+
+def _part_key(cache: cache_mod.BuildCache, ident: str, part: em.Part, flags: Sequence[str],
+              header: str) -> str:
+    return cache.object_key(ident, ca.__version__, " ".join(flags), part.text,
+                            header if part.uses_header else "")
+
+
+def kernel_object(cache: cache_mod.BuildCache, defines: Sequence[str] = ()) -> Path:
+    """Where the QP kernel's object is (or would be) in ``cache`` (benchmarks)."""
+    part = em.kernel_part()
+    flags = _part_flags(part, defines)
+    key = _part_key(cache, cache_mod.compiler_identity(find_cc()), part, flags, "")
+    return cache.root / "objects" / f"{key}.o"
+
+
 def _compile_parts(sources: em.EmittedSources, stage: Path, defines: Sequence[str],
                    cache: cache_mod.BuildCache | None) -> tuple[list[Path], dict[str, str]]:
     """Objects of every part in ``stage`` (from the cache where they exist), compiled in
@@ -141,13 +141,10 @@ def _compile_parts(sources: em.EmittedSources, stage: Path, defines: Sequence[st
     inc = str(daqp_include_dir())
     objects, todo, how = [], [], {}
     for part in sources.parts:
-        flags = [*CFLAGS, f"-{part.opt}", *[f"-D{m}" for m in defines]]
-        if part.name == "kernel":
-            flags.append("-fvisibility=hidden")
+        flags = _part_flags(part, defines)
         key = None
         if cache is not None:
-            key = cache.object_key(ident, ca.__version__, " ".join(flags), part.text,
-                                   sources.header if part.uses_header else "")
+            key = _part_key(cache, ident, part, flags, sources.header)
             hit = cache.get_object(key)
             if hit is not None:
                 objects.append(hit)
@@ -168,65 +165,6 @@ def _compile_parts(sources: em.EmittedSources, stage: Path, defines: Sequence[st
         for _part, _cmd, obj, key in todo:
             cache.put_object(key, obj)
     return objects, how
-
-
-@contextlib.contextmanager
-def _signals_deferred() -> Iterator[None]:
-    """Ctrl-C and SIGTERM wait until the block is done (the main thread only)."""
-    if threading.current_thread() is not threading.main_thread() or not hasattr(
-            signal, "pthread_sigmask"):
-        yield
-        return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
-
-
-@contextlib.contextmanager
-def folder_lock(out_dir: Path, shared: bool = False) -> Iterator[None]:
-    """The output folder's lock: exclusive while a build moves its files in, shared while
-    ``runtime`` reads a manifest and loads the library beside it. No-op where locking is
-    not available."""
-    try:
-        import fcntl
-    except ImportError:  # not POSIX
-        yield
-        return
-    path = out_dir / LOCK_NAME
-    try:
-        fd = os.open(path, (os.O_RDONLY if shared else os.O_RDWR | os.O_CREAT), 0o644)
-    except OSError:  # no lock file (a folder never built into) or not writable
-        yield
-        return
-    try:
-        fcntl.flock(fd, fcntl.LOCK_SH if shared else fcntl.LOCK_EX)
-        yield
-    finally:
-        os.close(fd)
-
-
-def install(files: Sequence[Path], out_dir: Path) -> None:
-    """Move ``files`` (in a staging folder on the same file system) into ``out_dir``, each
-    with one rename, under the folder's lock and with Ctrl-C deferred: readers holding the
-    shared lock see the old build or the new one. The manifest goes last."""
-    order = sorted(files, key=lambda f: f.suffix == ".yaml")
-    with _signals_deferred(), folder_lock(out_dir):
-        for f in order:
-            os.replace(f, out_dir / f.name)
-
-
-@contextlib.contextmanager
-def staging(out_dir: Path) -> Iterator[Path]:
-    """A private folder inside ``out_dir`` (same file system, so the final renames are
-    atomic), removed afterwards whatever happens."""
-    out_dir.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=".itascc-build-", dir=out_dir))
-    try:
-        yield stage
-    finally:
-        shutil.rmtree(stage, ignore_errors=True)
 
 
 def write_sources(sources: em.EmittedSources, out_dir: Path) -> tuple[Path, Path, Path]:
@@ -262,20 +200,3 @@ def build(sources: em.EmittedSources, out_dir: Path, defines=(),
     return BuildResult(name, out_dir, out_dir / c_file.name, out_dir / h_file.name,
                        out_dir / m_file.name, out_dir / library.name,
                        time.perf_counter() - t0, parts=how)
-
-
-def install_cached(entry: cache_mod.CachedBuild, out_dir: Path) -> BuildResult:
-    """Copy a build from the cache into ``out_dir`` (staged and moved in as ``build``)."""
-    t0 = time.perf_counter()
-    out_dir = Path(out_dir)
-    name = next(Path(f).stem for f in entry.files if f.endswith(".yaml"))
-    with staging(out_dir) as stage:
-        copies = []
-        for f in entry.files:
-            shutil.copyfile(entry.folder / f, stage / f)
-            copies.append(stage / f)
-        (stage / f"lib{name}.so").chmod(0o755)
-        install(copies, out_dir)
-    return BuildResult(name, out_dir, out_dir / f"{name}.c", out_dir / f"{name}.h",
-                       out_dir / f"{name}.yaml", out_dir / f"lib{name}.so",
-                       time.perf_counter() - t0, cached=True)

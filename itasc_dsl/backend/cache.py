@@ -41,6 +41,7 @@ from pathlib import Path
 
 from ..front import syntax
 from ..front.source import Source
+from ..resources import cache_dir, cache_disabled
 
 __all__ = ["BuildCache", "build_key", "compiler_identity", "code_fingerprint", "cache_dir",
            "disabled_by_environment"]
@@ -54,17 +55,7 @@ _LAYOUT = "itasc-build-cache-1"
 
 def disabled_by_environment() -> bool:
     """``ITASC_NO_CACHE`` set to anything but ``""``/``0``."""
-    return os.environ.get("ITASC_NO_CACHE", "") not in ("", "0")
-
-
-def cache_dir() -> Path:
-    """Where the cache lives: ``$ITASC_CACHE_DIR``, else ``$XDG_CACHE_HOME/itasc-dsl``,
-    else ``~/.cache/itasc-dsl``."""
-    given = os.environ.get("ITASC_CACHE_DIR")
-    if given:
-        return Path(given)
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    return (Path(xdg) if xdg else Path.home() / ".cache") / "itasc-dsl"
+    return cache_disabled()
 
 
 def _sha(*chunks: bytes | str) -> str:
@@ -102,7 +93,7 @@ def code_fingerprint() -> str:
     """A hash of the compiler's own code: every module of itasc_dsl, the grammar and the C
     templates, and the versions of the libraries whose output ends up in a build. A
     change to any of them (a new release, or an edit in a checkout) changes every key."""
-    from ..resources import codegen_dir, grammar_dir
+    from ..resources import codegen_dir, grammar_dir  # noqa: I001 - beside its use
 
     package = Path(__file__).resolve().parent.parent
     files = sorted(package.rglob("*.py")) + sorted(grammar_dir().glob("*")) + sorted(

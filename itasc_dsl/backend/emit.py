@@ -52,15 +52,16 @@ _CASADI_WARNINGS_OFF = (
 )
 _CASADI_WARNINGS_ON = "#if defined(__GNUC__)\n#pragma GCC diagnostic pop\n#endif\n"
 
-# Optimisation level of each part (docs/benchmarks.md, "Compile time"): CasADi's
-# straight-line code is mostly register allocation for gcc, which -O1 does in well under
-# half the time of -O2 for the same speed within ~5 %; the outputs function (dy/dq: as long
-# as the data function, and not part of `step` but for its first call of a program with
-# relative targets) at -O0; the kernel's loops over the joints at -O3, which vectorises
-# them; the tables and entry points at -O2. No level reassociates floating-point sums (no
-# -ffast-math), so each computes the same numbers. In the single translation unit the same
-# levels are set by GCC pragmas around each part.
-OPT_DATA, OPT_OUTPUTS, OPT_KERNEL, OPT_ENTRY = "O1", "O0", "O3", "O2"
+# Optimisation level of each part (docs/benchmarks.md, "Compile time"). CasADi's
+# straight-line code is mostly register allocation for gcc: -Og compiles the reference's
+# QP data function in 1.0 s where -O1 takes 1.4 s and -O2 1.9 s, and it runs in 21.6 k
+# instructions (-O1 21.0 k, -O2 18.9 k). The outputs function (dy/dq: as long as the data
+# function, and not part of `step` but for its first call of a program with relative
+# targets) at -O0; the kernel's loops over the joints at -O3, which vectorises them (it is
+# compiled once, backend/build.py); the tables and entry points at -O2. No level
+# reassociates floating-point sums (no -ffast-math), so each computes the same numbers.
+# In the single translation unit the same levels are set by GCC pragmas around each part.
+OPT_DATA, OPT_OUTPUTS, OPT_KERNEL, OPT_ENTRY = "Og", "O0", "O3", "O2"
 
 
 def _opt(level: str, body: str) -> str:
@@ -234,6 +235,12 @@ def kernel_text() -> str:
         "dep_tol": _num(ctl.DEP_TOL), "zero_tol": _num(ctl.ZERO_TOL), "big": _num(ctl.BIG)})
 
 
+def kernel_part() -> Part:
+    """The kernel as the build compiles it: the same for every controller."""
+    return Part("kernel", "/* the QP cascade kernel of itasc-dsl */\n#define ITASC_PART 3\n"
+                + kernel_text(), OPT_KERNEL, False)
+
+
 def emit(syn: ctl.Synthesis) -> EmittedSources:
     """Generate ``<name>.c``, ``<name>.h`` and the manifest text for a synthesis."""
     pr = syn.problem
@@ -318,8 +325,7 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
              False),
         Part("outputs", part_head + casadi_outputs + outputs_body + _CASADI_WARNINGS_ON,
              OPT_OUTPUTS, False),
-        Part("kernel", "/* the QP cascade kernel of itasc-dsl */\n#define ITASC_PART 3\n"
-             + kernel, OPT_KERNEL, False),
+        kernel_part(),
         Part("entry", (part_head + f'#include "{name}.h"\n#define ITASC_PART 4\n' + tables
                        + kernel + "\n" + entry).replace(_BUILD_ID_PENDING, build_id),
              OPT_ENTRY, True),

@@ -8,11 +8,12 @@ at the offending token. Nothing else escapes.
 from __future__ import annotations
 
 import functools
+import hashlib
 from pathlib import Path
 from typing import Any
 
 from ..errors import SourceProblem, SpecErrors, SyntaxProblem
-from ..resources import grammar_dir
+from ..resources import cache_dir, cache_disabled, grammar_dir
 from . import syntax
 from .source import Source, Span, text_lines
 
@@ -109,7 +110,23 @@ def _lark() -> Any:
     grammar = (grammar_dir() / "itasc.lark").read_text(encoding="utf-8")
     return lark.Lark(grammar, parser="lalr", propagate_positions=True,
                      maybe_placeholders=False, lexer="contextual",
-                     lexer_callbacks={"COMMENT": _COMMENTS.append})
+                     lexer_callbacks={"COMMENT": _COMMENTS.append},
+                     cache=_lark_cache(grammar))
+
+
+def _lark_cache(grammar: str) -> str | bool:
+    """Lark's LALR tables, kept in itascc's cache folder (one file per grammar; Lark also
+    checks that a file belongs to its grammar, options and version): building them is most
+    of a short command's time."""
+    if cache_disabled():
+        return False
+    folder = cache_dir()
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return False
+    digest = hashlib.sha256(grammar.encode("utf-8")).hexdigest()[:16]
+    return str(folder / f"lark-{digest}.tables")
 
 
 @functools.cache

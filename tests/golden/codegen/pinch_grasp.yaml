@@ -217,7 +217,7 @@ phases:
   - stay_y
   transitions: []
 abi_version: 2
-build_id: pinch_grasp-abi2-nq15-np7-ny21-07693600813ddc45
+build_id: pinch_grasp-abi2-nq15-np7-ny21-29a840578353885a
 status_codes:
   ok:
     value: 0

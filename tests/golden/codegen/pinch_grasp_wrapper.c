@@ -314,26 +314,44 @@ static void itasc_rt_pin_joint(itasc_rt_t *c, int j, double aj) {
     itasc_rt_pin_equality(c, c->ha);
 }
 
-/* up = projection of u onto the pinned span (u satisfies every pinned equality) */
+/* up = projection of u onto the pinned span (u satisfies every pinned equality): Q_E Q_E' u
+ * or, where fewer directions are free than pinned, u - N N' u (both passes along rows of
+ * Q, the same point to rounding) */
 static void itasc_rt_project(itasc_rt_t *c, const double *u) {
-    const int n = c->n;
-    double *t = c->hb; /* t = Q_E' u, then up = Q_E t; both passes along rows of Q */
+    const int n = c->n, rE = c->rE, nn = n - rE;
+    double *t = c->hb;
     int i, k;
-    if (c->rE >= n) { /* everything pinned (joint rows fix every joint): up = u */
+    if (rE >= n) { /* everything pinned (joint rows fix every joint): up = u */
         for (i = 0; i < n; ++i) c->up[i] = u[i];
         return;
     }
-    for (k = 0; k < c->rE; ++k) t[k] = 0.0;
+    if (nn < rE) {
+        for (k = 0; k < nn; ++k) t[k] = 0.0;
+        for (i = 0; i < n; ++i) {
+            const double *qi = c->Q + i * n + rE;
+            const double ui = u[i];
+            if (ui == 0.0) continue;
+            for (k = 0; k < nn; ++k) t[k] += qi[k] * ui;
+        }
+        for (i = 0; i < n; ++i) {
+            const double *qi = c->Q + i * n + rE;
+            double v = 0.0;
+            for (k = 0; k < nn; ++k) v += t[k] * qi[k];
+            c->up[i] = u[i] - v;
+        }
+        return;
+    }
+    for (k = 0; k < rE; ++k) t[k] = 0.0;
     for (i = 0; i < n; ++i) {
         const double *qi = c->Q + i * n;
         const double ui = u[i];
         if (ui == 0.0) continue;
-        for (k = 0; k < c->rE; ++k) t[k] += qi[k] * ui;
+        for (k = 0; k < rE; ++k) t[k] += qi[k] * ui;
     }
     for (i = 0; i < n; ++i) {
         const double *qi = c->Q + i * n;
         double v = 0.0;
-        for (k = 0; k < c->rE; ++k) v += t[k] * qi[k];
+        for (k = 0; k < rE; ++k) v += t[k] * qi[k];
         c->up[i] = v;
     }
 }
