@@ -3,6 +3,12 @@
     ctl = load_controller(DIR)
     r = ctl.step(q, t, p=None)     # StepResult(qdot (NQ), y (NY), status, phase)
     y, dy_dq = ctl.outputs(q, t)   # dy_dq: (NY, NQ)
+    run = ctl.rollout(q0, steps=10000, h=1e-3)   # the kinematic loop inside the library
+
+``step`` is one call of ``<name>_step``: the inputs are copied into buffers allocated once
+and the pointers to them are computed once, so that a step costs the C step and about a
+microsecond of Python (docs/benchmarks.md). ``rollout`` runs a whole kinematic loop in one
+call.
 """
 
 from __future__ import annotations
@@ -10,11 +16,13 @@ from __future__ import annotations
 import ctypes
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import yaml
 
 from .backend import abi
+from .backend.install import folder_lock
 from .errors import ControllerLoadError, UsageError
 
 
@@ -22,8 +30,9 @@ class RuntimeLoadError(ControllerLoadError):
     """The directory does not hold a loadable controller (manifest or library missing)."""
 
 
-@dataclass(frozen=True)
-class StepResult:
+class StepResult(NamedTuple):
+    """What one step returns (its arrays are the caller's: later steps do not change them)."""
+
     qdot: np.ndarray  # (NQ,) joint velocities, always finite
     y: np.ndarray  # (NY,) outputs at q (not updated on rejected input)
     status: int  # status code, see Controller.status_names / the manifest
@@ -34,14 +43,45 @@ class StepResult:
         return self.status in (0, 1)
 
 
+@dataclass(frozen=True)
+class Rollout:
+    """A kinematic loop run by ``Controller.rollout``: step k at ``t0 + k h`` from ``q[k]``,
+    then ``q[k + 1] = q[k] + h qdot[k]``. Arrays not asked for are None."""
+
+    q: np.ndarray | None  # (steps, NQ) q at each step, before its update
+    qdot: np.ndarray | None  # (steps, NQ)
+    y: np.ndarray | None  # (steps, NY)
+    status: np.ndarray | None  # (steps,) status codes
+    q_final: np.ndarray  # (NQ,) q after the last step's update
+    last_status: int  # the last step's status (0 for no step)
+
+
 _DP = ctypes.POINTER(ctypes.c_double)
+_VP = ctypes.c_void_p
+_RECORDS = ("q", "qdot", "y", "status")
 
 
 def _vec(x, n: int, what: str) -> np.ndarray:
-    a = np.ascontiguousarray(np.asarray(x, dtype=np.float64).reshape(-1))
+    """``x`` as a contiguous float64 vector of ``n`` entries; UsageError otherwise."""
+    if np.iscomplexobj(x):
+        raise UsageError(f"{what} must be real numbers, got complex ones")
+    try:
+        a = np.ascontiguousarray(np.asarray(x, dtype=np.float64).reshape(-1))
+    except (TypeError, ValueError):
+        raise UsageError(f"{what} must be {n} numbers, got {type(x).__name__}") from None
     if a.size != n:
         raise UsageError(f"{what} must have {n} entries, got {a.size}")
     return a
+
+
+def _index(value, count: int, what: str, first: int = 0) -> int:
+    """``value`` as an index in first..first+count-1; UsageError otherwise (ctypes would
+    truncate a large int silently)."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise UsageError(f"{what} must be an integer, got {value!r}")
+    if not first <= int(value) < first + count:
+        raise UsageError(f"{what} must be in {first}..{first + count - 1}, got {value}")
+    return int(value)
 
 
 class Controller:
@@ -56,17 +96,22 @@ class Controller:
         if len(manifests) > 1:
             raise RuntimeLoadError(
                 f"several manifests in {directory}: {[m.name for m in manifests]}; pass name=")
-        with open(manifests[0], encoding="utf-8") as f:
-            self.manifest: dict = yaml.safe_load(f)
-        self.name: str = self.manifest["name"]
-        self.directory: Path = directory  # where the manifest, sources and library are
-        lib = directory / f"lib{self.name}.so"
-        if not lib.is_file():
-            raise RuntimeLoadError(f"library {lib} not found (build it first)")
-        try:
-            self._lib = ctypes.CDLL(str(lib.resolve()))
-        except OSError as e:
-            raise RuntimeLoadError(f"cannot load {lib}: {e}") from None
+        # the manifest and the library are read under the folder's shared lock: a build
+        # moving its files in (backend/install.py) is not seen halfway
+        with folder_lock(directory, shared=True):
+            with open(manifests[0], encoding="utf-8") as f:
+                self.manifest: dict = yaml.safe_load(f)
+            if not isinstance(self.manifest, dict) or "name" not in self.manifest:
+                raise RuntimeLoadError(f"{manifests[0]} is not a controller manifest")
+            self.name: str = self.manifest["name"]
+            self.directory: Path = directory  # where the manifest, sources and library are
+            lib = directory / f"lib{self.name}.so"
+            if not lib.is_file():
+                raise RuntimeLoadError(f"library {lib} not found (build it first)")
+            try:
+                self._lib = ctypes.CDLL(str(lib.resolve()))
+            except OSError as e:
+                raise RuntimeLoadError(f"cannot load {lib}: {e}") from None
         self.nq, self.np, self.ny = (int(self.manifest[k]) for k in ("NQ", "NP", "NY"))
         self.joint_names = list(self.manifest["joints"])
         self.output_names = list(self.manifest["outputs"])
@@ -76,9 +121,34 @@ class Controller:
         size = int(self._work_size())
         # an array of doubles: the workspace must be aligned for double
         self._work = (ctypes.c_double * ((size + 7) // 8))()
+        self._w = ctypes.addressof(self._work)
+        # the step's buffers, allocated once, and their addresses as plain ints (what
+        # ctypes converts fastest)
+        self._qbuf = np.zeros(self.nq)
+        self._pbuf = np.zeros(max(self.np, 1))
         self._qdot = np.zeros(self.nq)
         self._y = np.zeros(max(self.ny, 1))
+        self._pq, self._pp, self._pqdot, self._py = (
+            v.ctypes.data for v in (self._qbuf, self._pbuf, self._qdot, self._y))
+        self._yv = self._y[: self.ny]
+        self._fast_step = getattr(self._lib, f"{self.name}_step")
+        self._fast_step.restype = ctypes.c_int
+        self._fast_step.argtypes = [_VP, ctypes.c_double, _VP, _VP, _VP, _VP]
+        self._phase_view = self._phase_in_work()
         self.reset()
+
+    def _phase_in_work(self):
+        """The work buffer's phase field as a one-element int view (codegen/
+        controller_state.c.in keeps `phase` right after the magic number), or None if the
+        library disagrees: reading it costs a tenth of a ctypes call."""
+        view = np.frombuffer(self._work, dtype=np.intc, count=2)[1:]
+        for phase in (len(self.manifest["phases"]) - 1, 0):
+            self._init(self._work)
+            if phase and self._set_phase(self._work, phase, 0.0) != 0:
+                return None
+            if int(view[0]) != int(self._phase(self._work)) or int(view[0]) != phase:
+                return None
+        return view
 
     def _bind(self) -> None:
         """One ctypes function per entry point of the ABI table (``self._<suffix>``)."""
@@ -118,12 +188,13 @@ class Controller:
 
     def set_phase(self, phase: int | str, t: float = 0.0) -> None:
         """Enter a phase (index or name) as if its transition fired at time ``t``."""
+        names = [ph["name"] for ph in self.manifest["phases"]]
         if isinstance(phase, str):
-            names = [ph["name"] for ph in self.manifest["phases"]]
             if phase not in names:
                 raise UsageError(f"no phase {phase!r}; phases: {', '.join(names)}")
             phase = names.index(phase)
-        if self._set_phase(self._work, int(phase), float(t)) != 0:
+        index = _index(phase, len(names), "phase")
+        if self._set_phase(self._work, index, float(t)) != 0:
             raise UsageError(f"cannot enter phase {phase} at t = {t}")
 
     def reset(self) -> None:
@@ -131,7 +202,7 @@ class Controller:
         self._init(self._work)
 
     @staticmethod
-    def _ptr(a: np.ndarray | None):
+    def _ptr_of(a: np.ndarray | None):
         return None if a is None else a.ctypes.data_as(_DP)
 
     def _p(self, p):
@@ -140,13 +211,58 @@ class Controller:
         return _vec(p, self.np, "p")
 
     def step(self, q, t: float, p=None) -> StepResult:
-        qv = _vec(q, self.nq, "q")
+        """One control step: qdot (NQ) from q (NQ) at time t with parameters p (NP; None:
+        the spec's defaults)."""
+        # written for speed (docs/benchmarks.md): one copy in per input, one ctypes call,
+        # one copy out per output; anything unusual goes through _vec's checks
+        qb = self._qbuf
+        try:
+            if len(q) != self.nq:
+                raise ValueError
+            np.copyto(qb, q, casting="same_kind")
+        except (TypeError, ValueError):
+            qb[:] = _vec(q, self.nq, "q")
+        if p is None:
+            pp = None
+        else:
+            pp = self._pp
+            pb = self._pbuf
+            try:
+                if len(p) != self.np or not self.np:
+                    raise ValueError
+                np.copyto(pb, p, casting="same_kind")
+            except (TypeError, ValueError):
+                pb[: self.np] = _vec(p, self.np, "p")
+        status = self._fast_step(self._w, t, self._pq, pp, self._pqdot, self._py)
+        view = self._phase_view
+        return StepResult(self._qdot.copy(), self._yv.copy(), status,
+                          int(view[0]) if view is not None else self._phase(self._w))
+
+    def rollout(self, q0, steps: int, h: float = 1e-3, t0: float = 0.0, p=None,
+                record=_RECORDS) -> Rollout:
+        """``steps`` steps of the ideal kinematic loop ``q += h qdot`` from ``q0`` (step k
+        at ``t0 + k h``), inside the library (``<name>_rollout``); ``record`` names what to
+        keep, among "q", "qdot", "y", "status". The controller's state carries on from
+        its last step, as with ``step``."""
+        steps = _index(steps, 1 << 30, "steps")
+        if not (np.isfinite(h) and h >= 0 and np.isfinite(t0)):
+            raise UsageError(f"h must be finite and >= 0 and t0 finite, got h={h}, t0={t0}")
+        bad = set(record) - set(_RECORDS)
+        if bad:
+            raise UsageError(f"record: unknown {sorted(bad)}; choose among {list(_RECORDS)}")
+        q = _vec(q0, self.nq, "q0").copy()
         pv = self._p(p)
-        qdot = np.zeros(self.nq)
-        y = np.full(max(self.ny, 1), np.nan)
-        status = self._step(self._work, float(t), self._ptr(qv), self._ptr(pv),
-                            self._ptr(qdot), self._ptr(y))
-        return StepResult(qdot, y[: self.ny], int(status), int(self._phase(self._work)))
+        out = {"q": np.zeros((steps, self.nq)) if "q" in record else None,
+               "qdot": np.zeros((steps, self.nq)) if "qdot" in record else None,
+               "y": np.zeros((steps, self.ny)) if "y" in record else None,
+               "status": np.zeros(steps, dtype=np.intc) if "status" in record else None}
+        ip = ctypes.POINTER(ctypes.c_int)
+        last = self._rollout(self._work, float(t0), float(h), steps, self._ptr_of(q),
+                             self._ptr_of(pv), self._ptr_of(out["q"]),
+                             self._ptr_of(out["qdot"]),
+                             self._ptr_of(out["y"] if self.ny else None),
+                             None if out["status"] is None else out["status"].ctypes.data_as(ip))
+        return Rollout(out["q"], out["qdot"], out["y"], out["status"], q, int(last))
 
     def outputs(self, q, t: float = 0.0, p=None) -> tuple[np.ndarray, np.ndarray]:
         """Outputs ``y`` (NY,) and their Jacobian ``dy_dq`` (NY, NQ) at ``q``."""
@@ -154,8 +270,8 @@ class Controller:
         pv = self._p(p)
         y = np.zeros(max(self.ny, 1))
         jac = np.zeros(max(self.ny * self.nq, 1))  # column-major NY x NQ
-        status = self._outputs(self._work, float(t), self._ptr(qv), self._ptr(pv),
-                               self._ptr(y), self._ptr(jac))
+        status = self._outputs(self._work, float(t), self._ptr_of(qv), self._ptr_of(pv),
+                               self._ptr_of(y), self._ptr_of(jac))
         if status != 0:
             raise UsageError(f"outputs rejected the input: status {status} "
                              f"({self.status_names.get(status, 'unknown')})")
@@ -177,12 +293,13 @@ class Controller:
 
     def level_slack(self, level: int) -> float:
         """Largest |slack| of priority level ``level`` (1-based) at the last step."""
-        return float(self._level_slack(self._work, int(level)))
+        levels = len(self.manifest.get("levels", ())) or 1
+        return float(self._level_slack(self._work, _index(level, levels, "level", 1)))
 
     @property
     def solver_exitflag(self) -> int:
         """DAQP's exit flag of the last QP solved (1 optimal, -1 infeasible, -4 cap, ...)."""
-        return int(self._exitflag(self._work))
+        return int(self._solver_exitflag(self._work))
 
     @property
     def iterations(self) -> int:

@@ -23,8 +23,8 @@ __all__ = ["ABI_VERSION", "Status", "STATUS", "EntryPoint", "ENTRY_POINTS", "sta
 #: version of the generated controller's ABI, written into the header
 #: (``<NAME>_ABI_VERSION``), the manifest (``abi_version``) and the library
 #: (``<name>_abi_version()``). 1: the ABI before this table; 2: the table, the ABI version
-#: and the build id.
-ABI_VERSION = 2
+#: and the build id; 3: ``<name>_rollout`` (N kinematic steps inside the library).
+ABI_VERSION = 3
 
 
 @dataclass(frozen=True)
@@ -122,6 +122,16 @@ ENTRY_POINTS: tuple[EntryPoint, ...] = (
     EntryPoint("build_id", "const char *", (),
                "@U@_BUILD_ID: identifies the generated sources; the manifest and the "
                "header of the same build carry the same string", since=2),
+    EntryPoint("rollout", "int", (_WORK, ("double", "t0"), ("double", "h"), ("int", "steps"),
+                                  ("double *", "q"), ("const double *", "p"),
+                                  ("double *", "q_out"), ("double *", "qdot_out"),
+                                  ("double *", "y_out"), ("int *", "status_out")),
+               "`steps` kinematic steps: step k is @name@_step at t0 + k h from q, then q "
+               "+= h qdot; q (NQ) holds the last q on return. Records what is not NULL: "
+               "q_out and qdot_out (steps x NQ, q before step k's update), y_out (steps x "
+               "NY), status_out (steps). Returns the last step's status (@U@_OK for no "
+               "step), @U@_REJECTED_INPUT for a NULL q, steps < 0, or t0 or h not finite "
+               "or h < 0", since=3),
 )
 
 
@@ -186,6 +196,7 @@ _CTYPES = {
     "const void *": ctypes.c_void_p,
     "double *": ctypes.POINTER(ctypes.c_double),
     "const double *": ctypes.POINTER(ctypes.c_double),
+    "int *": ctypes.POINTER(ctypes.c_int),
     "const char *": ctypes.c_char_p,
 }
 

@@ -31,8 +31,9 @@ from ..symbolic import synthesis as ctl
 from . import abi
 
 #: the hand-written C of every controller after the kernel, in the order the translation
-#: unit needs them: the work buffer and its accessors, the step and outputs entry points
-RUNTIME_PARTS = ("controller_state.c.in", "step.c.in")
+#: unit needs them: the work buffer and its accessors, the step and outputs entry points,
+#: the kinematic rollout
+RUNTIME_PARTS = ("controller_state.c.in", "step.c.in", "rollout.c.in")
 #: the QP cascade kernel: null-space elimination, fast path, DAQP stages, primal fallback
 KERNEL = "kernel.c.in"
 

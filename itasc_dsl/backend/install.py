@@ -1,6 +1,7 @@
 """Moving a finished build into its output folder: staged, locked, one rename per file.
 
-Plain Python (no CasADi): a build taken from the cache is installed without importing it.
+Standard library only: a build taken from the cache is installed without importing
+CasADi, and ``runtime`` takes the folder's lock from here.
 """
 
 from __future__ import annotations
@@ -15,8 +16,10 @@ import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from . import cache as cache_mod
+if TYPE_CHECKING:  # the runtime imports this module: nothing but the standard library
+    from .cache import CachedBuild
 
 __all__ = ["BuildResult", "LOCK_NAME", "folder_lock", "install", "install_cached", "staging"]
 
@@ -97,7 +100,7 @@ def staging(out_dir: Path) -> Iterator[Path]:
         shutil.rmtree(stage, ignore_errors=True)
 
 
-def install_cached(entry: cache_mod.CachedBuild, out_dir: Path) -> BuildResult:
+def install_cached(entry: CachedBuild, out_dir: Path) -> BuildResult:
     """Copy a build from the cache into ``out_dir`` (staged and moved in as ``build``)."""
     t0 = time.perf_counter()
     out_dir = Path(out_dir)

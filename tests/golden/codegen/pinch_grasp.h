@@ -16,10 +16,10 @@ extern "C" {
 #define PINCH_GRASP_NY 21        /* outputs */
 #define PINCH_GRASP_NPHASES 4
 #define PINCH_GRASP_NLEVELS 2  /* priority levels (level 0, the hard bounds, not counted) */
-#define PINCH_GRASP_ABI_VERSION 2  /* the ABI of docs/abi.md this controller implements */
+#define PINCH_GRASP_ABI_VERSION 3  /* the ABI of docs/abi.md this controller implements */
 /* identifies these generated sources: the library (pinch_grasp_build_id()), this header and
  * the manifest (build_id) of one build carry the same string */
-#define PINCH_GRASP_BUILD_ID "pinch_grasp-abi2-nq15-np7-ny21-29a840578353885a"
+#define PINCH_GRASP_BUILD_ID "pinch_grasp-abi3-nq15-np7-ny21-4476b9629ae3649d"
 
 /* Return codes of pinch_grasp_step / pinch_grasp_outputs / pinch_grasp_init.
  * OK and RELAXED: qdot is the solution of the cascade.  The others: qdot is the safe
@@ -81,6 +81,14 @@ int pinch_grasp_abi_version(void);
 /* PINCH_GRASP_BUILD_ID: identifies the generated sources; the manifest and the header of
  * the same build carry the same string */
 const char *pinch_grasp_build_id(void);
+/* `steps` kinematic steps: step k is pinch_grasp_step at t0 + k h from q, then q += h
+ * qdot; q (NQ) holds the last q on return. Records what is not NULL: q_out and qdot_out
+ * (steps x NQ, q before step k's update), y_out (steps x NY), status_out (steps). Returns
+ * the last step's status (PINCH_GRASP_OK for no step), PINCH_GRASP_REJECTED_INPUT for a
+ * NULL q, steps < 0, or t0 or h not finite or h < 0 */
+int pinch_grasp_rollout(void *work, double t0, double h, int steps, double *q,
+                        const double *p, double *q_out, double *qdot_out, double *y_out,
+                        int *status_out);
 
 #ifdef __cplusplus
 }

@@ -216,8 +216,8 @@ phases:
   - stay_x
   - stay_y
   transitions: []
-abi_version: 2
-build_id: pinch_grasp-abi2-nq15-np7-ny21-29a840578353885a
+abi_version: 3
+build_id: pinch_grasp-abi3-nq15-np7-ny21-4476b9629ae3649d
 status_codes:
   ok:
     value: 0

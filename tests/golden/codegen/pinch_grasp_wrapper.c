@@ -1216,7 +1216,7 @@ ITASC_RT_FN int itasc_rt_solve_level(itasc_rt_t *c, int stage) {
 
 struct pinch_grasp_work_s {
     unsigned magic;
-    int phase;
+    int phase;             /* keep it second: itasc_dsl.runtime reads it from the buffer */
     int started;           /* 0 until the first accepted step */
     int solved_any;        /* a QP of this step has been solved */
     int last_level;
@@ -1635,4 +1635,27 @@ int pinch_grasp_outputs(void *work, double t, const double *q, const double *p, 
     res[1] = dy_dq;
     if (pinch_grasp_outputs_cg(arg, res, w->cg_iw, w->cg_w, 0)) return PINCH_GRASP_NONFINITE_DATA;
     return PINCH_GRASP_OK;
+}
+
+/* ---- kinematic rollout (codegen/rollout.c.in): many steps in one call ---- */
+
+/* `steps` steps of the ideal kinematic loop q += h qdot (a simulation, a planner's
+ * rollout, a test), with step k at t0 + k h; what the caller asks for is recorded. One
+ * call instead of one per step: from Python the loop then costs what it costs in C. */
+int pinch_grasp_rollout(void *work, double t0, double h, int steps, double *q, const double *p,
+               double *q_out, double *qdot_out, double *y_out, int *status_out) {
+    pinch_grasp_work_t *w = pinch_grasp_checked(work);
+    double qdot[PINCH_GRASP_NQ], y[PINCH_GRASP_NY1];
+    int k, i, status = PINCH_GRASP_OK;
+    if (!w) return PINCH_GRASP_NOT_INITIALIZED;
+    if (!q || steps < 0 || !isfinite(t0) || !isfinite(h) || h < 0.0) return PINCH_GRASP_REJECTED_INPUT;
+    for (k = 0; k < steps; ++k) {
+        if (q_out) memcpy(q_out + (size_t)k * PINCH_GRASP_NQ, q, sizeof(double) * PINCH_GRASP_NQ);
+        status = pinch_grasp_step(work, t0 + k * h, q, p, qdot, y);
+        if (qdot_out) memcpy(qdot_out + (size_t)k * PINCH_GRASP_NQ, qdot, sizeof(double) * PINCH_GRASP_NQ);
+        if (y_out && PINCH_GRASP_NY > 0) memcpy(y_out + (size_t)k * PINCH_GRASP_NY, y, sizeof(double) * PINCH_GRASP_NY);
+        if (status_out) status_out[k] = status;
+        for (i = 0; i < PINCH_GRASP_NQ; ++i) q[i] += h * qdot[i];
+    }
+    return status;
 }
