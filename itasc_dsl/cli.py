@@ -249,8 +249,9 @@ def _compile(args: argparse.Namespace) -> int:
     except OSError as e:
         raise UsageError(f"cannot create `{out}`: {e.strerror or e}") from None
     pipe = _pipeline(args)
-    if args.no_cache:
+    if args.no_cache:  # nothing read from or written to the cache folder, the parser's too
         pipe.cache = False
+        os.environ["ITASC_NO_CACHE"] = "1"
     source, spec = _load(args)
     built = pipe.compile_parsed(source, spec, out)  # type: ignore[arg-type]
     if pipe.warnings:

@@ -19,8 +19,10 @@ from __future__ import annotations
 
 import os
 import subprocess
+import tempfile
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as ca
@@ -60,32 +62,55 @@ def _daqp_lib() -> Path:
     return lib
 
 
-def _run(cmd: list[str], what: str) -> subprocess.Popen:
+@dataclass
+class _Job:
+    """One compiler process; its messages go to a temporary file (a pipe that nobody reads
+    while the others run could fill up and stall it)."""
+
+    cmd: list[str]
+    what: str
+    proc: subprocess.Popen | None = None
+    err: object = None
+
+
+def _start(cmd: list[str], what: str) -> _Job:
     """Start ``cmd`` (the compiler on ``what``)."""
+    job = _Job(cmd, what, err=tempfile.TemporaryFile("w+", encoding="utf-8",
+                                                     errors="replace"))
     try:
-        return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                text=True)
+        job.proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=job.err, text=True)
     except OSError as e:
+        job.err.close()
         raise BuildError(f"could not run the C compiler: {e}") from e
+    return job
 
 
-def _wait(procs: Sequence[tuple[subprocess.Popen, list[str], str]]) -> None:
-    """Wait for every compiler process; BuildError with the first failure's output. If one
-    fails (or we are interrupted) the others are stopped."""
+def _wait(jobs: Sequence[_Job]) -> None:
+    """Wait for every compiler process, in whatever order they end; BuildError with the
+    first failure's messages, and then (or if we are interrupted) the others are stopped."""
+    deadline = time.monotonic() + _TIMEOUT_S
     try:
-        for proc, cmd, what in procs:
-            try:
-                _out, err = proc.communicate(timeout=_TIMEOUT_S)
-            except subprocess.TimeoutExpired:
-                raise BuildError(f"the C compiler took more than {_TIMEOUT_S} s") from None
-            if proc.returncode != 0:
-                raise BuildError(f"C compilation of {what} failed (exit {proc.returncode}):\n"
-                                 f"{' '.join(cmd)}\n{err.strip()}")
+        running = list(jobs)
+        while running:
+            for job in list(running):
+                code = job.proc.poll()
+                if code is None:
+                    continue
+                running.remove(job)
+                if code != 0:
+                    job.err.seek(0)
+                    raise BuildError(f"C compilation of {job.what} failed (exit {code}):\n"
+                                     f"{' '.join(job.cmd)}\n{job.err.read().strip()}")
+            if running:
+                if time.monotonic() > deadline:
+                    raise BuildError(f"the C compiler took more than {_TIMEOUT_S} s")
+                time.sleep(0.005)
     finally:
-        for proc, _cmd, _what in procs:
-            if proc.poll() is None:
-                proc.kill()
-                proc.wait()
+        for job in jobs:
+            if job.proc.poll() is None:
+                job.proc.kill()
+                job.proc.wait()
+            job.err.close()
 
 
 def _link_cmd(cc: str, library: Path, inputs: Sequence[Path]) -> list[str]:
@@ -103,10 +128,10 @@ def compile_c(c_file: Path, library: Path, include_dirs=(), defines=()) -> None:
     cmd = [cc, *CFLAGS, SINGLE_TU_OPT, *[f"-D{m}" for m in defines], "-c",
            "-I", str(daqp_include_dir()), *[f"-I{d}" for d in include_dirs],
            "-o", str(library) + ".o", str(c_file)]
-    _wait([(_run(cmd, c_file.name), cmd, c_file.name)])
+    _wait([_start(cmd, c_file.name)])
     link = _link_cmd(cc, library, [Path(str(library) + ".o")])
     try:
-        _wait([(_run(link, library.name), link, library.name)])
+        _wait([_start(link, library.name)])
     finally:
         Path(str(library) + ".o").unlink(missing_ok=True)
 
@@ -137,7 +162,7 @@ def _compile_parts(sources: em.EmittedSources, stage: Path, defines: Sequence[st
     """Objects of every part in ``stage`` (from the cache where they exist), compiled in
     parallel; returns them in link order and what came from where."""
     cc = find_cc()
-    ident = cache_mod.compiler_identity(cc)
+    ident = cache_mod.compiler_identity(cc) if cache is not None else ""
     inc = str(daqp_include_dir())
     objects, todo, how = [], [], {}
     for part in sources.parts:
@@ -150,8 +175,10 @@ def _compile_parts(sources: em.EmittedSources, stage: Path, defines: Sequence[st
                 objects.append(hit)
                 how[part.name] = "cached"
                 continue
-        src = stage / f"{sources.name}.{part.name}.c"
-        obj = stage / f"{sources.name}.{part.name}.o"
+        # short names: the staging folder is private, and a long task name would make
+        # `<name>.<part>.c` longer than a file name may be
+        src = stage / f"part-{part.name}.c"
+        obj = stage / f"part-{part.name}.o"
         _write(src, part.text)
         cmd = [cc, *flags, "-c", "-I", inc, "-o", str(obj), str(src)]
         todo.append((part, cmd, obj, key))
@@ -159,8 +186,17 @@ def _compile_parts(sources: em.EmittedSources, stage: Path, defines: Sequence[st
         how[part.name] = "compiled"
     # the longest first: with two cores the data function runs beside all the rest
     todo.sort(key=lambda t: -len(t[0].text))
-    _wait([(_run(cmd, part.name), cmd, f"{sources.name}.c ({part.name} part)")
-           for part, cmd, _obj, _key in todo])
+    jobs: list[_Job] = []
+    try:
+        for part, cmd, _obj, _key in todo:
+            jobs.append(_start(cmd, f"{sources.name}.c ({part.name} part)"))
+    except BaseException:
+        for job in jobs:
+            job.proc.kill()
+            job.proc.wait()
+            job.err.close()
+        raise
+    _wait(jobs)
     if cache is not None:
         for _part, _cmd, obj, key in todo:
             cache.put_object(key, obj)
@@ -192,7 +228,7 @@ def build(sources: em.EmittedSources, out_dir: Path, defines=(),
         if sources.parts:
             objects, how = _compile_parts(sources, stage, defines, cache)
             link = _link_cmd(find_cc(), library, objects)
-            _wait([(_run(link, library.name), link, library.name)])
+            _wait([_start(link, library.name)])
         else:  # sources made without parts: the single translation unit
             compile_c(c_file, library, defines=defines)
             how = {"single": "compiled"}

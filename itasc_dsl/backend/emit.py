@@ -210,7 +210,9 @@ def _reading_windows(syn: ctl.Synthesis) -> list[tuple[float, float]]:
 def _casadi_body(name: str, prefix: str, funcs) -> str:
     """CasADi's C for ``funcs``, its internal symbols prefixed with ``prefix``, followed by
     ``#undef`` of every macro it defines (the next CasADi body defines them again)."""
-    cg = ca.CodeGenerator(f"{name}.c", {"prefix": prefix, "with_header": False})
+    # the generator's own name is never written out; a fixed one keeps CasADi's name rules
+    # (which refuse `null`, `jac`, `hess`) away from task names
+    cg = ca.CodeGenerator("itasc_generated.c", {"prefix": prefix, "with_header": False})
     for f in funcs:
         cg.add(f)
     body = cg.dump()

@@ -102,7 +102,9 @@ class Synthesis:
         return max((len(r) for ph in self.phase_rows for r in ph), default=0)
 
 
-_NAME = re.compile(r"[a-z_][a-z0-9_]*\Z")
+# the task name prefixes files and C symbols, and CasADi function names (<name>_data):
+# a letter first, no double underscore, none at the end (front/check/program.py checks it)
+_NAME = re.compile(r"[A-Za-z][A-Za-z0-9]*(?:_[A-Za-z0-9]+)*\Z")
 
 
 def repaired_bounds(lo: ca.SX, hi: ca.SX) -> tuple[ca.SX, ca.SX]:
@@ -132,7 +134,8 @@ def validate(problem: SymbolicProblem) -> None:
     """Raise :class:`ControllerError` with a precise message for any malformed field."""
     pr = problem
     if not _NAME.match(pr.name):
-        raise ControllerError(f"name {pr.name!r} is not a C identifier of [a-z_][a-z0-9_]*")
+        raise ControllerError(f"name {pr.name!r} is not a C identifier that starts with a "
+                              "letter and has no double or trailing underscore")
     n = pr.q.numel()
     if pr.q.shape != (n, 1) or n == 0:
         raise ControllerError(f"q must be a non-empty column, got {pr.q.shape}")
