@@ -45,10 +45,10 @@ STATUS: tuple[Status, ...] = (
            "last_level() says which (the highest-priority one)",
            "solved; level @name@_last_level() (the highest such) was relaxed"),
     Status("REJECTED_INPUT", 2,
-           "NaN/Inf in t, q or p, NULL q, or q outside solver.accepted_q: "
-           "safe qdot, state unchanged",
-           "NaN/Inf in t, q or p, a NULL q/qdot, or a joint reading outside its accepted "
-           "window (manifest): nothing changed"),
+           "NaN/Inf in t, q or p, NULL q, q outside solver.accepted_q, or p giving an "
+           "active row crossed bounds (lower > upper): safe qdot, state unchanged",
+           "NaN/Inf in t, q or p, a NULL q/qdot, a joint reading outside its accepted "
+           "window (manifest), or p crossing an active row's bounds: nothing changed"),
     Status("TIME_BACKWARDS", 3,
            "t earlier than the previous step: safe qdot, state unchanged",
            "t earlier than the previous step's t: nothing changed"),

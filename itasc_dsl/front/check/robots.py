@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from ...errors import DuplicateDefinition, ModelProblem, SpecError, UnknownName
+from ...errors import BadValue, DuplicateDefinition, ModelProblem, SpecError, UnknownName
 from .. import ir, syntax
 from ..diagnostics import Note, did_you_mean
 from ..units import (
@@ -94,10 +94,20 @@ def initial(ck: Context, stmt: syntax.Initial, robot: str) -> None:
         ck.initial[j] = (v.value, stmt.span)  # type: ignore[union-attr]
 
 
+#: accepted joint weights (`weight J = value` in a robot block)
+JOINT_WEIGHT_RANGE = (1e-6, 1e6)
+
+
 def joint_weight(ck: Context, stmt: syntax.JointWeight, robot: str) -> None:
     joints = ck.joints_of(stmt.target, robot)
     if not joints:
         return
     values = ck.sized(stmt.value, len(joints), PLAIN, "a joint weight")
     for j, v in zip(joints, values, strict=True):
-        ck.weights[j] = ck.positive(v.value, stmt.value.span, "a joint weight")  # type: ignore
+        w = ck.positive(v.value, stmt.value.span, "a joint weight")  # type: ignore
+        # the cascade works in sqrt(weight) qdot: far outside this range rounding, not the
+        # weights, decides the answer (1e-50 moved the arm away from its target)
+        if not JOINT_WEIGHT_RANGE[0] <= w <= JOINT_WEIGHT_RANGE[1]:
+            raise BadValue(f"a joint weight must be between {JOINT_WEIGHT_RANGE[0]:g} and "
+                           f"{JOINT_WEIGHT_RANGE[1]:g}, got {w:g}", stmt.value.span)
+        ck.weights[j] = w

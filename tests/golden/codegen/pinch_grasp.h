@@ -19,7 +19,7 @@ extern "C" {
 #define PINCH_GRASP_ABI_VERSION 3  /* the ABI of docs/abi.md this controller implements */
 /* identifies these generated sources: the library (pinch_grasp_build_id()), this header and
  * the manifest (build_id) of one build carry the same string */
-#define PINCH_GRASP_BUILD_ID "pinch_grasp-abi3-nq15-np7-ny21-4476b9629ae3649d"
+#define PINCH_GRASP_BUILD_ID "pinch_grasp-abi3-nq15-np7-ny21-403cd5582c77f4d2"
 
 /* Return codes of pinch_grasp_step / pinch_grasp_outputs / pinch_grasp_init.
  * OK and RELAXED: qdot is the solution of the cascade.  The others: qdot is the safe
@@ -30,8 +30,8 @@ enum pinch_grasp_status {
     PINCH_GRASP_OK = 0,
     /* solved; level pinch_grasp_last_level() (the highest such) was relaxed */
     PINCH_GRASP_RELAXED = 1,
-    /* NaN/Inf in t, q or p, a NULL q/qdot, or a joint reading outside its accepted window
-     * (manifest): nothing changed */
+    /* NaN/Inf in t, q or p, a NULL q/qdot, a joint reading outside its accepted window
+     * (manifest), or p crossing an active row's bounds: nothing changed */
     PINCH_GRASP_REJECTED_INPUT = 2,
     /* t earlier than the previous step's t: nothing changed */
     PINCH_GRASP_TIME_BACKWARDS = 3,

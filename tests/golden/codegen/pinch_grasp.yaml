@@ -217,7 +217,7 @@ phases:
   - stay_y
   transitions: []
 abi_version: 3
-build_id: pinch_grasp-abi3-nq15-np7-ny21-4476b9629ae3649d
+build_id: pinch_grasp-abi3-nq15-np7-ny21-403cd5582c77f4d2
 status_codes:
   ok:
     value: 0
@@ -228,7 +228,8 @@ status_codes:
       which (the highest-priority one)
   rejected_input:
     value: 2
-    meaning: 'NaN/Inf in t, q or p, NULL q, or q outside solver.accepted_q: safe qdot, state unchanged'
+    meaning: 'NaN/Inf in t, q or p, NULL q, q outside solver.accepted_q, or p giving an active row crossed
+      bounds (lower > upper): safe qdot, state unchanged'
   time_backwards:
     value: 3
     meaning: 't earlier than the previous step: safe qdot, state unchanged'

@@ -1467,6 +1467,38 @@ static int pinch_grasp_fail(pinch_grasp_work_t *w, const double *q, const double
     return status;
 }
 
+/* Every active row of the levels above `relaxed` (all levels if 0) against the qdot
+ * delivered: a level that met its rows at its own solution meets them here too, but for
+ * the widening of the bounds (at most RETRY_TOL) times the row's size. Where rounding broke
+ * a later stage (extreme joint weights) it does not, and the highest such level is the
+ * step's relaxed level: the status never says OK for a row that is not met. */
+static int pinch_grasp_verify(pinch_grasp_work_t *w, const double *qdot, int relaxed) {
+    const int ph = w->phase;
+    int k, i, j;
+    for (k = 0; k < (relaxed ? relaxed - 1 : PINCH_GRASP_NLEVELS); ++k) {
+        for (i = 0; i < pinch_grasp_nrows[ph][k]; ++i) {
+            const int r = pinch_grasp_rows[ph][k][i];
+            const double *a = w->at + (size_t)r * PINCH_GRASP_NQ;
+            double v = 0.0, size = 0.0, cl;
+            if (pinch_grasp_row_joint[r] >= 0) {
+                j = pinch_grasp_row_joint[r];
+                v = a[j] * qdot[j];
+            } else {
+                for (j = 0; j < PINCH_GRASP_NQ; ++j) v += a[j] * qdot[j];
+            }
+            cl = v < w->lb[r] ? w->lb[r] : v > w->ub[r] ? w->ub[r] : v;
+            if (!(fabs(cl - v) > PINCH_GRASP_RELAX_TOL)) continue;
+            for (j = 0; j < PINCH_GRASP_NQ; ++j) size += fabs(a[j]);
+            if (fabs(cl - v) > PINCH_GRASP_RELAX_TOL + ITASC_RT_RETRY_TOL * size) {
+                if (fabs(cl - v) > w->level_slack[k]) w->level_slack[k] = fabs(cl - v);
+                w->last_constraint = pinch_grasp_row_constraint[r];
+                return k + 1;
+            }
+        }
+    }
+    return relaxed;
+}
+
 int pinch_grasp_step(void *work, double t, const double *q, const double *p, double *qdot, double *y) {
     pinch_grasp_work_t *w = pinch_grasp_checked(work);
     const casadi_real *arg[PINCH_GRASP_SZ_ARG];
@@ -1474,6 +1506,8 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
     const double *pp = p ? p : pinch_grasp_p_default;
     double tau;
     int k, i, flag, status = PINCH_GRASP_OK, solved = 0, relaxed_level = 0;
+    int was_started, was_stepped, was_y0;
+    double was_start, was_last, was_h, was_step;
     itasc_rt_t c;
 
     if (!qdot) return PINCH_GRASP_REJECTED_INPUT;
@@ -1487,6 +1521,14 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
     if (!isfinite(t) || !pinch_grasp_q_usable(q) || !pinch_grasp_all_finite(pp, PINCH_GRASP_NP))
         return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_REJECTED_INPUT);
     if (w->started && t < w->t_last) return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_TIME_BACKWARDS);
+    /* the clock as it was: a rejection once the data are known (crossed bounds) undoes it */
+    was_started = w->started;
+    was_stepped = w->stepped;
+    was_y0 = w->y0_valid;
+    was_start = w->t_phase_start;
+    was_last = w->t_last;
+    was_h = w->h;
+    was_step = w->t_step;
     if (!w->started) {
         w->started = 1;
         w->t_phase_start = t;
@@ -1522,13 +1564,32 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
     res[6] = w->y;
     res[7] = w->cond;
     if (pinch_grasp_data(arg, res, w->cg_iw, w->cg_w, 0)) return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_NONFINITE_DATA);
-    for (i = 0; i < PINCH_GRASP_NR; ++i)
-        if (isnan(w->lb[i]) || isnan(w->ub[i]) || !isfinite(w->w[i]) || !(w->w[i] > 0.0))
-            return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_NONFINITE_DATA);
-    if (!pinch_grasp_all_finite(w->at, PINCH_GRASP_NQ * PINCH_GRASP_NR) || !pinch_grasp_all_finite(w->lo, PINCH_GRASP_NQ) ||
-        !pinch_grasp_all_finite(w->hi, PINCH_GRASP_NQ) || !pinch_grasp_all_finite(w->y, PINCH_GRASP_NY) ||
-        !pinch_grasp_all_finite(w->cond, PINCH_GRASP_NC))
+    /* the rows of the current phase (the others do not enter the cascade; a joint row's A
+     * is a constant), the hard bounds, the outputs and the transition conditions */
+    for (k = 0; k < PINCH_GRASP_NLEVELS; ++k)
+        for (i = 0; i < pinch_grasp_nrows[w->phase][k]; ++i) {
+            const int r = pinch_grasp_rows[w->phase][k][i];
+            if (isnan(w->lb[r]) || isnan(w->ub[r]) || !isfinite(w->w[r]) || !(w->w[r] > 0.0) ||
+                (pinch_grasp_row_joint[r] < 0 && !pinch_grasp_all_finite(w->at + (size_t)r * PINCH_GRASP_NQ, PINCH_GRASP_NQ)))
+                return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_NONFINITE_DATA);
+        }
+    if (!pinch_grasp_all_finite(w->lo, PINCH_GRASP_NQ) || !pinch_grasp_all_finite(w->hi, PINCH_GRASP_NQ) ||
+        !pinch_grasp_all_finite(w->y, PINCH_GRASP_NY) || !pinch_grasp_all_finite(w->cond, PINCH_GRASP_NC))
         return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_NONFINITE_DATA);
+    /* A row whose bounds cross (lower > upper: a band from p upside down) cannot be met by
+     * any qdot: the input is rejected and the step undone, where the slacks would say 0. */
+    for (k = 0; k < PINCH_GRASP_NLEVELS; ++k)
+        for (i = 0; i < pinch_grasp_nrows[w->phase][k]; ++i)
+            if (w->lb[pinch_grasp_rows[w->phase][k][i]] > w->ub[pinch_grasp_rows[w->phase][k][i]]) {
+                w->started = was_started;
+                w->stepped = was_stepped;
+                w->y0_valid = was_y0;
+                w->t_phase_start = was_start;
+                w->t_last = was_last;
+                w->h = was_h;
+                w->t_step = was_step;
+                return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_REJECTED_INPUT);
+            }
 
     for (k = 0; k < PINCH_GRASP_NLEVELS; ++k) {
         w->level_slack[k] = 0.0;
@@ -1595,14 +1656,15 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
     /* the slacks of this step damp the next one (in the same phase) */
     for (k = 0; k < PINCH_GRASP_NLEVELS; ++k) w->need[k] = w->need_new[k];
     w->need_phase = w->phase;
+    if (solved) {
+        for (i = 0; i < PINCH_GRASP_NQ; ++i) qdot[i] = itasc_rt_clip(w->qdot_ok[i], w->lo[i], w->hi[i]);
+        if (status == PINCH_GRASP_OK) relaxed_level = pinch_grasp_verify(w, qdot, relaxed_level);
+    } else {
+        pinch_grasp_safe_qdot(w, q, p, qdot);
+    }
     if (status == PINCH_GRASP_OK && relaxed_level) {
         status = PINCH_GRASP_RELAXED;
         w->last_level = relaxed_level;
-    }
-    if (solved) {
-        for (i = 0; i < PINCH_GRASP_NQ; ++i) qdot[i] = itasc_rt_clip(w->qdot_ok[i], w->lo[i], w->hi[i]);
-    } else {
-        pinch_grasp_safe_qdot(w, q, p, qdot);
     }
     if (y)
         for (i = 0; i < PINCH_GRASP_NY; ++i) y[i] = w->y[i];
