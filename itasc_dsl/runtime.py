@@ -4,6 +4,8 @@
     r = ctl.step(q, t, p=None)     # StepResult(qdot (NQ), y (NY), status, phase)
     y, dy_dq = ctl.outputs(q, t)   # dy_dq: (NY, NQ)
     run = ctl.rollout(q0, steps=10000, h=1e-3)   # the kinematic loop inside the library
+    status = ctl.measure("camera", t, z, q=None)   # a sensor reading (docs/uncertainty.md)
+    x, P = ctl.estimate()          # the estimate the last step used (NX,), (NX, NX)
 
 ``step`` is one call of ``<name>_step``: the inputs are copied into buffers allocated once
 and the pointers to them are computed once, so that a step costs the C step and about a
@@ -116,6 +118,10 @@ class Controller:
         self.joint_names = list(self.manifest["joints"])
         self.output_names = list(self.manifest["outputs"])
         self.status_names = {v["value"]: k for k, v in self.manifest["status_codes"].items()}
+        est = self.manifest.get("estimator") or {}
+        #: the estimator's state (``glass.x``, ``glass.vx``, ...) and sensors, in order
+        self.state_names: list[str] = list(est.get("state", []))
+        self.sensors: list[dict] = list(est.get("sensors", []))
         self._bind()
         self._check_build()
         size = int(self._work_size())
@@ -202,7 +208,7 @@ class Controller:
         self._init(self._work)
 
     @staticmethod
-    def _ptr_of(a: np.ndarray | None):
+    def _ptr(a: np.ndarray | None):
         return None if a is None else a.ctypes.data_as(_DP)
 
     def _p(self, p):
@@ -257,10 +263,10 @@ class Controller:
                "y": np.zeros((steps, self.ny)) if "y" in record else None,
                "status": np.zeros(steps, dtype=np.intc) if "status" in record else None}
         ip = ctypes.POINTER(ctypes.c_int)
-        last = self._rollout(self._work, float(t0), float(h), steps, self._ptr_of(q),
-                             self._ptr_of(pv), self._ptr_of(out["q"]),
-                             self._ptr_of(out["qdot"]),
-                             self._ptr_of(out["y"] if self.ny else None),
+        last = self._rollout(self._work, float(t0), float(h), steps, self._ptr(q),
+                             self._ptr(pv), self._ptr(out["q"]),
+                             self._ptr(out["qdot"]),
+                             self._ptr(out["y"] if self.ny else None),
                              None if out["status"] is None else out["status"].ctypes.data_as(ip))
         return Rollout(out["q"], out["qdot"], out["y"], out["status"], q, int(last))
 
@@ -270,12 +276,42 @@ class Controller:
         pv = self._p(p)
         y = np.zeros(max(self.ny, 1))
         jac = np.zeros(max(self.ny * self.nq, 1))  # column-major NY x NQ
-        status = self._outputs(self._work, float(t), self._ptr_of(qv), self._ptr_of(pv),
-                               self._ptr_of(y), self._ptr_of(jac))
+        status = self._outputs(self._work, float(t), self._ptr(qv), self._ptr(pv),
+                               self._ptr(y), self._ptr(jac))
         if status != 0:
             raise UsageError(f"outputs rejected the input: status {status} "
                              f"({self.status_names.get(status, 'unknown')})")
         return y[: self.ny], jac[: self.ny * self.nq].reshape((self.ny, self.nq), order="F")
+
+    def measure(self, sensor: int | str, t: float, z, q=None) -> int:
+        """Give the estimator a reading ``z`` of ``sensor`` (its name or index in
+        ``sensors``; ``z`` as many numbers as its ``reading``) taken at time ``t`` with the
+        joints at ``q`` (NQ; None when the sensor's model does not use it). Returns the
+        status code: 0 used, MEASUREMENT_GATED / _LATE / _UNUSABLE, REJECTED_INPUT."""
+        if isinstance(sensor, str):
+            names = [s["name"] for s in self.sensors]
+            if sensor not in names:
+                raise UsageError(f"no sensor {sensor!r}; sensors: {', '.join(names) or 'none'}")
+            sensor = names.index(sensor)
+        sensor = _index(sensor, len(self.sensors), "sensor") if self.sensors else sensor
+        n = int(self.sensors[sensor]["reading"]) if 0 <= sensor < len(self.sensors) else 1
+        zv = _vec(z, n, "z")
+        qv = None if q is None else _vec(q, self.nq, "q")
+        return int(self._measure(self._work, int(sensor), float(t), self._ptr(qv),
+                                 self._ptr(zv)))
+
+    def estimate(self) -> tuple[np.ndarray, np.ndarray]:
+        """The estimate (NX,) and its covariance (NX, NX) that the last step used, in the
+        order of ``state_names`` (the prior before any step)."""
+        nx = len(self.state_names)
+        x = np.zeros(max(nx, 1))
+        P = np.zeros(max(nx * nx, 1))
+        self._estimate(self._work, self._ptr(x), self._ptr(P))
+        return x[:nx].copy(), P[: nx * nx].reshape(nx, nx).copy()
+
+    def measurement_count(self, status: int) -> int:
+        """How many ``measure`` calls since the last reset returned ``status``."""
+        return int(self._measurement_count(self._work, int(status)))
 
     @property
     def phase(self) -> int:

@@ -47,13 +47,10 @@ or N) and the quantity of every output (``output_quantities``).
 
 from __future__ import annotations
 
-import csv
 import math
 import os
 import sys
 import time
-from collections import Counter
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -65,34 +62,20 @@ if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
 import mujoco  # noqa: E402
 
 from ..errors import SceneError  # noqa: E402
+from .defaults import HOLD_TIME_S, MAX_DURATION_S, run_end  # noqa: E402,F401
 from .progress import Progress  # noqa: E402
-from .trace import Trace, load_state, load_trace, write_state  # noqa: E402
+from .sensors import SensorOptions, SimulatedSensors, load_scene  # noqa: E402
+from .trace import (  # noqa: E402
+    RunResult,
+    Trace,
+    common_summary,
+    load_state,
+    load_trace,
+    write_state,
+    write_trace,
+)
 
 __all__ = ["RunResult", "run_spec", "simulate", "Trace", "load_trace", "load_state"]
-
-# time the last phase runs before the default duration ends
-HOLD_TIME_S = 6.0  # the last phase (lift: a 4 s move, then holding) runs this long
-# default duration if the last phase is never reached (a stalled controller)
-MAX_DURATION_S = 40.0
-
-
-@dataclass
-class RunResult:
-    """What :func:`run_spec` wrote and measured."""
-
-    out_dir: Path
-    build_dir: Path
-    trace_path: Path
-    state_path: Path  # run.json: scene, final qpos, summary (used for renders)
-    figures: dict[str, Path] = field(default_factory=dict)
-    summary: dict = field(default_factory=dict)
-
-    def __str__(self) -> str:
-        s = self.summary
-        return (f"{s.get('steps', 0)} steps, {s.get('duration_s', 0):.2f} s simulated in "
-                f"{s.get('wall_s', 0):.1f} s ({s.get('speed', 0):.1f}x real time); "
-                f"final phase {s.get('final_phase')}; trace {self.trace_path}")
-
 
 # ---- the run ---------------------------------------------------------------------------
 
@@ -101,7 +84,7 @@ def run_spec(spec, out_dir, *, scene=None, duration=None, rate_hz: float = 1000.
              overrides: dict[str, str] | None = None, progress: bool = True,
              view: bool = False, build_dir=None, figures: bool = True,
              settle: float = 0.3, decimate: int = 1, servo_damping: float = 1.0,
-             ) -> RunResult:
+             **uncertainty) -> RunResult:
     """Compile ``spec``, load the controller and run it against a MuJoCo scene.
 
     spec:      path of the .itasc file.
@@ -120,6 +103,7 @@ def run_spec(spec, out_dir, *, scene=None, duration=None, rate_hz: float = 1000.
                contract).
     servo_damping: damping ratio given to position servos that have no ``kv`` (see
                ``_servo_gains``); 0 keeps the scene's servos as they are.
+    uncertainty: ``sensor_options``, ``measurements``, ``feed_twist`` of :func:`simulate`.
 
     Returns a :class:`RunResult` (paths and summary numbers). Raises ``SpecErrors`` if the
     spec has errors (the CLI prints them).
@@ -151,7 +135,7 @@ def run_spec(spec, out_dir, *, scene=None, duration=None, rate_hz: float = 1000.
     param_bodies = {o.parameter: o.name for o in program.objects if o.parameter}
     res = simulate(ctl, scene, out_dir, duration=duration, rate_hz=rate_hz,
                    progress=progress, view=view, settle=settle, decimate=decimate,
-                   param_bodies=param_bodies, servo_damping=servo_damping)
+                   param_bodies=param_bodies, servo_damping=servo_damping, **uncertainty)
     res.build_dir = build_dir
     res.summary["compile_s"] = compile_s
     res.summary["spec"] = str(spec)
@@ -168,21 +152,24 @@ def run_spec(spec, out_dir, *, scene=None, duration=None, rate_hz: float = 1000.
 def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
              progress: bool = True, view: bool = False, settle: float = 0.3,
              decimate: int = 1, param_bodies: dict[str, str] | None = None,
-             servo_damping: float = 1.0) -> RunResult:
+             servo_damping: float = 1.0, sensor_options: SensorOptions | None = None,
+             measurements: bool = True, feed_twist: bool = True) -> RunResult:
     """Run a loaded controller ``ctl`` in ``scene``; write ``out_dir/trace.csv``.
 
     ``param_bodies`` maps a pose parameter's name (``glass.pose``) to the MuJoCo body that
     gives it; by default a parameter ``<obj>.pose`` of 7 entries is read from body ``<obj>``.
+
+    Geometric uncertainty (docs/uncertainty.md): a twist parameter ``<obj>.twist`` is
+    read from the body's free joint (world frame), or held at 0 with ``feed_twist=False``;
+    the sensors of the manifest's estimator are simulated (``sensors.SimulatedSensors``,
+    with ``sensor_options``) and their readings given to ``ctl.measure`` as they arrive,
+    unless ``measurements=False`` (the estimator then keeps its prior).
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    try:
-        model = mujoco.MjModel.from_xml_path(str(scene))
-    except ValueError as e:  # MuJoCo's parse and compile errors
-        raise SceneError(f"MuJoCo cannot load scene `{scene}`: "
-                         + " ".join(str(e).split())) from None
-    data = mujoco.MjData(model)
     man = ctl.manifest
+    model = load_scene(scene, man)  # with the range sensors' rangefinders, if any
+    data = mujoco.MjData(model)
     joints = list(ctl.joint_names)
     nq = len(joints)
 
@@ -224,8 +211,19 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
             free.append((mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b), b))
     p_default = np.array(man.get("parameter_defaults") or [], dtype=float)
     sensed = []  # (start, body id)
+    twists = []  # (start, qvel address of the body's free joint, body id)
     for par in man.get("parameters") or []:
         name = par["name"]
+        if name.endswith(".twist") and int(par["length"]) == 6:
+            bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name[: -len(".twist")])
+            jnt = [j for j in range(model.njnt) if model.jnt_bodyid[j] == bid
+                   and model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE] if bid >= 0 else []
+            if jnt and feed_twist:
+                twists.append((int(par["start"]), int(model.jnt_dofadr[jnt[0]]), bid))
+            elif feed_twist:
+                print(f"itascc run: warning: parameter `{name}` is not sensed in the scene; "
+                      "using its default", file=sys.stderr)
+            continue
         body = (param_bodies or {}).get(name)
         if body is None and name.endswith(".pose") and int(par["length"]) == 7:
             body = name[: -len(".pose")]
@@ -241,6 +239,9 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
         for start, bid in sensed:
             p[start: start + 3] = data.xpos[bid]
             p[start + 3: start + 7] = data.xquat[bid]
+        for start, dof, bid in twists:  # a free joint's qvel: v (world), w (body frame)
+            p[start: start + 3] = data.qvel[dof: dof + 3]
+            p[start + 3: start + 6] = data.xmat[bid].reshape(3, 3) @ data.qvel[dof + 3: dof + 6]
         return p
 
     # --- initial state
@@ -272,6 +273,10 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
     Q = np.zeros((n_max, nq))
     QD = np.zeros((n_max, nq))
     FB = np.zeros((n_max, 3 * len(free)))
+    suite = (SimulatedSensors(man, model, data, sensor_options)
+             if measurements and ctl.sensors else None)
+    states = list(ctl.state_names)
+    EST = np.zeros((n_max, 2 * len(states)))  # estimate, then standard deviations
 
     viewer = _open_viewer(model, data) if view else None
     bar = Progress(t_end, enabled=progress)
@@ -287,6 +292,9 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
         t = k * ctrl_dt
         q = data.qpos[qadr].copy()
         read_p(p)
+        if suite is not None:  # readings taken now, then those that have arrived
+            suite.tick(t, q)
+            suite.deliver(t, ctl)
         phase_now = ctl.phase
         c0 = time.perf_counter()
         r = ctl.step(q, t, p if p.size else None)
@@ -295,12 +303,15 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
         if phases[phase_now] not in phase_qpos:
             phase_qpos[phases[phase_now]] = [float(v) for v in data.qpos]
         Y[k], Q[k], QD[k] = r.y, q, r.qdot
+        if states:
+            xe, Pe = ctl.estimate()
+            EST[k] = np.concatenate([xe, np.sqrt(np.maximum(np.diag(Pe), 0.0))])
         for i, (_name, b) in enumerate(free):
             FB[k, 3 * i: 3 * i + 3] = data.xpos[b]
         if phase_now == last and last_start is None:
             last_start = t
             if not fixed:
-                t_end = min(MAX_DURATION_S, t + HOLD_TIME_S)
+                t_end = run_end(t)
                 bar.total = t_end
         if t >= t_end - 1e-9:
             break
@@ -325,51 +336,24 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
         viewer.close()
     mujoco.mj_forward(model, data)
 
-    # --- write the trace
-    trace_path = out_dir / "trace.csv"
-    status_names = ctl.status_names
-    # an output named like a joint column (`q.f1_base`, the joint itself as an output)
-    # is that joint's position: written once, as the joint column
-    jcols = {f"q.{j}" for j in joints}
-    yk = [i for i, name in enumerate(ctl.output_names) if name not in jcols]
-    header = (["t", "phase"] + [ctl.output_names[i] for i in yk] + [f"q.{j}" for j in joints]
-              + [f"qdot.{j}" for j in joints] + ["status"]
-              + [f"{b}.{c}" for b, _ in free for c in "xyz"])
-    with open(trace_path, "w", newline="", encoding="utf-8") as f:
-        w = csv.writer(f)
-        w.writerow(header)
-        for i in range(0, n, max(1, int(decimate))):
-            w.writerow([f"{T[i]:.6f}", phases[PH[i]]]
-                       + [repr(float(v)) for v in Y[i, yk]] + [repr(float(v)) for v in Q[i]]
-                       + [repr(float(v)) for v in QD[i]] + [status_names.get(ST[i], ST[i])]
-                       + [repr(float(v)) for v in FB[i]])
-
-    # --- summary numbers
-    jl = man["extra"]["joint_limits"]
-    jlo = np.array([next(x["lower"] for x in jl if x["joint"] == j) for j in joints])
-    jhi = np.array([next(x["upper"] for x in jl if x["joint"] == j) for j in joints])
-    over = np.maximum(Q[:n] - jhi, jlo - Q[:n])  # > 0: outside
-    phase_start = {}
-    for i in range(n):
-        phase_start.setdefault(phases[PH[i]], float(T[i]))
-    summary = {
+    # --- write the trace and the summary
+    trace_path = write_trace(
+        out_dir / "trace.csv", output_names=ctl.output_names, joints=joints, phases=phases,
+        status_names=ctl.status_names, t=T[:n], phase=PH[:n], y=Y[:n], q=Q[:n], qdot=QD[:n],
+        status=ST[:n], bodies=[b for b, _ in free], body_xyz=FB[:n], decimate=decimate,
+        estimates=states, est=EST[:n])
+    summary = common_summary(
+        output_names=ctl.output_names, joints=joints, phases=phases,
+        status_names=ctl.status_names, joint_limits=man["extra"]["joint_limits"], t=T[:n],
+        phase=PH[:n], y=Y[:n], q=Q[:n], status=ST[:n])
+    summary.update({
         "scene": str(Path(scene).resolve()),
-        "steps": n,
-        "duration_s": float(T[n - 1]),
         "control_rate_hz": 1.0 / ctrl_dt,
         "physics_timestep_s": float(model.opt.timestep),
         "substeps": n_sub,
         "wall_s": wall,
         "speed": float(T[n - 1]) / wall if wall > 0 else float("inf"),
         "controller_step_us": 1e6 * ctl_time / n,
-        "final_phase": phases[PH[n - 1]],
-        "phase_start_s": phase_start,
-        "status_counts": {status_names.get(int(s), str(s)): int(c)
-                          for s, c in sorted(Counter(ST[:n].tolist()).items())},
-        "joint_limit_violations": int(np.sum(over > 0)),
-        "joint_limit_max_excess_rad": float(max(0.0, over.max())),
-        "final_outputs": {name: float(Y[n - 1, i]) for i, name in enumerate(ctl.output_names)},
-        "final_q": {j: float(Q[n - 1, i]) for i, j in enumerate(joints)},
         "final_free_bodies": {b: [float(v) for v in data.xpos[bid]] for b, bid in free},
         "final_qpos": [float(v) for v in data.qpos],
         "phase_start_qpos": phase_qpos,
@@ -381,7 +365,11 @@ def simulate(ctl, scene, out_dir, *, duration=None, rate_hz: float = 1000.0,
         "servo_kv": {j: float(v) for j, v in zip(joints, kv, strict=True)},
         "servo_kv_added": bool(added_kv),
         "servo_damping_ratio": float(servo_damping),
-    }
+    })
+    if ctl.sensors:  # what the estimator did with the readings (docs/uncertainty.md)
+        summary.update(suite.summary(ctl.status_names) if suite is not None
+                       else {"measurements": {}})
+        summary["feed_twist"] = bool(feed_twist)
     out = RunResult(out_dir=out_dir, build_dir=Path(), trace_path=trace_path,
                     state_path=out_dir / "run.json", summary=summary)
     write_state(out.state_path, out.summary)

@@ -216,8 +216,8 @@ phases:
   - stay_x
   - stay_y
   transitions: []
-abi_version: 3
-build_id: pinch_grasp-abi3-nq15-np7-ny21-403cd5582c77f4d2
+abi_version: 4
+build_id: pinch_grasp-abi4-nq15-np7-ny21-c4280e6df2d7f006
 status_codes:
   ok:
     value: 0
@@ -246,6 +246,17 @@ status_codes:
   not_initialized:
     value: 7
     meaning: 'work is NULL or init was not called: qdot = 0'
+  measurement_gated:
+    value: 8
+    meaning: 'measure: the reading''s innovation is beyond the sensor''s gate (an outlier): not used'
+  measurement_late:
+    value: 9
+    meaning: 'measure: the reading was taken before the estimator''s horizon (estimator.horizon_s before
+      the last step): not used'
+  measurement_unusable:
+    value: 10
+    meaning: 'measure: the model does not apply to the reading here (a range whose modelled ray misses
+      the object, a singular innovation covariance): not used'
 solver:
   eps: 1.0e-06
   fix_tol: 1.0e-09
