@@ -136,6 +136,8 @@ def run_harness(build_dir: Path, mode: str, steps: int, warmup: int,
         env["LD_PRELOAD"] = str(preload)
     r = subprocess.run(cmd, capture_output=True, text=True, env=env, check=True)
     out = json.loads(r.stdout.strip().splitlines()[-1])
+    if mode == "loop":  # timed as a whole: no per-step trace
+        return out
     data = np.loadtxt(trace, dtype=np.int64, ndmin=2)
     step_us = data[:, 0] / 1e3
     out.update(stats(step_us))

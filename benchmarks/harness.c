@@ -10,6 +10,8 @@
  *               alone at every q of the loop (step timed separately)
  *   MODE malloc : the step loop, reporting the calls the LD_PRELOAD counter
  *               (malloc_count.so) saw during the timed steps
+ *   MODE loop : the step loop timed as a whole (one clock reading before the timed steps,
+ *               one after): what the same loop costs in Python through <name>_rollout
  * OUTFILE receives one line per timed step: "step_ns data_ns phase status".
  * stdout: one line of JSON with the first timed step's qdot and the summary counts.
  * The workspace is a static buffer; the loop allocates nothing. */
@@ -67,7 +69,8 @@ int main(int argc, char **argv) {
         fprintf(stderr, "usage: %s step|data|malloc STEPS WARMUP DT OUTFILE q0 x %d p x %d\n", argv[0], NQ, UP(_NP));
         return 2;
     }
-    mode = !strcmp(argv[1], "data") ? 1 : !strcmp(argv[1], "malloc") ? 2 : 0;
+    mode = !strcmp(argv[1], "data") ? 1 : !strcmp(argv[1], "malloc") ? 2
+         : !strcmp(argv[1], "loop") ? 3 : 0;
     steps = atol(argv[2]);
     warmup = atol(argv[3]);
     dt = atof(argv[4]);
@@ -105,6 +108,21 @@ int main(int argc, char **argv) {
     }
 
     FN(_init)(work_buf);
+    if (mode == 3) {
+        long long l0 = 0, l1;
+        for (k = 0; k < warmup + steps; ++k) {
+            if (k == warmup) l0 = now_ns();
+            status = FN(_step)(work_buf, (double)k * dt, q, pv, qdot, yv);
+            counts[status & 15]++;
+            for (i = 0; i < NQ; ++i) q[i] += dt * qdot[i];
+        }
+        l1 = now_ns();
+        printf("{\"nq\": %d, \"loop_ns\": %lld, \"steps\": %ld, \"status_counts\": [", NQ,
+               l1 - l0, steps);
+        for (i = 0; i < 8; ++i) printf("%s%d", i ? ", " : "", counts[i]);
+        printf("]}\n");
+        return 0;
+    }
     for (k = 0; k < warmup + steps; ++k) {
         const double t = (double)k * dt;
         long long t0, t1;

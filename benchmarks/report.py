@@ -68,9 +68,11 @@ def write_md(res: dict, path: Path) -> None:
           f"{env['cpus']} CPUs, Python {env['python']}, mink {env.get('mink')}, "
           f"C timings pinned with `{' '.join(env['pin']) or '(no taskset)'}`. "
           "Shared, noisy machine: read ratios, not absolute numbers.", ""]
-    L += ["## Goals", "", "| goal | measured | met |", "| --- | --- | --- |"]
+    L += ["## Goals (issue 19)", "", "| what | goal | measured | met |",
+          "| --- | --- | --- | --- |"]
     for g in res["goals"]:
-        L.append(f"| {g['goal']} | {g['measured']} | {'yes' if g['met'] else 'NO'} |")
+        L.append(f"| {g['what']} | {g['goal']} | {g['measured']} | "
+                 f"{'yes' if g['met'] else 'NO'} |")
     L += ["", "## 1. Step latency in C (closed loop, dt = 1 ms)", "",
           "| controller | steps | p50 us | p99 us | max us | CasADi data p50 us | "
           "statuses (ok, relaxed, ..., failed) |",
@@ -97,6 +99,21 @@ def write_md(res: dict, path: Path) -> None:
     for name, st in cm["python"].items():
         L.append(f"| {name} | {fmt(st['p50_us'])} | {fmt(st['p99_us'])} | "
                  f"{fmt(st['mean_us'])} | {fmt(st['ratio_to_c_p50'])} |")
+    if cm.get("per_round"):
+        keys = [k for k in cm["per_round"][0] if k != "c"]
+        L += ["", "Round by round, p50 / the C's p50 of the same round (the mink goal is the "
+              "median of these):", "",
+              "| round | C p50 us | " + " | ".join(keys) + " |",
+              "| --- | --- | " + " | ".join("---" for _ in keys) + " |"]
+        for i, r in enumerate(cm["per_round"], start=1):
+            L.append(f"| {i} | {fmt(r['c'], 2)} | "
+                     + " | ".join(fmt(r[k] / r["c"], 1) for k in keys) + " |")
+    if cm.get("rollout"):
+        ro = cm["rollout"]
+        L += ["", f"The kinematic loop of {ro['steps']} steps (q += h qdot), median of "
+              f"{len(ro['c_rounds'])}: in C (the harness's `loop` mode) "
+              f"{ro['c_s'] * 1e3:.1f} ms, from Python through `Controller.rollout` "
+              f"{ro['python_s'] * 1e3:.1f} ms: {ro['ratio']:.2f}x."]
     names = list(cm["agreement"][0]["diff"])
     L += ["", "Agreement: max_j |qdot_j - qdot_C,j| (rad/s) against the generated C "
           "controller. Frame error: distance and angle of the flange from the target.", "",
@@ -121,15 +138,33 @@ def write_md(res: dict, path: Path) -> None:
                  f"{fmt(r['lower_s'], 2)} | {fmt(r['synthesize_s'], 2)} | {fmt(r['emit_s'], 2)} | "
                  f"{fmt(r['gcc_s'], 2)} | {fmt(r['total_s'], 2)} | {fmt(r['gcc_cpu_s'], 2)} | "
                  f"{r['c_bytes']} | {r['data_ops']} |")
-    cli = res["compile_cli"]
+    e2e = res.get("compile_e2e")
     L += ["", "Front end = parse + check (`pipeline.check_file`); symbolic build = lower + "
-          "synthesize (CasADi expressions and functions); emit = CasADi code generation, "
-          "templates and writing the files; gcc = the C compiler building the .so. gcc CPU "
-          "is the compiler's CPU time (user + system), what its wall time is on an idle "
-          "machine.", "",
-          f"End to end `{cli['command']}` (a new Python process): "
-          f"{fmt(cli['wall_s'], 2)} s wall, {fmt(cli.get('cpu_s', float('nan')), 2)} s CPU.",
-          ""]
+          "synthesize (CasADi expressions and functions); emit = CasADi code generation and "
+          "templates; gcc = the build stage (the spec's parts compiled in parallel, the "
+          "kernel's object from the cache, the link). gcc CPU is the compilers' CPU time "
+          "(user + system, summed over the parallel processes).", ""]
+    if e2e:
+        cal = e2e["calibration"]
+        L += ["### End to end, against the calibration", "",
+              f"`itascc compile SPEC -o DIR` in a new process, a fresh output folder and a cache "
+              f"holding only the QP kernel's object; median of {e2e['specs'][0].get('rounds', 1)} "
+              f"rounds, each with the calibration (`{cal['command']}`: "
+              f"{cal['wall_s']:.2f} s wall, {cal['cpu_s']:.2f} s CPU).", "",
+              "| spec | wall s | CPU s | / calibration |", "| --- | --- | --- | --- |"]
+        for r in e2e["specs"]:
+            if "error" in r:
+                L.append(f"| {r['spec']} | failed: {r['error'][:80]} | | |")
+            else:
+                L.append(f"| {r['spec']} | {fmt(r['wall_s'], 2)} | {fmt(r['cpu_s'], 2)} | "
+                         f"{fmt(r['ratio'], 2)} |")
+        L += ["", "Recompile of the reference spec (with a `limits` block) after one edit, "
+              "with the cache the first build left:", "",
+              "| edit | wall s | CPU s | / calibration |", "| --- | --- | --- | --- |"]
+        for k, v in e2e["recompile"].items():
+            L.append(f"| {k} | {fmt(v['wall_s'], 2)} | {fmt(v['cpu_s'], 2)} | "
+                     f"{fmt(v['ratio'], 2)} |")
+        L.append("")
     if res.get("scaling"):
         L += ["## 4. Scaling", "", "![scaling](scaling.png)", "",
               "| series | spec | NQ | rows | levels | step p50 us | p99 us | max us | "
@@ -166,42 +201,99 @@ def write_md(res: dict, path: Path) -> None:
     path.write_text("\n".join(L) + "\n", encoding="utf-8")
 
 
+#: the issue's figures of main, on the machine where they were measured (docs/benchmarks.md)
+MAIN_REFERENCE_P50_US = 9.5
+
+
+def _e2e(res: dict, label: str) -> dict:
+    return next((r for r in res.get("compile_e2e", {}).get("specs", [])
+                 if r["spec"] == label and "ratio" in r), {})
+
+
 def goals(res: dict) -> list[dict]:
-    ref = res["reference"]["pinch_grasp"]["p50_us"]
-    ref_off = res["reference"]["pinch_grasp_nomanip"]["p50_us"]
-    g = [{"goal": "reference scenario p50 <= 10 us",
-          "measured": f"{ref:.2f} us (with index), {ref_off:.2f} us (manipulability=off)",
-          "met": ref <= 10.0}]
-    py = res["common"]["python"]
-    alone = [k for k in py if "solve_ik alone" in k]
-    full = [k for k in py if "update + solve_ik" in k]
-    if alone and full:
-        r1, r2 = py[alone[0]]["ratio_to_c_p50"], py[full[0]]["ratio_to_c_p50"]
-        on = [r for r in res["common"]["agreement"] if r["point"].startswith("on target")]
-        worst = max(r["diff"][full[0]] for r in on)
-        g.append({"goal": ">= 25x faster than mink (common problem, p50)",
-                  "measured": f"{r1:.1f}x vs solve_ik alone, {r2:.1f}x vs update + solve_ik;"
-                              f" qdot agree to {worst:.1e} rad/s on target",
-                  "met": r1 >= 25})
-    tot = next((r for r in res["compile"] if r["spec"] == "specs/pinch_grasp.itasc"),
-               {}).get("total_s", float("nan"))
-    cli = res["compile_cli"]["wall_s"]
-    cpu = res["compile_cli"].get("cpu_s", float("nan"))
-    g.append({"goal": "itascc compile of the reference spec < 5 s",
-              "measured": f"CLI end to end {cli:.2f} s wall, {cpu:.2f} s CPU; "
-                          f"{tot:.2f} s wall in-process",
-              "met": cli < 5.0})
-    if res.get("scaling"):
+    """The table of issue 19, every row from this run: (what, goal, measured, met)."""
+    g = []
+    e2e = res.get("compile_e2e", {})
+    cal = e2e.get("calibration", {}).get("wall_s", float("nan"))
+
+    def compile_row(what, label, limit, extra=""):
+        r = _e2e(res, label)
+        if r:
+            g.append({"what": what, "goal": f"<= {limit}x calibration",
+                      "measured": f"{r['ratio']:.2f}x ({r['wall_s']:.2f} s wall, "
+                                  f"{r['cpu_s']:.2f} s CPU; calibration {cal:.2f} s){extra}",
+                      "met": r["ratio"] <= limit})
+
+    compile_row("`itascc compile` reference spec", "specs/pinch_grasp.itasc", 0.6)
+    off = _e2e(res, "benchmarks/specs/arm_urdf.itasc --set manipulability=off")
+    compile_row("compile of a 6-9 joint URDF arm spec (9 joints, with a manipulability index)",
+                "benchmarks/specs/arm_urdf.itasc", 0.3,
+                f"; without the index {off['ratio']:.2f}x" if off else "")
+    compile_row("compile of a 32-joint spec", "benchmarks/specs/dual_arm_32.itasc", 1.5)
+    rec = e2e.get("recompile", {})
+    if rec:
+        worst = max(rec[k]["ratio"] for k in ("gain", "target", "limit"))
+        g.append({"what": "recompile after changing only a gain, a target or a limit",
+                  "goal": "<= 0.15x calibration",
+                  "measured": ", ".join(f"{k} {rec[k]['ratio']:.2f}x ({rec[k]['wall_s']:.2f} s)"
+                                        for k in ("gain", "target", "limit"))
+                              + f"; unchanged (cache hit) {rec['unchanged']['ratio']:.2f}x "
+                                f"({rec['unchanged']['wall_s']:.2f} s)",
+                  "met": worst <= 0.15})
+    prof = res.get("profile", {})
+    if "pinch_grasp" in prof:
+        k = prof["pinch_grasp"]["step_instr"] / 1e3
+        g.append({"what": "reference step, instructions (callgrind)", "goal": "<= 60k",
+                  "measured": f"{k:.1f}k", "met": k <= 60})
+    ref = res.get("reference", {})
+    if "pinch_grasp" in ref and "pinch_grasp_main" in ref:
+        new, old = ref["pinch_grasp"]["p50_us"], ref["pinch_grasp_main"]["p50_us"]
+        scaled = new * MAIN_REFERENCE_P50_US / old
+        g.append({"what": "reference step p50", "goal": "<= 5 us on the machine of main's 9.5 us",
+                  "measured": f"{new:.2f} us here, main's controller {old:.2f} us in the same "
+                              f"run: {new / old:.2f}x, i.e. {scaled:.2f} us where main took "
+                              f"{MAIN_REFERENCE_P50_US} us",
+                  "met": scaled <= 5.0})
+    if "chain_60" in prof:
+        m = prof["chain_60"]["step_instr"] / 1e6
+        g.append({"what": "60-joint chain step, instructions", "goal": "<= 1.0M",
+                  "measured": f"{m:.2f}M", "met": m <= 1.0})
+    if res.get("scaling") and "pinch_grasp_main" in ref:
         c60 = next(e for e in res["scaling"]["joints"] if e["compile"]["nq"] == 60)["run"]
-        g.append({"goal": "60 joints: < 100 us per step",
-                  "measured": f"p50 {c60['p50_us']:.1f} us, p99 {c60['p99_us']:.1f} us",
-                  "met": c60["p50_us"] < 100.0})
-    m = res["malloc"]
-    g.append({"goal": "no malloc/calloc/realloc/free in step",
-              "measured": "; ".join(f"{k}: {v['malloc'] + v['calloc'] + v['realloc'] + v['free']}"
-                                    f" calls in {v['n']} steps" for k, v in m.items()),
-              "met": all(v["malloc"] + v["calloc"] + v["realloc"] + v["free"] == 0
-                         for v in m.values())})
+        scale = MAIN_REFERENCE_P50_US / ref["pinch_grasp_main"]["p50_us"]
+        g.append({"what": "60-joint chain step p50", "goal": "< 100 us on the same machine",
+                  "measured": f"{c60['p50_us']:.1f} us here, {c60['p50_us'] * scale:.1f} us "
+                              "scaled to main's machine (by main's reference step)",
+                  "met": c60["p50_us"] * scale < 100.0})
+    cm = res.get("common", {})
+    rounds = cm.get("per_round", [])
+    mink = [r["mink solve_ik alone"] / r["c"] for r in rounds if "mink solve_ik alone" in r]
+    if mink:
+        med = float(sorted(mink)[len(mink) // 2])
+        g.append({"what": "speed-up over mink on the common problem",
+                  "goal": ">= 50x, the median of 5 interleaved rounds",
+                  "measured": f"{med:.1f}x (rounds: " + ", ".join(f"{x:.0f}" for x in mink)
+                              + ")", "met": med >= 50})
+    py = cm.get("python", {})
+    binding = [k for k in py if "ctypes" in k]
+    if binding:
+        ratio = py[binding[0]]["ratio_to_c_p50"]
+        g.append({"what": "one step from Python through the binding",
+                  "goal": "within 2x of the C",
+                  "measured": f"{ratio:.2f}x ({py[binding[0]]['p50_us']:.2f} us against "
+                              f"{cm['c']['p50_us']:.2f} us)", "met": ratio <= 2.0})
+    ro = cm.get("rollout")
+    if ro:
+        g.append({"what": f"a Python kinematic loop of {ro['steps']} steps (Controller.rollout)",
+                  "goal": "within 1.5x of the same loop in C",
+                  "measured": f"{ro['ratio']:.2f}x ({ro['python_s'] * 1e3:.1f} ms against "
+                              f"{ro['c_s'] * 1e3:.1f} ms)", "met": ro["ratio"] <= 1.5})
+    m = res.get("malloc", {})
+    if m:
+        g.append({"what": "no allocation in step", "goal": "none",
+                  "measured": "; ".join(
+                      f"{k}: {v['malloc'] + v['calloc'] + v['realloc'] + v['free']} calls in "
+                      f"{v['n']} steps" for k, v in m.items()),
+                  "met": all(v["malloc"] + v["calloc"] + v["realloc"] + v["free"] == 0
+                             for v in m.values())})
     return g
-
-

@@ -15,7 +15,7 @@ import argparse
 import json
 import os
 import platform
-import resource
+import re
 import shutil
 import subprocess
 import sys
@@ -46,49 +46,58 @@ from bench_core import (  # noqa: E402
     taskset_prefix,
 )
 from common_problem import Common, agreement_points, c_qdot, frame_error  # noqa: E402
+from compile_bench import (  # noqa: E402
+    compile_specs,
+    frozen_reference,
+    kernel_cache,
+    section_compile_e2e,  # noqa: E402
+)
 from report import goals, plot, write_md  # noqa: E402
 
 # ---- sections ----------------------------------------------------------------------------
 
 
-def section_compile(specs_dir: Path, quick: bool) -> tuple[list[dict], dict]:
+def section_compile(quick: bool) -> tuple[list[dict], dict]:
+    """Every spec of the compile table, stage by stage in this process (the object cache
+    holding only the kernel, so gcc compiles each spec's own parts)."""
     rows = []
     builds = {}
-    for spec in sorted(specs_dir.glob("*.itasc")):
-        variants = [(spec.stem, None)]
-        if spec.stem == "pinch_grasp":
-            variants.append(("pinch_grasp_nomanip", {"manipulability": "off"}))
-        for label, ov in variants:
-            log(f"compile {spec.name} {ov or ''}")
-            try:
-                r = compile_timed(spec, WORK / label, ov)
-            except Exception as e:  # noqa: BLE001 - a spec others are editing; report it
-                msg = str(getattr(e, "diagnostics", "") or e)
-                log(f"  FAILED: {type(e).__name__}: {msg[:300]}")
-                rows.append({"spec": f"specs/{spec.name}", "error": f"{type(e).__name__}: "
-                             f"{msg[:300]}"})
-                continue
-            r["spec"] = f"specs/{spec.name}" + (" --set manipulability=off" if ov else "")
-            rows.append(r)
-            builds[label] = WORK / label
-    # end to end through the CLI for the reference spec (includes Python start-up)
-    t0 = time.perf_counter()
-    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
-    subprocess.run([sys.executable, "-m", "itasc_dsl.cli", "compile",
-                    str(specs_dir / "pinch_grasp.itasc"), "-o", str(WORK / "cli_pinch")],
-                   check=True, capture_output=True, cwd=ROOT,
-                   env=dict(os.environ, PYTHONPATH=str(ROOT)))
-    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-    cli = {"command": "itascc compile specs/pinch_grasp.itasc -o DIR",
-           "wall_s": time.perf_counter() - t0,
-           "cpu_s": (r1.ru_utime + r1.ru_stime) - (r0.ru_utime + r0.ru_stime)}
-    return rows, {"cli": cli, "builds": {k: str(v) for k, v in builds.items()}}
+    template = kernel_cache()
+    for label, spec, ov in compile_specs():
+        log(f"compile {label}")
+        cache = WORK / "caches" / "stages"
+        shutil.rmtree(cache, ignore_errors=True)
+        shutil.copytree(template, cache)
+        os.environ["ITASC_CACHE_DIR"] = str(cache)
+        key = re.sub(r"\W+", "_", label)
+        try:
+            r = compile_timed(spec, WORK / key, ov or None)
+        except Exception as e:  # noqa: BLE001 - a spec others are editing; report it
+            msg = str(getattr(e, "diagnostics", "") or e)
+            log(f"  FAILED: {type(e).__name__}: {msg[:300]}")
+            rows.append({"spec": label, "error": f"{type(e).__name__}: {msg[:300]}"})
+            continue
+        r["spec"] = label
+        rows.append(r)
+        builds[label] = WORK / key
+    os.environ["ITASC_CACHE_DIR"] = str(WORK / "cache_scratch")
+    named = {"pinch_grasp": builds["specs/pinch_grasp.itasc"],
+             "pinch_grasp_nomanip": builds["specs/pinch_grasp.itasc --set manipulability=off"]}
+    return rows, {"builds": {k: str(v) for k, v in named.items()}}
 
 
 def section_reference(builds: dict, steps: int, warmup: int) -> dict:
+    """The reference controller's step, and main's as of the issue (the frozen C of the
+    calibration, built the way main built it) in the same run: the ratio of the two is the
+    speed-up on whatever machine this runs."""
+    frozen = frozen_reference()
+    from compile_bench import calibration_command
+
+    subprocess.run(calibration_command(frozen), check=True, capture_output=True)
     res = {}
-    for label in ("pinch_grasp", "pinch_grasp_nomanip"):
-        d = Path(builds[label])
+    for label, d in (("pinch_grasp", Path(builds["pinch_grasp"])),
+                     ("pinch_grasp_nomanip", Path(builds["pinch_grasp_nomanip"])),
+                     ("pinch_grasp_main", frozen)):
         build_harness(d, manifest(d)["name"])
         log(f"C step latency {label}")
         res[label] = run_harness(d, "data", steps, warmup)
@@ -120,26 +129,35 @@ def section_common(steps_c: int, steps_py: int, warmup: int, rounds: int = 5) ->
     c_status = np.zeros(8, dtype=int)
     mink_only: list[float] = []
     n_c, n_py = max(steps_c // rounds, 1), max(steps_py // rounds, 1)
+    per_round: list[dict] = []  # each round's p50s: the ratios are taken round by round
     for rnd in range(rounds):
         log(f"common problem: round {rnd + 1}/{rounds}")
         c_run = run_harness(d, "step", n_c, warmup)
         c_samples.append(_trace_us(d, "step"))
         c_status += np.array(c_run["status_counts"])
+        this = {"c": float(np.percentile(c_samples[-1], 50))}
         for name, make in makers.items():
             f = make()
             q = np.array(c.q0)
+            mine, alone = [], []
             for k in range(min(warmup, 100) + n_py):
                 t0 = time.perf_counter_ns()
                 v = f(q, c.p0)
                 t1 = time.perf_counter_ns()
                 if k >= min(warmup, 100):
-                    samples[name].append((t1 - t0) / 1e3)
+                    mine.append((t1 - t0) / 1e3)
                 if have_mink and name.startswith("mink") and k >= min(warmup, 100):
                     # solve_ik alone at the same q (configuration already updated)
                     t0 = time.perf_counter_ns()
                     f.solve_only()
-                    mink_only.append((time.perf_counter_ns() - t0) / 1e3)
+                    alone.append((time.perf_counter_ns() - t0) / 1e3)
                 q = q + DT * np.asarray(v)
+            samples[name] += mine
+            mink_only += alone
+            this[name] = float(np.percentile(mine, 50))
+            if alone:
+                this["mink solve_ik alone"] = float(np.percentile(alone, 50))
+        per_round.append(this)
     out = {"compile": comp, "c": {**stats(np.concatenate(c_samples)),
                                   "status_counts": c_status.tolist()},
            "rounds": rounds}
@@ -151,6 +169,8 @@ def section_common(steps_c: int, steps_py: int, warmup: int, rounds: int = 5) ->
     for st in timings.values():
         st["ratio_to_c_p50"] = st["p50_us"] / base
     out["python"] = timings
+    out["per_round"] = per_round
+    out["rollout"] = _rollout_vs_c(d, c, steps_py * 5, warmup)
 
     # agreement: qdot of every implementation against the generated controller (C)
     agree = []
@@ -168,6 +188,25 @@ def section_common(steps_c: int, steps_py: int, warmup: int, rounds: int = 5) ->
         agree.append(row)
     out["agreement"] = agree
     return out
+
+
+def _rollout_vs_c(d: Path, c: Common, steps: int, warmup: int, rounds: int = 5) -> dict:
+    """The kinematic loop of `steps` steps: in C (the harness's loop mode, timed as a whole)
+    and from Python through Controller.rollout (one call), alternating; medians."""
+    import itasc_dsl
+
+    ctl = itasc_dsl.load_controller(d)
+    c_s, py_s = [], []
+    for _ in range(rounds):
+        c_s.append(run_harness(d, "loop", steps, warmup)["loop_ns"] / 1e9)
+        ctl.reset()
+        warm = ctl.rollout(c.q0, warmup, DT, p=c.p0, record=())
+        t0 = time.perf_counter()
+        ctl.rollout(warm.q_final, steps, DT, t0=warmup * DT, p=c.p0, record=("qdot",))
+        py_s.append(time.perf_counter() - t0)
+    c_med, py_med = float(np.median(c_s)), float(np.median(py_s))
+    return {"steps": steps, "c_s": c_med, "python_s": py_med, "ratio": py_med / c_med,
+            "c_rounds": c_s, "python_rounds": py_s}
 
 
 def section_malloc(builds: dict, steps: int) -> dict:
@@ -277,10 +316,11 @@ def main(argv=None) -> int:
         res["environment"]["casadi"] = casadi.__version__
     except ImportError:
         pass
-    compile_rows, extra = section_compile(ROOT / "specs", args.quick)
+    os.environ["ITASC_CACHE_DIR"] = str(WORK / "cache_scratch")
+    compile_rows, extra = section_compile(args.quick)
     res["compile"] = compile_rows
-    res["compile_cli"] = extra["cli"]
     builds = dict(extra["builds"])
+    res["compile_e2e"] = section_compile_e2e(rounds=1 if args.quick else 3)
     res["reference"] = section_reference(builds, steps, warmup)
     res["common"] = section_common(steps, steps_py, warmup)
     builds["common_arm"] = str(WORK / "common_arm")

@@ -20,6 +20,7 @@ Output is a pure function of the problem: no dates, no paths, floats printed wit
 from __future__ import annotations
 
 import hashlib
+import math
 import re
 from dataclasses import dataclass, field
 
@@ -163,7 +164,11 @@ def _tables(syn: ctl.Synthesis, P: str, U: str) -> str:
         f"static const double {P}p_default[{max(len(pr.param_defaults), 1)}] = "
         f"{_array(defaults, _num)};"
     )
-    out.append(f"static const double {P}wq[{U}_NQ] = {_array(pr.joint_weights, _num)};")
+    # sqrt(wq) and its inverse, as C computes them (both correctly rounded in IEEE 754):
+    # the cascade scales by them, and they cost a square root and a division a joint
+    sw = [math.sqrt(float(w)) for w in pr.joint_weights]
+    out.append(f"static const double {P}sw[{U}_NQ] = {_array(sw, _num)};")
+    out.append(f"static const double {P}isw[{U}_NQ] = {_array([1.0 / v for v in sw], _num)};")
     windows = _reading_windows(syn)
     out.append(f"static const double {P}q_accept_lo[{U}_NQ] = "
                f"{_array([w[0] for w in windows], _num)};")

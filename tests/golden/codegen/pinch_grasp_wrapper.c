@@ -21,7 +21,11 @@
 static const double pinch_grasp_p_default[7] = {
     0.55, 0.2, 0.15, 1.0, 0.0, 0.0, 0.0
 };
-static const double pinch_grasp_wq[PINCH_GRASP_NQ] = {
+static const double pinch_grasp_sw[PINCH_GRASP_NQ] = {
+    1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0,
+    1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0
+};
+static const double pinch_grasp_isw[PINCH_GRASP_NQ] = {
     1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0,
     1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0
 };
@@ -144,7 +148,7 @@ typedef struct itasc_rt_s {
                            * the fast path's first guess at the next step */
     int *jpin;            /* [n] joint fixed by a pinned joint row (or equal bounds) */
     double *x;            /* [n] qdot of the last stage solved */
-    double *sw, *isw;     /* [n] sqrt of the joint weights, and their inverses */
+    const double *sw, *isw; /* [n] sqrt of the joint weights, and their inverses */
     double *Q;            /* [n][n] orthonormal; columns 0..rE-1 span the pinned rows */
     double *up, *u;       /* [n] */
     double *ha, *hb, *hv; /* [n] scratch */
@@ -173,7 +177,7 @@ typedef struct itasc_rt_s {
 } itasc_rt_t;
 
 /* start of a cascade: nothing pinned but joints whose bounds coincide; u = 0 clipped */
-ITASC_RT_FN void itasc_rt_begin(itasc_rt_t *c, const double *wq);
+ITASC_RT_FN void itasc_rt_begin(itasc_rt_t *c);
 /* one level (stage < nl) or the final stage (stage == nl); the DAQP exit flag (> 0 ok) */
 ITASC_RT_FN int itasc_rt_solve_level(itasc_rt_t *c, int stage);
 /* pin what level `stage` reached for the levels below */
@@ -357,7 +361,7 @@ static void itasc_rt_project(itasc_rt_t *c, const double *u) {
     }
 }
 
-ITASC_RT_FN void itasc_rt_begin(itasc_rt_t *c, const double *wq) {
+ITASC_RT_FN void itasc_rt_begin(itasc_rt_t *c) {
     const int n = c->n;
     int i;
     c->rE = 0;
@@ -367,8 +371,6 @@ ITASC_RT_FN void itasc_rt_begin(itasc_rt_t *c, const double *wq) {
     for (i = 0; i < n * n; ++i) c->Q[i] = 0.0;
     for (i = 0; i < n; ++i) {
         c->Q[i * n + i] = 1.0;
-        c->sw[i] = sqrt(wq[i]);
-        c->isw[i] = 1.0 / c->sw[i];
         /* the first stage's start point (see fallback): 0 clipped to the bounds */
         c->u[i] = itasc_rt_clip(0.0, c->lo[i], c->hi[i]) * c->sw[i];
     }
@@ -740,31 +742,33 @@ static void itasc_rt_level_slacks(itasc_rt_t *c, int stage) {
 }
 
 /* Cholesky G = L L' in place (lower triangle, row-major, stride ld), G (k x k) with mu
- * added to its diagonal; then L L' z = g. Returns 0 if G is not positive definite. */
+ * added to its diagonal; then L L' z = g. The diagonal keeps 1 / L_ii: a multiplication
+ * where a division would cost ten times its latency. Returns 0 if G is not positive
+ * definite. */
 static int itasc_rt_chol_solve(double *G, int k, int ld, double mu, const double *g,
                                double *z) {
     int i, e, l;
     for (i = 0; i < k; ++i) {
-        double dgl = G[i * ld + i] + mu;
+        double dgl = G[i * ld + i] + mu, inv;
         for (l = 0; l < i; ++l) dgl -= G[i * ld + l] * G[i * ld + l];
         if (!(dgl > 0.0) || !isfinite(dgl)) return 0;
-        dgl = sqrt(dgl);
-        G[i * ld + i] = dgl;
+        inv = 1.0 / sqrt(dgl);
+        G[i * ld + i] = inv;
         for (e = i + 1; e < k; ++e) {
             double t = G[e * ld + i];
             for (l = 0; l < i; ++l) t -= G[e * ld + l] * G[i * ld + l];
-            G[e * ld + i] = t / dgl;
+            G[e * ld + i] = t * inv;
         }
     }
     for (i = 0; i < k; ++i) {
         double t = g[i];
         for (l = 0; l < i; ++l) t -= G[i * ld + l] * z[l];
-        z[i] = t / G[i * ld + i];
+        z[i] = t * G[i * ld + i];
     }
     for (i = k - 1; i >= 0; --i) {
         double t = z[i];
         for (l = i + 1; l < k; ++l) t -= G[l * ld + i] * z[l];
-        z[i] = t / G[i * ld + i];
+        z[i] = t * G[i * ld + i];
     }
     return 1;
 }
@@ -1248,8 +1252,6 @@ struct pinch_grasp_work_s {
     int jpin[PINCH_GRASP_NQ];          /* joints fixed by pinned joint rows (this step) */
     double qdot_ok[PINCH_GRASP_NQ];    /* solution of the last QP that succeeded */
     /* null-space elimination of the pinned equalities, in u = sqrt(Wq) qdot */
-    double sw[PINCH_GRASP_NQ];         /* sqrt of the joint weights */
-    double isw[PINCH_GRASP_NQ];        /* and their inverses (multiplying beats dividing) */
     double Q[PINCH_GRASP_NQ * PINCH_GRASP_NQ]; /* orthonormal; columns 0..rE-1 span the pinned rows */
     double up[PINCH_GRASP_NQ], u[PINCH_GRASP_NQ];
     double ha[PINCH_GRASP_NQ], hb[PINCH_GRASP_NQ], hv[PINCH_GRASP_NQ];
@@ -1306,8 +1308,8 @@ static void pinch_grasp_bind(pinch_grasp_work_t *w, itasc_rt_t *c) {
     c->bstate = w->bstate;
     c->jpin = w->jpin;
     c->x = w->x;
-    c->sw = w->sw;
-    c->isw = w->isw;
+    c->sw = pinch_grasp_sw;
+    c->isw = pinch_grasp_isw;
     c->Q = w->Q;
     c->up = w->up;
     c->u = w->u;
@@ -1617,7 +1619,7 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
     w->solved_any = 0;
     pinch_grasp_bind(w, &c);
     /* start of the cascade: nothing pinned but joints whose bounds coincide */
-    itasc_rt_begin(&c, pinch_grasp_wq);
+    itasc_rt_begin(&c);
     for (k = 0; k <= PINCH_GRASP_NLEVELS; ++k) {
         if (k < PINCH_GRASP_NLEVELS && pinch_grasp_nrows[w->phase][k] == 0) continue;
         c.mu = k < PINCH_GRASP_NLEVELS ? pinch_grasp_level_eps[w->phase][k] : 1.0;
