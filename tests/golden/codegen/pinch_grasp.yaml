@@ -217,7 +217,7 @@ phases:
   - stay_y
   transitions: []
 abi_version: 4
-build_id: pinch_grasp-abi4-nq15-np7-ny21-30cb948804d3cf1a
+build_id: pinch_grasp-abi4-nq15-np7-ny21-8f0459d5deaada7f
 status_codes:
   ok:
     value: 0

@@ -773,6 +773,66 @@ static int itasc_rt_chol_solve(double *G, int k, int ld, double mu, const double
     return 1;
 }
 
+/* x = (L L')^-1 b with the factor chol_solve left in G (1 / L_ii on the diagonal) */
+static void itasc_rt_chol_apply(const double *G, int k, int ld, const double *b, double *x) {
+    int i, l;
+    for (i = 0; i < k; ++i) {
+        double t = b[i];
+        for (l = 0; l < i; ++l) t -= G[i * ld + l] * x[l];
+        x[i] = t * G[i * ld + i];
+    }
+    for (i = k - 1; i >= 0; --i) {
+        double t = x[i];
+        for (l = i + 1; l < k; ++l) t -= G[l * ld + i] * x[l];
+        x[i] = t * G[i * ld + i];
+    }
+}
+
+/* How fast_solve factored G = sum w m m' + mu I, for G^-1 v afterwards (ginv) */
+typedef struct {
+    int mode;   /* 0 nothing (G = mu I), 1 d I, 2 dual (K = M M' + mu W^-1), 3 normal */
+    int na, nc; /* active rows; coupled variables (normal equations) */
+    double d;   /* the diagonal of G in modes 0 and 1 */
+    double mu;
+} itasc_rt_gfac;
+
+/* out = G^-1 v (nn), with fast_solve's factorisation (f): in the dual form
+ * G^-1 = (I - M' K^-1 M) / mu (Woodbury), in the normal form the decoupled variables by
+ * their diagonal and the coupled ones by the Cholesky factor. */
+static void itasc_rt_ginv(itasc_rt_t *c, const itasc_rt_gfac *f, const double *mrow,
+                          const int *act, int nn, const double *v, double *out) {
+    double *y = c->zldl, *r = c->xold;
+    int i, k;
+    if (f->mode <= 1) {
+        for (k = 0; k < nn; ++k) out[k] = v[k] / f->d;
+        return;
+    }
+    if (f->mode == 2) {
+        for (i = 0; i < f->na; ++i) {
+            const double *m = mrow + (size_t)act[i] * nn;
+            double t = 0.0;
+            for (k = 0; k < nn; ++k) t += m[k] * v[k];
+            r[i] = t;
+        }
+        itasc_rt_chol_apply(c->qw, f->na, f->na, r, y);
+        for (k = 0; k < nn; ++k) out[k] = v[k];
+        for (i = 0; i < f->na; ++i) {
+            const double *m = mrow + (size_t)act[i] * nn;
+            for (k = 0; k < nn; ++k) out[k] -= y[i] * m[k];
+        }
+        for (k = 0; k < nn; ++k) out[k] /= f->mu;
+        return;
+    }
+    for (k = 0; k < nn; ++k) {
+        const int ck = c->hidx[k];
+        if (ck >= 0) r[ck] = v[k];
+        else out[k] = v[k] / (c->dupper[k] + f->mu);
+    }
+    itasc_rt_chol_apply(c->qw, f->nc, f->nc, r, y);
+    for (k = 0; k < nn; ++k)
+        if (c->hidx[k] >= 0) out[k] = y[c->hidx[k]];
+}
+
 /* The minimiser z (nn) of sum_i w_i (m_i'z - t_i)^2 + mu |z|^2 over the `na` rows
  * act[0..na-1] of the stage (m_i = mrow + act[i] nn, targets t, weights wa, dj = w a~_j^2
  * of a joint row on joint jrow[i]). Normal
@@ -785,10 +845,15 @@ static int itasc_rt_chol_solve(double *G, int k, int ld, double mu, const double
 static int itasc_rt_fast_solve(itasc_rt_t *c, const double *mrow, int nn, const int *act,
                                const int *jrow, const double *t, const double *wa,
                                const double *dj, const int *nzm, int na, double mu,
-                               double *z) {
+                               double *z, itasc_rt_gfac *f) {
     double *G = c->qw, *g = c->bw, *y = c->dz, *dd = c->dupper, *lv = c->dlower;
     int *cmap = c->hidx, *li = c->iscr;
     int i, k, e, nc;
+    f->mode = 0;
+    f->na = na;
+    f->nc = 0;
+    f->d = mu;
+    f->mu = mu;
     for (k = 0; k < nn; ++k) z[k] = 0.0;
     if (na == 0 || nn == 0) return 1;
     if (na == c->n) { /* joint rows on every joint with one d: sum w m m' = d N'N = d I */
@@ -806,6 +871,8 @@ static int itasc_rt_fast_solve(itasc_rt_t *c, const double *mrow, int nn, const 
                 for (k = 0; k < nn; ++k) z[k] += s * m[k];
             }
             for (k = 0; k < nn; ++k) z[k] /= dj[0] + mu;
+            f->mode = 1;
+            f->d = dj[0] + mu;
             return 1;
         }
     }
@@ -825,6 +892,7 @@ static int itasc_rt_fast_solve(itasc_rt_t *c, const double *mrow, int nn, const 
             const double *m = mrow + (size_t)act[i] * nn;
             for (k = 0; k < nn; ++k) z[k] += y[i] * m[k];
         }
+        f->mode = 2;
         return 1;
     }
     /* Normal equations. A variable only rows with a single nonzero in m touch (a joint
@@ -876,6 +944,167 @@ static int itasc_rt_fast_solve(itasc_rt_t *c, const double *mrow, int nn, const 
     if (!itasc_rt_chol_solve(G, nc, nc, mu, y, g)) return 0;
     for (k = 0; k < nn; ++k)
         if (cmap[k] >= 0) z[k] = g[cmap[k]];
+    f->mode = 3;
+    f->nc = nc;
+    return 1;
+}
+
+/* m = N' a~ (nn) of row r, a~ = a / sqrt(Wq), and a~' up; O(nn) for a joint row */
+static double itasc_rt_row_m(itasc_rt_t *c, int r, int nn, double *m) {
+    const int n = c->n, j0 = c->row_joint[r];
+    double cup = 0.0;
+    int j, k;
+    for (k = 0; k < nn; ++k) m[k] = 0.0;
+    if (j0 >= 0) {
+        const double aj = c->at[(size_t)r * n + j0] * c->isw[j0];
+        const double *qj = c->Q + j0 * n + c->rE;
+        for (k = 0; k < nn; ++k) m[k] = qj[k] * aj;
+        return aj * c->up[j0];
+    }
+    for (j = 0; j < n; ++j) {
+        const double aj = c->at[(size_t)r * n + j] * c->isw[j];
+        const double *qj = c->Q + j * n + c->rE;
+        if (aj == 0.0) continue;
+        cup += aj * c->up[j];
+        for (k = 0; k < nn; ++k) m[k] += qj[k] * aj;
+    }
+    return cup;
+}
+
+/* ut = up + N z (n) */
+static int itasc_rt_lift(const itasc_rt_t *c, int nn, const double *z, double *ut) {
+    const int n = c->n;
+    int j, k;
+    for (j = 0; j < n; ++j) {
+        const double *qj = c->Q + j * n + c->rE;
+        double s = c->up[j];
+        if (c->rE == 0) {
+            s += z[j];
+        } else {
+            for (k = 0; k < nn; ++k) s += qj[k] * z[k];
+        }
+        if (!isfinite(s)) return 0;
+        ut[j] = s;
+    }
+    return 1;
+}
+
+/* The stage's inequalities on the fast path's quadratic (the hard bounds and the met band
+ * rows above, widened as the QP has them): from its minimiser z0, a primal active-set
+ * method over them, each step the minimiser with the active ones as equalities,
+ * z = z0 - G^-1 C' l, (C G^-1 C') l = C z0 - d, and KKT's sign checked on every multiplier
+ * (an active bound must push the way it bounds, else it leaves the set). Usually the set
+ * is empty or holds a bound or two. ut holds up + N z0 on entry. Returns 1 with z and
+ * ut = up + N z meeting every inequality, 0 where it gives up (DAQP then solves the
+ * stage). */
+static int itasc_rt_fast_ineq(itasc_rt_t *c, int stage, int nn, int mk,
+                              const itasc_rt_gfac *f, const double *mrow, const int *act,
+                              double *z, double *ut) {
+    const int n = c->n, nv = n + c->maxk;
+    int kmax = n < (nv * nv) / (2 * (nn > 0 ? nn : 1)) ? n : (nv * nv) / (2 * (nn > 0 ? nn : 1));
+    double *C = c->lw, *V, *S = c->L, *d = c->zeta, *lam = c->lam, *z0 = c->bw, *cv = c->hb;
+    int *ids = c->wsr + mk, *side = c->sense + mk;
+    int na = 0, nign = 0, it, i, j, k, l, r;
+    if (kmax > (7 * nv) / 10) kmax = (7 * nv) / 10;
+    V = C + (size_t)kmax * nn;
+    for (k = 0; k < nn; ++k) z0[k] = z[k];
+    for (it = 0; it < 3 * kmax + 6; ++it) {
+        double worst = 0.0, dw = 0.0;
+        int wid = -1, wside = 0;
+        if (it > 0 && !itasc_rt_lift(c, nn, z, ut)) return 0; /* it 0: the caller's ut */
+        for (j = 0; j < n; ++j) { /* hard bounds */
+            const double x = ut[j] * c->isw[j];
+            const double lo = itasc_rt_bound(c->lo[j]) - c->margin;
+            const double hi = itasc_rt_bound(c->hi[j]) + c->margin;
+            for (i = 0; i < na && ids[i] != j; ++i) {}
+            if (i < na) continue;
+            for (i = kmax - nign; i < kmax && ids[i] != j; ++i) {}
+            if (i < kmax) continue;
+            if (x - hi > worst) { worst = x - hi; wid = j; wside = 1; dw = hi; }
+            if (lo - x > worst) { worst = lo - x; wid = j; wside = -1; dw = lo; }
+        }
+        for (k = 0; k < stage && k < c->nl; ++k) { /* met band rows above */
+            const int *rk = c->rows + (size_t)k * c->maxk;
+            for (l = 0; l < c->nrows[k]; ++l) {
+                double lw, hw, vn;
+                r = rk[l];
+                if (!c->pin_ineq[r]) continue;
+                for (i = 0; i < na && ids[i] != n + r; ++i) {}
+                if (i < na) continue;
+                for (i = kmax - nign; i < kmax && ids[i] != n + r; ++i) {}
+                if (i < kmax) continue;
+                itasc_rt_met_row_bounds(c, r, itasc_rt_row_dot(c, r, c->u), &lw, &hw);
+                vn = itasc_rt_row_dot(c, r, ut);
+                if (vn - hw > worst) { worst = vn - hw; wid = n + r; wside = 1; dw = hw; }
+                if (lw - vn > worst) { worst = lw - vn; wid = n + r; wside = -1; dw = lw; }
+            }
+        }
+        if (wid < 0) break; /* every inequality holds */
+        if (na + nign >= kmax || na >= nn) return 0;
+        /* the new active row in z: c'z <= d (side 1) or >= d (side -1) */
+        {
+            double *cr = C + (size_t)na * nn, cn = 0.0, an;
+            if (wid < n) {
+                const double *qj = c->Q + wid * n + c->rE;
+                for (k = 0; k < nn; ++k) cr[k] = qj[k] * c->isw[wid];
+                d[na] = dw - c->isw[wid] * c->up[wid];
+                an = c->isw[wid] * c->isw[wid];
+            } else {
+                const double *ar = c->at + (size_t)(wid - n) * n;
+                d[na] = dw - itasc_rt_row_m(c, wid - n, nn, cr);
+                for (an = 0.0, j = 0; j < n; ++j) an += ar[j] * c->isw[j] * ar[j] * c->isw[j];
+            }
+            for (k = 0; k < nn; ++k) cn += cr[k] * cr[k];
+            /* A row (nearly) inside the pinned span is fixed by the pinned rows, as
+             * add_row drops it for DAQP: what it misses is rounding, not a constraint. */
+            if (!(cn > ITASC_RT_DEP_TOL * ITASC_RT_DEP_TOL * an)) {
+                ids[kmax - 1 - nign++] = wid;
+                continue;
+            }
+        }
+        ids[na] = wid;
+        side[na] = wside;
+        itasc_rt_ginv(c, f, mrow, act, nn, C + (size_t)na * nn, V + (size_t)na * nn);
+        ++na;
+        for (;;) { /* the minimiser on the active set; drop a row whose multiplier is wrong */
+            double most = 0.0;
+            int drop = -1;
+            for (i = 0; i < na; ++i) {
+                const double *ci = C + (size_t)i * nn;
+                double t = -d[i];
+                for (k = 0; k < nn; ++k) t += ci[k] * z0[k];
+                cv[i] = t;
+                for (l = 0; l <= i; ++l) {
+                    const double *vl = V + (size_t)l * nn;
+                    double sil = 0.0;
+                    for (k = 0; k < nn; ++k) sil += ci[k] * vl[k];
+                    S[i * na + l] = sil;
+                }
+            }
+            if (!itasc_rt_chol_solve(S, na, na, 0.0, cv, lam)) return 0;
+            for (i = 0; i < na; ++i) {
+                const double m = lam[i] * side[i];
+                if (m < most) { most = m; drop = i; }
+            }
+            if (drop < 0 || !(most < -1e-13 * (1.0 + fabs(lam[drop])))) break;
+            for (i = drop; i + 1 < na; ++i) {
+                for (k = 0; k < nn; ++k) {
+                    C[(size_t)i * nn + k] = C[(size_t)(i + 1) * nn + k];
+                    V[(size_t)i * nn + k] = V[(size_t)(i + 1) * nn + k];
+                }
+                d[i] = d[i + 1];
+                ids[i] = ids[i + 1];
+                side[i] = side[i + 1];
+            }
+            if (--na == 0) break;
+        }
+        for (k = 0; k < nn; ++k) z[k] = z0[k];
+        for (i = 0; i < na; ++i) {
+            const double *vi = V + (size_t)i * nn;
+            for (k = 0; k < nn; ++k) z[k] -= lam[i] * vi[k];
+        }
+    }
+    if (it >= 3 * kmax + 6) return 0;
     return 1;
 }
 
@@ -908,6 +1137,7 @@ static int itasc_rt_fast_path(itasc_rt_t *c, int stage, int nn, int mk) {
     double *z = c->zr, *ut = c->hv, *a = c->ha;
     int *act = c->wsr, *side = c->wss, *jrow = c->WS;
     int *nzm = c->sense;        /* [mk] nonzeros of each m */
+    itasc_rt_gfac f;
     int i, j, k, r, round;
     for (i = 0; i < mk; ++i) {
         double *m = mrow + (size_t)i * nn;
@@ -972,7 +1202,7 @@ static int itasc_rt_fast_path(itasc_rt_t *c, int stage, int nn, int mk) {
             }
             ++na;
         }
-        if (!itasc_rt_fast_solve(c, mrow, nn, act, jrow, t, wa, dj, nzm, na, mu, z))
+        if (!itasc_rt_fast_solve(c, mrow, nn, act, jrow, t, wa, dj, nzm, na, mu, z, &f))
             return 0;
         for (j = 0; j < n; ++j) {
             const double *qj = c->Q + j * n + c->rE;
@@ -1007,24 +1237,20 @@ static int itasc_rt_fast_path(itasc_rt_t *c, int stage, int nn, int mk) {
         if (!changed) break;
         if (round >= 3) return 0;
     }
-    /* the inequalities, widened as the QP has them (solve_stage) */
-    for (j = 0; j < n; ++j) {
-        const double x = ut[j] * c->isw[j];
-        if (!(x >= itasc_rt_bound(c->lo[j]) - c->margin &&
-              x <= itasc_rt_bound(c->hi[j]) + c->margin))
+    /* the inequalities (hard bounds, met band rows above), widened as the QP has them;
+     * where one binds, the active-set step, and the band rows' sides checked again */
+    if (!itasc_rt_fast_ineq(c, stage, nn, mk, &f, mrow, act, z, ut)) return 0;
+    for (i = 0; i < mk; ++i) {
+        double v, lo, hi, tol;
+        if (side[i] == 2) continue;
+        r = rows[i];
+        v = itasc_rt_row_dot(c, r, ut);
+        lo = c->lb[r] > -ITASC_RT_BIG ? c->lb[r] : -INFINITY;
+        hi = c->ub[r] < ITASC_RT_BIG ? c->ub[r] : INFINITY;
+        tol = 1e-12 * (1.0 + fabs(v));
+        if ((side[i] == 0 && (v > hi + tol || v < lo - tol)) ||
+            (side[i] > 0 && v < hi - tol) || (side[i] < 0 && v > lo + tol))
             return 0;
-    }
-    for (k = 0; k < stage && k < c->nl; ++k) {
-        const int *rk = c->rows + (size_t)k * c->maxk;
-        for (i = 0; i < c->nrows[k]; ++i) {
-            double lw, hw, v, vn;
-            r = rk[i];
-            if (!c->pin_ineq[r]) continue;
-            v = itasc_rt_row_dot(c, r, c->u);
-            vn = itasc_rt_row_dot(c, r, ut);
-            itasc_rt_met_row_bounds(c, r, v, &lw, &hw);
-            if (!(vn >= lw && vn <= hw)) return 0;
-        }
     }
     for (j = 0; j < n; ++j) {
         c->u[j] = ut[j];
