@@ -114,6 +114,12 @@ class Pipeline:
     def lower(self, program: ir.TaskProgram) -> SymbolicProblem:
         from .symbolic.lower import lower
 
+        if not program.joints:  # a valid spec (check accepts it), but no controller
+            from .errors import BadValue, SpecErrors
+
+            raise SpecErrors([BadValue("nothing to compile: the spec has no robot with a "
+                                       "movable joint (`robot NAME from \"FILE\"`)",
+                                       program.span).diagnostic])
         with self._stage("lower"):
             return lower(program)
 

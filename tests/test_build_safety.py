@@ -231,3 +231,14 @@ def test_a_build_error_names_the_part_and_the_command(tmp_path):
                                                tmp_path / "out")
     finally:
         del os.environ["CC"]
+
+
+def test_a_spec_without_joints_checks_but_does_not_compile(tmp_path):
+    """`check` accepts a spec with no robot (it is valid); `compile` says there is nothing
+    to compile, located, with exit 1 (it used to end in an internal error)."""
+    spec = _write(tmp_path / "idle.itasc", "task idle\nconst k = 2 1/s\n")
+    assert _itascc("check", str(spec)).returncode == 0
+    run = _itascc("compile", str(spec), "-o", str(tmp_path / "o"))
+    assert run.returncode == 1
+    assert f"{spec}:1:1: error: nothing to compile" in run.stderr
+    assert "internal error" not in run.stderr

@@ -73,11 +73,6 @@ def program(ck: Context, joints: tuple[ir.Joint, ...], constraints: list[ir.Cons
                                        tasks[0].name.span).diagnostic])
     else:
         name = name_from_file(ck.source.name)
-    if not joints:
-        where = tasks[0].span if tasks else (ck.spec.items[0].span if ck.spec.items
-                                             else ck.spec.span)
-        raise SpecErrors([BadValue("nothing to control: the spec has no robot with a movable "
-                                   "joint (`robot NAME from \"FILE\"`)", where).diagnostic])
     values = {n: d.value for n, d in ck.decls.items()}
     kinds = {n: d.kind for n, d in ck.decls.items()}
 
