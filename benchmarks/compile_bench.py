@@ -128,16 +128,21 @@ def _changed(text: str, what: str) -> str:
     """The reference spec (with a limits block) after one small edit."""
     edits = {"gain": ("const k_hand = 5.0 1/s", "const k_hand = 4.0 1/s"),
              "target": ("place.z -> smooth by 0.1 m", "place.z -> smooth by 0.12 m"),
-             "limit": ("velocity arm <= 60 deg/s", "velocity arm <= 50 deg/s")}
+             "limit": ("velocity arm <= 60 deg/s", "velocity arm <= 50 deg/s"),
+             # the same gain declared a runtime parameter: its default is a table entry
+             "gain (a param)": ("param k_hand = 5.0 1/s", "param k_hand = 4.0 1/s")}
     old, new = edits[what]
     assert old in text, what
     return text.replace(old, new)
 
 
-def _reference_copy(folder: Path) -> Path:
+def _reference_copy(folder: Path, param_gain: bool = False) -> Path:
     """specs/pinch_grasp.itasc with a limits block (so that a limit can change), its model
-    paths made absolute, written into ``folder``."""
+    paths made absolute, written into ``folder``; with ``param_gain`` its gain k_hand a
+    runtime parameter instead of a constant."""
     text = (ROOT / "specs" / "pinch_grasp.itasc").read_text(encoding="utf-8")
+    if param_gain:
+        text = text.replace("const k_hand = 5.0 1/s", "param k_hand = 5.0 1/s")
     text = re.sub(r'"(models/[^"]+)"', lambda m: f'"{ROOT / "specs" / m.group(1)}"', text)
     text += "\nlimits {\n    velocity arm <= 60 deg/s\n}\n"
     folder.mkdir(parents=True, exist_ok=True)
@@ -192,10 +197,10 @@ def section_recompile(template: Path, rounds: int) -> dict:
     out: dict[str, list[tuple[float, float]]] = {}
     for rnd in range(rounds):
         cw, _ = calibrate()
-        for what in ("gain", "target", "limit", "unchanged"):
-            folder = WORK / "recompile" / what
+        for what in ("gain", "target", "limit", "gain (a param)", "unchanged"):
+            folder = WORK / "recompile" / re.sub(r"\W+", "_", what)
             shutil.rmtree(folder, ignore_errors=True)
-            spec = _reference_copy(folder)
+            spec = _reference_copy(folder, param_gain=what == "gain (a param)")
             cache = _fresh_cache(template, "recompile")
             cli_compile(spec, folder / "out", cache)
             if what != "unchanged":

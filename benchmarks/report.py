@@ -237,6 +237,9 @@ def goals(res: dict) -> list[dict]:
                   "goal": "<= 0.15x calibration",
                   "measured": ", ".join(f"{k} {rec[k]['ratio']:.2f}x ({rec[k]['wall_s']:.2f} s)"
                                         for k in ("gain", "target", "limit"))
+                              + (f"; a gain declared `param`, its default changed "
+                                 f"{rec['gain (a param)']['ratio']:.2f}x"
+                                 if "gain (a param)" in rec else "")
                               + f"; unchanged (cache hit) {rec['unchanged']['ratio']:.2f}x "
                                 f"({rec['unchanged']['wall_s']:.2f} s)",
                   "met": worst <= 0.15})
