@@ -6,7 +6,9 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: demo contacts claim2-map uncertainty uncertainty-conveyor uncertainty-range test golden lint fmt bench fuzz sanitize montecarlo robustness clean setup
+.PHONY: demo contacts claim2-map uncertainty uncertainty-conveyor uncertainty-range test \
+	golden lint fmt bench fuzz sanitize montecarlo montecarlo-wide montecarlo-ray robustness \
+	clean setup
 
 setup: $(STAMP)
 

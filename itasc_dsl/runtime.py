@@ -1,7 +1,7 @@
 """Load a built controller (``lib<name>.so`` + ``<name>.yaml``) and step it from Python.
 
     ctl = load_controller(DIR)
-    r = ctl.step(q, t, p=None)     # StepResult(qdot (NQ), y (NY), status, phase)
+    r = ctl.step(q, t, p=None)     # StepResult(qdot (NV), y (NY), status, phase)
     y, dy_dq = ctl.outputs(q, t)   # dy_dq: (NY, NQ)
     run = ctl.rollout(q0, steps=10000, h=1e-3)   # the kinematic loop inside the library
     status = ctl.measure("camera", t, z, q=None)   # a sensor reading (docs/uncertainty.md)
@@ -11,6 +11,12 @@
 and the pointers to them are computed once, so that a step costs the C step and about a
 microsecond of Python (docs/benchmarks.md). ``rollout`` runs a whole kinematic loop in one
 call.
+    q = ctl.integrate(q, r.qdot, h)  # q after moving with qdot for h seconds
+
+q has NQ entries (``manifest["joints"]``), qdot NV (``manifest["velocities"]``): they
+differ for a floating or mobile base (a quaternion in q, an angular velocity in qdot), a
+ball joint or locked joints (read, never moved); ``integrate`` is the one correct way to
+move q with qdot for all of them.
 """
 
 from __future__ import annotations
@@ -35,7 +41,7 @@ class RuntimeLoadError(ControllerLoadError):
 class StepResult(NamedTuple):
     """What one step returns (its arrays are the caller's: later steps do not change them)."""
 
-    qdot: np.ndarray  # (NQ,) joint velocities, always finite
+    qdot: np.ndarray  # (NV,) joint velocities, always finite
     y: np.ndarray  # (NY,) outputs at q (not updated on rejected input)
     status: int  # status code, see Controller.status_names / the manifest
     phase: int  # phase index after the step (a transition takes effect next step)
@@ -48,10 +54,10 @@ class StepResult(NamedTuple):
 @dataclass(frozen=True)
 class Rollout:
     """A kinematic loop run by ``Controller.rollout``: step k at ``t0 + k h`` from ``q[k]``,
-    then ``q[k + 1] = q[k] + h qdot[k]``. Arrays not asked for are None."""
+    then ``q[k + 1] = integrate(q[k], qdot[k], h)``. Arrays not asked for are None."""
 
     q: np.ndarray | None  # (steps, NQ) q at each step, before its update
-    qdot: np.ndarray | None  # (steps, NQ)
+    qdot: np.ndarray | None  # (steps, NV)
     y: np.ndarray | None  # (steps, NY)
     status: np.ndarray | None  # (steps,) status codes
     q_final: np.ndarray  # (NQ,) q after the last step's update
@@ -115,7 +121,11 @@ class Controller:
             except OSError as e:
                 raise RuntimeLoadError(f"cannot load {lib}: {e}") from None
         self.nq, self.np, self.ny = (int(self.manifest[k]) for k in ("NQ", "NP", "NY"))
+        self.nv = int(self.manifest.get("NV", self.nq))
         self.joint_names = list(self.manifest["joints"])
+        #: qdot's entries (NV): the joint names unless NV != NQ (docs/abi.md)
+        self.velocity_names = list(self.manifest.get("velocities") or self.joint_names)
+        self._blocks = [dict(b) for b in self.manifest.get("configuration") or []]
         self.output_names = list(self.manifest["outputs"])
         self.status_names = {v["value"]: k for k, v in self.manifest["status_codes"].items()}
         est = self.manifest.get("estimator") or {}
@@ -132,7 +142,7 @@ class Controller:
         # ctypes converts fastest)
         self._qbuf = np.zeros(self.nq)
         self._pbuf = np.zeros(max(self.np, 1))
-        self._qdot = np.zeros(self.nq)
+        self._qdot = np.zeros(self.nv)
         self._y = np.zeros(max(self.ny, 1))
         self._pq, self._pp, self._pqdot, self._py = (
             v.ctypes.data for v in (self._qbuf, self._pbuf, self._qdot, self._y))
@@ -217,7 +227,7 @@ class Controller:
         return _vec(p, self.np, "p")
 
     def step(self, q, t: float, p=None) -> StepResult:
-        """One control step: qdot (NQ) from q (NQ) at time t with parameters p (NP; None:
+        """One control step: qdot (NV) from q (NQ) at time t with parameters p (NP; None:
         the spec's defaults)."""
         # written for speed (docs/benchmarks.md): one copy in per input, one ctypes call,
         # one copy out per output; anything unusual goes through _vec's checks
@@ -246,10 +256,11 @@ class Controller:
 
     def rollout(self, q0, steps: int, h: float = 1e-3, t0: float = 0.0, p=None,
                 record=_RECORDS) -> Rollout:
-        """``steps`` steps of the ideal kinematic loop ``q += h qdot`` from ``q0`` (step k
-        at ``t0 + k h``), inside the library (``<name>_rollout``); ``record`` names what to
-        keep, among "q", "qdot", "y", "status". The controller's state carries on from
-        its last step, as with ``step``."""
+        """``steps`` steps of the ideal kinematic loop from ``q0`` (step k at ``t0 + k h``,
+        then q moved by qdot for h as ``integrate`` does), inside the library
+        (``<name>_rollout``); ``record`` names what to keep, among "q" (steps, NQ), "qdot"
+        (steps, NV), "y", "status". The controller's state carries on from its last step,
+        as with ``step``."""
         steps = _index(steps, 1 << 30, "steps")
         if not (np.isfinite(h) and h >= 0 and np.isfinite(t0)):
             raise UsageError(f"h must be finite and >= 0 and t0 finite, got h={h}, t0={t0}")
@@ -259,7 +270,7 @@ class Controller:
         q = _vec(q0, self.nq, "q0").copy()
         pv = self._p(p)
         out = {"q": np.zeros((steps, self.nq)) if "q" in record else None,
-               "qdot": np.zeros((steps, self.nq)) if "qdot" in record else None,
+               "qdot": np.zeros((steps, self.nv)) if "qdot" in record else None,
                "y": np.zeros((steps, self.ny)) if "y" in record else None,
                "status": np.zeros(steps, dtype=np.intc) if "status" in record else None}
         ip = ctypes.POINTER(ctypes.c_int)
@@ -325,7 +336,21 @@ class Controller:
 
     @property
     def last_level(self) -> int:
+        """The level a RELAXED or solver status is about (1-based; NLEVELS + 1: the final
+        stage), 0 otherwise. A property here; ``<name>_last_level(work)`` in C."""
         return int(self._last_level(self._work))
+
+    def integrate(self, q, qdot, h: float) -> np.ndarray:
+        """(NQ,) configuration reached from ``q`` (NQ) moving with ``qdot`` (NV) for ``h``
+        seconds: 1-dof coordinates by ``q + h qdot``; a quaternion by the exponential map
+        of its angular velocity (in the rotated frame), normalised; a free joint's position
+        by its linear velocity (in its parent's frame); a diff-drive base along the arc of
+        its forward speed and yaw rate; locked joints not at all."""
+        qv = _vec(q, self.nq, "q").copy()
+        vv = _vec(qdot, self.nv, "qdot")
+        if not self._blocks:
+            return qv + float(h) * vv
+        return integrate_blocks(self._blocks, qv, vv, float(h))
 
     def level_slack(self, level: int) -> float:
         """Largest |slack| of priority level ``level`` (1-based) at the last step."""
@@ -340,6 +365,50 @@ class Controller:
     @property
     def iterations(self) -> int:
         return int(self._iterations(self._work))
+
+
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    w1, v1, w2, v2 = a[0], a[1:], b[0], b[1:]
+    return np.r_[w1 * w2 - v1 @ v2, w1 * v2 + w2 * v1 + np.cross(v1, v2)]
+
+
+def _quat_step(quat: np.ndarray, omega: np.ndarray, h: float) -> np.ndarray:
+    """quat (x) exp(omega h / 2), omega in the rotated frame; normalised."""
+    th = float(np.linalg.norm(omega)) * h
+    half = th / 2
+    # sin(half) / |omega|, exact near 0
+    k = h / 2 * (np.sinc(half / np.pi) if th > 0 else 1.0)
+    out = _quat_mul(quat, np.r_[np.cos(half), k * omega])
+    return out / np.linalg.norm(out)
+
+
+def integrate_blocks(blocks: list[dict], q: np.ndarray, qdot: np.ndarray,
+                     h: float) -> np.ndarray:
+    """`Controller.integrate` for a manifest's `configuration` blocks."""
+    out = q.copy()
+    for b in blocks:
+        i, v, kind = int(b["q"]), int(b["v"]), b["kind"]
+        if v < 0:  # locked
+            continue
+        if kind == "ball":
+            out[i:i + 4] = _quat_step(q[i:i + 4], qdot[v:v + 3], h)
+        elif kind == "free":
+            out[i:i + 3] = q[i:i + 3] + h * qdot[v:v + 3]
+            out[i + 3:i + 7] = _quat_step(q[i + 3:i + 7], qdot[v + 3:v + 6], h)
+        elif kind == "unicycle":
+            speed, rate = qdot[v], qdot[v + 1]
+            yaw = q[i + 2]
+            if abs(rate * h) > 1e-9:  # along the arc
+                out[i] += speed / rate * (np.sin(yaw + rate * h) - np.sin(yaw))
+                out[i + 1] -= speed / rate * (np.cos(yaw + rate * h) - np.cos(yaw))
+            else:
+                out[i] += speed * h * np.cos(yaw + rate * h / 2)
+                out[i + 1] += speed * h * np.sin(yaw + rate * h / 2)
+            out[i + 2] = yaw + rate * h
+        else:  # 1-dof joints and planar bases: coordinate by coordinate
+            n = int(b["nq"])
+            out[i:i + n] = q[i:i + n] + h * qdot[v:v + n]
+    return out
 
 
 def load_controller(directory, name: str | None = None) -> Controller:

@@ -141,3 +141,26 @@ def test_step_takes_lists_columns_and_int_arrays(built):
     ctl.reset()
     r = ctl.step(np.round(q).astype(int), 0.0)
     assert r.ok and np.all(np.isfinite(r.qdot))
+
+
+@pytest.mark.slow  # one more build
+def test_rollout_moves_a_floating_base_as_integrate_does(tmp_path):
+    """examples/specs/floating_reach.itasc (NQ 12, NV 10: a quaternion in q, an angular
+    velocity in qdot): the rollout is the loop of step and Controller.integrate (the
+    Python one, which tests/test_robot_specs.py holds against MuJoCo), to rounding."""
+    spec = ROOT / "examples" / "specs" / "floating_reach.itasc"
+    Pipeline().compile_file(spec, tmp_path / "out")
+    a, b = runtime.load_controller(tmp_path / "out"), runtime.load_controller(tmp_path / "out")
+    assert (a.nq, a.nv) == (12, 10)
+    q = _q0(a)
+    qs, qdots = [], []
+    for k in range(100):
+        r = a.step(q, k * H)
+        qs.append(q.copy())
+        qdots.append(r.qdot)
+        q = a.integrate(q, r.qdot, H)
+    run = b.rollout(_q0(b), 100, H)
+    assert run.qdot.shape == (100, 10) and run.q.shape == (100, 12)
+    np.testing.assert_allclose(run.q, np.array(qs), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(run.qdot, np.array(qdots), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(run.q_final, q, rtol=0, atol=1e-12)

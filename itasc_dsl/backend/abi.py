@@ -24,9 +24,11 @@ __all__ = ["ABI_VERSION", "Status", "STATUS", "EntryPoint", "ENTRY_POINTS", "sta
 #: (``<NAME>_ABI_VERSION``), the manifest (``abi_version``) and the library
 #: (``<name>_abi_version()``). 1: the ABI before this table; 2: the table, the ABI version
 #: and the build id; 3: the estimator of uncertainty coordinates (measure, estimate,
-#: measurement_count and the MEASUREMENT_* codes; docs/uncertainty.md); 4:
-#: ``<name>_rollout`` (N kinematic steps inside the library).
-ABI_VERSION = 4
+#: measurement_count and the MEASUREMENT_* codes; docs/uncertainty.md); 4: NV (qdot's
+#: length, which differs from NQ for floating and mobile bases, ball joints and locked
+#: joints) and ``integrate``; 5: ``<name>_rollout`` (N kinematic steps inside the
+#: library).
+ABI_VERSION = 5
 
 
 @dataclass(frozen=True)
@@ -109,7 +111,7 @@ ENTRY_POINTS: tuple[EntryPoint, ...] = (
     EntryPoint("step", "int", (_WORK, ("double", "t"), ("const double *", "q"),
                                ("const double *", "p"), ("double *", "qdot"),
                                ("double *", "y")),
-               "one control step at time t: qdot (NQ) from q (NQ) and p (NP; NULL: the "
+               "one control step at time t: qdot (NV) from q (NQ) and p (NP; NULL: the "
                "spec's defaults), and the outputs y (NY; may be NULL)"),
     EntryPoint("outputs", "int", (_WORK, ("double", "t"), ("const double *", "q"),
                                   ("const double *", "p"), ("double *", "y"),
@@ -150,16 +152,22 @@ ENTRY_POINTS: tuple[EntryPoint, ...] = (
                "x or P may be NULL", since=3),
     EntryPoint("measurement_count", "int", (_CWORK, ("int", "status")),
                "how many measure() calls since init returned `status`", since=3),
+    EntryPoint("integrate", "int", (("const double *", "q"), ("const double *", "qdot"),
+                                    ("double", "h"), ("double *", "q_next")),
+               "q_next (NQ): q (NQ) moved by qdot (NV) for h seconds (quaternions by the "
+               "exponential map, normalised; locked joints unchanged); q_next may be q; "
+               "@U@_OK, or @U@_REJECTED_INPUT for NULL or non-finite input", since=4),
     EntryPoint("rollout", "int", (_WORK, ("double", "t0"), ("double", "h"), ("int", "steps"),
                                   ("double *", "q"), ("const double *", "p"),
                                   ("double *", "q_out"), ("double *", "qdot_out"),
                                   ("double *", "y_out"), ("int *", "status_out")),
                "`steps` kinematic steps: step k is @name@_step at t0 + k h from q, then q "
-               "+= h qdot; q (NQ) holds the last q on return. Records what is not NULL: "
-               "q_out and qdot_out (steps x NQ, q before step k's update), y_out (steps x "
+               "moved by qdot for h (@name@_integrate); q (NQ) holds the last q on return. "
+               "Records what is not NULL: q_out (steps x NQ, q before step k's move), "
+               "qdot_out (steps x NV), y_out (steps x "
                "NY), status_out (steps). Returns the last step's status (@U@_OK for no "
                "step), @U@_REJECTED_INPUT for a NULL q, steps < 0, or t0 or h not finite "
-               "or h < 0", since=4),
+               "or h < 0", since=5),
 )
 
 

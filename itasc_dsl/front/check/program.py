@@ -63,7 +63,8 @@ def _printable(file_name: str) -> str:
 
 
 def program(ck: Context, joints: tuple[ir.Joint, ...], constraints: list[ir.Constraint],
-             phases: tuple[ir.Phase, ...], scene: str | None) -> ir.TaskProgram:
+             phases: tuple[ir.Phase, ...], scene: str | None,
+             velocities: tuple[ir.Velocity, ...] = ()) -> ir.TaskProgram:
     tasks = [i for i in ck.spec.items if isinstance(i, syntax.Task)]
     if tasks:
         name = tasks[0].name.name
@@ -97,4 +98,4 @@ def program(ck: Context, joints: tuple[ir.Joint, ...], constraints: list[ir.Cons
         phases=phases, scene=scene, span=ck.spec.span,
         spec_dir=str(ck.source.directory.resolve()),
         uncertain=tuple(ck.uncertain), sensors=tuple(ck.sensors),
-        models=tuple(ck.robot_models[r.name] for r in of("robot")))
+        models=tuple(ck.robot_models[r.name] for r in of("robot")), velocities=velocities)

@@ -11,15 +11,16 @@
 extern "C" {
 #endif
 
-#define PINCH_GRASP_NQ 15        /* joint positions (and velocities) */
+#define PINCH_GRASP_NQ 15        /* joint coordinates: q */
+#define PINCH_GRASP_NV 15        /* joint velocities: qdot (NQ but for bases, balls, locked) */
 #define PINCH_GRASP_NP 7        /* runtime parameters */
 #define PINCH_GRASP_NY 21        /* outputs */
 #define PINCH_GRASP_NPHASES 4
 #define PINCH_GRASP_NLEVELS 2  /* priority levels (level 0, the hard bounds, not counted) */
-#define PINCH_GRASP_ABI_VERSION 4  /* the ABI of docs/abi.md this controller implements */
+#define PINCH_GRASP_ABI_VERSION 5  /* the ABI of docs/abi.md this controller implements */
 /* identifies these generated sources: the library (pinch_grasp_build_id()), this header and
  * the manifest (build_id) of one build carry the same string */
-#define PINCH_GRASP_BUILD_ID "pinch_grasp-abi4-nq15-np7-ny21-8f0459d5deaada7f"
+#define PINCH_GRASP_BUILD_ID "pinch_grasp-abi5-nq15-np7-ny21-106b46b101c06d71"
 
 /* Return codes of pinch_grasp_step / pinch_grasp_outputs / pinch_grasp_init.
  * OK and RELAXED: qdot is the solution of the cascade.  The others: qdot is the safe
@@ -55,7 +56,7 @@ enum pinch_grasp_status {
 size_t pinch_grasp_work_size(void);
 /* reset phase and internal state; returns PINCH_GRASP_OK */
 int pinch_grasp_init(void *work);
-/* one control step at time t: qdot (NQ) from q (NQ) and p (NP; NULL: the spec's
+/* one control step at time t: qdot (NV) from q (NQ) and p (NP; NULL: the spec's
  * defaults), and the outputs y (NY; may be NULL) */
 int pinch_grasp_step(void *work, double t, const double *q, const double *p, double *qdot,
                      double *y);
@@ -99,11 +100,16 @@ int pinch_grasp_measure(void *work, int sensor, double t, const double *q,
 int pinch_grasp_estimate(const void *work, double *x, double *P);
 /* how many measure() calls since init returned `status` */
 int pinch_grasp_measurement_count(const void *work, int status);
-/* `steps` kinematic steps: step k is pinch_grasp_step at t0 + k h from q, then q += h
- * qdot; q (NQ) holds the last q on return. Records what is not NULL: q_out and qdot_out
- * (steps x NQ, q before step k's update), y_out (steps x NY), status_out (steps). Returns
- * the last step's status (PINCH_GRASP_OK for no step), PINCH_GRASP_REJECTED_INPUT for a
- * NULL q, steps < 0, or t0 or h not finite or h < 0 */
+/* q_next (NQ): q (NQ) moved by qdot (NV) for h seconds (quaternions by the exponential
+ * map, normalised; locked joints unchanged); q_next may be q; PINCH_GRASP_OK, or
+ * PINCH_GRASP_REJECTED_INPUT for NULL or non-finite input */
+int pinch_grasp_integrate(const double *q, const double *qdot, double h, double *q_next);
+/* `steps` kinematic steps: step k is pinch_grasp_step at t0 + k h from q, then q moved by
+ * qdot for h (pinch_grasp_integrate); q (NQ) holds the last q on return. Records what is
+ * not NULL: q_out (steps x NQ, q before step k's move), qdot_out (steps x NV), y_out
+ * (steps x NY), status_out (steps). Returns the last step's status (PINCH_GRASP_OK for no
+ * step), PINCH_GRASP_REJECTED_INPUT for a NULL q, steps < 0, or t0 or h not finite or h <
+ * 0 */
 int pinch_grasp_rollout(void *work, double t0, double h, int steps, double *q,
                         const double *p, double *q_out, double *qdot_out, double *y_out,
                         int *status_out);

@@ -21,11 +21,11 @@
 static const double pinch_grasp_p_default[7] = {
     0.55, 0.2, 0.15, 1.0, 0.0, 0.0, 0.0
 };
-static const double pinch_grasp_sw[PINCH_GRASP_NQ] = {
+static const double pinch_grasp_sw[PINCH_GRASP_NV] = {
     1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0,
     1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0
 };
-static const double pinch_grasp_isw[PINCH_GRASP_NQ] = {
+static const double pinch_grasp_isw[PINCH_GRASP_NV] = {
     1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0,
     1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0
 };
@@ -1465,9 +1465,9 @@ struct pinch_grasp_work_s {
     int need_phase;
     double level_slack[PINCH_GRASP_NL1];
     /* QP data of the current step, from pinch_grasp_data */
-    double at[PINCH_GRASP_NQ * PINCH_GRASP_NR1]; /* A transposed: row r of A at at[r*NQ] */
+    double at[PINCH_GRASP_NV * PINCH_GRASP_NR1]; /* A transposed: row r of A at at[r*NV] */
     double lb[PINCH_GRASP_NR1], ub[PINCH_GRASP_NR1], w[PINCH_GRASP_NR1];
-    double lo[PINCH_GRASP_NQ], hi[PINCH_GRASP_NQ];
+    double lo[PINCH_GRASP_NV], hi[PINCH_GRASP_NV];
     double y[PINCH_GRASP_NY1], cond[PINCH_GRASP_NC1];
     double y0[PINCH_GRASP_NY1];    /* outputs when the current phase started (relative targets) */
     int y0_valid;
@@ -1475,20 +1475,20 @@ struct pinch_grasp_work_s {
     double vrow[PINCH_GRASP_NR1];      /* A qdot of each row at its level's solution */
     int pin_ineq[PINCH_GRASP_NR1];     /* row met by its level: an inequality in the levels below */
     int bstate[PINCH_GRASP_NR1];       /* side of its band a row ended on at its last solve */
-    int jpin[PINCH_GRASP_NQ];          /* joints fixed by pinned joint rows (this step) */
-    double qdot_ok[PINCH_GRASP_NQ];    /* solution of the last QP that succeeded */
+    int jpin[PINCH_GRASP_NV];          /* joints fixed by pinned joint rows (this step) */
+    double qdot_ok[PINCH_GRASP_NV];    /* solution of the last QP that succeeded */
     /* null-space elimination of the pinned equalities, in u = sqrt(Wq) qdot */
-    double Q[PINCH_GRASP_NQ * PINCH_GRASP_NQ]; /* orthonormal; columns 0..rE-1 span the pinned rows */
-    double up[PINCH_GRASP_NQ], u[PINCH_GRASP_NQ];
-    double ha[PINCH_GRASP_NQ], hb[PINCH_GRASP_NQ], hv[PINCH_GRASP_NQ];
-    int hidx[PINCH_GRASP_NQ];          /* nonzeros of a Householder vector */
-    int iscr[PINCH_GRASP_NQ];
+    double Q[PINCH_GRASP_NV * PINCH_GRASP_NV]; /* orthonormal; columns 0..rE-1 span the pinned rows */
+    double up[PINCH_GRASP_NV], u[PINCH_GRASP_NV];
+    double ha[PINCH_GRASP_NV], hb[PINCH_GRASP_NV], hv[PINCH_GRASP_NV];
+    int hidx[PINCH_GRASP_NV];          /* nonzeros of a Householder vector */
+    int iscr[PINCH_GRASP_NV];
     /* one QP, in the scaled variables zeta */
-    double M[PINCH_GRASP_NVMAX * (PINCH_GRASP_NQ + PINCH_GRASP_NR1)];
-    double dupper[PINCH_GRASP_NQ + PINCH_GRASP_NR1], dlower[PINCH_GRASP_NQ + PINCH_GRASP_NR1];
-    int sense[PINCH_GRASP_NQ + PINCH_GRASP_NR1];
+    double M[PINCH_GRASP_NVMAX * (PINCH_GRASP_NV + PINCH_GRASP_NR1)];
+    double dupper[PINCH_GRASP_NV + PINCH_GRASP_NR1], dlower[PINCH_GRASP_NV + PINCH_GRASP_NR1];
+    int sense[PINCH_GRASP_NV + PINCH_GRASP_NR1];
     double zeta[PINCH_GRASP_NVMAX], xold[PINCH_GRASP_NVMAX];
-    double x[PINCH_GRASP_NQ];
+    double x[PINCH_GRASP_NV];
     double lam[PINCH_GRASP_NVMAX + 1], lam_star[PINCH_GRASP_NVMAX + 1];
     double D[PINCH_GRASP_NVMAX + 1], xldl[PINCH_GRASP_NVMAX + 1], zldl[PINCH_GRASP_NVMAX + 1];
     int WS[PINCH_GRASP_NVMAX + 1];
@@ -1496,7 +1496,7 @@ struct pinch_grasp_work_s {
     /* polishing on DAQP's working set (refine) and the primal fallback */
     double qw[PINCH_GRASP_NVMAX * PINCH_GRASP_NVMAX], lw[PINCH_GRASP_NVMAX * PINCH_GRASP_NVMAX];
     double bw[PINCH_GRASP_NVMAX], zr[PINCH_GRASP_NVMAX], dz[PINCH_GRASP_NVMAX];
-    int wsr[PINCH_GRASP_NQ + PINCH_GRASP_NR1 + 1], wss[PINCH_GRASP_NVMAX + 1];
+    int wsr[PINCH_GRASP_NV + PINCH_GRASP_NR1 + 1], wss[PINCH_GRASP_NVMAX + 1];
     DAQPSettings settings;
     DAQPProblem qp;
     DAQPWorkspace daqp;
@@ -1515,7 +1515,7 @@ size_t pinch_grasp_work_size(void) { return sizeof(pinch_grasp_work_t); }
 /* The kernel's view of this step: the phase's row tables and pointers into w (the buffer
  * may have moved since the last step, so they are set again every time). */
 static void pinch_grasp_bind(pinch_grasp_work_t *w, itasc_rt_t *c) {
-    c->n = PINCH_GRASP_NQ;
+    c->n = PINCH_GRASP_NV; /* the QP is in qdot: NV entries */
     c->nl = PINCH_GRASP_NLEVELS;
     c->maxk = PINCH_GRASP_MAXK;
     c->iter_cap = PINCH_GRASP_ITER_CAP;
@@ -1685,7 +1685,7 @@ static void pinch_grasp_safe_qdot(pinch_grasp_work_t *w, const double *q, const 
     int i;
     const casadi_real *arg[PINCH_GRASP_SZ_ARG];
     casadi_real *res[PINCH_GRASP_SZ_RES];
-    for (i = 0; i < PINCH_GRASP_NQ; ++i) qdot[i] = 0.0;
+    for (i = 0; i < PINCH_GRASP_NV; ++i) qdot[i] = 0.0;
     if (!pinch_grasp_q_usable(q)) return;
     if (!p || !pinch_grasp_all_finite(p, PINCH_GRASP_NP)) p = pinch_grasp_p_default;
     arg[0] = q;
@@ -1693,7 +1693,7 @@ static void pinch_grasp_safe_qdot(pinch_grasp_work_t *w, const double *q, const 
     res[0] = w->lo;
     res[1] = w->hi;
     if (pinch_grasp_bounds(arg, res, w->cg_iw, w->cg_w, 0)) return;
-    for (i = 0; i < PINCH_GRASP_NQ; ++i)
+    for (i = 0; i < PINCH_GRASP_NV; ++i)
         if (isfinite(w->lo[i]) && isfinite(w->hi[i]) && w->lo[i] <= w->hi[i])
             qdot[i] = itasc_rt_clip(0.0, w->lo[i], w->hi[i]);
 }
@@ -1716,17 +1716,17 @@ static int pinch_grasp_verify(pinch_grasp_work_t *w, const double *qdot, int rel
     for (k = 0; k < (relaxed ? relaxed - 1 : PINCH_GRASP_NLEVELS); ++k) {
         for (i = 0; i < pinch_grasp_nrows[ph][k]; ++i) {
             const int r = pinch_grasp_rows[ph][k][i];
-            const double *a = w->at + (size_t)r * PINCH_GRASP_NQ;
+            const double *a = w->at + (size_t)r * PINCH_GRASP_NV;
             double v = 0.0, size = 0.0, cl;
             if (pinch_grasp_row_joint[r] >= 0) {
                 j = pinch_grasp_row_joint[r];
                 v = a[j] * qdot[j];
             } else {
-                for (j = 0; j < PINCH_GRASP_NQ; ++j) v += a[j] * qdot[j];
+                for (j = 0; j < PINCH_GRASP_NV; ++j) v += a[j] * qdot[j];
             }
             cl = v < w->lb[r] ? w->lb[r] : v > w->ub[r] ? w->ub[r] : v;
             if (!(fabs(cl - v) > PINCH_GRASP_RELAX_TOL)) continue;
-            for (j = 0; j < PINCH_GRASP_NQ; ++j) size += fabs(a[j]);
+            for (j = 0; j < PINCH_GRASP_NV; ++j) size += fabs(a[j]);
             if (fabs(cl - v) > PINCH_GRASP_RELAX_TOL + ITASC_RT_RETRY_TOL * size) {
                 if (fabs(cl - v) > w->level_slack[k]) w->level_slack[k] = fabs(cl - v);
                 w->last_constraint = pinch_grasp_row_constraint[r];
@@ -1750,7 +1750,7 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
 
     if (!qdot) return PINCH_GRASP_REJECTED_INPUT;
     if (!w) {
-        for (i = 0; i < PINCH_GRASP_NQ; ++i) qdot[i] = 0.0;
+        for (i = 0; i < PINCH_GRASP_NV; ++i) qdot[i] = 0.0;
         return PINCH_GRASP_NOT_INITIALIZED;
     }
     w->iterations = 0;
@@ -1817,10 +1817,10 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
         for (i = 0; i < pinch_grasp_nrows[w->phase][k]; ++i) {
             const int r = pinch_grasp_rows[w->phase][k][i];
             if (isnan(w->lb[r]) || isnan(w->ub[r]) || !isfinite(w->w[r]) || !(w->w[r] > 0.0) ||
-                (pinch_grasp_row_joint[r] < 0 && !pinch_grasp_all_finite(w->at + (size_t)r * PINCH_GRASP_NQ, PINCH_GRASP_NQ)))
+                (pinch_grasp_row_joint[r] < 0 && !pinch_grasp_all_finite(w->at + (size_t)r * PINCH_GRASP_NV, PINCH_GRASP_NV)))
                 return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_NONFINITE_DATA);
         }
-    if (!pinch_grasp_all_finite(w->lo, PINCH_GRASP_NQ) || !pinch_grasp_all_finite(w->hi, PINCH_GRASP_NQ) ||
+    if (!pinch_grasp_all_finite(w->lo, PINCH_GRASP_NV) || !pinch_grasp_all_finite(w->hi, PINCH_GRASP_NV) ||
         !pinch_grasp_all_finite(w->y, PINCH_GRASP_NY) || !pinch_grasp_all_finite(w->cond, PINCH_GRASP_NC))
         return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_NONFINITE_DATA);
     /* A row whose bounds cross (lower > upper: a band from p upside down) cannot be met by
@@ -1871,7 +1871,7 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
             w->last_constraint = -1;
             break;
         }
-        for (i = 0; i < PINCH_GRASP_NQ; ++i) w->qdot_ok[i] = w->x[i];
+        for (i = 0; i < PINCH_GRASP_NV; ++i) w->qdot_ok[i] = w->x[i];
         solved = 1;
         w->solved_any = 1;
         if (k < PINCH_GRASP_NLEVELS) {
@@ -1904,7 +1904,7 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
     for (k = 0; k < PINCH_GRASP_NLEVELS; ++k) w->need[k] = w->need_new[k];
     w->need_phase = w->phase;
     if (solved) {
-        for (i = 0; i < PINCH_GRASP_NQ; ++i) qdot[i] = itasc_rt_clip(w->qdot_ok[i], w->lo[i], w->hi[i]);
+        for (i = 0; i < PINCH_GRASP_NV; ++i) qdot[i] = itasc_rt_clip(w->qdot_ok[i], w->lo[i], w->hi[i]);
         if (status == PINCH_GRASP_OK) relaxed_level = pinch_grasp_verify(w, qdot, relaxed_level);
     } else {
         pinch_grasp_safe_qdot(w, q, p, qdot);
@@ -1999,23 +1999,33 @@ int pinch_grasp_measurement_count(const void *work, int status) {
 
 /* ---- kinematic rollout (codegen/rollout.c.in): many steps in one call ---- */
 
-/* `steps` steps of the ideal kinematic loop q += h qdot (a simulation, a planner's
- * rollout, a test), with step k at t0 + k h; what the caller asks for is recorded. One
- * call instead of one per step: from Python the loop then costs what it costs in C. */
+/* `steps` steps of the ideal kinematic loop (a simulation, a planner's rollout, a test):
+ * step k at t0 + k h, then q moved by qdot for h (pinch_grasp_integrate: q += h qdot, bases and
+ * ball joints on their manifolds); what the caller asks for is recorded. One call instead
+ * of one per step: from Python the loop then costs what it costs in C. */
 int pinch_grasp_rollout(void *work, double t0, double h, int steps, double *q, const double *p,
                double *q_out, double *qdot_out, double *y_out, int *status_out) {
     pinch_grasp_work_t *w = pinch_grasp_checked(work);
-    double qdot[PINCH_GRASP_NQ], y[PINCH_GRASP_NY1];
-    int k, i, status = PINCH_GRASP_OK;
+    double qdot[PINCH_GRASP_NV], y[PINCH_GRASP_NY1];
+    int k, status = PINCH_GRASP_OK;
     if (!w) return PINCH_GRASP_NOT_INITIALIZED;
     if (!q || steps < 0 || !isfinite(t0) || !isfinite(h) || h < 0.0) return PINCH_GRASP_REJECTED_INPUT;
     for (k = 0; k < steps; ++k) {
         if (q_out) memcpy(q_out + (size_t)k * PINCH_GRASP_NQ, q, sizeof(double) * PINCH_GRASP_NQ);
         status = pinch_grasp_step(work, t0 + k * h, q, p, qdot, y);
-        if (qdot_out) memcpy(qdot_out + (size_t)k * PINCH_GRASP_NQ, qdot, sizeof(double) * PINCH_GRASP_NQ);
+        if (qdot_out) memcpy(qdot_out + (size_t)k * PINCH_GRASP_NV, qdot, sizeof(double) * PINCH_GRASP_NV);
         if (y_out && PINCH_GRASP_NY > 0) memcpy(y_out + (size_t)k * PINCH_GRASP_NY, y, sizeof(double) * PINCH_GRASP_NY);
         if (status_out) status_out[k] = status;
-        for (i = 0; i < PINCH_GRASP_NQ; ++i) q[i] += h * qdot[i];
+        pinch_grasp_integrate(q, qdot, h, q);
     }
     return status;
+}
+
+int pinch_grasp_integrate(const double *q, const double *qdot, double h, double *q_next) {
+    int i;
+    if (!q || !qdot || !q_next || !isfinite(h) || !pinch_grasp_all_finite(q, PINCH_GRASP_NQ) ||
+        !pinch_grasp_all_finite(qdot, PINCH_GRASP_NV))
+        return PINCH_GRASP_REJECTED_INPUT;
+    for (i = 0; i < PINCH_GRASP_NQ; ++i) q_next[i] = q[i] + h * qdot[i];
+    return PINCH_GRASP_OK;
 }
