@@ -9,6 +9,7 @@ bug: the message asks for a report, no traceback unless ``ITASC_DEBUG=1``).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 import traceback
@@ -16,7 +17,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from .errors import ItascError, SpecErrors, UsageError
-from .front.diagnostics import Diagnostic, render
+from .front.diagnostics import Diagnostic, printable, render
 from .front.source import Source
 from .version import __version__
 
@@ -34,15 +35,25 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     except ItascError as e:
         where = f"{e.span}: " if e.span is not None else ""
-        print(f"itascc: {where}error: {e.message}", file=sys.stderr)
+        # a path or a name from the spec may hold terminal escapes: never print them raw
+        print(printable(f"itascc: {where}error: {e.message}", keep="\n\t"), file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print("itascc: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `itascc ... | head`: the reader has gone; say nothing
+        with contextlib.suppress(OSError, ValueError, AttributeError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
+    except OSError as e:  # a folder that cannot be written, a full disk: not a bug
+        what = f" `{e.filename}`" if e.filename else ""
+        print(printable(f"itascc: error: cannot write or read{what}: {e.strerror or e}"),
+              file=sys.stderr)
+        return 1
     except Exception as e:  # noqa: BLE001 - last line of defence: no traceback for users
         if os.environ.get("ITASC_DEBUG"):
             traceback.print_exc()
-        print(f"itascc: internal error: {type(e).__name__}: {e}\n"
+        print(printable(f"itascc: internal error: {type(e).__name__}: {e}", keep="\n") + "\n"
               "This is a bug in itascc; please report it with the spec "
               "(set ITASC_DEBUG=1 for a traceback).", file=sys.stderr)
         return 3
@@ -65,8 +76,9 @@ def _parser() -> argparse.ArgumentParser:
     def spec_arg(c: argparse.ArgumentParser) -> None:
         c.add_argument("spec", metavar="SPEC", help="the .itasc file")
         c.add_argument("--set", metavar="NAME=VALUE", action="append", default=[],
-                       help="override a flag (on/off) or a constant (a number in SI units); "
-                            "may be repeated")
+                       help="override a flag (on/off) or a constant (a value, with a unit that "
+                            "fits the constant's, e.g. `k=2 1/s`, or a plain number in SI "
+                            "units); may be repeated")
 
     c = command("check", "check a spec; print every error and warning", _check)
     spec_arg(c)
@@ -176,9 +188,25 @@ def _load(args: argparse.Namespace) -> tuple[Source, object]:
     return source, pipe.parse(source)
 
 
+def _other_sources(diags: Sequence[Diagnostic], source: Source | None) -> dict[str, Source]:
+    """The texts of the other files the diagnostics point into (imported specs), read
+    again by the names they carry, so that their carets are drawn from the right file."""
+    from .front.parser import read_source
+
+    if source is None:  # the spec itself could not be read: it imported nothing
+        return {}
+    names = {sp.file for d in diags for sp in (d.span, *(n.span for n in d.notes))}
+    out = {}
+    for name in names - {source.name}:
+        with contextlib.suppress(ItascError):
+            out[name] = read_source(name)
+    return out
+
+
 def _print_diagnostics(diags: Sequence[Diagnostic], source: Source | None) -> None:
+    others = _other_sources(diags, source)
     for d in diags:
-        print(render(d, source), file=sys.stderr)
+        print(render(d, source, others), file=sys.stderr)
     errors = sum(1 for d in diags if d.severity == "error")
     warnings = len(diags) - errors
     parts = []
@@ -215,17 +243,40 @@ def _fmt(args: argparse.Namespace) -> int:
         return 0 if text == source.text else 1
     if args.in_place:
         if text != source.text:
-            path = Path(args.spec)
-            tmp = path.with_name(path.name + ".itascc-tmp")
-            try:
-                tmp.write_text(text, encoding="utf-8")
-                os.replace(tmp, path)
-            except OSError as e:
-                tmp.unlink(missing_ok=True)
-                raise UsageError(f"cannot rewrite `{path}`: {e.strerror or e}") from None
+            _rewrite(Path(args.spec), text)
         return 0
     sys.stdout.write(text)
     return 0
+
+
+def _rewrite(path: Path, text: str) -> None:
+    """Replace the contents of ``path`` by ``text`` atomically, as ``fmt -i`` does.
+
+    A symlink is written through to its target (and stays a symlink); the new file keeps
+    the old one's permission bits (and owner, where allowed); the temporary file is made
+    by ``mkstemp`` in the target's folder (unpredictable name, O_EXCL, mode 0600 until it
+    is complete), so that no other file can be overwritten through it."""
+    import stat
+    import tempfile
+
+    real = Path(os.path.realpath(path))
+    tmp = None
+    try:
+        st = os.stat(real)
+        fd, tmp = tempfile.mkstemp(dir=real.parent, prefix=f".{real.name}.", suffix=".tmp")
+        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, stat.S_IMODE(st.st_mode))
+        with contextlib.suppress(OSError):  # only root may give a file away
+            os.chown(tmp, st.st_uid, st.st_gid)
+        os.replace(tmp, real)
+    except OSError as e:
+        if tmp is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+        raise UsageError(f"cannot rewrite `{path}`: {e.strerror or e}") from None
 
 
 def _dump(args: argparse.Namespace) -> int:
@@ -270,7 +321,8 @@ def _compile(args: argparse.Namespace) -> int:
     dt = time.perf_counter() - t0
     name = built.name
     how = " (from the build cache)" if built.cached else ""
-    print(f"itascc: wrote {out}/{name}.c, .h, .yaml and lib{name}.so in {dt:.2f} s{how}",
+    print(printable(f"itascc: wrote {out}/{name}.c, .h, .yaml and lib{name}.so in {dt:.2f} s"
+                    f"{how}"),
           file=sys.stderr)
     if args.timings:
         for stage, seconds in pipe.timings.items():
@@ -343,15 +395,37 @@ def _analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+#: `itascc run`: the largest control rate and number of control steps (the trace buffers
+#: hold every step: 1e7 steps of a 15-joint spec are about 5 GB)
+MAX_RATE_HZ = 1e6
+MAX_STEPS = 1e7
+
+
+def _check_timing(rate: float, duration: float | None) -> None:
+    """Refuse a control rate or duration that no run can have (UsageError)."""
+    import math
+
+    if not (math.isfinite(rate) and 0 < rate <= MAX_RATE_HZ):
+        raise UsageError(f"--rate must be a rate in (0, {MAX_RATE_HZ:g}] Hz, got {rate:g}")
+    if duration is None:
+        return
+    if not (math.isfinite(duration) and duration >= 0):
+        raise UsageError(f"--duration must be a time >= 0 s, got {duration:g}")
+    if duration * rate > MAX_STEPS:
+        raise UsageError(f"--duration {duration:g} s at {rate:g} Hz is {duration * rate:g} "
+                         f"control steps; the limit is {MAX_STEPS:g}")
+
+
 def _run(args: argparse.Namespace) -> int:
     from .sim.loop import run_spec
 
+    _check_timing(args.rate, args.duration)
     _checked(args)  # report spec errors before anything is built
     result = run_spec(args.spec, Path(args.out), scene=args.scene, duration=args.duration,
                       rate_hz=args.rate, overrides=_overrides(args),
                       progress=not args.no_progress, view=args.view,
                       package_path=args.package_path)
-    print(f"itascc: wrote {result.trace_path}", file=sys.stderr)
+    print(printable(f"itascc: wrote {result.trace_path}"), file=sys.stderr)
     return 0
 
 

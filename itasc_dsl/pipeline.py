@@ -166,10 +166,10 @@ class Pipeline:
         key = None
         if cache is not None:
             from .backend import cache as cache_mod
-            from .backend.toolchain import CFLAGS, find_cc
+            from .backend.toolchain import CFLAGS, cc_command
 
             with self._stage("cache"):
-                key = cache_mod.build_key(source, spec, self.overrides, defines, find_cc(),
+                key = cache_mod.build_key(source, spec, self.overrides, defines, cc_command(),
                                           CFLAGS)
                 entry = cache.get_build(key) if key else None
             if entry is not None:

@@ -327,7 +327,7 @@ def test_status_codes_match_the_abi(ctl):
                      "not_initialized": NOT_INIT,
                      # measure() only (docs/uncertainty.md)
                      "measurement_gated": 8, "measurement_late": 9,
-                     "measurement_unusable": 10}
+                     "measurement_unusable": 10, "done": 11}
 
 
 def test_rejected_input_leaves_the_clock_unchanged(fresh):

@@ -26,9 +26,9 @@ __all__ = ["ABI_VERSION", "Status", "STATUS", "EntryPoint", "ENTRY_POINTS", "sta
 #: and the build id; 3: the estimator of uncertainty coordinates (measure, estimate,
 #: measurement_count and the MEASUREMENT_* codes; docs/uncertainty.md); 4: NV (qdot's
 #: length, which differs from NQ for floating and mobile bases, ball joints and locked
-#: joints) and ``integrate``; 5: ``<name>_rollout`` (N kinematic steps inside the
-#: library).
-ABI_VERSION = 5
+#: joints) and ``integrate``; 5: the status DONE (a phase's `finish when` has held); 6:
+#: ``<name>_rollout`` (N kinematic steps inside the library).
+ABI_VERSION = 6
 
 
 @dataclass(frozen=True)
@@ -82,6 +82,11 @@ STATUS: tuple[Status, ...] = (
            "measure: the model does not apply to the reading here (a range whose modelled "
            "ray misses the object, a singular innovation covariance): not used",
            "measure: its model does not apply here (a modelled ray that misses): not used"),
+    Status("DONE", 11,
+           "solved, and the task is finished: a phase's `finish when` condition has held "
+           "(at this step or before, since init or set_phase); qdot as for OK",
+           "solved, and the task is finished (a phase's `finish when` has held since "
+           "@name@_init or @name@_set_phase)"),
 )
 
 
@@ -167,7 +172,7 @@ ENTRY_POINTS: tuple[EntryPoint, ...] = (
                "qdot_out (steps x NV), y_out (steps x "
                "NY), status_out (steps). Returns the last step's status (@U@_OK for no "
                "step), @U@_REJECTED_INPUT for a NULL q, steps < 0, or t0 or h not finite "
-               "or h < 0", since=5),
+               "or h < 0", since=6),
 )
 
 

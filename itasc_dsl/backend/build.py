@@ -31,7 +31,7 @@ from ..errors import BuildError
 from . import cache as cache_mod
 from . import emit as em
 from .install import BuildResult, install, staging
-from .toolchain import CFLAGS, SINGLE_TU_OPT, find_cc
+from .toolchain import CFLAGS, SINGLE_TU_OPT, cc_command, find_cc  # noqa: F401 - find_cc re-exported
 
 _TIMEOUT_S = 300
 
@@ -51,8 +51,11 @@ def daqp_static_lib() -> Path:
 
 def _write(path: Path, text: str) -> None:
     # newline="\n" and utf-8 so that the bytes do not depend on the platform
-    with open(path, "w", encoding="utf-8", newline="\n") as f:
-        f.write(text)
+    try:
+        with open(path, "w", encoding="utf-8", newline="\n") as f:
+            f.write(text)
+    except OSError as e:  # a read-only folder, a full disk: the user's to fix, not a bug
+        raise BuildError(f"cannot write `{path}`: {e.strerror or e}") from None
 
 
 def _daqp_lib() -> Path:
@@ -113,8 +116,8 @@ def _wait(jobs: Sequence[_Job]) -> None:
             job.err.close()
 
 
-def _link_cmd(cc: str, library: Path, inputs: Sequence[Path]) -> list[str]:
-    return [cc, "-shared", "-o", str(library), *map(str, inputs), str(_daqp_lib()), "-lm",
+def _link_cmd(cc: Sequence[str], library: Path, inputs: Sequence[Path]) -> list[str]:
+    return [*cc, "-shared", "-o", str(library), *map(str, inputs), str(_daqp_lib()), "-lm",
             # DAQP's symbols stay inside the library: two controllers loaded in one process
             # each keep their own copy instead of sharing whichever was loaded first
             "-Wl,--exclude-libs,ALL"]
@@ -124,8 +127,8 @@ def compile_c(c_file: Path, library: Path, include_dirs=(), defines=()) -> None:
     """``gcc -shared`` one generated translation unit (``<name>.c`` as a user would build
     it) into ``library``; ``defines`` are extra ``-D`` macros (the tests'
     ITASC_FALLBACK_ONLY, see codegen/kernel.c.in)."""
-    cc = find_cc()
-    cmd = [cc, *CFLAGS, SINGLE_TU_OPT, *[f"-D{m}" for m in defines], "-c",
+    cc = cc_command()
+    cmd = [*cc, *CFLAGS, SINGLE_TU_OPT, *[f"-D{m}" for m in defines], "-c",
            "-I", str(daqp_include_dir()), *[f"-I{d}" for d in include_dirs],
            "-o", str(library) + ".o", str(c_file)]
     _wait([_start(cmd, c_file.name)])
@@ -153,7 +156,7 @@ def kernel_object(cache: cache_mod.BuildCache, defines: Sequence[str] = ()) -> P
     """Where the QP kernel's object is (or would be) in ``cache`` (benchmarks)."""
     part = em.kernel_part()
     flags = _part_flags(part, defines)
-    key = _part_key(cache, cache_mod.compiler_identity(find_cc()), part, flags, "")
+    key = _part_key(cache, cache_mod.compiler_identity(cc_command()), part, flags, "")
     return cache.root / "objects" / f"{key}.o"
 
 
@@ -161,7 +164,7 @@ def _compile_parts(sources: em.EmittedSources, stage: Path, defines: Sequence[st
                    cache: cache_mod.BuildCache | None) -> tuple[list[Path], dict[str, str]]:
     """Objects of every part in ``stage`` (from the cache where they exist), compiled in
     parallel; returns them in link order and what came from where."""
-    cc = find_cc()
+    cc = cc_command()
     ident = cache_mod.compiler_identity(cc) if cache is not None else ""
     inc = str(daqp_include_dir())
     objects, todo, how = [], [], {}
@@ -180,7 +183,7 @@ def _compile_parts(sources: em.EmittedSources, stage: Path, defines: Sequence[st
         src = stage / f"part-{part.name}.c"
         obj = stage / f"part-{part.name}.o"
         _write(src, part.text)
-        cmd = [cc, *flags, "-c", "-I", inc, "-o", str(obj), str(src)]
+        cmd = [*cc, *flags, "-c", "-I", inc, "-o", str(obj), str(src)]
         todo.append((part, cmd, obj, key))
         objects.append(obj)
         how[part.name] = "compiled"
@@ -204,7 +207,10 @@ def _compile_parts(sources: em.EmittedSources, stage: Path, defines: Sequence[st
 
 
 def write_sources(sources: em.EmittedSources, out_dir: Path) -> tuple[Path, Path, Path]:
-    out_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise BuildError(f"cannot create `{out_dir}`: {e.strerror or e}") from None
     c_file = out_dir / f"{sources.name}.c"
     h_file = out_dir / f"{sources.name}.h"
     m_file = out_dir / f"{sources.name}.yaml"
@@ -227,7 +233,7 @@ def build(sources: em.EmittedSources, out_dir: Path, defines=(),
         library = stage / f"lib{name}.so"
         if sources.parts:
             objects, how = _compile_parts(sources, stage, defines, cache)
-            link = _link_cmd(find_cc(), library, objects)
+            link = _link_cmd(cc_command(), library, objects)
             _wait([_start(link, library.name)])
         else:  # sources made without parts: the single translation unit
             compile_c(c_file, library, defines=defines)

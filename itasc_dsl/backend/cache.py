@@ -68,24 +68,26 @@ def _sha(*chunks: bytes | str) -> str:
 
 
 @functools.lru_cache(maxsize=8)
-def _compiler_identity(path: str, mtime: int, size: int) -> str:
+def _compiler_identity(cmd: tuple[str, ...], mtime: int, size: int) -> str:
+    # through the whole command: `ccache gcc --version` is gcc's version
     try:
-        out = subprocess.run([path, "--version"], capture_output=True, text=True, timeout=30)
-        machine = subprocess.run([path, "-dumpmachine"], capture_output=True, text=True,
+        out = subprocess.run([*cmd, "--version"], capture_output=True, text=True, timeout=30)
+        machine = subprocess.run([*cmd, "-dumpmachine"], capture_output=True, text=True,
                                  timeout=30)
     except (OSError, subprocess.SubprocessError):
-        return f"{path} (unknown)"
+        return f"{' '.join(cmd)} (unknown)"
     first = (out.stdout.splitlines() or ["?"])[0]
-    return f"{path} {size} {mtime} {first} {machine.stdout.strip()}"
+    return f"{' '.join(cmd)} {size} {mtime} {first} {machine.stdout.strip()}"
 
 
-def compiler_identity(cc: str) -> str:
-    """The compiler at path ``cc``: its version line, target and file identity."""
+def compiler_identity(cc: Sequence[str]) -> str:
+    """The compiler command ``cc`` (its program's path first, toolchain.cc_command): its
+    version line, target and the program's file identity."""
     try:
-        st = os.stat(cc)
+        st = os.stat(cc[0])
     except OSError:
-        return f"{cc} (missing)"
-    return _compiler_identity(cc, st.st_mtime_ns, st.st_size)
+        return f"{' '.join(cc)} (missing)"
+    return _compiler_identity(tuple(cc), st.st_mtime_ns, st.st_size)
 
 
 @functools.lru_cache(maxsize=1)
@@ -145,7 +147,7 @@ def files_read(source: Source, spec: syntax.Spec) -> list[Path]:
 
 
 def build_key(source: Source, spec: syntax.Spec, overrides: Mapping[str, str],
-              defines: Sequence[str], cc: str, cflags: Sequence[str]) -> str | None:
+              defines: Sequence[str], cc: Sequence[str], cflags: Sequence[str]) -> str | None:
     """The key of a whole build, or None if one of its inputs cannot be read (the build
     then runs without the cache and reports the problem itself)."""
     chunks: list[bytes | str] = [code_fingerprint(), compiler_identity(cc), *cflags, "|",

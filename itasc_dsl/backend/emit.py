@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import yaml
 
+from ..front.ir import JOINT_WEIGHT_RANGE
 from ..resources import codegen_dir
 from ..symbolic import synthesis as ctl
 from . import abi
@@ -167,9 +168,12 @@ def _tables(syn: ctl.Synthesis, P: str, U: str) -> str:
     )
     # sqrt(wq) and its inverse, as C computes them (both correctly rounded in IEEE 754):
     # the cascade scales by them, and they cost a square root and a division a joint
-    sw = [math.sqrt(float(w)) for w in pr.joint_weights]
-    out.append(f"static const double {P}sw[{U}_NV] = {_array(sw, _num)};")
-    out.append(f"static const double {P}isw[{U}_NV] = {_array([1.0 / v for v in sw], _num)};")
+    # (runtime weights: the step computes them from the data function's wq)
+    if not syn.uses_wq:
+        sw = [math.sqrt(float(w)) for w in pr.joint_weights]
+        out.append(f"static const double {P}sw[{U}_NV] = {_array(sw, _num)};")
+        out.append(f"static const double {P}isw[{U}_NV] = "
+                   f"{_array([1.0 / v for v in sw], _num)};")
     windows = _reading_windows(syn)
     out.append(f"static const double {P}q_accept_lo[{U}_NQ] = "
                f"{_array([w[0] for w in windows], _num)};")
@@ -206,6 +210,11 @@ def _tables(syn: ctl.Synthesis, P: str, U: str) -> str:
         + ",\n".join("  {" + ", ".join(f"{{{a}, {b}}}" for a, b in ph) + "}" for ph in trans)
         + "\n};"
     )
+    # `finish when` of each phase (a condition index, -1: none) and each monitor's condition
+    out.append(f"static const int {P}finish[{nph}] = "
+               f"{_array([ph.finish for ph in pr.phases])};")
+    out.append(f"static const int {P}monitor_cond[{max(syn.nmon, 1)}] = "
+               f"{_array(list(pr.monitor_conditions) or [0])};")
     return "\n".join(out) + "\n"
 
 
@@ -353,6 +362,16 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
         "ITER_CAP": ctl.iteration_cap(nv_max, syn.nv + nr),
         "USES_Y0": int(syn.uses_y0),
         **_estimator_sizes(syn),
+        # the data function's inputs after tau (and y0): the previous step (acceleration
+        # and jerk limits, rate conditions) and the latched monitors
+        "USES_MOTION": int(syn.uses_motion),
+        "ARG_MOTION": 3 + int(syn.uses_y0) + int(syn.uses_u),
+        "USES_MONITORS": int(syn.uses_monitors),
+        "ARG_MON": 3 + int(syn.uses_y0) + int(syn.uses_u) + 3 * int(syn.uses_motion),
+        "NMON": syn.nmon,
+        "NMON1": max(syn.nmon, 1),
+        # the data function's last output (res[8]) is W_q's diagonal (runtime weights)
+        "USES_WQ": int(syn.uses_wq),
     }
     defines = "".join(f"#define {U}_{k} {v}\n" for k, v in consts.items())
     defines += (
@@ -360,6 +379,8 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
         f"#define {U}_RELAX_TOL {_num(ctl.RELAX_TOL)}\n"
         f"#define {U}_STEP_DAMPING {_num(ctl.STEP_DAMPING)}\n"
         f"#define {U}_STEP_H_MAX {_num(ctl.STEP_H_MAX)}\n"
+        f"#define {U}_WQ_MIN {_num(JOINT_WEIGHT_RANGE[0])}\n"
+        f"#define {U}_WQ_MAX {_num(JOINT_WEIGHT_RANGE[1])}\n"
     )
     values = {
         "name": name,
@@ -470,6 +491,7 @@ def manifest_dict(syn: ctl.Synthesis) -> dict:
                     }
                     for t, c in ph.transitions
                 ],
+                **({"finish": int(ph.finish)} if ph.finish >= 0 else {}),
             }
         )
     versions = {
@@ -498,6 +520,9 @@ def manifest_dict(syn: ctl.Synthesis) -> dict:
         "constraints": constraints,
         "phases": phases,
         **({"estimator": estimator} if estimator is not None else {}),
+        **({"monitors": [{"name": n, "condition": int(c)} for n, c in
+                         zip(pr.monitor_names, pr.monitor_conditions, strict=True)]}
+           if pr.monitor_conditions else {}),
         "abi_version": abi.ABI_VERSION,
         "status_codes": {s.name.lower(): {"value": s.value, "meaning": s.meaning}
                          for s in abi.STATUS},

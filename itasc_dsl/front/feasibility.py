@@ -98,6 +98,8 @@ def _trajectory_values(c: ir.Constraint, k: int) -> list[float]:
     if c.kind != "equality" or t is None or t.relative:
         return []
     ends = (t.start[k],) if t.profile == "constant" else (t.start[k], t.end[k])
+    if t.points:  # waypoints: every point is a target the output passes through
+        ends = tuple(p[k] for p in t.points)
     return [v for v in (ir.constant_value(e) for e in ends) if v is not None]
 
 
@@ -119,7 +121,8 @@ def feasibility_warnings(program: ir.TaskProgram, band_spans: Mapping[str, Span]
     reach = {ch.name: chain_position_ranges(program, ch, models or {})
              for ch in program.chains}
     found: list[Diagnostic] = []
-    enabled = [c for c in program.constraints if c.enabled]
+    # (velocity-level constraints say nothing about the values their outputs reach)
+    enabled = [c for c in program.constraints if c.enabled and c.rate is None]
     for c in enabled:
         found.extend(_unreachable(c, outputs, joints, chains, indices, band_spans, reach))
     found.extend(_conflicts(program, enabled, outputs, band_spans))
@@ -153,7 +156,8 @@ def _unreachable(c: ir.Constraint, outputs: dict[str, ir.Output],
                 lo, hi, what = rng
                 ranges.append((lo, hi, f"{what}, so `{name}` stays in "
                                        f"{_interval(lo, hi, o.quantity)}"))
-        elif c.damping <= 0:  # a damped level settles at the best reachable value: intended
+        elif o.kind == "index" and c.damping <= 0 and indices[o.source].kind == "manipulability":
+            # a damped level settles at the best reachable value: intended
             index = indices[o.source]
             hi = 1.0 / index.damping ** 2 if index.damping > 0 else math.inf
             ranges.append((0.0, hi, f"the range of the index `{name}`: ({show(0.0)}, "

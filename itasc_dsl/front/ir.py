@@ -16,6 +16,16 @@ from typing import Any, Union
 
 from .source import Span
 
+#: a field whose default value is left out of the IR dump (fields added after the golden
+#: files were written: a program that does not use them dumps as before)
+OMIT_DEFAULT = {"omit_default": True}
+
+#: accepted joint weights (`weight J = value` in a robot block; a runtime weight's value
+#: at each step too, else REJECTED_INPUT): the cascade works in sqrt(weight) qdot, and far
+#: outside this range rounding, not the weights, decides the answer
+JOINT_WEIGHT_RANGE = (1e-6, 1e6)
+
+
 # ---- runtime-capable scalar expressions ------------------------------------------------
 
 
@@ -29,12 +39,14 @@ class Num:
 
 @dataclass(frozen=True)
 class ParamRef:
-    """A scalar runtime parameter (``param`` declaration), read from ``p`` at every step."""
+    """A runtime parameter (``param`` declaration), read from ``p`` at every step: the
+    scalar ``name``, or entry ``index`` of the vector parameter ``name``."""
 
     name: str
+    index: int | None = None
 
     def __str__(self) -> str:
-        return self.name
+        return self.name if self.index is None else f"{self.name}[{self.index}]"
 
 
 @dataclass(frozen=True)
@@ -50,7 +62,43 @@ class Op:
         return f"{self.op}({', '.join(str(a) for a in self.args)})"
 
 
-Expr = Union[Num, ParamRef, Op]
+@dataclass(frozen=True)
+class OutputRef:
+    """An output of the program (``c.x``, ``q.arm_j1``, an index), inside the expression
+    of an ``output NAME = EXPR``: a function of the configuration."""
+
+    name: str
+
+    def __str__(self) -> str:
+        return self.name
+
+
+@dataclass(frozen=True)
+class FrameRef:
+    """Entry ``index`` (0..2) of a frame's origin or of one of its axes, in world
+    coordinates (``origin(tip)``, ``zaxis(tip)``), inside an output's expression."""
+
+    frame: str
+    what: str  # "origin" | "xaxis" | "yaxis" | "zaxis"
+    index: int
+
+    def __str__(self) -> str:
+        return f"{self.what}({self.frame})[{self.index}]"
+
+
+Expr = Union[Num, ParamRef, Op, OutputRef, FrameRef]
+
+
+def depends_on_state(e: Expr) -> bool:
+    """Whether ``e`` reads an output or a frame (is a function of the configuration)."""
+    stack = [e]
+    while stack:
+        x = stack.pop()
+        if isinstance(x, (OutputRef, FrameRef)):
+            return True
+        if isinstance(x, Op):
+            stack.extend(x.args)
+    return False
 
 
 def constant_value(e: Expr) -> float | None:
@@ -59,11 +107,6 @@ def constant_value(e: Expr) -> float | None:
 
 
 # ---- scene -------------------------------------------------------------------------------
-
-#: a field left out of the IR dump while it has its default (features that most specs do
-#: not use, so that the dumps of the specs that do not are unchanged)
-OMIT_DEFAULT = {"omit_default": True}
-
 
 @dataclass(frozen=True)
 class Joint:
@@ -79,6 +122,10 @@ class Joint:
     initial: float
     weight: float  # diagonal of W_q in the minimum-norm stage
     span: Span
+    # hard limits on the commanded qdot between steps (`limits`): |qdot - qdot_prev| / h
+    # <= acceleration, and the change of that acceleration per step / h <= jerk
+    acceleration: float = field(default=math.inf, metadata=OMIT_DEFAULT)
+    jerk: float = field(default=math.inf, metadata=OMIT_DEFAULT)
     # read at every step but never moved (not in a robot's `control`): no velocity
     locked: bool = field(default=False, metadata=OMIT_DEFAULT)
 
@@ -186,19 +233,24 @@ class Synergy:
 
 @dataclass(frozen=True)
 class Output:
-    """One scalar of ``y``: a feature coordinate, a joint position, or an index."""
+    """One scalar of ``y``: a feature coordinate, a joint position, an index, or an
+    expression over those (``output NAME = EXPR``)."""
 
     name: str  # "grasp.r", "q.arm_j1", "i_z"
-    kind: str  # "feature" | "joint" | "index"
-    source: str  # chain, joint or index name
+    kind: str  # "feature" | "joint" | "index" | "expression"
+    source: str  # chain, joint or index name (the output's own name for an expression)
     coordinate: int  # feature: 0..5; else 0
     quantity: str  # "length" | "angle" | "plain"
     span: Span
+    expression: Expr | None = field(default=None, metadata=OMIT_DEFAULT)
+    # False for a feature angle whose errors do not wrap (a rotation vector's component)
+    wrap: bool = field(default=True, metadata=OMIT_DEFAULT)
 
     @property
     def wraps(self) -> bool:
-        """Angle errors of feature angles wrap to (-pi, pi]; joint errors do not."""
-        return self.kind == "feature" and self.quantity == "angle"
+        """Angle errors of feature angles wrap to (-pi, pi]; joint errors do not, nor do
+        the components of a rotation vector (a ``pose`` chain's)."""
+        return self.kind == "feature" and self.quantity == "angle" and self.wrap
 
 
 @dataclass(frozen=True)
@@ -213,6 +265,12 @@ class Trajectory:
     # start and end are offsets from the value each output had when the phase started
     # (`hold`, `ramp by`), not absolute values
     relative: bool = False
+    # "trapezoid" and "waypoints": the speed and acceleration of the motion (of the output
+    # that moves farthest; the others in proportion), and the waypoints, per point and
+    # output (start is the first, end the last)
+    speed: float = field(default=math.inf, metadata=OMIT_DEFAULT)
+    acceleration: float = field(default=math.inf, metadata=OMIT_DEFAULT)
+    points: tuple[tuple[Expr, ...], ...] = field(default=(), metadata=OMIT_DEFAULT)
 
 
 @dataclass(frozen=True)
@@ -233,6 +291,15 @@ class Constraint:
     guard: str | None
     synergy: str | None  # the synergy a joint-space target came from
     span: Span
+    # per-output gains and weights (`gain [1, 1, 2]`), when they are not all equal;
+    # `gain` and `weight` then hold the first
+    gains: tuple[Expr, ...] | None = field(default=None, metadata=OMIT_DEFAULT)
+    weights: tuple[Expr, ...] | None = field(default=None, metadata=OMIT_DEFAULT)
+    # velocity level: "rate" (target or band on each output's rate, rows on A qdot, no
+    # gain) or "speed" (the norm of the outputs' rates at most upper[0], a polyhedron)
+    rate: str | None = field(default=None, metadata=OMIT_DEFAULT)
+    # `while CONDITION`: the rows hold only at the steps where it is true (runtime)
+    active: Condition | None = field(default=None, metadata=OMIT_DEFAULT)
 
 
 @dataclass(frozen=True)
@@ -248,12 +315,23 @@ class Condition:
     value: float = 0.0
     tolerance: float = 0.0
     span: Span | None = None
+    # "rate" / "rate_within": the rate of `output` at the previous step; "speed": the norm
+    # of the rates of `outputs`; "monitor": the latched monitor `output`
+    outputs: tuple[str, ...] = ()
 
     def __str__(self) -> str:
         if self.op in ("and", "or"):
             return f"({self.args[0]} {self.op} {self.args[1]})"
         if self.op == "not":
             return f"not {self.args[0]}"
+        if self.op == "monitor":
+            return f"{self.output}"
+        if self.op == "rate":
+            return f"rate {self.output} {self.cmp} {_fmt(self.value)}"
+        if self.op == "rate_within":
+            return f"rate {self.output} within {_fmt(self.tolerance)} of {_fmt(self.value)}"
+        if self.op == "speed":
+            return f"speed ({', '.join(self.outputs)}) {self.cmp} {_fmt(self.value)}"
         if self.op == "elapsed":
             return f"elapsed {self.cmp} {_fmt(self.value)}"
         if self.op == "compare":
@@ -273,6 +351,18 @@ class Phase:
     name: str
     active: tuple[str, ...]  # enabled constraints active in this phase
     transitions: tuple[Transition, ...]
+    span: Span
+    # `finish when`: the task is done (status DONE) once this holds in the phase
+    finish: Condition | None = field(default=None, metadata=OMIT_DEFAULT)
+
+
+@dataclass(frozen=True)
+class Monitor:
+    """``monitor NAME: CONDITION``: latched from the step after the condition first holds
+    until the phase changes (or ``set_phase``/``init``)."""
+
+    name: str
+    condition: Condition
     span: Span
 
 
@@ -344,6 +434,7 @@ class TaskProgram:
     # the loaded robot models (model.robot.RobotModel), one per robot in order, so that
     # later stages never reread the files; not dumped
     models: tuple[Any, ...] = field(default=(), compare=False, repr=False)
+    monitors: tuple[Monitor, ...] = field(default=(), metadata=OMIT_DEFAULT)
     # geometric uncertainty (docs/uncertainty.md): the estimated coordinates chi_u, in
     # the order of the estimator's state, and the sensors that measure them
     uncertain: tuple[UncertainCoordinate, ...] = field(default=(), metadata=OMIT_DEFAULT)
@@ -351,6 +442,9 @@ class TaskProgram:
     # qdot, in order, when it is not one velocity per coordinate of q (locked joints,
     # joints with several coordinates); empty otherwise (see `dofs`)
     velocities: tuple[Velocity, ...] = field(default=(), metadata=OMIT_DEFAULT)
+    # joint weights read from runtime parameters: (velocity name, parameter); the
+    # velocity's `weight` holds the parameter's default
+    weight_params: tuple[tuple[str, ParamRef], ...] = field(default=(), metadata=OMIT_DEFAULT)
 
     @property
     def nq(self) -> int:
@@ -402,7 +496,7 @@ def to_plain(node: Any) -> Any:
     """IR -> nested dicts/lists of str, int, float, bool; field order kept, spans short."""
     if isinstance(node, Span):
         return node.short
-    if isinstance(node, (Num, ParamRef, Op)):
+    if isinstance(node, (Num, ParamRef, Op, OutputRef, FrameRef)):
         return node.value if isinstance(node, Num) else str(node)
     if isinstance(node, Condition):
         return {"when": str(node), "at": node.span.short if node.span else None}

@@ -1,5 +1,8 @@
 """Text -> AST. Lark (LALR, positions kept) is used here and nowhere else.
 
+Reading a file into a Source is ``front/reading.py`` (``read_source`` and
+``source_from_bytes`` are re-exported here, the front end's entry points).
+
 Reading is defensive: a file that is missing, too large, binary or not UTF-8 becomes a
 located :class:`SourceProblem`, and every Lark failure becomes one :class:`SyntaxProblem`
 at the offending token. Nothing else escapes.
@@ -9,65 +12,20 @@ from __future__ import annotations
 
 import functools
 import hashlib
-from pathlib import Path
 from typing import Any
 
-from ..errors import SourceProblem, SpecErrors, SyntaxProblem
+from ..errors import SpecErrors, SyntaxProblem
 from ..resources import cache_dir, cache_disabled, grammar_dir
 from . import syntax
+from .reading import MAX_SPEC_BYTES, read_source, source_from_bytes  # noqa: F401 - re-exported
+from .rules import ExpressionRules, MotionRules, UncertaintyRules
 from .source import Source, Span, text_lines
 
-MAX_SPEC_BYTES = 1_000_000  # a task spec is a page or two; anything this large is a mistake
 # Nesting of operators, vectors and `not` inside one statement. Lark's LALR parser is
 # iterative, but the AST builder, the checker and `fmt` recurse on the tree (a few Python
 # frames per level): without a limit, `1 + 1 + ... + 1` with 2,000 terms or 2,000 `not`s
 # escaped as RecursionError (tests/fuzz_regressions/). A real spec nests a handful.
 MAX_NESTING = 100
-
-
-def read_source(path: str | Path, display: str | None = None) -> Source:
-    """Read a spec file. Raises :class:`SpecErrors` with one located error on failure."""
-    path = Path(path)
-    name = display if display is not None else str(path)
-    start = Span(1, 1, 1, 2, name)
-    try:
-        if path.is_dir():
-            _fail(SourceProblem(f"`{path}` is a directory, not a spec file", start))
-        size = path.stat().st_size
-        if size > MAX_SPEC_BYTES:
-            _fail(SourceProblem(
-                f"spec file is too large ({size / 1e6:.1f} MB; the limit is "
-                f"{MAX_SPEC_BYTES / 1e6:.0f} MB)", start))
-        data = path.read_bytes()
-    except FileNotFoundError:
-        _fail(SourceProblem(f"cannot read `{path}`: no such file", start))
-    except PermissionError:
-        _fail(SourceProblem(f"cannot read `{path}`: permission denied", start))
-    except OSError as e:
-        _fail(SourceProblem(f"cannot read `{path}`: {e.strerror or e}", start))
-    return source_from_bytes(data, name, path)
-
-
-def source_from_bytes(data: bytes, name: str, path: Path | None = None) -> Source:
-    """Decode spec text; binary or non-UTF-8 content is reported where it starts."""
-    if len(data) > MAX_SPEC_BYTES:
-        _fail(SourceProblem(
-            f"spec is too large ({len(data) / 1e6:.1f} MB; the limit is "
-            f"{MAX_SPEC_BYTES / 1e6:.0f} MB)", Span(1, 1, 1, 2, name)))
-    nul = data.find(b"\0")
-    if nul >= 0:
-        line, col = _position(data[:nul].decode("utf-8", "replace"))
-        _fail(SourceProblem("file contains a NUL byte (binary data?)",
-                            Span(line, col, line, col + 1, name)))
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as e:
-        line, col = _position(data[: e.start].decode("utf-8", "replace"))
-        _fail(SourceProblem("file is not UTF-8 text (binary data?)", Span(line, col, line,
-                                                                           col + 1, name)))
-    if text.startswith("\ufeff"):
-        text = text[1:]
-    return Source(name, text, path)
 
 
 def parse(source: Source) -> syntax.Spec:
@@ -168,12 +126,6 @@ def _fail(error: Exception) -> None:
     raise SpecErrors([error.diagnostic])  # type: ignore[attr-defined]
 
 
-def _position(prefix: str) -> tuple[int, int]:
-    line = prefix.count("\n") + 1
-    col = len(prefix) - (prefix.rfind("\n") + 1) + 1
-    return line, col
-
-
 def _describe(e: Any, source: Source, parser: Any) -> tuple[str, Span]:
     import lark
 
@@ -241,53 +193,7 @@ def _describe(e: Any, source: Source, parser: Any) -> tuple[str, Span]:
 # ---- tree -> AST ------------------------------------------------------------------------
 
 
-class _UncertaintyRules:
-    """The builder's rules of the geometric-uncertainty statements (`uncertain`, `sensor`;
-    docs/uncertainty.md), kept apart so that each class stays small. A mixin of
-    :class:`_Builder`, whose helpers (``ident``, ``visit``, ``kids``, ...) it uses."""
-
-    file: str
-
-    def r_uncertain(self, n: Any, s: Span) -> syntax.Uncertain:
-        ch = n.children
-        return syntax.Uncertain(self.ident(ch[0]), self._names(ch[1]),
-                                tuple(self.visit(c) for c in ch[2:]), s)
-
-    def r_uncertain_prior(self, n: Any, s: Span) -> syntax.UncertainPrior:
-        mean, sigma = self.kids(n)
-        return syntax.UncertainPrior("prior", mean, sigma, s)
-
-    def r_uncertain_velocity(self, n: Any, s: Span) -> syntax.UncertainPrior:
-        mean, sigma = self.kids(n)
-        return syntax.UncertainPrior("velocity", mean, sigma, s)
-
-    def r_uncertain_motion(self, n: Any, s: Span) -> syntax.UncertainMotion:
-        drift = self.visit(n.children[1]) if len(n.children) > 1 else None
-        return syntax.UncertainMotion(self.ident(n.children[0]), drift, s)
-
-    def r_sensor(self, n: Any, s: Span) -> syntax.Sensor:
-        ch = n.children
-        return syntax.Sensor(self.ident(ch[0]), self.ident(ch[1]), self.ident(ch[2]),
-                             tuple(self.visit(c) for c in ch[3:]), s)
-
-    def _sensor_frame(self, key: str, n: Any, s: Span) -> syntax.Option:
-        first = n.meta
-        key_span = Span(first.line, first.column, first.line, first.column + len(key),
-                        self.file)
-        return syntax.Option(key, self.ident(n.children[0]), s, key_span)
-
-    def r_sensor_in(self, n: Any, s: Span) -> syntax.Option:
-        return self._sensor_frame("in", n, s)
-
-    def r_sensor_from(self, n: Any, s: Span) -> syntax.Option:
-        return self._sensor_frame("from", n, s)
-
-    def r_sensor_setting(self, n: Any, s: Span) -> syntax.Option:
-        key = n.children[0].children[0]
-        return syntax.Option(str(key), self.visit(n.children[1]), s, self._tok_span(key))
-
-
-class _Builder(_UncertaintyRules):
+class _Builder(ExpressionRules, UncertaintyRules, MotionRules):
     """Turns Lark's tree into AST nodes; one method per grammar rule."""
 
     def __init__(self, file: str, comments: list, keywords: frozenset[str]) -> None:
@@ -312,6 +218,17 @@ class _Builder(_UncertaintyRules):
         return Span(tok.line, tok.column, end_line, end_col, self.file)
 
     def ident(self, tok: Any) -> syntax.Ident:
+        """A NAME token, or a `qname` tree (an imported name `setup.tool`, joined)."""
+        if getattr(tok, "data", None) == "qname":
+            parts = []
+            node = tok
+            while getattr(node, "data", None) == "qname":  # left-recursive: ((a . b) . c)
+                parts.append(node.children[-1])
+                node = node.children[0] if len(node.children) > 1 else None
+            for t in parts:
+                self._not_keyword(t)
+            first, last = self._tok_span(parts[-1]), self._tok_span(parts[0])
+            return syntax.Ident(".".join(str(t) for t in reversed(parts)), first.to(last))
         self._not_keyword(tok)
         return syntax.Ident(str(tok), self._tok_span(tok))
 
@@ -403,6 +320,9 @@ class _Builder(_UncertaintyRules):
             if c.data == "frame_part":
                 part = str(c.children[0].children[0])
                 part_name = self.ident(c.children[1])
+            elif c.data == "com_part":  # the centre of mass, of a joint group if named
+                part = "com"
+                part_name = self.ident(c.children[0]) if c.children else None
             elif c.data == "offset":
                 for o in c.children:
                     if getattr(o, "data", None) == "orientation":
@@ -425,7 +345,13 @@ class _Builder(_UncertaintyRules):
         return syntax.Coordinate(self.ident(n.children[0]), None, s)
 
     def r_output(self, n: Any, s: Span) -> syntax.Output:
-        return syntax.Output(self.ident(n.children[0]), self.visit(n.children[1]), s)
+        name, value = self.ident(n.children[0]), self.visit(n.children[1])
+        if isinstance(value, syntax.Name):  # a bare name: an alias, as before expressions
+            return syntax.Output(name, syntax.Ref((syntax.Ident(value.name, value.span),),
+                                                  value.span), s)
+        if isinstance(value, syntax.Ref):
+            return syntax.Output(name, value, s)
+        return syntax.Output(name, None, s, value)
 
     def r_index(self, n: Any, s: Span) -> syntax.Index:
         options = tuple(self._option(c) for c in n.children[2:])
@@ -441,17 +367,25 @@ class _Builder(_UncertaintyRules):
                           self._tok_span(key_tok))
 
     def r_constraint(self, n: Any, s: Span) -> syntax.Constraint:
-        ch = n.children
-        name, ref, body = self.ident(ch[0]), self.visit(ch[1]), ch[2]
-        options = tuple(self.visit(c) for c in ch[3:])
+        ch = list(n.children)
+        name = self.ident(ch.pop(0))
+        rate = None
+        if getattr(ch[0], "data", None) == "rate_kind":
+            rate = str(ch.pop(0).children[0])
+        ref, body = self.visit(ch[0]), ch[1]
+        options = tuple(self.visit(c) for c in ch[2:])
         if body.data == "equality":
             return syntax.Constraint(name, ref, "equality", self.visit(body.children[0]), None,
-                                  options, s)
+                                     options, s, rate=rate)
         if body.data == "bound":
             side, bound = body.children
             return syntax.Constraint(name, ref, "band", None, self.visit(bound), options, s,
-                                     side=str(side.children[0]))
-        return syntax.Constraint(name, ref, "band", None, self.visit(body.children[0]), options, s)
+                                     side=str(side.children[0]), rate=rate)
+        if body.data == "away":
+            return syntax.Constraint(name, ref, "band", None, self.visit(body.children[0]),
+                                     options, s, rate=rate, away=True)
+        return syntax.Constraint(name, ref, "band", None, self.visit(body.children[0]),
+                                 options, s, rate=rate)
 
     def r_constant(self, n: Any, s: Span) -> syntax.Constant:
         return syntax.Constant(self.visit(n.children[0]), s)
@@ -498,6 +432,10 @@ class _Builder(_UncertaintyRules):
     def r_guard(self, n: Any, s: Span) -> syntax.Option:
         return self._constraint_option("if", n, s)
 
+    def r_active_while(self, n: Any, s: Span) -> syntax.Option:
+        # the value is a condition (fmt and the checker know the `while` key)
+        return self._constraint_option("while", n, s)
+
     def r_limits(self, n: Any, s: Span) -> syntax.Limits:
         return syntax.Limits(tuple(self.kids(n)), s)
 
@@ -514,76 +452,7 @@ class _Builder(_UncertaintyRules):
         return syntax.Phase(self.ident(n.children[0]), tuple(self.kids(n)[1:]), s)
 
     def r_activate(self, n: Any, s: Span) -> syntax.Activate:
-        return syntax.Activate(self._names(n.children[0]), s)
+        return syntax.Activate(tuple(self.ident(q) for q in n.children[0].children), s)
 
     def r_transition(self, n: Any, s: Span) -> syntax.Transition:
         return syntax.Transition(self.ident(n.children[0]), self.visit(n.children[1]), s)
-
-    def r_cond_or(self, n: Any, s: Span) -> syntax.CondBinary:
-        a, b = self.kids(n)
-        return syntax.CondBinary("or", a, b, s)
-
-    def r_cond_and(self, n: Any, s: Span) -> syntax.CondBinary:
-        a, b = self.kids(n)
-        return syntax.CondBinary("and", a, b, s)
-
-    def r_cond_not(self, n: Any, s: Span) -> syntax.CondNot:
-        return syntax.CondNot(self.visit(n.children[0]), s)
-
-    def r_cond_elapsed(self, n: Any, s: Span) -> syntax.CondElapsed:
-        return syntax.CondElapsed(str(n.children[0].children[0]), self.visit(n.children[1]), s)
-
-    def r_cond_compare(self, n: Any, s: Span) -> syntax.CondCompare:
-        return syntax.CondCompare(self.visit(n.children[0]), str(n.children[1].children[0]),
-                               self.visit(n.children[2]), s)
-
-    def r_cond_within(self, n: Any, s: Span) -> syntax.CondWithin:
-        ref, tol, value = self.kids(n)
-        return syntax.CondWithin(ref, tol, value, s)
-
-    # -- names and expressions
-
-    def r_ref(self, n: Any, s: Span) -> syntax.Ref:
-        return syntax.Ref(tuple(self.ident(t) for t in n.children), s)
-
-    def _names(self, n: Any) -> tuple[syntax.Ident, ...]:
-        return tuple(self.ident(t) for t in n.children)
-
-    def _str(self, tok: Any) -> syntax.Str:
-        return syntax.Str(str(tok)[1:-1], self._tok_span(tok))
-
-    def r_number(self, n: Any, s: Span) -> syntax.Number:
-        return syntax.Number(str(n.children[0]), s)
-
-    def r_name(self, n: Any, s: Span) -> syntax.Name:
-        self._not_keyword(n.children[0])
-        return syntax.Name(str(n.children[0]), s)
-
-    def r_call(self, n: Any, s: Span) -> syntax.Call:
-        return syntax.Call(self.ident(n.children[0]), tuple(self.kids(n)[1:]), s)
-
-    def r_vector(self, n: Any, s: Span) -> syntax.Vector:
-        return syntax.Vector(tuple(self.kids(n)), s)
-
-    def r_with_unit(self, n: Any, s: Span) -> syntax.WithUnit:
-        tok = n.children[1]
-        return syntax.WithUnit(self.visit(n.children[0]), str(tok), s, self._tok_span(tok))
-
-    def r_neg(self, n: Any, s: Span) -> syntax.Unary:
-        return syntax.Unary("-", self.visit(n.children[0]), s)
-
-    def _binary(self, op: str, n: Any, s: Span) -> syntax.Binary:
-        a, b = self.kids(n)
-        return syntax.Binary(op, a, b, s)
-
-    def r_add(self, n: Any, s: Span) -> syntax.Binary:
-        return self._binary("+", n, s)
-
-    def r_sub(self, n: Any, s: Span) -> syntax.Binary:
-        return self._binary("-", n, s)
-
-    def r_mul(self, n: Any, s: Span) -> syntax.Binary:
-        return self._binary("*", n, s)
-
-    def r_div(self, n: Any, s: Span) -> syntax.Binary:
-        return self._binary("/", n, s)

@@ -11,7 +11,9 @@ length), ``euler`` (in ``eulerseq``), ``xyaxes``, ``zaxis``; joints (``hinge``,
 as MuJoCo does; sites; ``<include>`` (``xmlfiles``); velocity limits from
 ``<custom><numeric name="itasc/velocity_limit/JOINT" data="v"/>``; couplings:
 ``<equality><joint>`` with a linear polynomial becomes a mimic joint, every other
-equality and every tendon is reported as not honoured.
+equality and every tendon is reported as not honoured; masses from ``<inertial pos
+mass>`` (a body whose mass MuJoCo computes from its geoms, with no ``<inertial>`` or
+``<compiler inertiafromgeom="true">``, is marked: its mass is NaN).
 
 The walk over the bodies is iterative: a tree nested thousands of levels deep is read
 like a flat one.
@@ -37,7 +39,7 @@ from .geometry import (
     xyaxes_matrix,
     zaxis_matrix,
 )
-from .tree import Coupling, Frame, Joint, Mimic, RobotLoadError, RobotModel, finish
+from .tree import Body, Coupling, Frame, Joint, Mimic, RobotLoadError, RobotModel, finish
 from .xmlfiles import inline_includes
 
 _VELOCITY_PREFIX = "itasc/velocity_limit/"
@@ -51,6 +53,7 @@ class _Reader:
         self.degree = True  # MuJoCo's default
         self.eulerseq = "xyz"
         self.autolimits = True
+        self.fromgeom = "auto"  # MuJoCo's default: from the geoms where no <inertial>
         for comp in root.iter("compiler"):
             angle = comp.get("angle")
             if angle is not None:
@@ -65,10 +68,14 @@ class _Reader:
             auto = comp.get("autolimits")
             if auto is not None:
                 self.autolimits = auto == "true"
+            fromgeom = comp.get("inertiafromgeom")
+            if fromgeom is not None:
+                self.fromgeom = fromgeom
         self.classes = self._defaults(root)
         self.velocity = self._velocity_limits(root)
         self.joints: list[Joint] = []
         self.frames: list[Frame] = []
+        self.bodies: list[Body] = []
         self.refs: dict[str, float] = {}
         self.home: dict[str, tuple[float, ...]] = {}
 
@@ -221,6 +228,7 @@ class _Reader:
         name = elem.get("name")
         if name:
             self.frames.append(Frame(name, "link", pj, as_tuple(T)))
+        _mass(self, elem, pj, T)
         return [(c, pj, T, bcls, False) for c in reversed(list(elem))
                 if c.tag in ("body", "frame", "site")]
 
@@ -331,6 +339,23 @@ class _Reader:
         return out
 
 
+def _mass(self: _Reader, elem: ET.Element, pj: int, T: np.ndarray) -> None:
+    """The body's mass and centre of mass (T: the body's frame in joint pj's)."""
+    inertial = elem.find("inertial")
+    geoms = elem.find("geom") is not None
+    if self.fromgeom == "true" or (inertial is None and geoms and self.fromgeom == "auto"):
+        self.bodies.append(Body(elem.get("name") or "", pj, math.nan, (0.0, 0.0, 0.0)))
+        return
+    if inertial is None:
+        return
+    mass = self.numbers(inertial, "mass", inertial.get("mass", ""), 1)[0]
+    pos = self.numbers(inertial, "pos", inertial.get("pos", ""), 3)
+    if mass > 0:
+        c = T @ np.array([*pos, 1.0])
+        self.bodies.append(Body(elem.get("name") or "", pj, mass,
+                                (float(c[0]), float(c[1]), float(c[2]))))
+
+
 def _with_mimic(j: Joint, m: Mimic) -> Joint:
     import dataclasses
 
@@ -360,7 +385,7 @@ def read(root: ET.Element, given: str, resolved: Path, files) -> RobotModel:
     for wb in worldbodies:
         r.walk(wb)
     couplings = r.couplings(root)
-    model = finish(root.get("model") or "", given, r.joints, r.frames, couplings)
+    model = finish(root.get("model") or "", given, r.joints, r.frames, couplings, r.bodies)
     if r.home:
         import dataclasses
 

@@ -18,6 +18,7 @@ from .tree import (  # noqa: F401 - the model's types, re-exported
     BASE_KINDS,
     IDENTITY,
     JOINT_KINDS,
+    Body,
     Coordinate,
     Coupling,
     Frame,
@@ -32,8 +33,8 @@ from .tree import (  # noqa: F401 - the model's types, re-exported
     with_base,
 )
 
-__all__ = ["RobotLoadError", "Joint", "Mimic", "Frame", "Coupling", "Coordinate", "Velocity",
-           "RobotModel", "load_robot", "MAX_JOINTS", "MAX_LINKS", "JOINT_KINDS",
+__all__ = ["RobotLoadError", "Joint", "Mimic", "Frame", "Body", "Coupling", "Coordinate",
+           "Velocity", "RobotModel", "load_robot", "MAX_JOINTS", "MAX_LINKS", "JOINT_KINDS",
            "BASE_KINDS", "with_base"]
 
 #: a robot may have at most this many joints and links (bodies + sites); beyond, load_robot

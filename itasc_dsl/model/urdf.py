@@ -7,7 +7,8 @@ and quaternion) and ``planar`` (x, y in the plane normal to its axis, and the ro
 about it), each with ``origin`` (``xyz``, ``rpy`` = Rz(yaw) Ry(pitch) Rx(roll)), ``axis``
 (normalised; default x), ``limit`` (``lower``, ``upper``, ``velocity``; required for
 revolute and prismatic joints, as urdfdom requires) and ``mimic`` (``joint``,
-``multiplier`` 1, ``offset`` 0: followed exactly). Joints are numbered depth first from
+``multiplier`` 1, ``offset`` 0: followed exactly); a link's mass and centre of mass from
+``<inertial>`` (``<origin xyz>``, ``<mass value>``). Joints are numbered depth first from
 the root link, children in the order of the file. Iterative: a chain of thousands of
 links is read like a short one.
 """
@@ -20,7 +21,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 
 from .geometry import as_tuple, homogeneous, rpy_matrix, unit, zaxis_matrix
-from .tree import Frame, Joint, Mimic, RobotLoadError, RobotModel, finish
+from .tree import Body, Frame, Joint, Mimic, RobotLoadError, RobotModel, finish
 
 _TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
 
@@ -80,6 +81,8 @@ def read(root: ET.Element, given: str) -> RobotModel:
             f"{len(roots)} root links ({', '.join(roots[:5])}); a URDF has one"))
     joints: list[Joint] = []
     frames: list[Frame] = []
+    bodies: list[Body] = []
+    by_name = dict(zip(link_names, links, strict=True))
     # depth first, children in the file's order: (link, parent joint index, pose of the
     # link in that joint's frame), or a joint still to read (its element, the parent
     # link's joint and pose); a joint is numbered when its child's subtree comes next
@@ -92,12 +95,33 @@ def read(root: ET.Element, given: str) -> RobotModel:
             continue
         _, link, pj, T = item
         frames.append(Frame(link, "link", pj, as_tuple(T)))
+        body = _mass(by_name[link], link, pj, T, given)
+        if body is not None:
+            bodies.append(body)
         stack.extend(("joint", j, pj, T, link == roots[0])
                      for j in reversed(children.get(link, [])))
     if len(frames) != len(link_names):
         raise RobotLoadError(f"robot file '{given}': links not connected to the root "
                              f"'{roots[0]}' (a cycle among the others)")
-    return finish(root.get("name") or "", given, joints, frames, [])
+    return finish(root.get("name") or "", given, joints, frames, [], bodies)
+
+
+def _mass(elem: ET.Element, link: str, pj: int, T: np.ndarray, given: str) -> Body | None:
+    """Link `link`'s mass and centre of mass in joint pj's frame (T: the link's pose in
+    it); None for a link without mass."""
+    inertial = elem.find("inertial")
+    if inertial is None:
+        return None
+    m = inertial.find("mass")
+    mass = _number(given, f"inertial mass of link '{link}'",
+                   m.get("value") if m is not None else None, 0.0)
+    o = inertial.find("origin")
+    xyz = _numbers(given, f"inertial origin xyz of link '{link}'",
+                   o.get("xyz") if o is not None else None, (0.0, 0.0, 0.0))
+    if not mass > 0:
+        return None
+    c = T @ np.array([*xyz, 1.0])
+    return Body(link, pj, mass, (float(c[0]), float(c[1]), float(c[2])))
 
 
 def _joint(j: ET.Element, pj: int, T: np.ndarray, given: str, joints: list[Joint],

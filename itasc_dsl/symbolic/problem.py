@@ -95,6 +95,7 @@ class Phase:
     name: str
     active: tuple[int, ...]  # indices into SymbolicProblem.constraints
     transitions: tuple[tuple[int, int], ...] = ()  # (target phase, condition index)
+    finish: int = -1  # condition index of `finish when` (status DONE), -1 for none
 
 
 @dataclass(frozen=True)
@@ -123,6 +124,17 @@ class SymbolicProblem:
     y0: ca.SX | None = None
     # (n,) accepted joint readings [lo, hi] (reading_window); empty: +-READING_MAX
     reading_windows: tuple[tuple[float, float], ...] = ()
+    # the previous step: (qdot_prev (n, 1), acc_prev (n, 1), h (1, 1)) symbols, which
+    # acceleration and jerk limits and rate conditions read; None: nothing reads them
+    motion: tuple[ca.SX, ca.SX, ca.SX] | None = None
+    # (nm, 1) the monitors latched at the previous step (0 or 1), and the condition index
+    # of each monitor; None: no monitors
+    monitors: ca.SX | None = None
+    monitor_conditions: tuple[int, ...] = ()
+    monitor_names: tuple[str, ...] = ()
+    # the hard bounds without acceleration and jerk limits (the safe qdot's), functions of
+    # q and p; None: qdot_lo and qdot_hi are those
+    safe_bounds: tuple[ca.SX, ca.SX] | None = None
     # geometric uncertainty (docs/uncertainty.md): (2 nu, 1) [chi_u; chi_u rates], an
     # input of the outputs and rows that the generated estimator fills, and the
     # estimator's description (symbolic.estimation.EstimatorModel); None without one
@@ -135,6 +147,10 @@ class SymbolicProblem:
     # how q and qdot line up joint by joint (lower._blocks), for integration; empty: q and
     # qdot entry by entry
     configuration: tuple[dict, ...] = ()
+    # (n, 1) W_q's diagonal as a function of p when some joint weights are runtime
+    # parameters (`weight arm = w_arm`); None: joint_weights (which then hold the
+    # parameters' defaults) are constants
+    joint_weight_expr: ca.SX | None = None
 
     @property
     def nv(self) -> int:

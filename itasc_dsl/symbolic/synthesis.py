@@ -71,6 +71,13 @@ class Synthesis:
     # and each sensor has its measurement function (q, chi) -> (h, H, valid)
     uses_u: bool = False
     sensors: tuple[ca.Function, ...] = ()
+    # the data function also takes the previous step (qdot_prev, acc_prev, h: acceleration
+    # and jerk limits, rate conditions) and the latched monitors (mon), after y0
+    uses_motion: bool = False
+    uses_monitors: bool = False
+    # the data function's last output is W_q's diagonal, a function of p (runtime joint
+    # weights, problem.joint_weight_expr)
+    uses_wq: bool = False
     # row r's A is constant with one nonzero, at joint row_joint[r] (a joint row: a
     # posture or synergy target, a joint band); -1 otherwise. The cascade's kernel skips
     # the zeros of such rows and knows when joint rows fix every joint.
@@ -107,6 +114,17 @@ class Synthesis:
         dampings = [self.problem.constraints[self.row_constraint[r]].damping
                     for r in self.phase_rows[phase][level]]
         return max([EPS] + [d * d for d in dampings])
+
+    @property
+    def nmon(self) -> int:
+        return len(self.problem.monitor_conditions)
+
+    def data_inputs(self) -> list[str]:
+        """The names of the data function's inputs, in order."""
+        return (["q", "p", "tau"] + (["y0"] if self.uses_y0 else [])
+                + (["u"] if self.uses_u else [])
+                + (["qdot_prev", "acc_prev", "h"] if self.uses_motion else [])
+                + (["mon"] if self.uses_monitors else []))
 
     @property
     def max_level_rows(self) -> int:
@@ -156,6 +174,9 @@ def validate(problem: SymbolicProblem) -> None:
                               "per velocity")
     if any(not w > 0 for w in pr.joint_weights):
         raise ControllerError("joint_weights must be > 0")
+    wx = pr.joint_weight_expr
+    if wx is not None and (ca.SX(wx).shape != (n, 1) or ca.depends_on(wx, pr.q)):
+        raise ControllerError("joint_weight_expr must be (n, 1), a function of p only")
     if pr.reading_windows and (len(pr.reading_windows) != nq or
                                any(not lo < hi for lo, hi in pr.reading_windows)):
         raise ControllerError("reading_windows needs one [lo, hi] with lo < hi per joint")
@@ -228,18 +249,35 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
     uses_u = pr.u is not None
     u_in = [pr.u] if uses_u else []
     ins, in_names = ins + u_in, in_names + (["u"] if uses_u else [])
+    # after u: the previous step and the latched monitors, when something reads them
+    reads = ca.vertcat(lb_all, ub_all, cond, lo, hi)
+    uses_motion = pr.motion is not None and any(
+        v.numel() and bool(ca.depends_on(reads, v)) for v in pr.motion)
+    if uses_motion:
+        assert pr.motion is not None
+        ins, in_names = ins + list(pr.motion), in_names + ["qdot_prev", "acc_prev", "h"]
+    uses_monitors = pr.monitors is not None and pr.monitors.numel() > 0
+    if uses_monitors:
+        ins, in_names = ins + [pr.monitors], in_names + ["mon"]
     # ca.cse merges the structurally identical subexpressions that building the rows
     # separately leaves (the same kinematics in several chains, the index and its
     # gradient): the same values with fewer operations, and less C for gcc to compile.
+    uses_wq = pr.joint_weight_expr is not None
+    wq_out = [ca.densify(ca.SX(pr.joint_weight_expr))] if uses_wq else []
     data = ca.Function(
         f"{name}_data",
         ins,
         ca.cse([ca.densify(a_all.T), ca.densify(lb_all), ca.densify(ub_all), ca.densify(w_all),
-                ca.densify(lo), ca.densify(hi), ca.densify(y), ca.densify(cond)]),
+                ca.densify(lo), ca.densify(hi), ca.densify(y), ca.densify(cond), *wq_out]),
         in_names,
-        ["At", "lb", "ub", "w", "lo", "hi", "y", "cond"],
+        ["At", "lb", "ub", "w", "lo", "hi", "y", "cond"] + (["wq"] if uses_wq else []),
     )
-    bounds = ca.Function(f"{name}_bounds", [q, p], ca.cse([ca.densify(lo), ca.densify(hi)]),
+    # the safe qdot's bounds: without acceleration and jerk limits, which need the
+    # previous step (a rejected input, a failure: the joints stop as fast as they may)
+    safe_lo, safe_hi = (repaired_bounds(ca.SX(pr.safe_bounds[0]), ca.SX(pr.safe_bounds[1]))
+                        if pr.safe_bounds is not None else (lo, hi))
+    bounds = ca.Function(f"{name}_bounds", [q, p],
+                         ca.cse([ca.densify(safe_lo), ca.densify(safe_hi)]),
                          ["q", "p"], ["lo", "hi"])
     outputs = ca.Function(f"{name}_outputs_cg", [q, p, *u_in],
                           ca.cse([ca.densify(y), ca.densify(ca.jacobian(y, q))]),
@@ -255,6 +293,7 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
     curved = tuple(bool(ca.depends_on(a_all[r, :], q)) for r in range(nr))
     return Synthesis(pr, data, bounds, outputs, levels, tuple(row_c), tuple(row_i),
                      tuple(row_l), tuple(phase_rows), uses_y0, curved, uses_u, sensors,
+                     uses_motion, uses_monitors, uses_wq,
                      row_joint=tuple(_joint_of_row(a_all[r, :]) for r in range(nr)))
 
 
@@ -299,7 +338,18 @@ def reference_step_function(syn: Synthesis, phase: int) -> ca.Function:
     extra = [ym] if syn.uses_y0 else []
     if syn.uses_u:
         extra.append(ca.MX.sym("u", syn.problem.u.numel()))
-    at, lb, ub, w, lo, hi, _y, _c = syn.data(qm, pm, tm, *extra)
+    # the previous step and the monitors, when the data function reads them (inputs after
+    # h and need: qdot_prev, acc_prev, mon)
+    later = []
+    if syn.uses_motion:
+        later += [ca.MX.sym("qdot_prev", n), ca.MX.sym("acc_prev", n)]
+    if syn.uses_monitors:
+        later.append(ca.MX.sym("mon", syn.nmon))
+    motion = later[:2] + [hm] if syn.uses_motion else []
+    at, lb, ub, w, lo, hi, _y, _c, *wq_p = syn.data(qm, pm, tm, *extra, *motion,
+                                                    *later[2 if syn.uses_motion else 0:])
+    if wq_p:  # runtime joint weights
+        wq = wq_p[0]
     lb, ub = _finite_or_inf(lb), _finite_or_inf(ub)
     h_eff = ca.fmin(ca.fmax(hm, 0), STEP_H_MAX)
     opts = {"error_on_fail": False, "printLevel": "none"}
@@ -351,8 +401,10 @@ def reference_step_function(syn: Synthesis, phase: int) -> ca.Function:
         fix_hi[own] = ca.if_else(met, ca.fmax(ub[own], v) + FIX_TOL, v)
         fixed_rows += own
     qdot = ca.fmin(ca.fmax(qdot, lo), hi)
-    return ca.Function(f"{pr.name}_ref_step_{phase}", [qm, pm, tm, *extra, hm, nm],
+    later_names = (["qdot_prev", "acc_prev"] if syn.uses_motion else []) + (
+        ["mon"] if syn.uses_monitors else [])
+    return ca.Function(f"{pr.name}_ref_step_{phase}", [qm, pm, tm, *extra, hm, nm, *later],
                        [qdot, slack, need_out],
                        ["q", "p", "tau"] + (["y0"] if syn.uses_y0 else [])
-                       + (["u"] if syn.uses_u else []) + ["h", "need"],
+                       + (["u"] if syn.uses_u else []) + ["h", "need"] + later_names,
                        ["qdot", "slack", "need_next"])

@@ -133,7 +133,8 @@ class IndexCondition:
     sigma_max: float
     weakest: tuple[float, ...]  # (6,) unit twist [v; w] in the index's `in` frame that
     # needs the largest joint velocity (left singular vector of sigma_min)
-    alignment: float  # |weakest . direction|: 1 when the index's direction is the weak one
+    alignment: float  # |weakest . direction|: 1 when the index's direction is the weak one;
+    # -1 for an index without a direction (yoshikawa)
 
     @property
     def near_singular(self) -> bool:
@@ -329,7 +330,9 @@ def _phase_levels(problem: SymbolicProblem, active: Sequence[int], ev: _Evaluato
                     else:
                         _note(findings, ci, "zero", (), 0.0, row_unit, A.shape[0])
                     continue
-                free = c.kind == "band" and lo_i < -FREE_MARGIN and hi_i > FREE_MARGIN
+                # (an equality whose `while` does not hold has unbounded rows: free too)
+                free = ((c.kind == "band" or (np.isinf(lo_i) and np.isinf(hi_i)))
+                        and lo_i < -FREE_MARGIN and hi_i > FREE_MARGIN)
                 if not free:
                     binding.append(U[i])
                     targets.append(min(max(0.0, lo_i), hi_i))  # the least motion it needs
@@ -479,9 +482,15 @@ def _chain_singularities(program: ir.TaskProgram, ev: _Evaluator,
             checks.append(("centre", names[2], abs(y[2]), (0, 1, 3, 4, 5), names[2]))
             checks.append(("pole", f"{names[2]} sin({chain.coordinates[1]})",
                            abs(y[2] * math.sin(y[1])), (0, 3, 4, 5), names[1]))
-        lock = abs(math.pi / 2 - abs(y[4]))
-        if lock < NEAR_LOCK:
-            checks.append(("gimbal lock", f"pi/2 - |{names[4]}|", lock, (3, 5), ""))
+        if kind == "pose":  # a rotation vector: no lock, but r and -r meet at a half turn
+            half = math.pi - math.sqrt(y[3] ** 2 + y[4] ** 2 + y[5] ** 2)
+            if half < NEAR_LOCK:
+                checks.append(("gimbal lock", f"pi - |({', '.join(names[3:])})|", half,
+                               (3, 4, 5), ""))
+        else:
+            lock = abs(math.pi / 2 - abs(y[4]))
+            if lock < NEAR_LOCK:
+                checks.append(("gimbal lock", f"pi/2 - |{names[4]}|", lock, (3, 5), ""))
         for where, coordinate, distance, lost, kink in checks:
             if where != "gimbal lock" and distance >= NEAR_DISTANCE:
                 continue
@@ -507,7 +516,20 @@ def _index_conditions(program: ir.TaskProgram, jacobians: dict[str, np.ndarray],
         full = s[:r]
         x = np.asarray(index.direction, float)
         damp = index.damping ** 2
-        value = float(x @ np.linalg.solve(Jw @ Jw.T + damp * np.eye(6), x))
+        if index.kind == "yoshikawa":  # sqrt(det), in the task space the joints span
+            G = Jw @ Jw.T if len(cols) >= 6 else Jw.T @ Jw
+            value = float(np.sqrt(np.linalg.det(G + damp * np.eye(G.shape[0]))))
+            out.append(IndexCondition(index.name, value, float(full.min()),
+                                      float(full.max()), tuple(float(v) for v in weakest),
+                                      -1.0))  # no direction
+            continue
+        if len(cols) < 6:  # measured in the task space the joints span (docs/language.md)
+            J, w = jacobians[index.name], np.asarray(index.weights, float)
+            g = J.T @ x
+            v = np.linalg.solve(J.T @ J + damp * np.diag(w), g)
+            value = float(v @ (w * v) / max(float(g @ v), 1e-300))
+        else:
+            value = float(x @ np.linalg.solve(Jw @ Jw.T + damp * np.eye(6), x))
         out.append(IndexCondition(index.name, value, float(full.min()), float(full.max()),
                                   tuple(float(v) for v in weakest),
                                   float(abs(weakest @ x))))

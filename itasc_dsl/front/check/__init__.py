@@ -51,13 +51,18 @@ DECLARATION_PASSES: tuple[dict[type, Handler], ...] = (
     {syntax.Frame: frames.frame},
     {syntax.Chain: chains.chain, syntax.Index: chains.index, syntax.Synergy: chains.synergy},
     {syntax.Output: outputs.output},
+    {syntax.Monitor: phases.monitor},
 )
 
 
 def check(spec: syntax.Spec, source: Source, overrides: Mapping[str, str] | None = None,
           ) -> tuple[ir.TaskProgram, list[Diagnostic]]:
     """Check a parsed spec. Returns the program and its warnings; raises SpecErrors."""
+    from ..imports import resolve_imports
+
+    spec = resolve_imports(spec, source)  # imported items, their names prefixed
     ck = Context(spec, source, dict(overrides or {}))
+    ck.output_hook = outputs.output_value
     declare.declare(ck)
     declare.apply_overrides(ck)
     for handlers in DECLARATION_PASSES:
@@ -76,6 +81,12 @@ def check(spec: syntax.Spec, source: Source, overrides: Mapping[str, str] | None
             c = ck.guarded(constraints.constraint, item)
             if c is not None:
                 checked.append(c)
+        elif isinstance(item, syntax.Limits):
+            for stmt in item.body:  # rate and speed limits: above every priority
+                if isinstance(stmt, syntax.RateLimit):
+                    c = ck.guarded(constraints.rate_limit, stmt)
+                    if c is not None:
+                        checked.append(c)
     checked = constraints.levels(ck, checked)
     phase_list = phases.phases(ck, checked)
     scene = frames.scene(ck)

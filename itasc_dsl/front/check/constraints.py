@@ -3,6 +3,7 @@ bands, gains, weights, damping, priorities and `if` flags; then the levels."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from ...errors import BadValue, DimensionMismatch, WrongType
@@ -20,16 +21,20 @@ from .evaluate import fold
 from .outputs import resolve
 
 
-def rest_of(c: ir.Constraint) -> tuple:
-    """The fields of a constraint after its name and level, in order."""
-    return (c.kind, c.outputs, c.target, c.lower, c.upper, c.gain, c.weight, c.damping,
-            c.enabled, c.guard, c.synergy, c.span)
-
-
-
 def constraint(ck: Context, item: syntax.Constraint) -> ir.Constraint | None:
-    opts = ck.options(item.options, ("gain", "priority", "weight", "damping", "if"),
-                         "a constraint")
+    opts = ck.options(item.options, ("gain", "priority", "weight", "damping", "if",
+                                     "while"), "a constraint")
+    c = _constraint(ck, item, opts)
+    if c is not None and "while" in opts:
+        from .phases import condition  # conditions are the phases family's
+
+        active = condition(ck, opts["while"].value)  # type: ignore[arg-type]
+        c = dataclasses.replace(c, active=active)
+    return c
+
+
+def _constraint(ck: Context, item: syntax.Constraint, opts: dict[str, syntax.Option],
+                ) -> ir.Constraint | None:
     synergy = None
     first = item.ref.parts[0].name
     decl = ck.decls.get(first)
@@ -47,6 +52,8 @@ def constraint(ck: Context, item: syntax.Constraint) -> ir.Constraint | None:
         outputs = resolved
     quantities = [ck.outputs[o].quantity for o in outputs]
     dims = QUANTITY_DIMS[quantities[0]] if len(set(quantities)) == 1 else PLAIN
+    if item.rate is not None:
+        return rate_constraint(ck, item, outputs, dims, opts, synergy)
     target = lower = upper = None
     if item.kind == "equality":
         assert item.target is not None
@@ -58,7 +65,9 @@ def constraint(ck: Context, item: syntax.Constraint) -> ir.Constraint | None:
         assert item.band is not None
         if synergy is not None:
             raise WrongType("a band applies to outputs, not to a synergy", item.ref.span)
-        if item.side is not None:
+        if item.away:
+            lower, upper = _away_from_limits(ck, item, outputs, dims)
+        elif item.side is not None:
             # one-sided: `y >= b` is the band [b, inf), `y <= b` the band (-inf, b]; one
             # bound per output (a scalar applies to all)
             bound = ck.sized(item.band, len(outputs), dims, "a bound", runtime=True)
@@ -74,22 +83,62 @@ def constraint(ck: Context, item: syntax.Constraint) -> ir.Constraint | None:
                                f"its upper bound ({show(hi.value)})", item.band.span)
             lower, upper = (lo,) * len(outputs), (hi,) * len(outputs)
         ck.band_spans[item.name.name] = item.band.span
-    gain: ir.Expr = ir.Num(1.0)
-    if "gain" in opts:
-        gain = ck.scalar(opts["gain"].value, RATE, "a gain", runtime=True)  # type: ignore
-        if isinstance(gain, ir.Num):
-            ck.positive(gain.value, opts["gain"].value.span, "a gain")
-    weight: ir.Expr = ir.Num(1.0)
-    if "weight" in opts:
-        weight = ck.scalar(opts["weight"].value, PLAIN, "a weight",  # type: ignore
-                             runtime=True)
-        if isinstance(weight, ir.Num):
-            ck.positive(weight.value, opts["weight"].value.span, "a weight")
+    size = len(synergy.matrix[0]) if synergy is not None else len(outputs)
+    gain, gains = _per_output(ck, opts.get("gain"), size, RATE, "a gain", synergy)
+    weight, weights = _per_output(ck, opts.get("weight"), size, PLAIN, "a weight", synergy)
     damping = 0.0
     if "damping" in opts:
         damping = ck.positive(ck.number(opts["damping"].value, PLAIN,  # type: ignore
                                             "a damping"),
                                 opts["damping"].value.span, "a damping")
+    level, enabled, guard = _priority_and_flag(ck, opts)
+    return ir.Constraint(item.name.name, level, item.kind, outputs, target, lower, upper,
+                         gain, weight, damping, enabled, guard,
+                         synergy.name if synergy is not None else None, item.span,
+                         gains=gains, weights=weights)
+
+
+def _away_from_limits(ck: Context, item: syntax.Constraint, outputs: tuple[str, ...],
+                      dims: Dims) -> tuple[tuple[ir.Expr, ...], tuple[ir.Expr, ...]]:
+    """``q.GROUP away from limits by MARGIN``: the band ``[lo + m, hi - m]`` on each joint,
+    ``m`` a fraction of the joint's range (`10 %`, `0.1`) or a length or angle (`5 deg`)."""
+    assert item.band is not None
+    if any(ck.outputs[o].kind != "joint" for o in outputs):
+        raise WrongType("`away from limits` keeps joints away from their position limits: "
+                        "write `q.JOINT` or `q.GROUP`", item.ref.span)
+    margin = ck.eval(item.band)
+    if margin.vector or not margin.constant:
+        raise WrongType("the margin is one number known at compile time (`10 %`, `5 deg`)",
+                        item.band.span)
+    m = margin.items[0].value  # type: ignore[union-attr]
+    fraction = margin.dims == PLAIN
+    if not fraction:
+        ck.expect(margin, dims, "a margin")
+    if not (0 < m < 0.5) and fraction:
+        raise BadValue(f"a margin is a fraction of each joint's range in (0, 50 %), got "
+                       f"{show(100 * m)} %", item.band.span)
+    lower, upper = [], []
+    for o in outputs:
+        joint = ck.outputs[o].source
+        lo, hi = ck.pos_limits.get(joint, (None, None, None))[:2]
+        if lo is None:
+            model = ck.joint_model(joint)
+            lo, hi = model.lower, model.upper
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            raise BadValue(f"joint `{joint}` has no position limits to keep away from",
+                           item.ref.span)
+        d = m * (hi - lo) if fraction else m
+        if not lo + d < hi - d:
+            raise BadValue(f"a margin of {show(d)} leaves nothing of joint `{joint}`'s "
+                           f"range [{show(lo)}, {show(hi)}]", item.band.span)
+        lower.append(ir.Num(lo + d))
+        upper.append(ir.Num(hi - d))
+    return tuple(lower), tuple(upper)
+
+
+def _priority_and_flag(ck: Context, opts: dict[str, syntax.Option],
+                       ) -> tuple[int, bool, str | None]:
+    """(level, enabled, guard) of a constraint's `priority` and `if` options."""
     level = 1
     if "priority" in opts:
         p = ck.number(opts["priority"].value, PLAIN, "a priority")  # type: ignore
@@ -104,12 +153,144 @@ def constraint(ck: Context, item: syntax.Constraint) -> ir.Constraint | None:
         fdecl = ck.lookup(ident, ("flag",), "flag")
         guard = ident.name
         enabled = bool(fdecl.value) if fdecl is not None else True
-    return ir.Constraint(item.name.name, level, item.kind, outputs, target, lower, upper,
-                         gain, weight, damping, enabled, guard,
-                         synergy.name if synergy is not None else None, item.span)
+    return level, enabled, guard
+
+
+def _per_second(dims: Dims) -> Dims:
+    return (dims[0], dims[1], dims[2] - 1)
+
+
+def rate_constraint(ck: Context, item: syntax.Constraint | syntax.RateLimit,
+                    outputs: tuple[str, ...], dims: Dims, opts: dict[str, syntax.Option],
+                    synergy: ir.Synergy | None, level: int | None = None,
+                    ) -> ir.Constraint:
+    """``rate REF -> v``, ``rate REF in [lo, hi]``, ``rate REF <= v`` and
+    ``speed REF <= v``: rows on the outputs' rates ``A qdot``, no gain."""
+    rate = item.rate
+    assert rate is not None
+    if synergy is not None:
+        raise WrongType(f"a {rate} constraint applies to outputs, not to a synergy",
+                        item.ref.span)
+    if "gain" in opts:
+        raise WrongType(f"a {rate} constraint has no gain: it bounds the rate itself",
+                        opts["gain"].key_span)
+    vdims = _per_second(dims)
+    target = lower = upper = None
+    kind = "band"
+    if isinstance(item, syntax.Constraint) and item.kind == "equality":
+        assert item.target is not None
+        if rate == "speed" or not isinstance(item.target, syntax.Constant):
+            raise WrongType("a rate target is a velocity (`rate c.x -> 0.1 m/s`), not a "
+                            "trajectory" if rate == "rate" else
+                            "a speed is capped (`speed REF <= v`), not set", item.target.span)
+        v = ck.sized(item.target.value, len(outputs), vdims, "a rate target", runtime=True)
+        target = ir.Trajectory("constant", v, v, 0.0, item.target.span)
+        kind = "equality"
+    elif rate == "speed":
+        if item.side != "<=":
+            raise WrongType("a speed is capped from above: `speed REF <= v`",
+                            item.band.span if item.band is not None else item.span)
+        if not 1 <= len(outputs) <= 3 or len(set(ck.outputs[o].quantity
+                                                 for o in outputs)) != 1:
+            raise WrongType("`speed` caps the norm of the rate of one to three outputs of "
+                            "one quantity, e.g. `speed c.(x, y, z) <= 0.2 m/s`",
+                            item.ref.span)
+        assert item.band is not None
+        cap = ck.scalar(item.band, vdims, "a speed", runtime=True)
+        if isinstance(cap, ir.Num):
+            ck.positive(cap.value, item.band.span, "a speed")
+        lower, upper = (ir.Num(-math.inf),), (cap,)
+    else:
+        assert item.band is not None
+        if item.side is not None:
+            bound = ck.sized(item.band, len(outputs), vdims, "a rate bound", runtime=True)
+            free = (ir.Num(math.inf if item.side == ">=" else -math.inf),) * len(outputs)
+            lower, upper = (bound, free) if item.side == ">=" else (free, bound)
+        else:
+            v = ck.expect(ck.eval(item.band), vdims, "a rate band")
+            if not v.vector or len(v.items) != 2:
+                raise DimensionMismatch("a band is `[lower, upper]`", item.band.span)
+            lo, hi = v.items
+            if isinstance(lo, ir.Num) and isinstance(hi, ir.Num) and not lo.value < hi.value:
+                raise BadValue(f"the band's lower bound ({show(lo.value)}) must be below "
+                               f"its upper bound ({show(hi.value)})", item.band.span)
+            lower, upper = (lo,) * len(outputs), (hi,) * len(outputs)
+    weight, weights = _per_output(ck, opts.get("weight"), len(outputs), PLAIN, "a weight",
+                                  None)
+    damping = 0.0
+    if "damping" in opts:
+        damping = ck.positive(ck.number(opts["damping"].value, PLAIN,  # type: ignore
+                                        "a damping"), opts["damping"].value.span,
+                              "a damping")
+    prio, enabled, guard = _priority_and_flag(ck, opts)
+    name = (item.name.name if isinstance(item, syntax.Constraint)
+            else f"limits: {rate} {item.ref.text}")
+    return ir.Constraint(name, prio if level is None else level, kind, outputs, target,
+                         lower, upper, ir.Num(0.0), weight, damping, enabled, guard, None,
+                         item.span, weights=weights, rate=rate)
+
+
+def rate_limit(ck: Context, stmt: syntax.RateLimit) -> ir.Constraint | None:
+    """A `rate` or `speed` statement of the `limits` block: a constraint at level 0,
+    above every priority (ranked first by ``levels``), active in every phase."""
+    outputs = resolve(ck, stmt.ref)
+    if outputs is None:
+        return None
+    quantities = [ck.outputs[o].quantity for o in outputs]
+    dims = QUANTITY_DIMS[quantities[0]] if len(set(quantities)) == 1 else PLAIN
+    return rate_constraint(ck, stmt, outputs, dims, {}, None, level=0)
+
+
+def _per_output(ck: Context, option: syntax.Option | None, size: int, dims: Dims, what: str,
+                synergy: ir.Synergy | None) -> tuple[ir.Expr, tuple[ir.Expr, ...] | None]:
+    """A gain or weight option: one positive value, or one per output of a vector
+    constraint (``gain [1, 1, 1, 2, 2, 2]``). Returns (the first, all of them or None
+    when they are one value)."""
+    if option is None:
+        return ir.Num(1.0), None
+    e = option.value
+    assert not isinstance(e, syntax.Ident)
+    v = ck.expect(ck.eval(e), dims, what)
+    if v.vector and synergy is not None:
+        raise WrongType(f"a synergy constraint takes one {what[2:]}, not one per joint",
+                        e.span)
+    if v.vector and size == 1:
+        raise WrongType(f"{what} must be a scalar, not a vector of {len(v.items)}", e.span)
+    items = ck.sized(e, size, dims, what, runtime=True) if v.vector else v.items
+    for x in items:
+        if isinstance(x, ir.Num):
+            ck.positive(x.value, e.span, what)
+    if len(items) == 1 or all(x == items[0] for x in items):
+        return items[0], None
+    return items[0], tuple(items)
+
+
+def _profile(ck: Context, t: syntax.Profile, size: int, dims: Dims) -> ir.Trajectory:
+    """A trapezoidal or waypoint motion: its speed and acceleration (the output's quantity
+    per second and per second squared, positive, known at compile time) and its points."""
+    per_s = (dims[0], dims[1], dims[2] - 1)
+    per_s2 = (dims[0], dims[1], dims[2] - 2)
+    v = ck.positive(ck.number(t.speed, per_s, "a profile's speed"), t.speed.span,
+                    "a profile's speed")
+    a = ck.positive(ck.number(t.acceleration, per_s2, "a profile's acceleration"),
+                    t.acceleration.span, "a profile's acceleration")
+    if t.profile == "waypoints":
+        points = tuple(ck.sized(p, size, dims, "a waypoint") for p in t.points)
+        return ir.Trajectory("waypoints", points[0], points[-1], 0.0, t.span, speed=v,
+                             acceleration=a, points=points)
+    assert t.end is not None
+    if t.relative or t.start is None:
+        change = ck.sized(t.end, size, dims, "a profile's change", runtime=True)
+        return ir.Trajectory("trapezoid", (ir.Num(0.0),) * size, change, 0.0, t.span,
+                             relative=True, speed=v, acceleration=a)
+    start = ck.sized(t.start, size, dims, "a profile's start", runtime=True)
+    end = ck.sized(t.end, size, dims, "a profile's end", runtime=True)
+    return ir.Trajectory("trapezoid", start, end, 0.0, t.span, speed=v, acceleration=a)
 
 
 def trajectory(ck: Context, t: syntax.Target, size: int, dims: Dims) -> ir.Trajectory:
+    if isinstance(t, syntax.Profile):
+        return _profile(ck, t, size, dims)
     if isinstance(t, syntax.Constant):
         v = ck.sized(t.value, size, dims, "a target", runtime=True)
         return ir.Trajectory("constant", v, v, 0.0, t.span)
@@ -131,6 +312,9 @@ def trajectory(ck: Context, t: syntax.Target, size: int, dims: Dims) -> ir.Traje
 
 def synergy_target(ck: Context, t: syntax.Target, synergy: ir.Synergy) -> ir.Trajectory:
     # q_hand_d = S s_d + q_so (paper eq. 11): a synergy target becomes joint targets.
+    if isinstance(t, syntax.Profile):
+        raise WrongType(f"a synergy's target is a value, a ramp or `hold`, not a "
+                        f"`{t.profile}`", t.span)
     k = len(synergy.matrix[0])
     s = trajectory(ck, t, k, PLAIN)
 
@@ -153,5 +337,4 @@ def levels(ck: Context, constraints: list[ir.Constraint]) -> list[ir.Constraint]
     # Priorities order the levels; only their order counts, so 1, 5, 9 become 1, 2, 3.
     used = sorted({c.level for c in constraints if c.enabled})
     rank = {p: i + 1 for i, p in enumerate(used)}
-    return [ir.Constraint(c.name, rank.get(c.level, c.level), *rest_of(c))
-            for c in constraints]
+    return [dataclasses.replace(c, level=rank.get(c.level, c.level)) for c in constraints]

@@ -234,24 +234,20 @@ def initial(ck: Context, stmt: syntax.Initial, robot: str) -> None:
         ck.initial[j] = (v.value, stmt.span)  # type: ignore[union-attr]
 
 
-#: accepted joint weights (`weight J = value` in a robot block)
-JOINT_WEIGHT_RANGE = (1e-6, 1e6)
-
-
 def joint_weight(ck: Context, stmt: syntax.JointWeight, robot: str) -> None:
     if stmt.target.name in ck.velocity_only:  # a base's `_v`, a ball's `_wx`
-        v = ck.number(stmt.value, PLAIN, "a joint weight")
-        ck.weights[stmt.target.name] = ck.positive(v, stmt.value.span, "a joint weight")
-        return
-    joints = ck.joints_of(stmt.target, robot)
-    if not joints:
-        return
-    values = ck.sized(stmt.value, len(joints), PLAIN, "a joint weight")
-    for j, v in zip(joints, values, strict=True):
-        w = ck.positive(v.value, stmt.value.span, "a joint weight")  # type: ignore
+        names: tuple[str, ...] = (stmt.target.name,)
+    else:
+        names = ck.joints_of(stmt.target, robot) or ()
+        if not names:
+            return
+    values = ck.sized(stmt.value, len(names), PLAIN, "a joint weight", runtime=True)
+    for j, v in zip(names, values, strict=True):
+        w = ck.runtime_weight(j, v, stmt.value.span)  # a runtime parameter: its default
         # the cascade works in sqrt(weight) qdot: far outside this range rounding, not the
-        # weights, decides the answer (1e-50 moved the arm away from its target)
-        if not JOINT_WEIGHT_RANGE[0] <= w <= JOINT_WEIGHT_RANGE[1]:
-            raise BadValue(f"a joint weight must be between {JOINT_WEIGHT_RANGE[0]:g} and "
-                           f"{JOINT_WEIGHT_RANGE[1]:g}, got {w:g}", stmt.value.span)
+        # weights, decides the answer (1e-50 moved the arm away from its target); the
+        # controller refuses a runtime weight outside it (REJECTED_INPUT, docs/abi.md)
+        if not ir.JOINT_WEIGHT_RANGE[0] <= w <= ir.JOINT_WEIGHT_RANGE[1]:
+            raise BadValue(f"a joint weight must be between {ir.JOINT_WEIGHT_RANGE[0]:g} and "
+                           f"{ir.JOINT_WEIGHT_RANGE[1]:g}, got {w:g}", stmt.value.span)
         ck.weights[j] = w

@@ -233,8 +233,8 @@ phases:
   - stay_x
   - stay_y
   transitions: []
-abi_version: 5
-build_id: pinch_grasp-abi5-nq15-np7-ny21-106b46b101c06d71
+abi_version: 6
+build_id: pinch_grasp-abi6-nq15-np7-ny21-f291f66d18516d1a
 status_codes:
   ok:
     value: 0
@@ -274,6 +274,10 @@ status_codes:
     value: 10
     meaning: 'measure: the model does not apply to the reading here (a range whose modelled ray misses
       the object, a singular innovation covariance): not used'
+  done:
+    value: 11
+    meaning: 'solved, and the task is finished: a phase''s `finish when` condition has held (at this step
+      or before, since init or set_phase); qdot as for OK'
 solver:
   eps: 1.0e-06
   fix_tol: 1.0e-09

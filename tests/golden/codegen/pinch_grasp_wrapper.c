@@ -10,14 +10,23 @@
 #define PINCH_GRASP_SZ_ARG 4
 #define PINCH_GRASP_SZ_RES 8
 #define PINCH_GRASP_SZ_IW 1
-#define PINCH_GRASP_SZ_W 338
+#define PINCH_GRASP_SZ_W 342
 #define PINCH_GRASP_ITER_CAP 358
 #define PINCH_GRASP_USES_Y0 1
 #define PINCH_GRASP_NU 0
+#define PINCH_GRASP_USES_MOTION 0
+#define PINCH_GRASP_ARG_MOTION 4
+#define PINCH_GRASP_USES_MONITORS 0
+#define PINCH_GRASP_ARG_MON 4
+#define PINCH_GRASP_NMON 0
+#define PINCH_GRASP_NMON1 1
+#define PINCH_GRASP_USES_WQ 0
 #define PINCH_GRASP_EPS 1e-06
 #define PINCH_GRASP_RELAX_TOL 1e-05
 #define PINCH_GRASP_STEP_DAMPING 1.0
 #define PINCH_GRASP_STEP_H_MAX 1.0
+#define PINCH_GRASP_WQ_MIN 1e-06
+#define PINCH_GRASP_WQ_MAX 1000000.0
 static const double pinch_grasp_p_default[7] = {
     0.55, 0.2, 0.15, 1.0, 0.0, 0.0, 0.0
 };
@@ -80,6 +89,12 @@ static const int pinch_grasp_trans[4][1][2] = {
   {{2, 1}},
   {{3, 2}},
   {{0, 0}}
+};
+static const int pinch_grasp_finish[4] = {
+    -1, -1, -1, -1
+};
+static const int pinch_grasp_monitor_cond[1] = {
+    0
 };
 
 #if defined(__GNUC__) && !defined(__clang__)
@@ -1471,6 +1486,14 @@ struct pinch_grasp_work_s {
     double y[PINCH_GRASP_NY1], cond[PINCH_GRASP_NC1];
     double y0[PINCH_GRASP_NY1];    /* outputs when the current phase started (relative targets) */
     int y0_valid;
+    /* the previous accepted step's command and its acceleration (acceleration and jerk
+     * limits, rate conditions; 0 after init), the monitors latched in the current phase
+     * (0/1), and whether a phase's finish condition has held (status DONE) */
+    double qdot_prev[PINCH_GRASP_NV], acc_prev[PINCH_GRASP_NV];
+    double mon[PINCH_GRASP_NMON1];
+    int finished;
+    double wq[PINCH_GRASP_NV];         /* joint weights of this step, when parameters (USES_WQ) */
+    double sw[PINCH_GRASP_NV], isw[PINCH_GRASP_NV]; /* their square roots and inverses (USES_WQ) */
     double slack[PINCH_GRASP_NR1];     /* found slack of each active row */
     double vrow[PINCH_GRASP_NR1];      /* A qdot of each row at its level's solution */
     int pin_ineq[PINCH_GRASP_NR1];     /* row met by its level: an inequality in the levels below */
@@ -1534,8 +1557,13 @@ static void pinch_grasp_bind(pinch_grasp_work_t *w, itasc_rt_t *c) {
     c->bstate = w->bstate;
     c->jpin = w->jpin;
     c->x = w->x;
+#if PINCH_GRASP_USES_WQ
+    c->sw = w->sw; /* this step's, from p (step) */
+    c->isw = w->isw;
+#else
     c->sw = pinch_grasp_sw;
     c->isw = pinch_grasp_isw;
+#endif
     c->Q = w->Q;
     c->up = w->up;
     c->u = w->u;
@@ -1606,6 +1634,7 @@ double pinch_grasp_phase_start(const void *work) {
 
 int pinch_grasp_set_phase(void *work, int phase, double t) {
     pinch_grasp_work_t *w = pinch_grasp_checked(work);
+    int i;
     if (!w) return PINCH_GRASP_NOT_INITIALIZED;
     if (phase < 0 || phase >= PINCH_GRASP_NPHASES || !isfinite(t)) return PINCH_GRASP_REJECTED_INPUT;
     w->phase = phase;
@@ -1613,6 +1642,8 @@ int pinch_grasp_set_phase(void *work, int phase, double t) {
     w->t_last = t;
     w->started = 1;
     w->y0_valid = 0; /* the outputs at the first step of the phase */
+    for (i = 0; i < PINCH_GRASP_NMON1; ++i) w->mon[i] = 0.0; /* a new phase: nothing latched */
+    w->finished = 0;
     return PINCH_GRASP_OK;
 }
 
@@ -1655,6 +1686,7 @@ const char *pinch_grasp_status_name(int status) {
     case PINCH_GRASP_MEASUREMENT_GATED: return "measurement_gated";
     case PINCH_GRASP_MEASUREMENT_LATE: return "measurement_late";
     case PINCH_GRASP_MEASUREMENT_UNUSABLE: return "measurement_unusable";
+    case PINCH_GRASP_DONE: return "done";
     default: return "unknown";
     }
 }
@@ -1737,6 +1769,24 @@ static int pinch_grasp_verify(pinch_grasp_work_t *w, const double *qdot, int rel
     return relaxed;
 }
 
+/* Data of this step that no qdot can honour (REJECTED_INPUT, see step): an active row of
+ * the current phase whose bounds cross, a joint weight from p outside [WQ_MIN, WQ_MAX].
+ * Runtime joint weights pass to the kernel as their square roots (w->sw, w->isw). */
+static int pinch_grasp_bad_input(pinch_grasp_work_t *w) {
+    int k, i;
+    for (k = 0; k < PINCH_GRASP_NLEVELS; ++k)
+        for (i = 0; i < pinch_grasp_nrows[w->phase][k]; ++i)
+            if (w->lb[pinch_grasp_rows[w->phase][k][i]] > w->ub[pinch_grasp_rows[w->phase][k][i]]) return 1;
+#if PINCH_GRASP_USES_WQ
+    for (i = 0; i < PINCH_GRASP_NV; ++i) {
+        if (!(w->wq[i] >= PINCH_GRASP_WQ_MIN && w->wq[i] <= PINCH_GRASP_WQ_MAX)) return 1;
+        w->sw[i] = sqrt(w->wq[i]);
+        w->isw[i] = 1.0 / w->sw[i];
+    }
+#endif
+    return 0;
+}
+
 int pinch_grasp_step(void *work, double t, const double *q, const double *p, double *qdot, double *y) {
     pinch_grasp_work_t *w = pinch_grasp_checked(work);
     const casadi_real *arg[PINCH_GRASP_SZ_ARG];
@@ -1799,6 +1849,14 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
     }
     arg[3] = w->y0;
 #endif
+#if PINCH_GRASP_USES_MOTION
+    arg[PINCH_GRASP_ARG_MOTION] = w->qdot_prev;
+    arg[PINCH_GRASP_ARG_MOTION + 1] = w->acc_prev;
+    arg[PINCH_GRASP_ARG_MOTION + 2] = &w->h;
+#endif
+#if PINCH_GRASP_USES_MONITORS
+    arg[PINCH_GRASP_ARG_MON] = w->mon;
+#endif
     arg[0] = q;
     arg[1] = pp;
     arg[2] = &tau;
@@ -1810,7 +1868,15 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
     res[5] = w->hi;
     res[6] = w->y;
     res[7] = w->cond;
+#if PINCH_GRASP_USES_WQ
+    res[8] = w->wq;
+#endif
     if (pinch_grasp_data(arg, res, w->cg_iw, w->cg_w, 0)) return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_NONFINITE_DATA);
+#if PINCH_GRASP_USES_WQ
+    for (i = 0; i < PINCH_GRASP_NV; ++i) /* joint weights read from parameters: finite, > 0 */
+        if (!isfinite(w->wq[i]) || !(w->wq[i] > 0.0))
+            return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_NONFINITE_DATA);
+#endif
     /* the rows of the current phase (the others do not enter the cascade; a joint row's A
      * is a constant), the hard bounds, the outputs and the transition conditions */
     for (k = 0; k < PINCH_GRASP_NLEVELS; ++k)
@@ -1824,19 +1890,19 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
         !pinch_grasp_all_finite(w->y, PINCH_GRASP_NY) || !pinch_grasp_all_finite(w->cond, PINCH_GRASP_NC))
         return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_NONFINITE_DATA);
     /* A row whose bounds cross (lower > upper: a band from p upside down) cannot be met by
-     * any qdot: the input is rejected and the step undone, where the slacks would say 0. */
-    for (k = 0; k < PINCH_GRASP_NLEVELS; ++k)
-        for (i = 0; i < pinch_grasp_nrows[w->phase][k]; ++i)
-            if (w->lb[pinch_grasp_rows[w->phase][k][i]] > w->ub[pinch_grasp_rows[w->phase][k][i]]) {
-                w->started = was_started;
-                w->stepped = was_stepped;
-                w->y0_valid = was_y0;
-                w->t_phase_start = was_start;
-                w->t_last = was_last;
-                w->h = was_h;
-                w->t_step = was_step;
-                return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_REJECTED_INPUT);
-            }
+     * any qdot, and a joint weight from p outside [WQ_MIN, WQ_MAX] (the range check accepts
+     * for a compiled one) leaves the answer to rounding: the input is rejected and the
+     * step undone, where the slacks would say 0. */
+    if (pinch_grasp_bad_input(w)) {
+        w->started = was_started;
+        w->stepped = was_stepped;
+        w->y0_valid = was_y0;
+        w->t_phase_start = was_start;
+        w->t_last = was_last;
+        w->h = was_h;
+        w->t_step = was_step;
+        return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_REJECTED_INPUT);
+    }
 
     for (k = 0; k < PINCH_GRASP_NLEVELS; ++k) {
         w->level_slack[k] = 0.0;
@@ -1915,6 +1981,16 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
     }
     if (y)
         for (i = 0; i < PINCH_GRASP_NY; ++i) y[i] = w->y[i];
+    /* the command of this step, and its acceleration, for the next one */
+    for (i = 0; i < PINCH_GRASP_NV; ++i) {
+        w->acc_prev[i] = w->h > 0.0 ? (qdot[i] - w->qdot_prev[i]) / w->h : 0.0;
+        w->qdot_prev[i] = qdot[i];
+    }
+    /* monitors latch; the task is done once its phase's finish condition holds */
+    for (k = 0; k < PINCH_GRASP_NMON; ++k)
+        if (w->cond[pinch_grasp_monitor_cond[k]] > 0.5) w->mon[k] = 1.0;
+    if (pinch_grasp_finish[w->phase] >= 0 && w->cond[pinch_grasp_finish[w->phase]] > 0.5) w->finished = 1;
+    if (w->finished && (status == PINCH_GRASP_OK || status == PINCH_GRASP_RELAXED)) status = PINCH_GRASP_DONE;
 
     /* transitions of the current phase, in order; the new phase applies from the next step */
     for (i = 0; i < pinch_grasp_ntrans[w->phase]; ++i) {
@@ -1924,6 +2000,7 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
             w->t_phase_start = t;
             for (j = 0; j < PINCH_GRASP_NY; ++j) w->y0[j] = w->y[j];
             w->y0_valid = 1;
+            for (j = 0; j < PINCH_GRASP_NMON1; ++j) w->mon[j] = 0.0; /* monitors: per phase */
             break;
         }
     }
