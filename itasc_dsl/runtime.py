@@ -22,6 +22,7 @@ move q with qdot for all of them.
 from __future__ import annotations
 
 import ctypes
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
@@ -98,6 +99,20 @@ def _index(value, count: int, what: str, first: int = 0) -> int:
     return int(value)
 
 
+def _header_build_id(path: Path, name: str) -> str | None:
+    """``<NAME>_BUILD_ID`` of the header at ``path`` ("" if it has none), None if there is
+    no header. Read up to 4 MB: a generated header is a few kilobytes."""
+    try:
+        with open(path, "rb") as f:
+            text = f.read(4_000_000).decode("utf-8", "replace")
+    except FileNotFoundError:
+        return None
+    except OSError as e:
+        raise RuntimeLoadError(f"cannot read {path}: {e.strerror or e}") from None
+    m = re.search(rf'^#define {re.escape(name.upper())}_BUILD_ID "([^"\n]*)"', text, re.M)
+    return m.group(1) if m else ""
+
+
 class Controller:
     """A generated controller loaded with ctypes; owns one workspace."""
 
@@ -126,6 +141,7 @@ class Controller:
                 self._lib = ctypes.CDLL(str(lib.resolve()))
             except OSError as e:
                 raise RuntimeLoadError(f"cannot load {lib}: {e}") from None
+            self._header_id = _header_build_id(directory / f"{self.name}.h", self.name)
         self.nq, self.np, self.ny = (int(self.manifest[k]) for k in ("NQ", "NP", "NY"))
         self.nv = int(self.manifest.get("NV", self.nq))
         self.joint_names = list(self.manifest["joints"])
@@ -207,6 +223,12 @@ class Controller:
                 f"the library and the manifest in {self.directory} are from different "
                 f"builds (library {have_id!r}, manifest {want_id!r}): recompile with "
                 "`itascc compile`")
+        # the header a C caller compiles against: absent is fine (Python does not read it)
+        if self._header_id is not None and self._header_id != have_id:
+            raise RuntimeLoadError(
+                f"the header {self.name}.h and the library in {self.directory} are from "
+                f"different builds (header {self._header_id!r}, library {have_id!r}): "
+                "recompile with `itascc compile`")
 
     def set_phase(self, phase: int | str, t: float = 0.0) -> None:
         """Enter a phase (index or name) as if its transition fired at time ``t``."""

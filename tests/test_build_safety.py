@@ -9,6 +9,7 @@ with a plain name (the oracle: the name must not change a number)."""
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -20,7 +21,7 @@ import pytest
 import yaml
 
 from itasc_dsl import runtime
-from itasc_dsl.errors import BuildError
+from itasc_dsl.errors import BuildError, ItascError
 from itasc_dsl.pipeline import Pipeline
 
 pytestmark = pytest.mark.slow  # a few dozen builds
@@ -182,13 +183,22 @@ def test_an_interrupted_compile_leaves_the_previous_build(previous, tmp_path, re
 def test_a_manifest_beside_a_library_of_another_size_is_refused(tmp_path):
     """The failure of issue 13: a new manifest (NQ 7: a robot file of the arm alone) beside
     an old library (NQ 15) of the same task. Loading it in a fresh process says that they
-    are from different builds and exits 1: no heap overflow, no segfault."""
+    are from different builds and exits 1: no heap overflow, no segfault. The same for the
+    header of the other build beside the library."""
     arm = ROOT / "benchmarks" / "models" / "lwr_arm.xml"
     old, new = tmp_path / "old", tmp_path / "new"
     Pipeline().compile_file(_write(tmp_path / "a.itasc", _spec_text("probe")), old)
     _write(tmp_path / "b.itasc", _spec_text("probe", hand=False).replace(str(MODEL), str(arm)))
     Pipeline().compile_file(tmp_path / "b.itasc", new)
     assert yaml.safe_load((new / "probe.yaml").read_text())["NQ"] == 7
+    # the header a C caller compiles against, from the other build: refused as well
+    mixed = tmp_path / "mixed"
+    shutil.copytree(old, mixed)
+    (mixed / "probe.h").write_bytes((new / "probe.h").read_bytes())
+    with pytest.raises(ItascError, match="header probe.h and the library .* different builds"):
+        runtime.load_controller(mixed)
+    (mixed / "probe.h").unlink()  # no header: the manifest and the library suffice
+    assert runtime.load_controller(mixed).nq == 15
     (old / "probe.yaml").write_bytes((new / "probe.yaml").read_bytes())
     code = ("import sys, numpy as np\nfrom itasc_dsl import runtime\n"
             "from itasc_dsl.errors import ItascError\n"
