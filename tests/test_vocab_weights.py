@@ -83,6 +83,24 @@ def test_a_weight_that_is_not_positive_is_nonfinite_data(ctl):
         assert ctl.step(q, 0.0, np.array([1.0, 1.0, 1.0, 1.0])).status == 0
 
 
+def test_a_weight_outside_the_accepted_range_is_rejected_with_the_clock_put_back(ctl):
+    """Issue 13.9: a weight of 1e-50 used to report OK while the arm moved away from its
+    target (the cascade works in sqrt(weight) qdot). A runtime weight outside the range
+    `check` accepts for a compiled one, [1e-6, 1e6], is REJECTED_INPUT with the safe qdot
+    and the step undone: a later step at an earlier t is not TIME_BACKWARDS."""
+    q = np.array(ctl.manifest["extra"]["initial_configuration"])
+    good = np.array([1.0, 1.0, 1.0, 1.0])
+    for bad in (1e-50, 9e-7, 1.1e6, 1e300):
+        ctl.reset()
+        r = ctl.step(q, 1.0, np.array([1.0, 1.0, bad, 1.0]))
+        assert r.status == 2, (bad, r.status)
+        assert np.all(r.qdot == 0.0)
+        assert ctl.step(q, 0.5, good).status == 0
+    for edge in (1e-6, 1e6):  # the range's ends are accepted
+        ctl.reset()
+        assert ctl.step(q, 0.0, np.array([edge, 1.0, 1.0, 1.0])).status in (0, 1), edge
+
+
 def test_the_casadi_reference_step_reads_the_weights_from_p(ctl):
     """The third implementation (synthesis.reference_step_function, qpOASES) takes W_q
     from the data function's output too: a first step with w_base = 8 agrees with the C."""

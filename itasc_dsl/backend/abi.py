@@ -50,9 +50,11 @@ STATUS: tuple[Status, ...] = (
            "solved; level @name@_last_level() (the highest such) was relaxed"),
     Status("REJECTED_INPUT", 2,
            "NaN/Inf in t, q or p, NULL q, q outside solver.accepted_q, or p giving an "
-           "active row crossed bounds (lower > upper): safe qdot, state unchanged",
+           "active row crossed bounds (lower > upper) or a joint weight outside "
+           "[1e-6, 1e6]: safe qdot, state unchanged",
            "NaN/Inf in t, q or p, a NULL q/qdot, a joint reading outside its accepted "
-           "window (manifest), or p crossing an active row's bounds: nothing changed"),
+           "window (manifest), or p crossing an active row's bounds or giving a joint "
+           "weight outside [WQ_MIN, WQ_MAX]: nothing changed"),
     Status("TIME_BACKWARDS", 3,
            "t earlier than the previous step: safe qdot, state unchanged",
            "t earlier than the previous step's t: nothing changed"),

@@ -20,7 +20,7 @@ extern "C" {
 #define PINCH_GRASP_ABI_VERSION 6  /* the ABI of docs/abi.md this controller implements */
 /* identifies these generated sources: the library (pinch_grasp_build_id()), this header and
  * the manifest (build_id) of one build carry the same string */
-#define PINCH_GRASP_BUILD_ID "pinch_grasp-abi6-nq15-np7-ny21-f291f66d18516d1a"
+#define PINCH_GRASP_BUILD_ID "pinch_grasp-abi6-nq15-np7-ny21-680cda2a1e539c55"
 
 /* Return codes of pinch_grasp_step / pinch_grasp_outputs / pinch_grasp_init.
  * OK and RELAXED: qdot is the solution of the cascade.  The others: qdot is the safe
@@ -32,7 +32,8 @@ enum pinch_grasp_status {
     /* solved; level pinch_grasp_last_level() (the highest such) was relaxed */
     PINCH_GRASP_RELAXED = 1,
     /* NaN/Inf in t, q or p, a NULL q/qdot, a joint reading outside its accepted window
-     * (manifest), or p crossing an active row's bounds: nothing changed */
+     * (manifest), or p crossing an active row's bounds or giving a joint weight outside
+     * [WQ_MIN, WQ_MAX]: nothing changed */
     PINCH_GRASP_REJECTED_INPUT = 2,
     /* t earlier than the previous step's t: nothing changed */
     PINCH_GRASP_TIME_BACKWARDS = 3,

@@ -234,7 +234,7 @@ phases:
   - stay_y
   transitions: []
 abi_version: 6
-build_id: pinch_grasp-abi6-nq15-np7-ny21-f291f66d18516d1a
+build_id: pinch_grasp-abi6-nq15-np7-ny21-680cda2a1e539c55
 status_codes:
   ok:
     value: 0
@@ -246,7 +246,7 @@ status_codes:
   rejected_input:
     value: 2
     meaning: 'NaN/Inf in t, q or p, NULL q, q outside solver.accepted_q, or p giving an active row crossed
-      bounds (lower > upper): safe qdot, state unchanged'
+      bounds (lower > upper) or a joint weight outside [1e-6, 1e6]: safe qdot, state unchanged'
   time_backwards:
     value: 3
     meaning: 't earlier than the previous step: safe qdot, state unchanged'
