@@ -234,7 +234,7 @@ phases:
   - stay_y
   transitions: []
 abi_version: 6
-build_id: pinch_grasp-abi6-nq15-np7-ny21-680cda2a1e539c55
+build_id: pinch_grasp-abi6-nq15-np7-ny21-382d0310c106bb25
 status_codes:
   ok:
     value: 0
