@@ -313,8 +313,10 @@ class _Lowering:
         gains = [self.value(g) for g in c.gains] if c.gains else None
         weight = (ca.vertcat(*[self.value(w) for w in c.weights]) if c.weights
                   else self.value(c.weight))
-        if c.rate is not None:  # the rate of y(q, p, tau) is A qdot + dy/dtau
-            ff = self.dy_dt[idx] if self.dy_dt is not None else None
+        if c.rate is not None:
+            # the total rate of y(q, p, u, tau): A qdot + ydot_u, the objects' motion and
+            # dy/dtau (_with_time), so that a cap bounds what the output really does
+            ff = self.ydot_u[idx] if self.ydot_u is not None else None
             return rate_rows(c, A, weight, self.value, ff)
         if gains is not None:
             return self._rows_per_output(c, idx, y, A, gains, weight)
@@ -508,8 +510,8 @@ def _condition(lw: _Lowering, c: ir.Condition) -> ca.SX:
     if c.op == "monitor":
         return lw.mon[lw.monitor_at[c.output or ""]] > 0.5
     qdot_prev = lw.motion[0]
-    # the rate of an output that reads `elapsed` has dy/dtau besides A qdot
-    ff = lw.dy_dt if lw.dy_dt is not None else ca.SX.zeros(lw.y.numel())
+    # the total rate of an output: A qdot plus the objects' motion and dy/dtau (ydot_u)
+    ff = lw.ydot_u if lw.ydot_u is not None else ca.SX.zeros(lw.y.numel())
     if c.op == "speed":  # the norm of the outputs' rates at the previous step
         at = [lw.out_at[o] for o in c.outputs]
         rates = ca.mtimes(lw.A_all[at, :], qdot_prev) + ff[at]

@@ -1,11 +1,13 @@
 """Velocity-level rows (issue 14, item 4): ``rate`` and ``speed`` constraints.
 
-A ``rate`` constraint bounds or sets the rates of its outputs, ``ydot = A qdot``, with no
-gain: ``lb <= A qdot <= ub`` directly. A ``speed`` constraint caps the norm of the rates
-of k = 1..3 outputs of one quantity, ``|A qdot| <= v``, by a polyhedron inside the ball:
-``d_i' A qdot <= v cos(theta)`` for unit directions d_i whose covering angle is theta
-(every unit vector is within theta of some d_i). Then ``|A qdot| <= v`` holds for every
-solution, and every rate of norm up to ``v cos(theta)`` is allowed:
+A ``rate`` constraint bounds or sets the total rates of its outputs, ``ydot = A qdot + ff``
+(``ff``: the objects' motion and ``elapsed`` at fixed q, the lowering's ``ydot_u``), with
+no gain: ``lb - ff <= A qdot <= ub - ff`` directly. A ``speed`` constraint caps the norm
+of the total rates of k = 1..3 outputs of one quantity, ``|A qdot + ff| <= v``, by a
+polyhedron inside the ball: ``d_i' (A qdot + ff) <= v cos(theta)`` for unit directions d_i
+whose covering angle is theta (every unit vector is within theta of some d_i). Then
+``|A qdot + ff| <= v`` holds for every solution, and every rate of norm up to
+``v cos(theta)`` is allowed:
 
 - k = 1: d = +1, -1 (exact);
 - k = 2: 16 directions, theta = 180/16 deg, cos = 0.981;
