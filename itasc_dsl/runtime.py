@@ -61,14 +61,21 @@ class StepResult(NamedTuple):
 @dataclass(frozen=True)
 class Rollout:
     """A kinematic loop run by ``Controller.rollout``: step k at ``t0 + k h`` from ``q[k]``,
-    then ``q[k + 1] = integrate(q[k], qdot[k], h)``. Arrays not asked for are None."""
+    then ``q[k + 1] = integrate(q[k], qdot[k], h)``; it ends early at the first step that
+    returns DONE. Arrays not asked for are None; the others have ``steps`` rows."""
 
     q: np.ndarray | None  # (steps, NQ) q at each step, before its update
     qdot: np.ndarray | None  # (steps, NV)
     y: np.ndarray | None  # (steps, NY)
     status: np.ndarray | None  # (steps,) status codes
-    q_final: np.ndarray  # (NQ,) q after the last step's update
+    q_final: np.ndarray  # (NQ,) q after the last step's update (a DONE step's: its q)
     last_status: int  # the last step's status (0 for no step)
+    steps: int = 0  # how many steps ran: those asked for, or up to the first DONE one
+
+    @property
+    def done(self) -> bool:
+        """The loop ended because the task is finished (its last step returned DONE)."""
+        return self.last_status == abi.status_value("DONE")
 
 
 _DP = ctypes.POINTER(ctypes.c_double)
@@ -287,7 +294,9 @@ class Controller:
         """``steps`` steps of the ideal kinematic loop from ``q0`` (step k at ``t0 + k h``,
         then q moved by qdot for h as ``integrate`` does), inside the library
         (``<name>_rollout``); ``record`` names what to keep, among "q" (steps, NQ), "qdot"
-        (steps, NV), "y", "status". The controller's state carries on from its last step,
+        (steps, NV), "y", "status". It stops at the first step that returns DONE (the
+        task is finished; that step is recorded, q is not moved by it): ``steps`` of the
+        result says how many ran. The controller's state carries on from its last step,
         as with ``step``."""
         steps = _index(steps, 1 << 30, "steps")
         if not (np.isfinite(h) and h >= 0 and np.isfinite(t0)):
@@ -307,7 +316,9 @@ class Controller:
                              self._ptr(out["qdot"]),
                              self._ptr(out["y"] if self.ny else None),
                              None if out["status"] is None else out["status"].ctypes.data_as(ip))
-        return Rollout(out["q"], out["qdot"], out["y"], out["status"], q, int(last))
+        ran = int(self._rollout_steps(self._work))  # fewer than steps: ended at DONE
+        kept = {k: None if v is None else v[:ran] for k, v in out.items()}
+        return Rollout(kept["q"], kept["qdot"], kept["y"], kept["status"], q, int(last), ran)
 
     def outputs(self, q, t: float = 0.0, p=None) -> tuple[np.ndarray, np.ndarray]:
         """Outputs ``y`` (NY,) and their Jacobian ``dy_dq`` (NY, NQ) at ``q``."""

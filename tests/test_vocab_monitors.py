@@ -62,6 +62,33 @@ def test_set_phase_clears_the_monitors_and_done(ctl):
     assert step.status != DONE  # `across` is no longer latched
 
 
+def test_rollout_stops_at_the_step_that_is_done(ctl):
+    """``<name>_rollout`` (ABI 7) ends at the step where the Python loop of ``step`` sees
+    DONE: the same steps to the bit, that step recorded and q not moved by it; a rollout
+    from there runs one step (the task stays finished); rows past the end are untouched."""
+    import ctypes
+
+    ctl.reset()
+    loop = closed_loop(ctl, 6000, H, stop_on=DONE)  # the oracle: step by step from Python
+    ctl.reset()
+    q0 = np.array(ctl.manifest["extra"]["initial_configuration"], float)
+    run = ctl.rollout(q0, 6000, H)
+    assert run.done and run.last_status == DONE
+    assert run.steps == len(loop.status) < 6000
+    assert run.q.tobytes() == loop.q.tobytes() and run.qdot.tobytes() == loop.qdot.tobytes()
+    assert run.y.tobytes() == loop.y.tobytes() and run.status.tolist() == loop.status.tolist()
+    assert run.q_final.tobytes() == loop.q[-1].tobytes()  # the DONE step's q
+    again = ctl.rollout(run.q_final, 50, H, t0=run.steps * H)
+    assert again.steps == 1 and again.status.tolist() == [DONE]
+    assert again.q_final.tobytes() == run.q_final.tobytes()
+    # the C entry point itself: status_out past the DONE step keeps the caller's values
+    status = (ctypes.c_int * 5)(*([-1] * 5))
+    qbuf = (ctypes.c_double * ctl.nq)(*run.q_final)
+    assert ctl._rollout(ctl._work, (run.steps + 1) * H, H, 5, qbuf, None, None, None, None,
+                        status) == DONE
+    assert list(status) == [DONE, -1, -1, -1, -1] and ctl._rollout_steps(ctl._work) == 1
+
+
 def test_the_kinematic_loop_ends_at_done(ctl):
     from itasc_dsl.sim.kinematic import integrate
 

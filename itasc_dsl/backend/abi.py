@@ -27,8 +27,10 @@ __all__ = ["ABI_VERSION", "Status", "STATUS", "EntryPoint", "ENTRY_POINTS", "sta
 #: measurement_count and the MEASUREMENT_* codes; docs/uncertainty.md); 4: NV (qdot's
 #: length, which differs from NQ for floating and mobile bases, ball joints and locked
 #: joints) and ``integrate``; 5: the status DONE (a phase's `finish when` has held); 6:
-#: ``<name>_rollout`` (N kinematic steps inside the library).
-ABI_VERSION = 6
+#: ``<name>_rollout`` (N kinematic steps inside the library); 7: ``rollout`` stops at the
+#: first step that returns DONE (it stepped on before) and ``<name>_rollout_steps`` says
+#: how many steps the last rollout ran.
+ABI_VERSION = 7
 
 
 @dataclass(frozen=True)
@@ -170,11 +172,18 @@ ENTRY_POINTS: tuple[EntryPoint, ...] = (
                                   ("double *", "y_out"), ("int *", "status_out")),
                "`steps` kinematic steps: step k is @name@_step at t0 + k h from q, then q "
                "moved by qdot for h (@name@_integrate); q (NQ) holds the last q on return. "
+               "Stops after the first step that returns @U@_DONE (the task is finished), "
+               "without moving q by it; @name@_rollout_steps() says how many steps ran. "
                "Records what is not NULL: q_out (steps x NQ, q before step k's move), "
                "qdot_out (steps x NV), y_out (steps x "
-               "NY), status_out (steps). Returns the last step's status (@U@_OK for no "
+               "NY), status_out (steps); rows past the steps that ran are not written. "
+               "Returns the last step's status (@U@_OK for no "
                "step), @U@_REJECTED_INPUT for a NULL q, steps < 0, or t0 or h not finite "
                "or h < 0", since=6),
+    EntryPoint("rollout_steps", "int", (_CWORK,),
+               "how many steps the last @name@_rollout ran: its `steps`, or fewer when a "
+               "step returned @U@_DONE (that step counted); 0 after init or a refused "
+               "rollout", since=7),
 )
 
 

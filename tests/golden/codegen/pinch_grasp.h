@@ -17,10 +17,10 @@ extern "C" {
 #define PINCH_GRASP_NY 21        /* outputs */
 #define PINCH_GRASP_NPHASES 4
 #define PINCH_GRASP_NLEVELS 2  /* priority levels (level 0, the hard bounds, not counted) */
-#define PINCH_GRASP_ABI_VERSION 6  /* the ABI of docs/abi.md this controller implements */
+#define PINCH_GRASP_ABI_VERSION 7  /* the ABI of docs/abi.md this controller implements */
 /* identifies these generated sources: the library (pinch_grasp_build_id()), this header and
  * the manifest (build_id) of one build carry the same string */
-#define PINCH_GRASP_BUILD_ID "pinch_grasp-abi6-nq15-np7-ny21-382d0310c106bb25"
+#define PINCH_GRASP_BUILD_ID "pinch_grasp-abi7-nq15-np7-ny21-c5901cb1e6437c54"
 
 /* Return codes of pinch_grasp_step / pinch_grasp_outputs / pinch_grasp_init.
  * OK and RELAXED: qdot is the solution of the cascade.  The others: qdot is the safe
@@ -109,14 +109,19 @@ int pinch_grasp_measurement_count(const void *work, int status);
  * PINCH_GRASP_REJECTED_INPUT for NULL or non-finite input */
 int pinch_grasp_integrate(const double *q, const double *qdot, double h, double *q_next);
 /* `steps` kinematic steps: step k is pinch_grasp_step at t0 + k h from q, then q moved by
- * qdot for h (pinch_grasp_integrate); q (NQ) holds the last q on return. Records what is
- * not NULL: q_out (steps x NQ, q before step k's move), qdot_out (steps x NV), y_out
- * (steps x NY), status_out (steps). Returns the last step's status (PINCH_GRASP_OK for no
- * step), PINCH_GRASP_REJECTED_INPUT for a NULL q, steps < 0, or t0 or h not finite or h <
- * 0 */
+ * qdot for h (pinch_grasp_integrate); q (NQ) holds the last q on return. Stops after the
+ * first step that returns PINCH_GRASP_DONE (the task is finished), without moving q by
+ * it; pinch_grasp_rollout_steps() says how many steps ran. Records what is not NULL:
+ * q_out (steps x NQ, q before step k's move), qdot_out (steps x NV), y_out (steps x NY),
+ * status_out (steps); rows past the steps that ran are not written. Returns the last
+ * step's status (PINCH_GRASP_OK for no step), PINCH_GRASP_REJECTED_INPUT for a NULL q,
+ * steps < 0, or t0 or h not finite or h < 0 */
 int pinch_grasp_rollout(void *work, double t0, double h, int steps, double *q,
                         const double *p, double *q_out, double *qdot_out, double *y_out,
                         int *status_out);
+/* how many steps the last pinch_grasp_rollout ran: its `steps`, or fewer when a step
+ * returned PINCH_GRASP_DONE (that step counted); 0 after init or a refused rollout */
+int pinch_grasp_rollout_steps(const void *work);
 
 #ifdef __cplusplus
 }

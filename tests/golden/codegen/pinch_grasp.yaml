@@ -233,8 +233,8 @@ phases:
   - stay_x
   - stay_y
   transitions: []
-abi_version: 6
-build_id: pinch_grasp-abi6-nq15-np7-ny21-382d0310c106bb25
+abi_version: 7
+build_id: pinch_grasp-abi7-nq15-np7-ny21-c5901cb1e6437c54
 status_codes:
   ok:
     value: 0

@@ -1494,6 +1494,7 @@ struct pinch_grasp_work_s {
     double qdot_prev[PINCH_GRASP_NV], acc_prev[PINCH_GRASP_NV];
     double mon[PINCH_GRASP_NMON1];
     int finished;
+    int rollout_steps;     /* steps the last rollout ran (rollout.c.in) */
     double wq[PINCH_GRASP_NV];         /* joint weights of this step, when parameters (USES_WQ) */
     double sw[PINCH_GRASP_NV], isw[PINCH_GRASP_NV]; /* their square roots and inverses (USES_WQ) */
     double slack[PINCH_GRASP_NR1];     /* found slack of each active row */
@@ -1673,6 +1674,11 @@ int pinch_grasp_solver_exitflag(const void *work) {
 int pinch_grasp_iterations(const void *work) {
     const pinch_grasp_work_t *w = pinch_grasp_checked(work);
     return w ? w->iterations : 0;
+}
+
+int pinch_grasp_rollout_steps(const void *work) {
+    const pinch_grasp_work_t *w = pinch_grasp_checked(work);
+    return w ? w->rollout_steps : 0;
 }
 
 const char *pinch_grasp_status_name(int status) {
@@ -2092,13 +2098,16 @@ int pinch_grasp_measurement_count(const void *work, int status) {
 /* `steps` steps of the ideal kinematic loop (a simulation, a planner's rollout, a test):
  * step k at t0 + k h, then q moved by qdot for h (pinch_grasp_integrate: q += h qdot, bases and
  * ball joints on their manifolds); what the caller asks for is recorded. One call instead
- * of one per step: from Python the loop then costs what it costs in C. */
+ * of one per step: from Python the loop then costs what it costs in C. A step that returns
+ * DONE ends it, recorded but q not moved, as the closed loops of itasc_dsl/sim/ end: the
+ * task is finished (and stays so until set_phase). */
 int pinch_grasp_rollout(void *work, double t0, double h, int steps, double *q, const double *p,
                double *q_out, double *qdot_out, double *y_out, int *status_out) {
     pinch_grasp_work_t *w = pinch_grasp_checked(work);
     double qdot[PINCH_GRASP_NV], y[PINCH_GRASP_NY1];
     int k, status = PINCH_GRASP_OK;
     if (!w) return PINCH_GRASP_NOT_INITIALIZED;
+    w->rollout_steps = 0;
     if (!q || steps < 0 || !isfinite(t0) || !isfinite(h) || h < 0.0) return PINCH_GRASP_REJECTED_INPUT;
     for (k = 0; k < steps; ++k) {
         if (q_out) memcpy(q_out + (size_t)k * PINCH_GRASP_NQ, q, sizeof(double) * PINCH_GRASP_NQ);
@@ -2106,6 +2115,8 @@ int pinch_grasp_rollout(void *work, double t0, double h, int steps, double *q, c
         if (qdot_out) memcpy(qdot_out + (size_t)k * PINCH_GRASP_NV, qdot, sizeof(double) * PINCH_GRASP_NV);
         if (y_out && PINCH_GRASP_NY > 0) memcpy(y_out + (size_t)k * PINCH_GRASP_NY, y, sizeof(double) * PINCH_GRASP_NY);
         if (status_out) status_out[k] = status;
+        w->rollout_steps = k + 1;
+        if (status == PINCH_GRASP_DONE) break;
         pinch_grasp_integrate(q, qdot, h, q);
     }
     return status;
