@@ -156,7 +156,7 @@ def test_cc_with_a_launcher_is_split_into_a_command(tmp_path, monkeypatch):
     bin_dir.mkdir()
     launcher = bin_dir / "mylauncher"
     log = tmp_path / "launched"
-    launcher.write_text(f'#!/bin/sh\necho "$@" > "{log}"\nexec "$@"\n')
+    launcher.write_text(f'#!/bin/sh\necho "$@" >> "{log}"\nexec "$@"\n')
     launcher.chmod(0o755)
     monkeypatch.setenv("PATH", f"{bin_dir}{os.pathsep}{os.environ['PATH']}")
     monkeypatch.setenv("CC", "mylauncher gcc")
@@ -164,23 +164,36 @@ def test_cc_with_a_launcher_is_split_into_a_command(tmp_path, monkeypatch):
     c = tmp_path / "x.c"
     c.write_text("int x_answer(void) { return 42; }\n")
     build.compile_c(c, tmp_path / "libx.so")
-    assert (tmp_path / "libx.so").is_file() and log.read_text().startswith("gcc -std=c99")
+    # the build compiles, then links: both through the launcher
+    runs = log.read_text().splitlines()
+    assert (tmp_path / "libx.so").is_file() and runs[0].startswith("gcc -std=c99")
+    assert runs[-1].startswith("gcc -shared")
     monkeypatch.setenv("CC", "'unbalanced gcc")
     with pytest.raises(build.BuildError, match="cannot be split"):
         build.cc_command()
 
 
-def test_a_full_disk_during_compile_is_a_user_error(tmp_path):
-    if not Path("/dev/full").exists():
-        pytest.skip("no /dev/full")
+def test_a_full_disk_during_compile_is_a_user_error(tmp_path, monkeypatch):
+    """The sources are written in a staging folder and renamed into place (a symlink to
+    /dev/full there would just be replaced), so the disk fills up through the file-size
+    limit: every write past 64 kB fails (EFBIG; Python ignores SIGXFSZ), as on a full
+    disk, and the output folder is left as it was."""
+    import resource
+
     spec = tmp_path / "small.itasc"
     spec.write_text(SMALL)
     out = tmp_path / "out"
     out.mkdir()
-    (out / "small.c").symlink_to("/dev/full")  # every write there fails with ENOSPC
-    run = itascc("compile", str(spec), "-o", str(out))
+    monkeypatch.setenv("ITASC_NO_CACHE", "1")  # --no-cache sets it; restored after the test
+    soft, hard = resource.getrlimit(resource.RLIMIT_FSIZE)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (64_000, hard))
+    try:
+        run = itascc("compile", str(spec), "-o", str(out), "--no-cache")
+    finally:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (soft, hard))
     assert run.code == 1, run.err
-    assert f"cannot write `{out / 'small.c'}`: No space left on device" in run.err
+    assert "cannot write `" in run.err and "small.c`: File too large" in run.err, run.err
+    assert list(out.iterdir()) == []  # no staging folder, no half-written sources
 
 
 def test_an_output_folder_that_is_a_file_is_a_user_error(tmp_path):

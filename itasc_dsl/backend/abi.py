@@ -26,8 +26,11 @@ __all__ = ["ABI_VERSION", "Status", "STATUS", "EntryPoint", "ENTRY_POINTS", "sta
 #: and the build id; 3: the estimator of uncertainty coordinates (measure, estimate,
 #: measurement_count and the MEASUREMENT_* codes; docs/uncertainty.md); 4: NV (qdot's
 #: length, which differs from NQ for floating and mobile bases, ball joints and locked
-#: joints) and ``integrate``; 5: the status DONE (a phase's `finish when` has held).
-ABI_VERSION = 5
+#: joints) and ``integrate``; 5: the status DONE (a phase's `finish when` has held); 6:
+#: ``<name>_rollout`` (N kinematic steps inside the library); 7: ``rollout`` stops at the
+#: first step that returns DONE (it stepped on before) and ``<name>_rollout_steps`` says
+#: how many steps the last rollout ran.
+ABI_VERSION = 7
 
 
 @dataclass(frozen=True)
@@ -48,10 +51,12 @@ STATUS: tuple[Status, ...] = (
            "last_level() says which (the highest-priority one)",
            "solved; level @name@_last_level() (the highest such) was relaxed"),
     Status("REJECTED_INPUT", 2,
-           "NaN/Inf in t, q or p, NULL q, or q outside solver.accepted_q: "
-           "safe qdot, state unchanged",
-           "NaN/Inf in t, q or p, a NULL q/qdot, or a joint reading outside its accepted "
-           "window (manifest): nothing changed"),
+           "NaN/Inf in t, q or p, NULL q, q outside solver.accepted_q, or p giving an "
+           "active row crossed bounds (lower > upper) or a joint weight outside "
+           "[1e-6, 1e6]: safe qdot, state unchanged",
+           "NaN/Inf in t, q or p, a NULL q/qdot, a joint reading outside its accepted "
+           "window (manifest), or p crossing an active row's bounds or giving a joint "
+           "weight outside [WQ_MIN, WQ_MAX]: nothing changed"),
     Status("TIME_BACKWARDS", 3,
            "t earlier than the previous step: safe qdot, state unchanged",
            "t earlier than the previous step's t: nothing changed"),
@@ -161,6 +166,24 @@ ENTRY_POINTS: tuple[EntryPoint, ...] = (
                "q_next (NQ): q (NQ) moved by qdot (NV) for h seconds (quaternions by the "
                "exponential map, normalised; locked joints unchanged); q_next may be q; "
                "@U@_OK, or @U@_REJECTED_INPUT for NULL or non-finite input", since=4),
+    EntryPoint("rollout", "int", (_WORK, ("double", "t0"), ("double", "h"), ("int", "steps"),
+                                  ("double *", "q"), ("const double *", "p"),
+                                  ("double *", "q_out"), ("double *", "qdot_out"),
+                                  ("double *", "y_out"), ("int *", "status_out")),
+               "`steps` kinematic steps: step k is @name@_step at t0 + k h from q, then q "
+               "moved by qdot for h (@name@_integrate); q (NQ) holds the last q on return. "
+               "Stops after the first step that returns @U@_DONE (the task is finished), "
+               "without moving q by it; @name@_rollout_steps() says how many steps ran. "
+               "Records what is not NULL: q_out (steps x NQ, q before step k's move), "
+               "qdot_out (steps x NV), y_out (steps x "
+               "NY), status_out (steps); rows past the steps that ran are not written. "
+               "Returns the last step's status (@U@_OK for no "
+               "step), @U@_REJECTED_INPUT for a NULL q, steps < 0, or t0 or h not finite "
+               "or h < 0", since=6),
+    EntryPoint("rollout_steps", "int", (_CWORK,),
+               "how many steps the last @name@_rollout ran: its `steps`, or fewer when a "
+               "step returned @U@_DONE (that step counted); 0 after init or a refused "
+               "rollout", since=7),
 )
 
 
@@ -225,6 +248,7 @@ _CTYPES = {
     "const void *": ctypes.c_void_p,
     "double *": ctypes.POINTER(ctypes.c_double),
     "const double *": ctypes.POINTER(ctypes.c_double),
+    "int *": ctypes.POINTER(ctypes.c_int),
     "const char *": ctypes.c_char_p,
 }
 

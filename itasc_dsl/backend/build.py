@@ -2,36 +2,38 @@
 
 The library links DAQP statically (``libdaqpstat.a`` shipped in the casadi wheel), so
 it needs nothing but libc and libm at run time.
+
+A build compiles the parts of ``EmittedSources`` (backend/emit.py) as separate objects, in
+parallel, each taken from the object cache when it was compiled before (the QP kernel is
+the same object for every controller), and links them. Everything is made in a staging
+folder inside the output folder and then moved into place, under a lock, with one
+``rename`` per file: an interrupted or failed compile leaves the previous build as it was,
+and two compiles into one folder leave one of them, not a mix (docs/robustness.md).
+
+The output folder is never on the include path: ``<name>.h`` is found beside the file
+that includes it, so a ``string.h`` left in the output folder cannot stand in for the
+system's.
 """
 
 from __future__ import annotations
 
 import os
-import shlex
-import shutil
 import subprocess
+import tempfile
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as ca
 
 from ..errors import BuildError
+from . import cache as cache_mod
 from . import emit as em
+from .install import BuildResult, install, staging
+from .toolchain import CFLAGS, SINGLE_TU_OPT, cc_command, find_cc  # noqa: F401 - find_cc re-exported
 
-#: flags of every controller build; the project's own code passes them with -Werror
-CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-fPIC")
-
-
-@dataclass(frozen=True)
-class BuildResult:
-    name: str
-    out_dir: Path
-    c_file: Path
-    h_file: Path
-    manifest_file: Path
-    library: Path
-    seconds: float  # wall time of writing the sources and compiling them
+_TIMEOUT_S = 300
 
 
 def casadi_dir() -> Path:
@@ -47,29 +49,6 @@ def daqp_static_lib() -> Path:
     return casadi_dir() / "libdaqpstat.a"
 
 
-def cc_command() -> list[str]:
-    """The C compiler as a command: ``$CC`` split like a shell would (``CC="ccache gcc"``,
-    ``CC="gcc -m64"``), its program found on PATH or given as a path; ``gcc`` without CC."""
-    given = os.environ.get("CC")
-    try:
-        words = shlex.split(given) if given else ["gcc"]
-    except ValueError as e:  # an unbalanced quote
-        raise BuildError(f"CC=`{given}` cannot be split into a command: {e}") from None
-    if not words:
-        raise BuildError("CC is set but empty; set CC to a C compiler or unset it")
-    path = shutil.which(words[0])
-    if not path:
-        where = "(from the CC environment variable) " if given else ""
-        fix = "set CC to a C compiler" if given else "install gcc or set CC"
-        raise BuildError(f"C compiler `{words[0]}` {where}not found; {fix}")
-    return [path, *words[1:]]
-
-
-def find_cc() -> str:
-    """The program of the C compiler command (``cc_command()[0]``)."""
-    return cc_command()[0]
-
-
 def _write(path: Path, text: str) -> None:
     # newline="\n" and utf-8 so that the bytes do not depend on the platform
     try:
@@ -79,28 +58,152 @@ def _write(path: Path, text: str) -> None:
         raise BuildError(f"cannot write `{path}`: {e.strerror or e}") from None
 
 
-def compile_c(c_file: Path, library: Path, include_dirs=(), defines=()) -> None:
-    """``gcc -shared`` one generated translation unit into ``library``; ``defines`` are
-    extra ``-D`` macros (the tests' ITASC_FALLBACK_ONLY, see codegen/cascade.c.in)."""
+def _daqp_lib() -> Path:
     lib = daqp_static_lib()
     if not lib.is_file():
         raise BuildError(f"DAQP static library not found at {lib} (casadi wheel incomplete?)")
-    cmd = [*cc_command(), *CFLAGS, *[f"-D{m}" for m in defines], "-shared",
-           "-I", str(c_file.parent), "-I", str(daqp_include_dir()),
-           *[f"-I{d}" for d in include_dirs],
-           "-o", str(library), str(c_file), str(lib), "-lm",
-           # DAQP's symbols stay inside the library: two controllers loaded in one process
-           # each keep their own copy instead of sharing whichever was loaded first
-           "-Wl,--exclude-libs,ALL"]
+    return lib
+
+
+@dataclass
+class _Job:
+    """One compiler process; its messages go to a temporary file (a pipe that nobody reads
+    while the others run could fill up and stall it)."""
+
+    cmd: list[str]
+    what: str
+    proc: subprocess.Popen | None = None
+    err: object = None
+
+
+def _start(cmd: list[str], what: str) -> _Job:
+    """Start ``cmd`` (the compiler on ``what``)."""
+    job = _Job(cmd, what, err=tempfile.TemporaryFile("w+", encoding="utf-8",
+                                                     errors="replace"))
     try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+        job.proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=job.err, text=True)
     except OSError as e:
+        job.err.close()
         raise BuildError(f"could not run the C compiler: {e}") from e
-    except subprocess.TimeoutExpired as e:
-        raise BuildError("the C compiler took more than 300 s") from e
-    if proc.returncode != 0:
-        raise BuildError(f"C compilation of {c_file.name} failed (exit {proc.returncode}):\n"
-                         f"{' '.join(cmd)}\n{proc.stderr.strip()}")
+    return job
+
+
+def _wait(jobs: Sequence[_Job]) -> None:
+    """Wait for every compiler process, in whatever order they end; BuildError with the
+    first failure's messages, and then (or if we are interrupted) the others are stopped."""
+    deadline = time.monotonic() + _TIMEOUT_S
+    try:
+        running = list(jobs)
+        while running:
+            for job in list(running):
+                code = job.proc.poll()
+                if code is None:
+                    continue
+                running.remove(job)
+                if code != 0:
+                    job.err.seek(0)
+                    raise BuildError(f"C compilation of {job.what} failed (exit {code}):\n"
+                                     f"{' '.join(job.cmd)}\n{job.err.read().strip()}")
+            if running:
+                if time.monotonic() > deadline:
+                    raise BuildError(f"the C compiler took more than {_TIMEOUT_S} s")
+                time.sleep(0.005)
+    finally:
+        for job in jobs:
+            if job.proc.poll() is None:
+                job.proc.kill()
+                job.proc.wait()
+            job.err.close()
+
+
+def _link_cmd(cc: Sequence[str], library: Path, inputs: Sequence[Path]) -> list[str]:
+    return [*cc, "-shared", "-o", str(library), *map(str, inputs), str(_daqp_lib()), "-lm",
+            # DAQP's symbols stay inside the library: two controllers loaded in one process
+            # each keep their own copy instead of sharing whichever was loaded first
+            "-Wl,--exclude-libs,ALL"]
+
+
+def compile_c(c_file: Path, library: Path, include_dirs=(), defines=()) -> None:
+    """``gcc -shared`` one generated translation unit (``<name>.c`` as a user would build
+    it) into ``library``; ``defines`` are extra ``-D`` macros (the tests'
+    ITASC_FALLBACK_ONLY, see codegen/kernel.c.in)."""
+    cc = cc_command()
+    cmd = [*cc, *CFLAGS, SINGLE_TU_OPT, *[f"-D{m}" for m in defines], "-c",
+           "-I", str(daqp_include_dir()), *[f"-I{d}" for d in include_dirs],
+           "-o", str(library) + ".o", str(c_file)]
+    _wait([_start(cmd, c_file.name)])
+    link = _link_cmd(cc, library, [Path(str(library) + ".o")])
+    try:
+        _wait([_start(link, library.name)])
+    finally:
+        Path(str(library) + ".o").unlink(missing_ok=True)
+
+
+def _part_flags(part: em.Part, defines: Sequence[str]) -> list[str]:
+    flags = [*CFLAGS, f"-{part.opt}", *[f"-D{m}" for m in defines]]
+    if part.name == "kernel":
+        flags.append("-fvisibility=hidden")
+    return flags
+
+
+def _part_key(cache: cache_mod.BuildCache, ident: str, part: em.Part, flags: Sequence[str],
+              header: str) -> str:
+    return cache.object_key(ident, ca.__version__, " ".join(flags), part.text,
+                            header if part.uses_header else "")
+
+
+def kernel_object(cache: cache_mod.BuildCache, defines: Sequence[str] = ()) -> Path:
+    """Where the QP kernel's object is (or would be) in ``cache`` (benchmarks)."""
+    part = em.kernel_part()
+    flags = _part_flags(part, defines)
+    key = _part_key(cache, cache_mod.compiler_identity(cc_command()), part, flags, "")
+    return cache.root / "objects" / f"{key}.o"
+
+
+def _compile_parts(sources: em.EmittedSources, stage: Path, defines: Sequence[str],
+                   cache: cache_mod.BuildCache | None) -> tuple[list[Path], dict[str, str]]:
+    """Objects of every part in ``stage`` (from the cache where they exist), compiled in
+    parallel; returns them in link order and what came from where."""
+    cc = cc_command()
+    ident = cache_mod.compiler_identity(cc) if cache is not None else ""
+    inc = str(daqp_include_dir())
+    objects, todo, how = [], [], {}
+    for part in sources.parts:
+        flags = _part_flags(part, defines)
+        key = None
+        if cache is not None:
+            key = _part_key(cache, ident, part, flags, sources.header)
+            hit = cache.get_object(key)
+            if hit is not None:
+                objects.append(hit)
+                how[part.name] = "cached"
+                continue
+        # short names: the staging folder is private, and a long task name would make
+        # `<name>.<part>.c` longer than a file name may be
+        src = stage / f"part-{part.name}.c"
+        obj = stage / f"part-{part.name}.o"
+        _write(src, part.text)
+        cmd = [*cc, *flags, "-c", "-I", inc, "-o", str(obj), str(src)]
+        todo.append((part, cmd, obj, key))
+        objects.append(obj)
+        how[part.name] = "compiled"
+    # the longest first: with two cores the data function runs beside all the rest
+    todo.sort(key=lambda t: -len(t[0].text))
+    jobs: list[_Job] = []
+    try:
+        for part, cmd, _obj, _key in todo:
+            jobs.append(_start(cmd, f"{sources.name}.c ({part.name} part)"))
+    except BaseException:
+        for job in jobs:
+            job.proc.kill()
+            job.proc.wait()
+            job.err.close()
+        raise
+    _wait(jobs)
+    if cache is not None:
+        for _part, _cmd, obj, key in todo:
+            cache.put_object(key, obj)
+    return objects, how
 
 
 def write_sources(sources: em.EmittedSources, out_dir: Path) -> tuple[Path, Path, Path]:
@@ -117,13 +220,25 @@ def write_sources(sources: em.EmittedSources, out_dir: Path) -> tuple[Path, Path
     return c_file, h_file, m_file
 
 
-def build(sources: em.EmittedSources, out_dir: Path, defines=()) -> BuildResult:
+def build(sources: em.EmittedSources, out_dir: Path, defines=(),
+          cache: cache_mod.BuildCache | None = None) -> BuildResult:
     """Write ``<name>.{c,h,yaml}`` into ``out_dir`` and build ``lib<name>.so`` (the build
-    stage of the pipeline); ``defines`` are extra ``-D`` macros."""
+    stage of the pipeline); ``defines`` are extra ``-D`` macros; ``cache`` the object
+    cache (None: compile every part)."""
     t0 = time.perf_counter()
     out_dir = Path(out_dir)
-    c_file, h_file, m_file = write_sources(sources, out_dir)
-    library = out_dir / f"lib{sources.name}.so"
-    compile_c(c_file, library, defines=defines)
-    return BuildResult(sources.name, out_dir, c_file, h_file, m_file, library,
-                       time.perf_counter() - t0)
+    name = sources.name
+    with staging(out_dir) as stage:
+        c_file, h_file, m_file = write_sources(sources, stage)
+        library = stage / f"lib{name}.so"
+        if sources.parts:
+            objects, how = _compile_parts(sources, stage, defines, cache)
+            link = _link_cmd(cc_command(), library, objects)
+            _wait([_start(link, library.name)])
+        else:  # sources made without parts: the single translation unit
+            compile_c(c_file, library, defines=defines)
+            how = {"single": "compiled"}
+        install([c_file, h_file, library, m_file], out_dir)
+    return BuildResult(name, out_dir, out_dir / c_file.name, out_dir / h_file.name,
+                       out_dir / m_file.name, out_dir / library.name,
+                       time.perf_counter() - t0, parts=how)

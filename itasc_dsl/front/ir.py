@@ -20,6 +20,11 @@ from .source import Span
 #: files were written: a program that does not use them dumps as before)
 OMIT_DEFAULT = {"omit_default": True}
 
+#: accepted joint weights (`weight J = value` in a robot block; a runtime weight's value
+#: at each step too, else REJECTED_INPUT): the cascade works in sqrt(weight) qdot, and far
+#: outside this range rounding, not the weights, decides the answer
+JOINT_WEIGHT_RANGE = (1e-6, 1e6)
+
 
 # ---- runtime-capable scalar expressions ------------------------------------------------
 

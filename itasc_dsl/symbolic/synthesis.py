@@ -85,6 +85,10 @@ class Synthesis:
     uses_time: bool = False
     # the collision part of the C (docs/collision.md); None without avoid or clearance
     collision: CollisionSynthesis | None = None
+    # row r's A is constant with one nonzero, at joint row_joint[r] (a joint row: a
+    # posture or synergy target, a joint band); -1 otherwise. The cascade's kernel skips
+    # the zeros of such rows and knows when joint rows fix every joint.
+    row_joint: tuple[int, ...] = ()
 
     @property
     def nq(self) -> int:
@@ -134,7 +138,9 @@ class Synthesis:
         return max((len(r) for ph in self.phase_rows for r in ph), default=0)
 
 
-_NAME = re.compile(r"[a-z_][a-z0-9_]*\Z")
+# the task name prefixes files and C symbols, and CasADi function names (<name>_data):
+# a letter first, no double underscore, none at the end (front/check/program.py checks it)
+_NAME = re.compile(r"[A-Za-z][A-Za-z0-9]*(?:_[A-Za-z0-9]+)*\Z")
 
 
 def repaired_bounds(lo: ca.SX, hi: ca.SX) -> tuple[ca.SX, ca.SX]:
@@ -164,7 +170,8 @@ def validate(problem: SymbolicProblem) -> None:
     """Raise :class:`ControllerError` with a precise message for any malformed field."""
     pr = problem
     if not _NAME.match(pr.name):
-        raise ControllerError(f"name {pr.name!r} is not a C identifier of [a-z_][a-z0-9_]*")
+        raise ControllerError(f"name {pr.name!r} is not a C identifier that starts with a "
+                              "letter and has no double or trailing underscore")
     nq = pr.q.numel()
     if pr.q.shape != (nq, 1) or nq == 0:
         raise ControllerError(f"q must be a non-empty column, got {pr.q.shape}")
@@ -265,7 +272,10 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
     collision = None if cp is None else synthesize_collision(name, cp, q, p)
     return Synthesis(pr, data, bounds, outputs, levels, tuple(row_c), tuple(row_i),
                      tuple(row_l), tuple(phase_rows), uses_y0, curved, uses_u, sensors,
-                     fn.uses_motion, fn.uses_monitors, fn.uses_wq, uses_time, collision)
+                     fn.uses_motion, fn.uses_monitors, fn.uses_wq, uses_time, collision,
+                     # a collision row's A is a placeholder here (zeros): never a joint row
+                     row_joint=tuple(-1 if row_c[r] in c_rows else _joint_of_row(a_all[r, :])
+                                     for r in range(nr)))
 
 
 class _Data(NamedTuple):
@@ -338,6 +348,15 @@ def _data_function(pr: SymbolicProblem, c_rows=frozenset(), c_outs=frozenset()) 
         ["At", "lb", "ub", "w", "lo", "hi", "y", "cond"] + (["wq"] if uses_wq else []),
     )
     return _Data(data, a_all, y, uses_y0, uses_motion, uses_monitors, uses_wq)
+
+
+def _joint_of_row(row: ca.SX) -> int:
+    """The joint of a constant row with one nonzero (a joint row), else -1."""
+    if not row.is_constant():
+        return -1
+    values = [float(v) for v in ca.DM(row).full().ravel()]
+    nonzero = [j for j, v in enumerate(values) if v != 0.0]
+    return nonzero[0] if len(nonzero) == 1 else -1
 
 
 def _finite_or_inf(x: ca.MX) -> ca.MX:

@@ -243,4 +243,11 @@ def joint_weight(ck: Context, stmt: syntax.JointWeight, robot: str) -> None:
             return
     values = ck.sized(stmt.value, len(names), PLAIN, "a joint weight", runtime=True)
     for j, v in zip(names, values, strict=True):
-        ck.weights[j] = ck.runtime_weight(j, v, stmt.value.span)
+        w = ck.runtime_weight(j, v, stmt.value.span)  # a runtime parameter: its default
+        # the cascade works in sqrt(weight) qdot: far outside this range rounding, not the
+        # weights, decides the answer (1e-50 moved the arm away from its target); the
+        # controller refuses a runtime weight outside it (REJECTED_INPUT, docs/abi.md)
+        if not ir.JOINT_WEIGHT_RANGE[0] <= w <= ir.JOINT_WEIGHT_RANGE[1]:
+            raise BadValue(f"a joint weight must be between {ir.JOINT_WEIGHT_RANGE[0]:g} and "
+                           f"{ir.JOINT_WEIGHT_RANGE[1]:g}, got {w:g}", stmt.value.span)
+        ck.weights[j] = w

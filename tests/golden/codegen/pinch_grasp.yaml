@@ -233,8 +233,8 @@ phases:
   - stay_x
   - stay_y
   transitions: []
-abi_version: 5
-build_id: pinch_grasp-abi5-nq15-np7-ny21-4428f7e37db3dfae
+abi_version: 7
+build_id: pinch_grasp-abi7-nq15-np7-ny21-ea6fe472ff2ba7a8
 status_codes:
   ok:
     value: 0
@@ -245,7 +245,8 @@ status_codes:
       which (the highest-priority one)
   rejected_input:
     value: 2
-    meaning: 'NaN/Inf in t, q or p, NULL q, or q outside solver.accepted_q: safe qdot, state unchanged'
+    meaning: 'NaN/Inf in t, q or p, NULL q, q outside solver.accepted_q, or p giving an active row crossed
+      bounds (lower > upper) or a joint weight outside [1e-6, 1e6]: safe qdot, state unchanged'
   time_backwards:
     value: 3
     meaning: 't earlier than the previous step: safe qdot, state unchanged'
