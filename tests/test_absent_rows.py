@@ -1,6 +1,6 @@
 """Rows whose bounds are both absent (|b| >= BIG) are left out of every QP of the step
-(codegen/cascade.c.in, active_rows; docs/abi.md): a collision pair beyond its activation
-distance costs the cascade nothing.
+(codegen/step.c.in, active_rows: the kernel's row tables of the step; docs/abi.md): a
+collision pair beyond its activation distance costs the cascade nothing.
 
 The planar 3-link arm of test_controller.py gets extra rows: a level 0 and a level-1 row
 that are absent at every state, and a level-0 row that is present only on part of the
@@ -17,6 +17,7 @@ import casadi as ca
 import numpy as np
 import pytest
 import qp_oracle
+from rebuild import rebuilt
 from test_controller import planar_arm
 
 from itasc_dsl import runtime
@@ -60,9 +61,23 @@ def controllers(tmp_path_factory):
 
 
 def test_absent_rows_cost_nothing_and_change_nothing(controllers):
-    base, c0 = controllers["arm3"]
+    _assert_absent_rows_left_out(controllers["arm3"][1], *controllers["arm3x"],
+                                 controllers["x"])
+
+
+def test_absent_rows_left_out_on_the_daqp_path(controllers, tmp_path):
+    """The same with the kernel's fast path off (ITASC_NO_FAST_PATH): every stage goes to
+    DAQP, which must see the same row tables (a level 0 with every row absent skipped)."""
+    c0 = rebuilt(controllers["arm3"][1], tmp_path / "arm3", defines=["ITASC_NO_FAST_PATH"])
     extra, c1 = controllers["arm3x"]
-    xf = controllers["x"]
+    c1 = rebuilt(c1, tmp_path / "arm3x", defines=["ITASC_NO_FAST_PATH"])
+    _assert_absent_rows_left_out(c0, extra, c1, controllers["x"])
+
+
+def _assert_absent_rows_left_out(c0, extra, c1, xf) -> None:
+    """c1 (``extra``'s controller) against the oracle at 60 random states, and against c0
+    (the arm without the extra rows) to rounding, iterations included, where every extra
+    row is absent (x(q) >= 0.7, ``xf``)."""
     rng = np.random.default_rng(3)
     absent = present = 0
     for _ in range(60):
