@@ -27,7 +27,8 @@ contacts: $(STAMP)
 	$(BIN)/python -m scenarios.contacts --out out/contacts
 
 # Collision avoidance (docs/collision.md): the head-on run with and without `avoid`, ~1 min;
-# the Monte Carlo study over 200 glass placements, ~1.5 h on 2 cores (restartable),
+# the Monte Carlo study over 200 glass placements, ~50 min on 2 cores (about 4 placements
+# a minute; restartable),
 # refreshing docs/collision_mc.{csv,json} and its figure.
 collision: $(STAMP)
 	$(BIN)/python -m scenarios.collision --out out/collision
