@@ -33,7 +33,7 @@ def folder(tmp_path_factory):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("text", _examples())
+@pytest.mark.parametrize("text", list(_examples()))
 def test_example_checks_and_is_canonical(text, folder, request):
     spec = folder / f"{request.node.callspec.id}.itasc"
     spec.write_text(text, encoding="utf-8")
