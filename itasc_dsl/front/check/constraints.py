@@ -70,21 +70,8 @@ def _constraint(ck: Context, item: syntax.Constraint, opts: dict[str, syntax.Opt
             raise WrongType("a band applies to outputs, not to a synergy", item.ref.span)
         if item.away:
             lower, upper = _away_from_limits(ck, item, outputs, dims)
-        elif item.side is not None:
-            # one-sided: `y >= b` is the band [b, inf), `y <= b` the band (-inf, b]; one
-            # bound per output (a scalar applies to all)
-            bound = ck.sized(item.band, len(outputs), dims, "a bound", runtime=True)
-            free = (ir.Num(math.inf if item.side == ">=" else -math.inf),) * len(outputs)
-            lower, upper = (bound, free) if item.side == ">=" else (free, bound)
         else:
-            v = ck.expect(ck.eval(item.band), dims, "a band")
-            if not v.vector or len(v.items) != 2:
-                raise DimensionMismatch("a band is `[lower, upper]`", item.band.span)
-            lo, hi = v.items
-            if isinstance(lo, ir.Num) and isinstance(hi, ir.Num) and not lo.value < hi.value:
-                raise BadValue(f"the band's lower bound ({show(lo.value)}) must be below "
-                               f"its upper bound ({show(hi.value)})", item.band.span)
-            lower, upper = (lo,) * len(outputs), (hi,) * len(outputs)
+            lower, upper = _band_bounds(ck, item, len(outputs), dims, "a bound", "a band")
         ck.band_spans[item.name.name] = item.band.span
     size = len(synergy.matrix[0]) if synergy is not None else len(outputs)
     gain, gains = _per_output(ck, opts.get("gain"), size, RATE, "a gain", synergy)
@@ -216,19 +203,8 @@ def rate_constraint(ck: Context, item: syntax.Constraint | syntax.RateLimit,
         lower, upper = (ir.Num(-math.inf),), (cap,)
     else:
         assert item.band is not None
-        if item.side is not None:
-            bound = ck.sized(item.band, len(outputs), vdims, "a rate bound", runtime=True)
-            free = (ir.Num(math.inf if item.side == ">=" else -math.inf),) * len(outputs)
-            lower, upper = (bound, free) if item.side == ">=" else (free, bound)
-        else:
-            v = ck.expect(ck.eval(item.band), vdims, "a rate band")
-            if not v.vector or len(v.items) != 2:
-                raise DimensionMismatch("a band is `[lower, upper]`", item.band.span)
-            lo, hi = v.items
-            if isinstance(lo, ir.Num) and isinstance(hi, ir.Num) and not lo.value < hi.value:
-                raise BadValue(f"the band's lower bound ({show(lo.value)}) must be below "
-                               f"its upper bound ({show(hi.value)})", item.band.span)
-            lower, upper = (lo,) * len(outputs), (hi,) * len(outputs)
+        lower, upper = _band_bounds(ck, item, len(outputs), vdims, "a rate bound",
+                                    "a rate band")
     weight, weights = _per_output(ck, opts.get("weight"), len(outputs), PLAIN, "a weight",
                                   None)
     damping = 0.0
@@ -353,3 +329,23 @@ def levels(ck: Context, constraints: list[ir.Constraint]) -> list[ir.Constraint]
     used = sorted({c.level for c in constraints if c.enabled})
     rank = {p: i + 1 for i, p in enumerate(used)}
     return [dataclasses.replace(c, level=rank.get(c.level, c.level)) for c in constraints]
+
+
+def _band_bounds(ck: Context, item: syntax.Constraint | syntax.RateLimit, n: int, dims: Dims,
+                 bound_what: str, band_what: str
+                 ) -> tuple[tuple[ir.Expr, ...], tuple[ir.Expr, ...]]:
+    """The (lower, upper) bounds, n each, of a band `in [lo, hi]` or a one-sided
+    `>= b` / `<= b` (the band [b, inf) or (-inf, b]; one bound per output, a scalar
+    applying to all), for value and rate constraints alike."""
+    if item.side is not None:
+        bound = ck.sized(item.band, n, dims, bound_what, runtime=True)
+        free = (ir.Num(math.inf if item.side == ">=" else -math.inf),) * n
+        return (bound, free) if item.side == ">=" else (free, bound)
+    v = ck.expect(ck.eval(item.band), dims, band_what)
+    if not v.vector or len(v.items) != 2:
+        raise DimensionMismatch("a band is `[lower, upper]`", item.band.span)
+    lo, hi = v.items
+    if isinstance(lo, ir.Num) and isinstance(hi, ir.Num) and not lo.value < hi.value:
+        raise BadValue(f"the band's lower bound ({show(lo.value)}) must be below "
+                       f"its upper bound ({show(hi.value)})", item.band.span)
+    return (lo,) * n, (hi,) * n
