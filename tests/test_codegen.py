@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from malloc_hook import write_malloc_counter
 from test_controller import arm_level1, random_problem
 
 from itasc_dsl import runtime
@@ -78,19 +79,7 @@ def test_embed_loop_example(tmp_path):
 def test_step_does_not_call_malloc(tmp_path):
     """An LD_PRELOAD malloc counter around 1000 steps of a C loop."""
     Pipeline().compile_problem(random_problem(), tmp_path)
-    hook = tmp_path / "count.c"
-    hook.write_text(textwrap.dedent("""
-        #define _GNU_SOURCE
-        #include <dlfcn.h>
-        #include <stddef.h>
-        long itasc_mallocs = 0;
-        void *malloc(size_t n) {
-            static void *(*real)(size_t) = 0;
-            if (!real) real = (void *(*)(size_t))dlsym(RTLD_NEXT, "malloc");
-            ++itasc_mallocs;
-            return real(n);
-        }
-    """))
+    hook = write_malloc_counter(tmp_path)
     main = tmp_path / "loop.c"
     main.write_text(textwrap.dedent("""
         #include <stdio.h>

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from malloc_hook import write_malloc_counter
 
 from itasc_dsl import runtime
 from itasc_dsl.backend import abi
@@ -309,19 +310,7 @@ def test_consistency_over_50_runs(ctl):
 
 
 def test_measure_and_step_do_not_call_malloc(built, tmp_path):
-    hook = tmp_path / "count.c"
-    hook.write_text(textwrap.dedent("""
-        #define _GNU_SOURCE
-        #include <dlfcn.h>
-        #include <stddef.h>
-        long itasc_mallocs = 0;
-        void *malloc(size_t n) {
-            static void *(*real)(size_t) = 0;
-            if (!real) real = (void *(*)(size_t))dlsym(RTLD_NEXT, "malloc");
-            ++itasc_mallocs;
-            return real(n);
-        }
-    """))
+    hook = write_malloc_counter(tmp_path)
     main = tmp_path / "loop.c"
     main.write_text(textwrap.dedent("""
         #include <stdio.h>

@@ -14,6 +14,7 @@ import re
 import numpy as np
 import pytest
 from cli_helpers import itascc
+from malloc_hook import write_malloc_counter
 from vocab_helpers import ARM, EXAMPLES, build, closed_loop
 
 from itasc_dsl.backend.abi import status_value
@@ -135,24 +136,12 @@ def test_misuse_is_located(tmp_path):
 
 def test_the_step_with_monitors_and_the_previous_step_allocates_nothing(ctl, tmp_path):
     """The generated C of this spec (it reads the previous step and latches monitors) under
-    an LD_PRELOAD-style malloc counter linked in, as tests/test_codegen.py does."""
+    the malloc counter of tests/malloc_hook.py linked in."""
     import subprocess
     import textwrap
 
     d = ctl.directory
-    hook = tmp_path / "count.c"
-    hook.write_text(textwrap.dedent("""
-        #define _GNU_SOURCE
-        #include <dlfcn.h>
-        #include <stddef.h>
-        long itasc_mallocs = 0;
-        void *malloc(size_t n) {
-            static void *(*real)(size_t) = 0;
-            if (!real) real = (void *(*)(size_t))dlsym(RTLD_NEXT, "malloc");
-            ++itasc_mallocs;
-            return real(n);
-        }
-    """))
+    hook = write_malloc_counter(tmp_path)
     q0 = ", ".join(repr(v) for v in ctl.manifest["extra"]["initial_configuration"])
     main = tmp_path / "loop.c"
     main.write_text(textwrap.dedent(f"""
