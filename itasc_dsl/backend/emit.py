@@ -31,6 +31,7 @@ from ..front.ir import JOINT_WEIGHT_RANGE
 from ..resources import codegen_dir
 from ..symbolic import synthesis as ctl
 from . import abi, collision_emit
+from .data_stages import data_stages
 from .integrate import integrate_function
 
 #: the hand-written C of every controller after the kernel, in the order the translation
@@ -85,7 +86,7 @@ class Part:
     """One separately compiled piece of ``<name>.c``: its complete text, the optimisation
     level it is built at, and whether it includes the controller's header."""
 
-    name: str  # data, outputs, kernel, entry
+    name: str  # data (data1, ...: its later stages), outputs, kernel, entry
     text: str
     opt: str
     uses_header: bool
@@ -345,11 +346,13 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
     # functions (docs/collision.md) by the collision hooks right after it
     collision = () if syn.collision is None else (syn.collision.shapes,
                                                   *syn.collision.functions)
-    funcs = (syn.data, syn.bounds, *syn.sensors, *collision, syn.outputs)
+    # a large data function in stages, the later ones in parts of their own (data_stages)
+    stages = data_stages(syn.data, P, lambda prefix, fs: _casadi_body(name, prefix, fs))
+    funcs = (stages.sizes, syn.bounds, *syn.sensors, *collision, syn.outputs)
     # two CasADi bodies, so that the build compiles the outputs function (long and only
     # needed now and then) apart, at a lower level
-    data_body = _casadi_body(name, f"{name}_cg_",
-                             (syn.data, syn.bounds, *syn.sensors, *collision))
+    data_body = stages.first_body + _casadi_body(
+        name, f"{name}_cg_", (*stages.whole, syn.bounds, *syn.sensors, *collision))
     outputs_body = _casadi_body(name, f"{name}_cgo_", (syn.outputs,))
     nl = len(syn.levels)
     nr = syn.nr
@@ -433,7 +436,8 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
                       + _CASADI_WARNINGS_OFF)
     c_source = (
         banner + f'#include "{name}.h"\n\n'
-        + casadi_data + _opt(OPT_DATA, data_body) + _CASADI_WARNINGS_ON + "\n"
+        + casadi_data + _opt(OPT_DATA, data_body + "".join(t for _, t in stages.parts))
+        + _CASADI_WARNINGS_ON + "\n"
         + casadi_outputs + _opt(OPT_OUTPUTS, outputs_body) + _CASADI_WARNINGS_ON + "\n"
         + tables + _opt(OPT_KERNEL, kernel) + "\n" + entry
     )
@@ -451,6 +455,8 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
     parts = (
         Part("data", part_head + casadi_data + data_body + _CASADI_WARNINGS_ON, OPT_DATA,
              False),
+        *(Part(pname, part_head + casadi_data + text + _CASADI_WARNINGS_ON, OPT_DATA, False)
+          for pname, text in stages.parts),
         Part("outputs", part_head + casadi_outputs + outputs_body + _CASADI_WARNINGS_ON,
              OPT_OUTPUTS, False),
         kernel_part(),
