@@ -6,9 +6,9 @@ given as a ratio to the *calibration*: ``gcc`` building main's generated referen
 of the issue (benchmarks/calibration/pinch_grasp.c.gz, frozen; the build command of that
 time: one translation unit, ``-O2``, DAQP linked), timed in the same round. Each spec is
 compiled by ``itascc compile`` in a new process (what a user waits for), into a fresh
-output folder, with a cache that holds nothing but the QP kernel's object (compiled once
-per machine: the first build ever pays about a second more, given apart). Rounds
-alternate calibration and specs; the medians are reported.
+output folder, with a cache that holds nothing but the QP kernel's object and the
+parser's tables (made once per machine: the first build ever pays about a second more,
+given apart). Rounds alternate calibration and specs; the medians are reported.
 """
 
 from __future__ import annotations
@@ -69,8 +69,9 @@ def calibrate() -> tuple[float, float]:
 
 
 def kernel_cache() -> Path:
-    """A cache folder holding the QP kernel's object and nothing else (compiling a small
-    spec into a scratch cache makes it); returns it, and logs the cold kernel's cost."""
+    """A cache folder holding the QP kernel's object and Lark's parse tables and nothing
+    else (compiling a small spec into a scratch cache makes both; a machine makes them
+    once, at its first compile); returns it, and logs the cold kernel's cost."""
     sys.path.insert(0, str(ROOT))
     from itasc_dsl.backend.build import kernel_object
     from itasc_dsl.backend.cache import BuildCache
@@ -85,6 +86,10 @@ def kernel_cache() -> Path:
     shutil.rmtree(clean, ignore_errors=True)
     (clean / "objects").mkdir(parents=True)
     shutil.copyfile(kernel, clean / "objects" / kernel.name)
+    # the parser's LALR tables (front/parser.py): without them every compile of the table
+    # would build them again, about 0.15 s, which no compile but a machine's first pays
+    for tables in scratch.glob("lark-*.tables"):
+        shutil.copyfile(tables, clean / tables.name)
     log(f"kernel compiled once: chain_7 with a cold cache {wall:.2f} s wall, {cpu:.2f} s CPU")
     return clean
 

@@ -10,7 +10,8 @@ have unused parameters); the project's own code passes ``-Wall -Wextra -Werror``
 The build does not compile that file in one piece: ``EmittedSources.parts`` holds the same
 code as four files that compile separately (in parallel, each at its own optimisation
 level, each object cached by content), the kernel's object being the same for every
-controller (docs/benchmarks.md has the timings). A user compiling ``<name>.c`` alone gets
+controller, and a large data function's later stages in files of their own
+(data_stages.py; docs/benchmarks.md has the timings). A user compiling ``<name>.c`` alone gets
 the same functions.
 
 Output is a pure function of the problem: no dates, no paths, floats printed with
