@@ -311,11 +311,20 @@ def _compile(args: argparse.Namespace) -> int:
     except OSError as e:
         raise UsageError(f"cannot create `{out}`: {e.strerror or e}") from None
     pipe = _pipeline(args)
-    if args.no_cache:  # nothing read from or written to the cache folder, the parser's too
+    # nothing read from or written to the cache folder, the parser's too; through the
+    # environment, restored afterwards so that an in-process caller keeps its cache
+    before = os.environ.get("ITASC_NO_CACHE")
+    if args.no_cache:
         pipe.cache = False
         os.environ["ITASC_NO_CACHE"] = "1"
-    source, spec = _load(args)
-    built = pipe.compile_parsed(source, spec, out)  # type: ignore[arg-type]
+    try:
+        source, spec = _load(args)
+        built = pipe.compile_parsed(source, spec, out)  # type: ignore[arg-type]
+    finally:
+        if before is None:
+            os.environ.pop("ITASC_NO_CACHE", None)
+        else:
+            os.environ["ITASC_NO_CACHE"] = before
     if pipe.warnings:
         _print_diagnostics(pipe.warnings, source)
     dt = time.perf_counter() - t0
