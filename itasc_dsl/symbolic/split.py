@@ -4,8 +4,7 @@ gcc spends most of a controller's build on the QP data function, one straight-li
 function of several thousand operations (register allocation grows with it): the
 reference spec's 8,359 operations take about 1 s at -Og while everything else of the
 build compiles in about 0.5 s on the other core. :func:`cut` splits such a function's
-algorithm (CasADi's own instruction sequence, for the outputs in one of two orders, see
-:func:`_orders`) at one or more instructions:
+algorithm (CasADi's own instruction sequence, in its order) at one or more instructions:
 
 * stage 0 takes the function's inputs and computes the first part of the sequence; its
   one output ``c1`` holds the values computed so far that later instructions read (the
@@ -144,48 +143,25 @@ def _cuts(cost: list[int], before: list[int], total: int, stages: int) -> list[i
     return cuts
 
 
-def _orders(f: ca.Function, symbols: list[ca.SX]):
-    """f's outputs as one column of their nonzeros, in two orders: as f has them, and
-    the largest expressions first. CasADi computes the nonzeros in that order, so the
-    second puts a large piece that few outputs read (a manipulability index's gradient)
-    before the rest, and few values are live between the two. Yields (g, order): ``g``
-    has that one output, whose m-th nonzero is f's ``order[m]``-th (all outputs' nonzeros
-    one after the other)."""
-    plain = [e for o in f.call(symbols) for e in o.nonzeros()]
-    yield ca.Function("g", symbols, [ca.vertcat(*plain)]), list(range(len(plain)))
-    size = [ca.n_nodes(e) for e in plain]
-    order = sorted(range(len(plain)), key=lambda m: -size[m])
-    yield ca.Function("g", symbols, [ca.vertcat(*[plain[m] for m in order])]), order
-
-
 def cut(f: ca.Function, stages: int) -> Staged:
     """``f`` (an SX function) in ``stages`` stages; ``stages == 1``: ``f`` itself."""
     if stages <= 1:
         return Staged(f, (f,), ())
     if any(f.instruction_id(k) == ca.OP_CALL for k in range(f.n_instructions())):
         raise NotSplittable(f"{f.name()}: a function call in the algorithm")
+    ins, cost, before, total = _profile(f)
+    return _replay(f, ins, _cuts(cost, before, total, stages))
+
+
+def _replay(f: ca.Function, ins, cuts: list[int]) -> Staged:
+    """The stages of ``f`` cut before the instructions ``cuts``: its instructions executed
+    on SX again, stage by stage, the values later stages read replaced by the carried
+    symbols."""
     symbols = [ca.SX.sym(f.name_in(j), f.sparsity_in(j)) for j in range(f.n_in())]
-    best = None
-    for g, order in _orders(f, symbols):
-        ins, cost, before, total = _profile(g)
-        cuts = _cuts(cost, before, total, stages)
-        score = sum(cost[k] for k in cuts)
-        if best is None or score < best[0]:
-            best = (score, g, order, ins, cuts)
-    assert best is not None
-    _, g, order, ins, cuts = best
-    return _replay(f, g, order, ins, cuts, symbols)
-
-
-def _replay(f: ca.Function, g: ca.Function, order: list[int], ins, cuts: list[int],
-            symbols: list[ca.SX]) -> Staged:
-    """The stages of ``g`` (f's nonzeros in ``order``) cut before the instructions
-    ``cuts``: its instructions executed on SX again, stage by stage, the values later
-    stages read replaced by the carried symbols."""
     nonzeros = [s.nonzeros() for s in symbols]
     inputs = {e.element_hash() for nz in nonzeros for e in nz}
     work: dict[int, ca.SX] = {}
-    flat: list[ca.SX | None] = [None] * g.nnz_out(0)
+    outs: list[list] = [[None] * f.nnz_out(j) for j in range(f.n_out())]
     bounds = [0, *cuts, len(ins)]
     carried_syms: list[ca.SX] = []
     functions, carried = [], []
@@ -195,9 +171,9 @@ def _replay(f: ca.Function, g: ca.Function, order: list[int], ins, cuts: list[in
             if op == ca.OP_INPUT:
                 work[o[0]] = nonzeros[i[0]][i[1]]
             elif op == ca.OP_CONST:
-                work[o[0]] = ca.SX(g.instruction_constant(k))
+                work[o[0]] = ca.SX(f.instruction_constant(k))
             elif op == ca.OP_OUTPUT:
-                flat[o[1]] = work[i[0]]
+                outs[o[0]][o[1]] = work[i[0]]
             elif len(i) == 1:
                 work[o[0]] = ca.SX.unary(op, work[i[0]])
             else:
@@ -207,7 +183,9 @@ def _replay(f: ca.Function, g: ca.Function, order: list[int], ins, cuts: list[in
                     + [f"c{j + 1}" for j in range(len(carried_syms))])
         fname = f"{f.name()}_part{s}"
         if s == len(bounds) - 2:
-            functions.append(ca.Function(fname, stage_in, _outputs(f, flat, order), names_in,
+            res = [ca.SX(f.sparsity_out(j), ca.vertcat(*outs[j]) if outs[j] else ca.SX(0, 1))
+                   for j in range(f.n_out())]
+            functions.append(ca.Function(fname, stage_in, res, names_in,
                                          [f.name_out(j) for j in range(f.n_out())]))
             break
         # what later stages read: live slots and outputs reached, unless an input, a
@@ -215,7 +193,8 @@ def _replay(f: ca.Function, g: ca.Function, order: list[int], ins, cuts: list[in
         later = _live_after(ins, bounds[s + 1])
         have = inputs | {e.element_hash() for c in carried_syms for e in c.nonzeros()}
         values: dict[int, ca.SX] = {}
-        for v in [work[slot] for slot in later] + [v for v in flat if v is not None]:
+        reached = [v for row in outs for v in row if v is not None]
+        for v in [work[slot] for slot in later] + reached:
             h = v.element_hash()
             if not v.is_constant() and h not in have:
                 values.setdefault(h, v)
@@ -226,23 +205,10 @@ def _replay(f: ca.Function, g: ca.Function, order: list[int], ins, cuts: list[in
         sym_of = {h: c[j] for j, h in enumerate(values)}
         for slot in later:
             work[slot] = sym_of.get(work[slot].element_hash(), work[slot])
-        flat = [None if v is None else sym_of.get(v.element_hash(), v) for v in flat]
+        outs = [[None if v is None else sym_of.get(v.element_hash(), v) for v in row]
+                for row in outs]
         carried_syms.append(c)
     return Staged(f, tuple(functions), tuple(carried))
-
-
-def _outputs(f: ca.Function, flat: list, order: list[int]) -> list[ca.SX]:
-    """f's outputs from the nonzeros ``flat`` (in ``order``, see _orders)."""
-    plain: list = [None] * len(flat)
-    for m, v in enumerate(flat):
-        plain[order[m]] = v
-    res, at = [], 0
-    for j in range(f.n_out()):
-        nnz = f.nnz_out(j)
-        res.append(ca.SX(f.sparsity_out(j), ca.vertcat(*plain[at:at + nnz]) if nnz
-                         else ca.SX(0, 1)))
-        at += nnz
-    return res
 
 
 def _live_after(ins, start: int) -> list[int]:

@@ -234,7 +234,7 @@ phases:
   - stay_y
   transitions: []
 abi_version: 7
-build_id: pinch_grasp-abi7-nq15-np7-ny21-bf0773ea354ac719
+build_id: pinch_grasp-abi7-nq15-np7-ny21-7b65d03cb8e081a1
 status_codes:
   ok:
     value: 0
