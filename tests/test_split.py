@@ -1,4 +1,6 @@
-"""The QP data function cut into stages compiled apart (symbolic/split.py,
+"""The data function's compile time (issue 19): a configuration index's gradient in reverse
+mode (symbolic/indices.output_jacobian) against forward mode and finite differences; and
+a large data function cut into stages compiled apart (symbolic/split.py,
 backend/data_stages.py): the stages compute bit for bit what the uncut function does, on
 random graphs and on the reference's data function, and the library's ``<name>_data``
 (the stages in C) agrees with CasADi's."""
@@ -15,6 +17,7 @@ import pytest
 from itasc_dsl.backend import emit
 from itasc_dsl.pipeline import Pipeline
 from itasc_dsl.symbolic import split
+from itasc_dsl.symbolic.indices import output_jacobian
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -96,12 +99,42 @@ def reference():
                                       .program))
 
 
+@pytest.fixture
+def cut_small(monkeypatch):
+    """The reference's data function (4,630 operations since the index's gradient is
+    taken in reverse mode) is below the size that is cut: cut it anyway."""
+    monkeypatch.setattr(split, "MIN_SPLIT_OPS", 1000)
+
+
+def test_index_gradient_in_reverse_mode():
+    """output_jacobian against CasADi's jacobian of the whole column (forward mode, what
+    lowering used before) and central differences, at random configurations."""
+    pipe = Pipeline(cache=False)
+    checked = pipe.check_file(ROOT / "specs" / "pinch_grasp.itasc")
+    pr = pipe.lower(checked.program)
+    q, y = pr.q, pr.y
+    k = [o.kind for o in checked.program.outputs].index("index")
+    ours = ca.Function("ours", [q, pr.p], [output_jacobian(y, q, checked.program.outputs)])
+    forward = ca.Function("forward", [q, pr.p], [ca.jacobian(y, q)])
+    value = ca.Function("value", [q, pr.p], [y[k]])
+    rng = np.random.default_rng(5)
+    p0 = np.array(pr.param_defaults)
+    for _ in range(3):
+        q0 = rng.uniform(-1.0, 1.0, q.numel())
+        a, b = np.array(ours(q0, p0)), np.array(forward(q0, p0))
+        assert np.allclose(a, b, rtol=1e-10, atol=1e-10 * np.abs(b).max())
+        fd = [(float(value(q0 + 1e-6 * e, p0)) - float(value(q0 - 1e-6 * e, p0))) / 2e-6
+              for e in np.eye(q.numel())]
+        assert np.allclose(a[k], fd, rtol=1e-5, atol=1e-6 * np.abs(fd).max())
+    assert ours.n_instructions() < 0.6 * forward.n_instructions()
+
+
 def test_reference_data_function_in_two_stages(reference):
     data = reference.data
-    assert split.stage_count(data) == 2
+    assert split.stage_count(data) == 1  # 4,630 operations: not cut by default
     staged = split.cut(data, 2)
     # the carried values cost the step a store and a load each (docs/benchmarks.md)
-    assert staged.carried[0] <= 300
+    assert 0 < staged.carried[0] <= 300
     sizes = [g.n_instructions() for g in staged.functions]
     assert min(sizes) >= 0.25 * sum(sizes)  # both cores get a fair share
     rng = np.random.default_rng(3)
@@ -112,7 +145,7 @@ def test_reference_data_function_in_two_stages(reference):
             assert np.array_equal(w, g, equal_nan=True)
 
 
-def test_reference_parts_name_the_stages(reference):
+def test_reference_parts_name_the_stages(reference, cut_small):
     src = emit.emit(reference)
     names = [p.name for p in src.parts]
     assert names == ["data", "data1", "outputs", "kernel", "entry"]
@@ -132,7 +165,7 @@ def test_reference_parts_name_the_stages(reference):
 
 
 @pytest.mark.slow
-def test_library_data_function_agrees_with_casadi(reference, tmp_path):
+def test_library_data_function_agrees_with_casadi(reference, cut_small, tmp_path):
     """The built library's ``pinch_grasp_data`` (two stages and the wrapper, compiled
     apart at -Og) against CasADi's own evaluation of the uncut function."""
     res = Pipeline().build(emit.emit(reference), tmp_path)

@@ -16,7 +16,8 @@ import casadi as ca
 
 from ..model.indices import DEFAULT_DAMPING, INDEX_KINDS
 
-__all__ = ["INDICES", "IndexType", "directional_manipulability", "yoshikawa", "DEFAULT_DAMPING"]
+__all__ = ["INDICES", "IndexType", "directional_manipulability", "yoshikawa", "DEFAULT_DAMPING",
+           "output_jacobian"]
 
 
 def _cholesky(M: ca.SX) -> ca.SX:
@@ -155,6 +156,28 @@ def yoshikawa(J: ca.SX, direction: Sequence[float] = (), weights: Sequence[float
     for k in range(G.shape[0]):
         w = w * L[k, k]
     return w
+
+
+def output_jacobian(y: ca.SX, q: ca.SX, outputs: Sequence) -> ca.SX:
+    """dy/dq (ny, nq) of the outputs ``y`` (ny, 1), ``outputs`` their IR entries: the rows
+    of configuration indices by reverse mode (``ca.gradient``), the others together.
+
+    CasADi differentiates a whole column of outputs in forward mode, one sweep per joint,
+    which suits the chain features (their kinematics are shared). An index is one scalar
+    of a long expression (a Jacobian, a Cholesky factor, a solve) that nothing else reads:
+    one reverse sweep gives its gradient in about 2.6 times the index's operations where
+    the forward sweeps took about 7 (the reference's data function: 8,359 operations
+    with it forward, about half with it reverse; docs/benchmarks.md). The same derivative,
+    to rounding.
+    """
+    reverse = {k for k, o in enumerate(outputs) if o.kind == "index"}
+    if not reverse:
+        return ca.jacobian(y, q)
+    rest = [k for k in range(y.numel()) if k not in reverse]
+    together = ca.jacobian(y[rest], q) if rest else ca.SX(0, q.numel())
+    at = {k: i for i, k in enumerate(rest)}
+    return ca.vertcat(*[ca.gradient(y[k], q).T if k in reverse else together[at[k], :]
+                        for k in range(y.numel())])
 
 
 _BUILDERS: dict[str, Callable[..., ca.SX]] = {"manipulability": directional_manipulability,

@@ -25,7 +25,7 @@ from ..model.robot import RobotLoadError, load_robot
 from ..version import __version__
 from . import avoidance, estimation
 from .features import UnsupportedChain, chain_type
-from .indices import INDICES
+from .indices import INDICES, output_jacobian
 from .kinematics import build_scene, pose_from_position_quaternion, pose_inverse, twist_jacobian
 from .motion import has_motion_limits, motion_bounds
 from .problem import Phase, Rows, SymbolicProblem, reading_window
@@ -154,7 +154,7 @@ class _Lowering:
                 y_items.append(self.q[joint_at[out.source]])
             self.out_sx[out.name] = y_items[-1]
         y = ca.vertcat(*y_items) if y_items else ca.SX(0, 1)
-        A_all = ca.jacobian(y, self.q) if y_items else ca.SX(0, pr.nq)
+        A_all = output_jacobian(y, self.q, pr.outputs) if y_items else ca.SX(0, pr.nq)
         if not pr.trivial_velocities:  # rows per unit of qdot: dy/dq G(q)
             A_all = ca.mtimes(A_all, self.tangent) if y_items else ca.SX(0, pr.nv)
         self.y, self.A_all = y, A_all

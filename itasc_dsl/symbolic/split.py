@@ -27,13 +27,14 @@ import casadi as ca
 
 __all__ = ["Staged", "stage_count", "cut", "MIN_SPLIT_OPS", "OPS_PER_STAGE"]
 
-#: functions with fewer operations are not cut: the rest of the build (outputs, entry
-#: points, link) already takes as long on the other core as such a function on its own
-MIN_SPLIT_OPS = 4000
-#: about this many operations a stage (at most MAX_STAGES): with two cores, two stages
-#: of a large data function compile beside each other and beside the smaller parts
-OPS_PER_STAGE = 5000
-MAX_STAGES = 4
+#: functions with fewer operations are not cut: the rest of the build (outputs at -O0,
+#: entry points, link) takes about as long on the other core as such a function at -Og
+#: (docs/benchmarks.md), so a cut would cost the step its carried values for nothing
+MIN_SPLIT_OPS = 6000
+#: a stage for about every this many operations, two at least and MAX_STAGES at most:
+#: with two cores, more stages than two only add carried values
+OPS_PER_STAGE = 8000
+MAX_STAGES = 3
 #: how far (a share of the operations) a cut may move from its balanced place to where
 #: fewer values are live; with two stages, the smaller has at least BALANCE of them
 _WINDOW = 0.06
@@ -66,7 +67,7 @@ def stage_count(f: ca.Function) -> int:
     ops = f.n_instructions() - f.nnz_in() - f.nnz_out()
     if ops < MIN_SPLIT_OPS:
         return 1
-    return max(2, min(MAX_STAGES, round(ops / OPS_PER_STAGE)))
+    return max(2, min(MAX_STAGES, ops // OPS_PER_STAGE))
 
 
 def _reads(op: int, i: list[int]) -> list[int]:

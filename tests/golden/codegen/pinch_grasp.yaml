@@ -234,7 +234,7 @@ phases:
   - stay_y
   transitions: []
 abi_version: 7
-build_id: pinch_grasp-abi7-nq15-np7-ny21-7b65d03cb8e081a1
+build_id: pinch_grasp-abi7-nq15-np7-ny21-56bfdade001baae6
 status_codes:
   ok:
     value: 0
