@@ -2,7 +2,8 @@
 ``<name>_data`` that runs them in turn.
 
 A large data function is the longest object of a build (docs/benchmarks.md, "Compile");
-cut in two, its halves compile on both cores, each beside the smaller parts. The stages
+cut in two, its halves compile on both cores, each beside the smaller parts (only from
+split.MIN_SPLIT_OPS operations on: below, the rest of the build takes as long). The stages
 are CasADi functions ``<name>_data_part<k>``; the first goes into the ``data`` part with
 the hard bounds and the sensors, each other into a part ``data<k>`` of its own, the last
 one with ``<name>_data``: the function the step calls, with CasADi's signature, which

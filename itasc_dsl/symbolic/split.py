@@ -1,10 +1,11 @@
 """Cut a large CasADi SX function into stages that the C compiler builds apart (issue 19).
 
-gcc spends most of a controller's build on the QP data function, one straight-line C
-function of several thousand operations (register allocation grows with it): the
-reference spec's 8,359 operations take about 1 s at -Og while everything else of the
-build compiles in about 0.5 s on the other core. :func:`cut` splits such a function's
-algorithm (CasADi's own instruction sequence, in its order) at one or more instructions:
+gcc spends most of a large controller's build on the QP data function, one straight-line
+C function of thousands of operations (register allocation grows with it): 8,359
+operations took about 1 s at -Og while everything else of the build compiled in about
+0.5 s on the other core (the reference, before its index's gradient went reverse mode;
+talos_com's 18,116 today). :func:`cut` splits such a function's algorithm (CasADi's own
+instruction sequence, in its order) at one or more instructions:
 
 * stage 0 takes the function's inputs and computes the first part of the sequence; its
   one output ``c1`` holds the values computed so far that later instructions read (the
