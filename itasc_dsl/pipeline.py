@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING, Any
 from .front import ir, syntax
 from .front.diagnostics import Diagnostic
 from .front.source import Source
+from .front.tunable import TunableSplit, split_program
 
 if TYPE_CHECKING:  # the later stages' types, without importing CasADi here
     from .backend.cache import BuildCache
@@ -111,7 +112,11 @@ class Pipeline:
 
     # -- symbolic stage and back end
 
-    def lower(self, program: ir.TaskProgram) -> SymbolicProblem:
+    def lower(self, program: ir.TaskProgram, tunable: bool | TunableSplit = False,
+              ) -> SymbolicProblem:
+        """The symbolic problem; with ``tunable`` (True, or the program's split) its gains,
+        targets, band bounds and limits are the entries of a table (front/tunable.py),
+        as every compile makes them; without, constants (analysis)."""
         from .symbolic.lower import lower
 
         if not program.joints:  # a valid spec (check accepts it), but no controller
@@ -121,7 +126,9 @@ class Pipeline:
                                        "movable joint (`robot NAME from \"FILE\"`)",
                                        program.span).diagnostic])
         with self._stage("lower"):
-            return lower(program)
+            if tunable is True:
+                tunable = split_program(program)
+            return lower(program, tunable or None)
 
     def synthesize(self, problem: SymbolicProblem) -> Synthesis:
         from .symbolic.synthesis import synthesize
@@ -150,7 +157,7 @@ class Pipeline:
 
     def compile_program(self, program: ir.TaskProgram, out_dir: str | Path,
                         defines: Sequence[str] = ()) -> BuildResult:
-        return self.compile_problem(self.lower(program), out_dir, defines)
+        return self.compile_problem(self.lower(program, tunable=True), out_dir, defines)
 
     def compile_file(self, path: str | Path, out_dir: str | Path,
                      defines: Sequence[str] = ()) -> BuildResult:
@@ -181,11 +188,48 @@ class Pipeline:
                 return built
         checked = self.check(spec, source)
         self.warnings = checked.warnings
-        built = self.compile_program(checked.program, out_dir, defines)
+        split = split_program(checked.program)
+        skey = None
+        if cache is not None and checked.program.joints:
+            built = self._retuned(cache, split, source, spec, out_dir, defines)
+            if built is not None and not isinstance(built, str):
+                if key:
+                    cache.put_build(key, (built.c_file, built.h_file, built.manifest_file,
+                                          built.library), checked.warnings)
+                return built
+            skey = built if isinstance(built, str) else None
+        sources = self.emit(self.synthesize(self.lower(checked.program, tunable=split)))
+        built = self.build(sources, out_dir, defines)
         if cache is not None and key:
             cache.put_build(key, (built.c_file, built.h_file, built.manifest_file,
                                   built.library), checked.warnings)
+        if cache is not None and skey:
+            from .backend import retune
+            from .backend.build import retune_entry
+
+            entry = retune_entry(sources, built, defines)
+            if entry is not None:
+                retune.store(cache, skey, entry)
         return built
+
+    def _retuned(self, cache: BuildCache, split: TunableSplit, source: Source,
+                 spec: syntax.Spec, out_dir: str | Path, defines: Sequence[str],
+                 ) -> BuildResult | str | None:
+        """The build from a cached one of the same structure (backend/retune.py), else
+        the structure's key (None: no key)."""
+        from .backend import retune
+        from .backend.toolchain import CFLAGS, cc_command
+
+        with self._stage("cache"):
+            skey = retune.structure_key(split, source, spec, self.overrides, defines,
+                                        cc_command(), CFLAGS)
+            entry = retune.lookup(cache, skey) if skey else None
+        if entry is not None:
+            with self._stage("build"):
+                built = retune.install_retuned(cache, entry, split.values, Path(out_dir))
+            if built is not None:
+                return built
+        return skey
 
 
 def check_file(path: str | Path, overrides: Mapping[str, str] | None = None,

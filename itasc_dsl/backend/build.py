@@ -30,8 +30,16 @@ import casadi as ca
 from ..errors import BuildError
 from . import cache as cache_mod
 from . import emit as em
+from . import retune
 from .install import BuildResult, install, staging
-from .toolchain import CFLAGS, SINGLE_TU_OPT, cc_command, find_cc  # noqa: F401 - find_cc re-exported
+from .toolchain import (  # noqa: F401 - find_cc re-exported
+    CFLAGS,
+    SINGLE_TU_OPT,
+    cc_command,
+    find_cc,
+    link_command,
+)
+from .values import BUILD_ID_PENDING
 
 _TIMEOUT_S = 300
 
@@ -117,10 +125,7 @@ def _wait(jobs: Sequence[_Job]) -> None:
 
 
 def _link_cmd(cc: Sequence[str], library: Path, inputs: Sequence[Path]) -> list[str]:
-    return [*cc, "-shared", "-o", str(library), *map(str, inputs), str(_daqp_lib()), "-lm",
-            # DAQP's symbols stay inside the library: two controllers loaded in one process
-            # each keep their own copy instead of sharing whichever was loaded first
-            "-Wl,--exclude-libs,ALL"]
+    return link_command(list(cc), str(library), [str(i) for i in inputs], str(_daqp_lib()))
 
 
 def compile_c(c_file: Path, library: Path, include_dirs=(), defines=()) -> None:
@@ -160,19 +165,30 @@ def kernel_object(cache: cache_mod.BuildCache, defines: Sequence[str] = ()) -> P
     return cache.root / "objects" / f"{key}.o"
 
 
+def _key_header(sources: em.EmittedSources, part: em.Part) -> str:
+    """The header as a part's object key sees it: only the values part reads the build id
+    (emit.py checks it), so the others' objects do not change with it."""
+    if part.name == "values" or not sources.build_id:
+        return sources.header
+    return sources.header.replace(sources.build_id, BUILD_ID_PENDING)
+
+
 def _compile_parts(sources: em.EmittedSources, stage: Path, defines: Sequence[str],
-                   cache: cache_mod.BuildCache | None) -> tuple[list[Path], dict[str, str]]:
+                   cache: cache_mod.BuildCache | None,
+                   ) -> tuple[list[Path], dict[str, str], dict[str, str]]:
     """Objects of every part in ``stage`` (from the cache where they exist), compiled in
-    parallel; returns them in link order and what came from where."""
+    parallel; returns them in link order, what came from where, and each part's object
+    key (none without a cache)."""
     cc = cc_command()
     ident = cache_mod.compiler_identity(cc) if cache is not None else ""
     inc = str(daqp_include_dir())
-    objects, todo, how = [], [], {}
+    objects, todo, how, keys = [], [], {}, {}
     for part in sources.parts:
         flags = _part_flags(part, defines)
         key = None
         if cache is not None:
-            key = _part_key(cache, ident, part, flags, sources.header)
+            key = _part_key(cache, ident, part, flags, _key_header(sources, part))
+            keys[part.name] = key
             hit = cache.get_object(key)
             if hit is not None:
                 objects.append(hit)
@@ -203,7 +219,7 @@ def _compile_parts(sources: em.EmittedSources, stage: Path, defines: Sequence[st
     if cache is not None:
         for _part, _cmd, obj, key in todo:
             cache.put_object(key, obj)
-    return objects, how
+    return objects, how, keys
 
 
 def write_sources(sources: em.EmittedSources, out_dir: Path) -> tuple[Path, Path, Path]:
@@ -232,13 +248,30 @@ def build(sources: em.EmittedSources, out_dir: Path, defines=(),
         c_file, h_file, m_file = write_sources(sources, stage)
         library = stage / f"lib{name}.so"
         if sources.parts:
-            objects, how = _compile_parts(sources, stage, defines, cache)
+            objects, how, keys = _compile_parts(sources, stage, defines, cache)
             link = _link_cmd(cc_command(), library, objects)
             _wait([_start(link, library.name)])
         else:  # sources made without parts: the single translation unit
             compile_c(c_file, library, defines=defines)
-            how = {"single": "compiled"}
+            how, keys = {"single": "compiled"}, {}
         install([c_file, h_file, library, m_file], out_dir)
     return BuildResult(name, out_dir, out_dir / c_file.name, out_dir / h_file.name,
                        out_dir / m_file.name, out_dir / library.name,
-                       time.perf_counter() - t0, parts=how)
+                       time.perf_counter() - t0, parts=how, objects=keys)
+
+
+def retune_entry(sources: em.EmittedSources, built: BuildResult, defines: Sequence[str] = (),
+                 ) -> retune.RetuneEntry | None:
+    """What a build leaves for a recompile of the same structure with other tunable values
+    (backend/retune.py), or None (a build without parts, or without the object cache)."""
+    if sources.templates is None or not sources.parts:
+        return None
+    others = {p.name: built.objects.get(p.name) for p in sources.parts if p.name != "values"}
+    if any(k is None for k in others.values()):
+        return None
+    values = next(p for p in sources.parts if p.name == "values")
+    cc = cc_command()
+    return retune.RetuneEntry(
+        sources.templates, tuple(p.name for p in sources.parts), others,
+        (*cc, *_part_flags(values, defines), "-c", "-I", str(daqp_include_dir())),
+        tuple(cc), str(_daqp_lib()))

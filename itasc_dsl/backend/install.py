@@ -39,6 +39,10 @@ class BuildResult:
     cached: bool = False  # the whole build came from the build cache
     # part name -> "compiled" or "cached" (the object cache)
     parts: dict[str, str] = field(default_factory=dict, compare=False)
+    # part name -> its object's key in the object cache (backend/retune.py)
+    objects: dict[str, str] = field(default_factory=dict, compare=False)
+    # rebuilt from a build of the same structure: only the values part compiled
+    retuned: bool = False
 
 
 @contextlib.contextmanager

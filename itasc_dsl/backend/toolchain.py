@@ -9,7 +9,7 @@ import shutil
 
 from ..errors import BuildError
 
-__all__ = ["CFLAGS", "SINGLE_TU_OPT", "cc_command", "find_cc"]
+__all__ = ["CFLAGS", "SINGLE_TU_OPT", "cc_command", "find_cc", "link_command"]
 
 #: flags of every controller build (the optimisation level is each part's, backend/emit.py);
 #: the project's own code passes them with -Werror
@@ -39,3 +39,11 @@ def cc_command() -> list[str]:
 def find_cc() -> str:
     """The program of the C compiler command (``cc_command()[0]``)."""
     return cc_command()[0]
+
+
+def link_command(cc: list[str], library: str, inputs: list[str], daqp_lib: str) -> list[str]:
+    """``cc -shared`` of ``inputs`` (objects) and DAQP's static library into ``library``."""
+    return [*cc, "-shared", "-o", library, *inputs, daqp_lib, "-lm",
+            # DAQP's symbols stay inside the library: two controllers loaded in one process
+            # each keep their own copy instead of sharing whichever was loaded first
+            "-Wl,--exclude-libs,ALL"]

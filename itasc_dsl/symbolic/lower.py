@@ -21,11 +21,13 @@ import numpy as np
 
 from ..errors import ModelProblem, SpecErrors, Unsupported
 from ..front import ir
+from ..front.tunable import TunableSplit, is_tunable_ref
 from ..model.robot import RobotLoadError, load_robot
 from ..version import __version__
 from . import avoidance, estimation
 from .features import UnsupportedChain, chain_type
 from .indices import INDICES
+from .joint_bounds import joint_bounds, tunable_fields
 from .kinematics import build_scene, pose_from_position_quaternion, pose_inverse, twist_jacobian
 from .motion import has_motion_limits, motion_bounds
 from .problem import Phase, Rows, SymbolicProblem, reading_window
@@ -59,9 +61,14 @@ def _blocks(robots, program: ir.TaskProgram) -> tuple[dict, ...]:
     return tuple(out)
 
 
-def lower(program: ir.TaskProgram) -> SymbolicProblem:
-    """Build the symbolic problem of a checked program. Raises SpecErrors (located)."""
-    return _Lowering(program).run()
+def lower(program: ir.TaskProgram, tunable: TunableSplit | None = None) -> SymbolicProblem:
+    """Build the symbolic problem of a checked program. Raises SpecErrors (located).
+    With ``tunable`` (front/tunable.py: ``split_program(program)``) its values are the
+    entries of the symbol ``SymbolicProblem.tunable``, an input of the data and bounds
+    functions, instead of constants."""
+    if tunable is None:
+        return _Lowering(program).run()
+    return _Lowering(tunable.program, tunable).run()
 
 
 def _infinite(e: ir.Expr) -> bool:
@@ -102,8 +109,9 @@ def _pose(position: tuple[float, ...], quaternion: tuple[float, ...]) -> ca.SX:
 
 
 class _Lowering:
-    def __init__(self, program: ir.TaskProgram) -> None:
-        self.program = program
+    def __init__(self, program: ir.TaskProgram, tunable: TunableSplit | None = None) -> None:
+        self.program, self.tunable = program, tunable
+        self.t = ca.SX.sym("t", len(tunable) if tunable is not None else 0)
         self.q = ca.SX.sym("q", program.nq)
         self.p = ca.SX.sym("p", program.np)
         self.tau = ca.SX.sym("tau")
@@ -170,7 +178,7 @@ class _Lowering:
         rows = tuple(self._active_rows(c) for c in enabled)
         position = {c.name: k for k, c in enumerate(enabled)}
         phases, conditions, monitor_conditions = _phases(self, position)
-        static = self._joint_bounds()
+        static = joint_bounds(self.program, self.q, self.t, self.tunable)
         lo, hi = static
         safe = None
         if has_motion_limits(pr.joints):
@@ -212,7 +220,8 @@ class _Lowering:
             motion=self.motion, monitors=self.mon if pr.monitors else None,
             monitor_conditions=tuple(monitor_conditions), joint_weight_expr=_joint_weights(self),
             monitor_names=tuple(m.name for m in pr.monitors), safe_bounds=safe,
-            collision=avoidance.collision_problem_of(self), **velocity)
+            collision=avoidance.collision_problem_of(self), **velocity,
+            **tunable_fields(self.t, self.tunable))
 
     # -- scene
 
@@ -259,8 +268,9 @@ class _Lowering:
     def value(self, e: ir.Expr) -> ca.SX:
         if isinstance(e, ir.Num):
             return ca.SX(e.value)
-        if isinstance(e, ir.ParamRef):
-            return self.p[self.param_at[e.name] + (e.index or 0)]
+        if isinstance(e, ir.ParamRef):  # p, or the table of tunable values
+            return self.t[e.index] if is_tunable_ref(e) else self.p[self.param_at[e.name]
+                                                                     + (e.index or 0)]
         if isinstance(e, ir.OutputRef):
             return self.out_sx[e.name]
         if isinstance(e, ir.Elapsed):  # the phase clock, the data function's input tau
@@ -382,26 +392,6 @@ class _Lowering:
     def _wraps(self, output: str) -> bool:
         """Whether differences of ``output`` (or the output an alias names) wrap."""
         return self.program.outputs[self.out_at[output]].wraps
-
-    def _joint_bounds(self) -> tuple[ca.SX, ca.SX]:
-        """Per velocity: its limit, and for the rate of a 1-dof coordinate the gain K_lim
-        times the distance to that coordinate's position limits."""
-        k = self.program.limit_gain
-        lo, hi = [], []
-        for v in self.program.dofs:
-            vl, vh = -v.limit, v.limit
-            if v.coordinate < 0:
-                lo.append(ca.SX(vl))
-                hi.append(ca.SX(vh))
-                continue
-            j = self.program.joints[v.coordinate]
-            q = self.q[v.coordinate]
-            pl = k * (j.lower - q) if np.isfinite(j.lower) else -ca.inf
-            ph = k * (j.upper - q) if np.isfinite(j.upper) else ca.inf
-            lo.append(ca.fmax(vl, pl))
-            hi.append(ca.fmin(vh, ph))
-        return ca.vertcat(*lo), ca.vertcat(*hi)
-
 
 def _with_time(ydot_u: ca.SX | None, dy_dt: ca.SX | None) -> ca.SX | None:
     """The moving objects' feed-forward ``ydot_u`` plus ``dy/dtau`` (None: none) when an

@@ -193,11 +193,26 @@ class SymbolicProblem:
     joint_weight_expr: ca.SX | None = None
     # collision avoidance rows and clearance outputs, evaluated by the C (docs/collision.md)
     collision: CollisionProblem | None = None
+    # (NT, 1) the table of tunable values (front/tunable.py: gains, targets, band bounds,
+    # limits), the last input of the data and bounds functions, and where its entries
+    # came from (front.tunable.TunableSplit); None: every value is folded
+    tunable: ca.SX | None = None
+    tunable_split: Any = None
 
     @property
     def nv(self) -> int:
         """Length of qdot: the columns of every row's A."""
         return len(self.velocity_names) if self.velocity_names else self.q.numel()
+
+    @property
+    def nt(self) -> int:
+        """Entries of the table of tunable values (0: none)."""
+        return 0 if self.tunable is None else self.tunable.numel()
+
+    @property
+    def tunable_values(self) -> tuple[float, ...]:
+        """(NT,) the table's entries."""
+        return tuple(self.tunable_split.values) if self.nt else ()
 
     @property
     def qdot_names(self) -> tuple[str, ...]:

@@ -131,7 +131,8 @@ class Synthesis:
         return (["q", "p", "tau"] + (["y0"] if self.uses_y0 else [])
                 + (["u"] if self.uses_u else [])
                 + (["qdot_prev", "acc_prev", "h"] if self.uses_motion else [])
-                + (["mon"] if self.uses_monitors else []))
+                + (["mon"] if self.uses_monitors else [])
+                + (["t"] if self.problem.nt else []))
 
     @property
     def max_level_rows(self) -> int:
@@ -249,9 +250,10 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
     # previous step (a rejected input, a failure: the joints stop as fast as they may)
     safe_lo, safe_hi = (repaired_bounds(ca.SX(pr.safe_bounds[0]), ca.SX(pr.safe_bounds[1]))
                         if pr.safe_bounds is not None else (lo, hi))
-    bounds = ca.Function(f"{name}_bounds", [q, p],
+    t_last = [pr.tunable] if pr.nt else []  # the tunable values, the last input
+    bounds = ca.Function(f"{name}_bounds", [q, p, *t_last],
                          ca.cse([ca.densify(safe_lo), ca.densify(safe_hi)]),
-                         ["q", "p"], ["lo", "hi"])
+                         ["q", "p"] + (["t"] if pr.nt else []), ["lo", "hi"])
     uses_time = y.numel() > 0 and bool(ca.depends_on(y, tau))
     t_in = [tau] if uses_time else []
     outputs = ca.Function(f"{name}_outputs_cg", [q, p, *u_in, *t_in],
@@ -334,6 +336,8 @@ def _data_function(pr: SymbolicProblem, c_rows=frozenset(), c_outs=frozenset()) 
     uses_monitors = pr.monitors is not None and pr.monitors.numel() > 0
     if uses_monitors:
         ins, in_names = ins + [pr.monitors], in_names + ["mon"]
+    if pr.nt:  # the table of tunable values (front/tunable.py), last
+        ins, in_names = ins + [pr.tunable], in_names + ["t"]
     uses_wq = pr.joint_weight_expr is not None
     wq_out = [ca.densify(ca.SX(pr.joint_weight_expr))] if uses_wq else []
     # ca.cse merges the structurally identical subexpressions that building the rows
@@ -401,8 +405,10 @@ def reference_step_function(syn: Synthesis, phase: int) -> ca.Function:
     motion = later[:2] + [hm] if syn.uses_motion else []
     # the collision rows with their CasADi expressions (the C's data leaves them out)
     data = syn.data if syn.collision is None else _data_function(pr).data
+    t_values = [ca.DM(list(pr.tunable_values))] if pr.nt else []
     at, lb, ub, w, lo, hi, _y, _c, *wq_p = data(qm, pm, tm, *extra, *motion,
-                                                *later[2 if syn.uses_motion else 0:])
+                                                *later[2 if syn.uses_motion else 0:],
+                                                *t_values)
     if wq_p:  # runtime joint weights
         wq = wq_p[0]
     lb, ub = _finite_or_inf(lb), _finite_or_inf(ub)

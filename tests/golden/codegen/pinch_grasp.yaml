@@ -234,7 +234,7 @@ phases:
   - stay_y
   transitions: []
 abi_version: 7
-build_id: pinch_grasp-abi7-nq15-np7-ny21-ea6fe472ff2ba7a8
+build_id: pinch_grasp-abi7-nq15-np7-ny21-a2cf247b2fe751ec
 status_codes:
   ok:
     value: 0

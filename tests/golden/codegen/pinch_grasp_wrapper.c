@@ -7,10 +7,10 @@
 #define PINCH_GRASP_NY1 21
 #define PINCH_GRASP_NVMAX 29
 #define PINCH_GRASP_MAXK 14
-#define PINCH_GRASP_SZ_ARG 4
+#define PINCH_GRASP_SZ_ARG 5
 #define PINCH_GRASP_SZ_RES 8
 #define PINCH_GRASP_SZ_IW 1
-#define PINCH_GRASP_SZ_W 342
+#define PINCH_GRASP_SZ_W 341
 #define PINCH_GRASP_ITER_CAP 358
 #define PINCH_GRASP_USES_Y0 1
 #define PINCH_GRASP_NU 0
@@ -23,12 +23,19 @@
 #define PINCH_GRASP_USES_WQ 0
 #define PINCH_GRASP_USES_TIME 0
 #define PINCH_GRASP_OUT_ARG_TAU 2
+#define PINCH_GRASP_NT 37
+#define PINCH_GRASP_ARG_T 4
 #define PINCH_GRASP_EPS 1e-06
 #define PINCH_GRASP_RELAX_TOL 1e-05
 #define PINCH_GRASP_STEP_DAMPING 1.0
 #define PINCH_GRASP_STEP_H_MAX 1.0
 #define PINCH_GRASP_WQ_MIN 1e-06
 #define PINCH_GRASP_WQ_MAX 1000000.0
+/* the tunable values (gains, targets, band bounds, limits): the values part */
+#if defined(__GNUC__)
+__attribute__((visibility("hidden")))
+#endif
+extern const double pinch_grasp_tunable[PINCH_GRASP_NT];
 static const double pinch_grasp_p_default[7] = {
     0.55, 0.2, 0.15, 1.0, 0.0, 0.0, 0.0
 };
@@ -1706,7 +1713,7 @@ const char *pinch_grasp_status_name(int status) {
 
 int pinch_grasp_abi_version(void) { return PINCH_GRASP_ABI_VERSION; }
 
-const char *pinch_grasp_build_id(void) { return PINCH_GRASP_BUILD_ID; }
+/* pinch_grasp_build_id() is defined with the tunable values, in the values part (emit.py) */
 
 static int pinch_grasp_all_finite(const double *v, int n) {
     int i;
@@ -1737,6 +1744,9 @@ static void pinch_grasp_safe_qdot(pinch_grasp_work_t *w, const double *q, const 
     arg[1] = p;
     res[0] = w->lo;
     res[1] = w->hi;
+#if PINCH_GRASP_NT > 0
+    arg[2] = pinch_grasp_tunable; /* the gains, targets and limits (the values part) */
+#endif
     if (pinch_grasp_bounds(arg, res, w->cg_iw, w->cg_w, 0)) return;
     for (i = 0; i < PINCH_GRASP_NV; ++i)
         if (isfinite(w->lo[i]) && isfinite(w->hi[i]) && w->lo[i] <= w->hi[i])
@@ -1893,6 +1903,9 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
 #endif
 #if PINCH_GRASP_USES_MONITORS
     arg[PINCH_GRASP_ARG_MON] = w->mon;
+#endif
+#if PINCH_GRASP_NT > 0
+    arg[PINCH_GRASP_ARG_T] = pinch_grasp_tunable; /* the gains, targets and limits (the values part) */
 #endif
     arg[0] = q;
     arg[1] = pp;
@@ -2157,3 +2170,17 @@ int pinch_grasp_integrate(const double *q, const double *qdot, double h, double 
     for (i = 0; i < PINCH_GRASP_NQ; ++i) q_next[i] = q[i] + h * qdot[i];
     return PINCH_GRASP_OK;
 }
+
+/* ---- the values part: tunable values and the build id (a recompile after a change of
+ * gains, targets, band bounds or limits compiles only this) ---- */
+#if defined(__GNUC__)
+__attribute__((visibility("hidden")))
+#endif
+const double pinch_grasp_tunable[37] = {
+    1.0, 1.0, 1.0, 1.0, 1.0, -0.1, 0.1, 5.0,
+    -1.5707963267948966, -1.5707963267948966, -1.5707963267948966, 5.0, -1.5707963267948966, -1.5707963267948966, -1.5707963267948966, 5.0,
+    0.2, 1.0, 0.1, 1.0, 1.0, 1.9199, 1.9199, 2.234,
+    2.234, 3.5605, 3.2114, 3.2114, 1.5, 1.5, 1.5, 1.5,
+    1.5, 1.5, 1.5, 1.5, 10.0
+};
+const char *pinch_grasp_build_id(void) { return PINCH_GRASP_BUILD_ID; }
