@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from itasc_dsl.front.parser import parse, read_source
 from itasc_dsl.front.tunable import split_program, structure_plain
@@ -154,6 +155,11 @@ def test_a_retuned_build_is_the_cold_build(cache_root, tmp_path, monkeypatch):
                         _steps(tmp_path / f"c{k}", k, tmp_path / f"load_cold{k}"),
                         strict=True):
             assert np.array_equal(a, b), what
+    # the manifest's values were filled into its text: what dumping it gives
+    text = (tmp_path / "out" / "tune.yaml").read_text()
+    assert yaml.safe_dump(yaml.safe_load(text), sort_keys=False, default_flow_style=False,
+                          width=100, allow_unicode=True) == text
+    assert yaml.safe_load(text)["extra"]["joint_limits"][0]["velocity"] == 45 * np.pi / 180
     # the last build of all the edits against a compile without any cache
     Pipeline(cache=False).compile_file(spec, tmp_path / "nocache")
     assert _files(tmp_path / "out") == _files(tmp_path / "nocache")
@@ -171,8 +177,9 @@ def _kernel_name() -> str:
 
 @pytest.mark.slow
 def test_a_retune_imports_no_casadi(cache_root, tmp_path):
-    """`itascc compile` after a gain edit in a fresh interpreter: a retune from the cache,
-    with the checker's warnings, and neither CasADi nor Pinocchio loaded."""
+    """`itascc compile` after a gain edit in a fresh interpreter: a retune from the cache
+    that loads neither CasADi nor Pinocchio (nor PyYAML: the manifest's text is filled
+    in, not dumped)."""
     from itasc_dsl.backend.cache import BuildCache
 
     spec = _write(tmp_path / "work", BASE)
@@ -180,7 +187,7 @@ def test_a_retune_imports_no_casadi(cache_root, tmp_path):
     spec.write_text(spec.read_text().replace(*EDITS["gain"]))
     code = ("import sys\nfrom itasc_dsl.cli import main\n"
             f"rc = main(['compile', {str(spec)!r}, '-o', {str(tmp_path / 'out')!r}])\n"
-            "print(rc, ' '.join(m for m in ('casadi', 'pinocchio', 'mujoco')"
+            "print(rc, ' '.join(m for m in ('casadi', 'pinocchio', 'mujoco', 'yaml')"
             " if m in sys.modules))\n")
     env = {**os.environ, "ITASC_CACHE_DIR": str(cache_root)}
     env.pop("ITASC_NO_CACHE", None)

@@ -273,5 +273,4 @@ def retune_entry(sources: em.EmittedSources, built: BuildResult, defines: Sequen
     cc = cc_command()
     return retune.RetuneEntry(
         sources.templates, tuple(p.name for p in sources.parts), others,
-        (*cc, *_part_flags(values, defines), "-c", "-I", str(daqp_include_dir())),
-        tuple(cc), str(_daqp_lib()))
+        (*cc, *_part_flags(values, defines), "-I", str(daqp_include_dir())), str(_daqp_lib()))

@@ -28,11 +28,12 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import importlib.metadata
 import os
 import pickle
+import re
 import shutil
 import subprocess
+import sys
 import tempfile
 import xml.etree.ElementTree as ET
 from collections.abc import Iterable, Mapping, Sequence
@@ -105,11 +106,35 @@ def code_fingerprint() -> str:
         if f.is_file():
             chunks += [str(f.relative_to(f.parents[1])), f.read_bytes()]
     for dist in ("casadi", "pin", "numpy", "pyyaml"):
-        try:
-            chunks.append(f"{dist} {importlib.metadata.version(dist)}")
-        except importlib.metadata.PackageNotFoundError:
-            chunks.append(f"{dist} -")
+        chunks.append(f"{dist} {_dist_version(dist)}")
     return _sha(*chunks)
+
+
+def _normal(name: str) -> str:
+    return re.sub(r"[-_.]+", "_", name).lower()
+
+
+@functools.lru_cache(maxsize=1)
+def _installed() -> dict[str, str]:
+    """Normalised distribution name -> version, from the ``NAME-VERSION.dist-info`` (or
+    ``.egg-info``) folders on sys.path, first found first: what importlib.metadata reads,
+    without importing it (about 30 ms of every recompile from the cache)."""
+    found: dict[str, str] = {}
+    for entry in sys.path:
+        try:
+            names = os.listdir(entry or ".")
+        except OSError:
+            continue
+        for n in names:
+            if n.endswith((".dist-info", ".egg-info")):
+                name, _, version = n.rsplit(".", 1)[0].partition("-")
+                found.setdefault(_normal(name), version.split("-")[0] or "?")
+    return found
+
+
+def _dist_version(dist: str) -> str:
+    """The installed version of the distribution ``dist``, "-" if none is."""
+    return _installed().get(_normal(dist), "-")
 
 
 def _xml_includes(path: Path, seen: set[Path]) -> None:

@@ -432,11 +432,12 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
     # the table of tunable values and the build id are filled in by values.finish, which
     # a recompile from the cache runs too (backend/retune.py)
     split = pr.tunable_split
-    tpl = vals.Templates(
-        name, c_source + "\n" + vals.VALUES_PENDING, header, manifest_dict(syn),
-        f"{name}-abi{abi.ABI_VERSION}-nq{syn.nq}-np{syn.np_}-ny{syn.ny}-", part_head, pr.nt,
-        tuple(split.velocity) if pr.nt else (),
+    manifest = vals.manifest_template(
+        manifest_dict(syn), tuple(split.velocity) if pr.nt else (),
         split.limit_gain if pr.nt and split.limit_gain is not None else -1)
+    tpl = vals.Templates(
+        name, c_source + "\n" + vals.VALUES_PENDING, header, manifest,
+        f"{name}-abi{abi.ABI_VERSION}-nq{syn.nq}-np{syn.np_}-ny{syn.ny}-", part_head, pr.nt)
     done = vals.finish(tpl, pr.tunable_values)
     entry_text = (part_head + f'#include "{name}.h"\n#define ITASC_PART 4\n' + tables
                   + kernel + "\n" + entry)

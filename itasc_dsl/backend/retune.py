@@ -18,8 +18,8 @@ build runs too: the same bytes), compiles the values part alone and links it wit
 cached objects.
 
 The checker runs before this (``Pipeline.compile_parsed``), so the errors and warnings
-of the new values come out exactly as in a cold compile. Standard library only besides
-PyYAML: no CasADi, no Pinocchio import of its own.
+of the new values come out exactly as in a cold compile. Standard library only: no
+CasADi, Pinocchio or PyYAML import of its own.
 """
 
 from __future__ import annotations
@@ -58,8 +58,7 @@ class RetuneEntry:
     templates: vals.Templates
     order: tuple[str, ...]  # the parts in link order ("values" among them)
     objects: dict[str, str]  # part name -> object key, every part but "values"
-    compile_cmd: tuple[str, ...]  # the values part's compile command, before "-o OBJ SRC"
-    link_head: tuple[str, ...]  # cc, before the link's inputs
+    compile_cmd: tuple[str, ...]  # cc and the values part's flags (no -c, -o or source)
     daqp_lib: str
 
 
@@ -153,13 +152,13 @@ def install_retuned(cache: BuildCache, entry: RetuneEntry, values: Sequence[floa
             f = stage / f"{name}.{suffix}"
             f.write_text(text, encoding="utf-8", newline="\n")
             files.append(f)
-        src, obj = stage / "part-values.c", stage / "part-values.o"
+        # one compiler process compiles the values part and links it with the others
+        src = stage / "part-values.c"
         src.write_text(done.values_part, encoding="utf-8", newline="\n")
-        _run([*entry.compile_cmd, "-o", str(obj), str(src)], f"{name}.c (values part)")
         library = stage / f"lib{name}.so"
-        inputs = [str(obj) if part == "values" else str(objects[part]) for part in entry.order]
-        _run(link_command(list(entry.link_head), str(library), inputs, entry.daqp_lib),
-             library.name)
+        inputs = [str(src) if part == "values" else str(objects[part]) for part in entry.order]
+        _run(link_command(list(entry.compile_cmd), str(library), inputs, entry.daqp_lib),
+             f"{name}.c (values part)")
         install([*files, library], out_dir)
     c, h, m = (out_dir / f.name for f in files)
     return BuildResult(name, out_dir, c, h, m, out_dir / library.name,

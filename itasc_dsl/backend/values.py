@@ -12,7 +12,8 @@ from the :class:`Templates` that emit.py leaves (the texts with the table and th
 id still open) and the table's values: emit.py ends with it, and so does a recompile
 from the cache, so both give the same bytes.
 
-Standard library and PyYAML only: a recompile from the cache does not import CasADi.
+Standard library only (PyYAML for the templates, which a cold build makes): a recompile
+from the cache imports neither CasADi nor PyYAML.
 """
 
 from __future__ import annotations
@@ -21,9 +22,8 @@ import copy
 import hashlib
 from dataclasses import dataclass
 
-import yaml
-
 __all__ = ["Templates", "Finished", "finish", "declaration", "num", "array", "yaml_text",
+           "manifest_template", "yaml_float",
            "BUILD_ID_PENDING", "VALUES_PENDING"]
 
 # stands for the build id until it is known (it hashes the text it is written into)
@@ -54,6 +54,8 @@ def array(values, fmt=str, per_line: int = 8) -> str:
 
 def yaml_text(d: dict) -> str:
     """The manifest's YAML (stable key order)."""
+    import yaml  # here: a retune (finish) does not need it
+
     return yaml.safe_dump(d, sort_keys=False, default_flow_style=False, width=100,
                           allow_unicode=True)
 
@@ -81,14 +83,10 @@ class Templates:
     name: str
     c_source: str  # with VALUES_PENDING and BUILD_ID_PENDING
     header: str  # with BUILD_ID_PENDING
-    manifest: dict  # without build_id; the tunable limits filled in by finish
+    manifest: str  # YAML without build_id, with a marker for each tunable limit
     id_head: str  # the build id before its hash: name-abiA-nqN-npN-nyN-
     part_head: str  # the first line of every part
     nt: int
-    # where the manifest shows a tunable value: (joint index, table index) of a velocity
-    # limit in extra.joint_limits, and the table index of extra.limit_gain (-1: none)
-    velocity: tuple[tuple[int, int], ...] = ()
-    limit_gain: int = -1
 
 
 @dataclass(frozen=True)
@@ -100,24 +98,46 @@ class Finished:
     build_id: str
 
 
-def _manifest(tpl: Templates, values: tuple[float, ...]) -> dict:
-    """The manifest without its build id, the tunable limits filled in."""
-    d = copy.deepcopy(tpl.manifest)
-    extra = d.get("extra", {})
-    for joint, k in tpl.velocity:
-        extra["joint_limits"][joint]["velocity"] = float(values[k])
-    if tpl.limit_gain >= 0:
-        extra["limit_gain"] = float(values[tpl.limit_gain])
-    return d
+def _marker(k: int) -> str:
+    return f"@@itasc-tunable-{k}@@"
 
 
-def _with_build_id(text: str, d: dict, build_id: str) -> str:
-    """The manifest's YAML ``text`` (of ``d``) with ``build_id: ...`` right after the ABI
-    version it belongs with: the line that dumping the dict with that key there writes
-    (a plain scalar: letters, digits and dashes), inserted instead of dumping again."""
-    line = f"abi_version: {d['abi_version']}\n"
-    at = text.index(line) + len(line) if text.startswith(line) else (
-        text.index("\n" + line) + 1 + len(line))
+def manifest_template(d: dict, velocity: tuple[tuple[int, int], ...], limit_gain: int) -> str:
+    """The manifest ``d`` (a dict without build id) as YAML with a marker where a tunable
+    value shows: the velocity limit of joint j in extra.joint_limits (``velocity``:
+    (joint, table index)), extra.limit_gain (table index ``limit_gain``, -1: none)."""
+    d = copy.deepcopy(d)
+    for joint, k in velocity:
+        d["extra"]["joint_limits"][joint]["velocity"] = _marker(k)
+    if limit_gain >= 0:
+        d["extra"]["limit_gain"] = _marker(limit_gain)
+    return yaml_text(d)
+
+
+def yaml_float(x: float) -> str:
+    """A finite float as PyYAML's safe dumper writes it (SafeRepresenter.represent_float):
+    ``repr`` in lower case, '.0' before an exponent without a '.'."""
+    value = repr(float(x)).lower()
+    if "." not in value and "e" in value:
+        value = value.replace("e", ".0e", 1)
+    return value
+
+
+def _manifest(tpl: Templates, values: tuple[float, ...]) -> str:
+    """The manifest's YAML without its build id, the tunable values filled in."""
+    text = tpl.manifest
+    for k, v in enumerate(values):
+        text = text.replace(f"'{_marker(k)}'", yaml_float(v)) if _marker(k) in text else text
+    return text
+
+
+def _with_build_id(text: str, build_id: str) -> str:
+    """The manifest's YAML ``text`` with ``build_id: ...`` right after the top-level
+    ``abi_version`` it belongs with: the line that dumping the dict with that key there
+    writes (a plain scalar of letters, digits, '_' and '-'), inserted instead of dumping
+    again."""
+    at = text.index("\nabi_version: ") + 1
+    at = text.index("\n", at) + 1
     return text[:at] + f"build_id: {build_id}\n" + text[at:]
 
 
@@ -131,12 +151,11 @@ def finish(tpl: Templates, values: tuple[float, ...]) -> Finished:
     # The build id names these exact sources: a hash of the C, the header and the manifest
     # as they are without it, so that the runtime can tell a library that does not belong
     # to the manifest beside it (an interrupted rebuild) from one that does.
-    manifest = _manifest(tpl, values)
-    text = yaml_text(manifest)
+    text = _manifest(tpl, values)
     digest = hashlib.sha256("\0".join((c_source, tpl.header, text)).encode())
     build_id = tpl.id_head + digest.hexdigest()[:16]
     part = (tpl.part_head + f'#include "{tpl.name}.h"\n#define ITASC_PART 5\n' + section)
     return Finished(c_source.replace(BUILD_ID_PENDING, build_id),
                     tpl.header.replace(BUILD_ID_PENDING, build_id),
-                    _with_build_id(text, manifest, build_id),
+                    _with_build_id(text, build_id),
                     part.replace(BUILD_ID_PENDING, build_id), build_id)
