@@ -197,3 +197,24 @@ def test_a_retune_imports_no_casadi(cache_root, tmp_path):
     rc, *loaded = run.stdout.split()
     assert rc == "0" and loaded == [], run.stdout
     assert b"3.5" in (tmp_path / "out" / "tune.c").read_bytes()
+
+
+def test_the_build_key_reads_imported_specs(tmp_path):
+    """An edit of an imported spec (or of a robot file it names) is a new text key: the
+    build cache, decided before the checker, must not hand back the build made with the
+    old import (front/imports.py)."""
+    from itasc_dsl.backend.cache import build_key
+
+    lib = tmp_path / "lib"
+    lib.mkdir()
+    (lib / "setup.itasc").write_text(f'robot lwr from "{MODEL}"\nconst k = 2 1/s\n')
+    main = _write(tmp_path, 'task imp\nimport "lib/setup.itasc" as s\n'
+                  "constraint c: q.arm_j4 -> -30 deg gain s.k\n")
+
+    def key() -> str | None:
+        source = read_source(main)
+        return build_key(source, parse(source), {}, (), ["gcc"], ("-O2",))
+
+    before = key()
+    (lib / "setup.itasc").write_text(f'robot lwr from "{MODEL}"\nconst k = 3 1/s\n')
+    assert key() != before

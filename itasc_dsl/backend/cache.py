@@ -159,16 +159,35 @@ def _xml_includes(path: Path, seen: set[Path]) -> None:
 
 def files_read(source: Source, spec: syntax.Spec) -> list[Path]:
     """Every file compiling ``spec`` reads besides the spec itself: its robot models (with
-    their MJCF includes) and its scene."""
-    named = [i.path.value for i in spec.items if isinstance(i, (syntax.Robot, syntax.Scene))]
+    their MJCF includes), its scene, and the specs it imports with the files they read
+    (front/imports.py: paths relative to each importing file's folder)."""
     seen: set[Path] = set()
-    for rel in named:
-        p = (source.directory / rel).resolve()
-        if p.suffix.lower() == ".xml":
-            _xml_includes(p, seen)
-        else:
-            seen.add(p)
+    _spec_files(source, spec, seen, 0)
     return sorted(seen)
+
+
+def _spec_files(source: Source, spec: syntax.Spec, seen: set[Path], depth: int) -> None:
+    from ..errors import SpecErrors
+    from ..front.imports import MAX_DEPTH
+    from ..front.parser import parse, read_source
+
+    for item in spec.items:
+        if isinstance(item, (syntax.Robot, syntax.Scene)):
+            p = (source.directory / item.path.value).resolve()
+            if p.suffix.lower() == ".xml":
+                _xml_includes(p, seen)
+            else:
+                seen.add(p)
+        elif isinstance(item, syntax.Import) and depth < MAX_DEPTH:
+            p = (source.directory / item.path.value).resolve()
+            if p in seen:  # imported twice, or a cycle (the checker's error)
+                continue
+            seen.add(p)
+            try:
+                imported = read_source(p)
+                _spec_files(imported, parse(imported), seen, depth + 1)
+            except SpecErrors:  # unreadable or not a spec: the checker says so; its
+                pass            # bytes (or absence) are in the key all the same
 
 
 def build_key(source: Source, spec: syntax.Spec, overrides: Mapping[str, str],
