@@ -193,10 +193,12 @@ def section_compile_e2e(rounds: int = 3) -> dict:
 
 def section_recompile(template: Path, rounds: int) -> dict:
     """The reference spec compiled, then compiled again after one small edit (a gain, a
-    target, a limit) with the cache that first build left; and unchanged (a cache hit)."""
-    out: dict[str, list[tuple[float, float]]] = {}
+    target, a limit: a retune, backend/retune.py) with the cache that first build left;
+    and unchanged (a cache hit). Ratios of wall and of CPU time (with the compiler's
+    processes) to the calibration's of the same round, medians, and each round's."""
+    out: dict[str, list[tuple[float, float, float, float]]] = {}
     for rnd in range(rounds):
-        cw, _ = calibrate()
+        cw, cc = calibrate()
         for what in ("gain", "target", "limit", "gain (a param)", "unchanged"):
             folder = WORK / "recompile" / re.sub(r"\W+", "_", what)
             shutil.rmtree(folder, ignore_errors=True)
@@ -207,11 +209,14 @@ def section_recompile(template: Path, rounds: int) -> dict:
                 spec.write_text(_changed(spec.read_text(encoding="utf-8"), what),
                                 encoding="utf-8")
             wall, cpu = cli_compile(spec, folder / "out", cache)
-            out.setdefault(what, []).append((wall, cpu, wall / cw))
+            # CPU against the calibration's CPU too: both are mostly one process, and
+            # CPU time moves less with the machine's load than wall time does
+            out.setdefault(what, []).append((wall, cpu, wall / cw, cpu / cc))
         log(f"recompile round {rnd + 1}/{rounds}: " + ", ".join(
             f"{k} {v[-1][0]:.2f} s" for k, v in out.items()))
     return {k: {"wall_s": _median([x[0] for x in v]), "cpu_s": _median([x[1] for x in v]),
-                "ratio": _median([x[2] for x in v])} for k, v in out.items()}
+                "ratio": _median([x[2] for x in v]), "cpu_ratio": _median([x[3] for x in v]),
+                "rounds": [round(x[2], 4) for x in v]} for k, v in out.items()}
 
 
 def _median(xs: list[float]) -> float:

@@ -160,10 +160,12 @@ def write_md(res: dict, path: Path) -> None:
                          f"{fmt(r['ratio'], 2)} |")
         L += ["", "Recompile of the reference spec (with a `limits` block) after one edit, "
               "with the cache the first build left:", "",
-              "| edit | wall s | CPU s | / calibration |", "| --- | --- | --- | --- |"]
+              "| edit | wall s | CPU s | / calibration | CPU / calibration's CPU |",
+              "| --- | --- | --- | --- | --- |"]
         for k, v in e2e["recompile"].items():
+            cpu = fmt(v["cpu_ratio"], 2) if "cpu_ratio" in v else "-"  # older results
             L.append(f"| {k} | {fmt(v['wall_s'], 2)} | {fmt(v['cpu_s'], 2)} | "
-                     f"{fmt(v['ratio'], 2)} |")
+                     f"{fmt(v['ratio'], 2)} | {cpu} |")
         L.append("")
     if res.get("scaling"):
         L += ["## 4. Scaling", "", "![scaling](scaling.png)", "",
