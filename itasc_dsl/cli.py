@@ -329,7 +329,9 @@ def _compile(args: argparse.Namespace) -> int:
         _print_diagnostics(pipe.warnings, source)
     dt = time.perf_counter() - t0
     name = built.name
-    how = " (from the build cache)" if built.cached else ""
+    how = (" (from the build cache)" if built.cached else
+           " (only its values part compiled: the structure came from the build cache)"
+           if built.retuned else "")
     print(printable(f"itascc: wrote {out}/{name}.c, .h, .yaml and lib{name}.so in {dt:.2f} s"
                     f"{how}"),
           file=sys.stderr)

@@ -13,7 +13,10 @@ tests all go through this class; ``on_stage(name, seconds)`` is called after eve
 
 Builds use the build cache (``itasc_dsl/backend/cache.py``): ``compile_file`` looks for
 a finished build of the same inputs right after parsing, before the checker (so before
-Pinocchio and CasADi are imported), and every build takes the objects it compiled before
+Pinocchio and CasADi are imported); failing that, after the checker, for a build of the
+same structure (``backend/retune.py``: the same spec but for gains, targets, band bounds
+and limits, which every compile makes a table of, ``front/tunable.py``), which it rebuilds
+with the new values without CasADi; and every build takes the objects it compiled before
 from it. ``Pipeline(cache=False)`` (``itascc compile --no-cache``) or ``ITASC_NO_CACHE=1``
 turns it off; ``ITASC_CACHE_DIR`` moves it.
 """

@@ -184,7 +184,8 @@ def test_a_retune_imports_no_casadi(cache_root, tmp_path):
 
     spec = _write(tmp_path / "work", BASE)
     Pipeline(cache=BuildCache(cache_root)).compile_file(spec, tmp_path / "out")
-    spec.write_text(spec.read_text().replace(*EDITS["gain"]))
+    # a value no other test of this module's cache compiled (that would be a whole hit)
+    spec.write_text(spec.read_text().replace("const k = 2.0 1/s", "const k = 2.75 1/s"))
     code = ("import sys\nfrom itasc_dsl.cli import main\n"
             f"rc = main(['compile', {str(spec)!r}, '-o', {str(tmp_path / 'out')!r}])\n"
             "print(rc, ' '.join(m for m in ('casadi', 'pinocchio', 'mujoco', 'yaml')"
@@ -196,7 +197,8 @@ def test_a_retune_imports_no_casadi(cache_root, tmp_path):
     assert run.returncode == 0, run.stderr
     rc, *loaded = run.stdout.split()
     assert rc == "0" and loaded == [], run.stdout
-    assert b"3.5" in (tmp_path / "out" / "tune.c").read_bytes()
+    assert "only its values part compiled" in run.stderr
+    assert b"2.75" in (tmp_path / "out" / "tune.c").read_bytes()
 
 
 def test_the_build_key_reads_imported_specs(tmp_path):

@@ -4,7 +4,7 @@
     cache.root                         # $ITASC_CACHE_DIR, else $XDG_CACHE_HOME/itasc-dsl,
                                        # else ~/.cache/itasc-dsl
 
-Two stores under ``root``:
+Three stores under ``root``:
 
 * ``objects/``: one object file per compiled part of a controller (backend/build.py), named
   by a hash of its source text, the compiler's identity and the flags. The QP kernel is
@@ -15,6 +15,8 @@ Two stores under ``root``:
   reads, the ``--set`` overrides, the compiler, the flags, and the compiler's own code.
   ``Pipeline.compile_file`` looks here after parsing and before the checker, so a
   recompile of an unchanged spec imports neither Pinocchio nor CasADi.
+* ``retune/``: builds by structure (backend/retune.py), for a recompile after an edit of
+  only tunable values (gains, targets, band bounds, limits), tried after the checker.
 
 Safe against concurrent use: every entry is written under ``tmp/`` and moved into place
 with one ``rename`` (a reader sees a whole entry or none); an entry that disappears while
