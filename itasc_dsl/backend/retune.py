@@ -70,7 +70,11 @@ def structure_key(split: TunableSplit, source: Source, spec: syntax.Spec,
                                  "|", *sorted(defines), "|"]
     for k in sorted(overrides):
         chunks += [k, str(overrides[k])]
-    chunks += ["|", json.dumps(structure_plain(split), sort_keys=True, default=str)]
+    try:  # plain data only: a value that json cannot write exactly means no key
+        chunks += ["|", json.dumps(structure_plain(split), sort_keys=True,
+                                   allow_nan=True)]
+    except (TypeError, ValueError):
+        return None
     for f in files_read(source, spec):
         try:
             chunks += [str(f), f.read_bytes()]
