@@ -220,3 +220,63 @@ def test_the_build_key_reads_imported_specs(tmp_path):
     before = key()
     (lib / "setup.itasc").write_text(f'robot lwr from "{MODEL}"\nconst k = 3 1/s\n')
     assert key() != before
+
+
+def _with_values(split, values):
+    """The split program with the table's entries written back as literals ``values``:
+    the program the checker makes of a spec edited to those values."""
+    import dataclasses
+
+    from itasc_dsl.front import ir
+    from itasc_dsl.front.tunable import is_tunable_ref
+
+    def put(e):
+        return ir.Num(values[e.index]) if is_tunable_ref(e) else e
+
+    def many(es):
+        return None if es is None else tuple(put(e) for e in es)
+
+    constraints = []
+    for c in split.program.constraints:
+        target = c.target if c.target is None else dataclasses.replace(
+            c.target, start=many(c.target.start), end=many(c.target.end))
+        constraints.append(dataclasses.replace(c, gain=put(c.gain), gains=many(c.gains),
+                                               target=target, lower=many(c.lower),
+                                               upper=many(c.upper)))
+    at = dict(split.velocity)
+    joints = tuple(dataclasses.replace(j, velocity=values[at[i]]) if i in at else j
+                   for i, j in enumerate(split.program.joints))
+    gain = (split.program.limit_gain if split.limit_gain is None
+            else values[split.limit_gain])
+    return dataclasses.replace(split.program, constraints=tuple(constraints), joints=joints,
+                               limit_gain=gain)
+
+
+@pytest.mark.slow
+def test_a_retune_of_every_kind_of_value_is_the_cold_build(cache_root, tmp_path):
+    """tests/specs/coverage_vocab.itasc (per-output gains, profiles, bands, rates,
+    monitors, `while`): every entry of its table scaled by 1.0625, retuned from the cached
+    build, against a cold compile of the program with those values written in."""
+    from itasc_dsl.backend import retune
+    from itasc_dsl.backend.cache import BuildCache
+    from itasc_dsl.backend.toolchain import CFLAGS, cc_command
+    from itasc_dsl.front.check import check
+
+    spec = ROOT / "tests" / "specs" / "coverage_vocab.itasc"
+    cache = BuildCache(cache_root)
+    source = read_source(spec)
+    program, _ = check(parse(source), source, {})
+    split = split_program(program)
+    assert len(split) > 30
+    built = Pipeline(cache=cache).compile_file(spec, tmp_path / "first")
+    entry = retune.lookup(cache, retune.structure_key(split, source, parse(source), {}, (),
+                                                      cc_command(), CFLAGS))
+    values = tuple(v * 1.0625 for v in split.values)
+    edited = _with_values(split, values)
+    assert split_program(edited).values == values
+    Pipeline(cache=False).compile_program(edited, tmp_path / "cold")
+    assert retune.install_retuned(cache, entry, values, tmp_path / "hot").retuned
+    assert _files(tmp_path / "hot", built.name) == _files(tmp_path / "cold", built.name)
+    for a, b in zip(_steps(tmp_path / "hot", 3, tmp_path / "load_hot"),
+                    _steps(tmp_path / "cold", 3, tmp_path / "load_cold"), strict=True):
+        assert np.array_equal(a, b)

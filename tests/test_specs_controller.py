@@ -67,7 +67,10 @@ def compiled(request, tmp_path_factory):
     program, _ = check_file(spec, overrides)
     problem = lower(program)
     out = tmp_path_factory.mktemp(spec.stem)
-    Pipeline().compile_problem(problem, out)
+    # the C as itascc compiles it (gains, targets, band bounds and limits read from its
+    # table of tunable values, front/tunable.py), against the problem with those values
+    # folded in (the reference step and the oracle evaluate its expressions)
+    Pipeline().compile_program(program, out)
     return program, problem, runtime.load_controller(out)
 
 
