@@ -8,9 +8,12 @@
     x, P = ctl.estimate()          # the estimate the last step used (NX,), (NX, NX)
 
 ``step`` is one call of ``<name>_step``: the inputs are copied into buffers allocated once
-and the pointers to them are computed once, so that a step costs the C step and about a
-microsecond of Python (docs/benchmarks.md). ``rollout`` runs a whole kinematic loop in one
-call.
+and the pointers to them are computed once. It goes through a small CPython extension
+(codegen/pyext.c, compiled once into the build cache by backend/pyext.py) that does this in
+C, so that a step costs the C step and a few tenths of a microsecond; without the
+extension (no Python.h, no C compiler, ``ITASC_NO_PYEXT=1``) through ctypes, with the same
+results and errors and about two microseconds more (docs/benchmarks.md, "The binding").
+``rollout`` runs a whole kinematic loop in one call.
     q = ctl.integrate(q, r.qdot, h)  # q after moving with qdot for h seconds
 
 q has NQ entries (``manifest["joints"]``), qdot NV (``manifest["velocities"]``): they
@@ -30,7 +33,7 @@ from typing import NamedTuple
 import numpy as np
 import yaml
 
-from .backend import abi
+from .backend import abi, pyext
 from .backend.install import folder_lock
 from .errors import ControllerLoadError, UsageError
 
@@ -79,6 +82,7 @@ class Rollout:
 
 
 _DP = ctypes.POINTER(ctypes.c_double)
+_new_tuple = tuple.__new__
 _VP = ctypes.c_void_p
 _RECORDS = ("q", "qdot", "y", "status")
 
@@ -179,21 +183,23 @@ class Controller:
         self._fast_step = getattr(self._lib, f"{self.name}_step")
         self._fast_step.restype = ctypes.c_int
         self._fast_step.argtypes = [_VP, ctypes.c_double, _VP, _VP, _VP, _VP]
-        self._phase_view = self._phase_in_work()
+        self._phase_field = self._phase_in_work()
         self.reset()
+        #: the fast path's Stepper (codegen/pyext.c), None when stepping through ctypes
+        self._stepper = attach_stepper(self)
 
     def _phase_in_work(self):
-        """The work buffer's phase field as a one-element int view (codegen/
+        """The work buffer's phase field as a ctypes int over the buffer (codegen/
         controller_state.c.in keeps `phase` right after the magic number), or None if the
         library disagrees: reading it costs a tenth of a ctypes call."""
-        view = np.frombuffer(self._work, dtype=np.intc, count=2)[1:]
+        field = ctypes.c_int.from_buffer(self._work, ctypes.sizeof(ctypes.c_int))
         for phase in (len(self.manifest["phases"]) - 1, 0):
             self._init(self._work)
             if phase and self._set_phase(self._work, phase, 0.0) != 0:
                 return None
-            if int(view[0]) != int(self._phase(self._work)) or int(view[0]) != phase:
+            if field.value != int(self._phase(self._work)) or field.value != phase:
                 return None
-        return view
+        return field
 
     def _bind(self) -> None:
         """One ctypes function per entry point of the ABI table (``self._<suffix>``)."""
@@ -264,8 +270,10 @@ class Controller:
     def step(self, q, t: float, p=None) -> StepResult:
         """One control step: qdot (NV) from q (NQ) at time t with parameters p (NP; None:
         the spec's defaults)."""
-        # written for speed (docs/benchmarks.md): one copy in per input, one ctypes call,
-        # one copy out per output; anything unusual goes through _vec's checks
+        # The ctypes path: what the extension's Stepper (codegen/pyext.c) does in C, and
+        # what it hands anything unusual to (so both raise the same errors). Written for
+        # speed (docs/benchmarks.md): one copy in per input, one ctypes call, one copy out
+        # per output; anything unusual goes through _vec's checks
         qb = self._qbuf
         try:
             if len(q) != self.nq:
@@ -285,9 +293,11 @@ class Controller:
             except (TypeError, ValueError):
                 pb[: self.np] = _vec(p, self.np, "p")
         status = self._fast_step(self._w, t, self._pq, pp, self._pqdot, self._py)
-        view = self._phase_view
-        return StepResult(self._qdot.copy(), self._yv.copy(), status,
-                          int(view[0]) if view is not None else self._phase(self._w))
+        field = self._phase_field
+        # tuple.__new__ is StepResult(...) without its Python-level __new__
+        return _new_tuple(StepResult, (self._qdot.copy(), self._yv.copy(), status,
+                                       field.value if field is not None
+                                       else self._phase(self._w)))
 
     def rollout(self, q0, steps: int, h: float = 1e-3, t0: float = 0.0, p=None,
                 record=_RECORDS) -> Rollout:
@@ -365,7 +375,10 @@ class Controller:
 
     @property
     def phase(self) -> int:
-        return int(self._phase(self._work))
+        """The current phase's index (read from the work buffer when the library keeps it
+        where the runtime expects, else through ``<name>_phase``)."""
+        field = self._phase_field
+        return field.value if field is not None else int(self._phase(self._work))
 
     @property
     def last_constraint(self) -> str | None:
@@ -404,6 +417,33 @@ class Controller:
     @property
     def iterations(self) -> int:
         return int(self._iterations(self._work))
+
+
+def attach_stepper(ctl: Controller, mod=None):
+    """Bind ``ctl.step`` to the extension's Stepper for the controller's buffers (the same
+    work as the ctypes path, Controller.step, in C: docs/benchmarks.md, "The binding") and
+    return it; None (and ``step`` the ctypes path) when the extension is not available
+    (backend/pyext.py) or a subclass has its own ``step``. ``mod``: the extension to use
+    (the benchmarks pass its timing build)."""
+    if type(ctl).step is not Controller.step:
+        return None
+    mod = mod or pyext.stepper_module()
+    if mod is None:
+        return None
+    field = ctl._phase_field
+
+    def address(fn) -> int:
+        return ctypes.cast(fn, ctypes.c_void_p).value
+
+    stepper = mod.Stepper(
+        step=address(ctl._fast_step), phase=address(ctl._phase), work=ctl._w,
+        phase_field=None if field is None else ctypes.addressof(field), q=ctl._qbuf,
+        p=ctl._pbuf, qdot=ctl._qdot, y=ctl._y, nq=ctl.nq, np=ctl.np, nv=ctl.nv, ny=ctl.ny,
+        result=StepResult, slow=Controller.step.__get__(ctl), keep=(ctl._work, ctl._lib))
+    # an instance attribute: `ctl.step(...)` calls the Stepper without a Python frame; what
+    # it does not handle it passes, unchanged, to Controller.step (the ctypes path)
+    ctl.step = stepper.step
+    return stepper
 
 
 def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
