@@ -11,8 +11,10 @@ On `common_arm` (the common problem's controller), in ``rounds`` interleaved rou
    fallback, ``ITASC_NO_PYEXT=1`` at load), timed as `make bench` times it: each call of
    ``f(q, p) = ctl.step(q, t, p).qdot`` of a closed loop between two perf_counter_ns
    readings; p50, and its ratio to the round's C p50 (the goal: within 2x);
-3. the same closed loops timed as a whole, minus the same loop around a function that
-   returns a constant qdot: what a step adds to a Python loop, without the clock readings;
+3. the same closed loops timed in chunks of 50 steps (the median chunk), minus the same
+   loop around a function that returns a constant qdot: what a step adds to a Python loop,
+   without a clock reading around each call; and the per-call timing of item 2 around a
+   stand-in whose step returns a ready result (what the measurement itself costs);
 4. the pieces of the extension's step, from its timing build (-DITASC_PYEXT_TIMING: three
    clock_gettime readings inside the call): before the C step (arguments, copies in),
    the C step itself as called from Python, after it (copies out, the result);
@@ -94,22 +96,39 @@ def per_call(ctl, q0, p, n: int) -> np.ndarray:
     return out
 
 
-def _loop(f, q0, p, n: int) -> float:
+def _loop(f, q0, p, n: int, chunk: int = 50) -> float:
+    """us per step of the closed loop ``q += dt f(q, p)`` timed in chunks of ``chunk``
+    steps: the median chunk (a chunk another process interrupted does not count)."""
     q = np.array(q0)
     for _ in range(WARMUP):
         q = q + DT * np.asarray(f(q, p))
-    t0 = time.perf_counter_ns()
-    for _ in range(n):
-        q = q + DT * np.asarray(f(q, p))
-    return (time.perf_counter_ns() - t0) / n / 1e3
+    chunks = np.empty(max(n // chunk, 1))
+    for c in range(chunks.size):
+        t0 = time.perf_counter_ns()
+        for _ in range(chunk):
+            q = q + DT * np.asarray(f(q, p))
+        chunks[c] = time.perf_counter_ns() - t0
+    return float(np.median(chunks)) / chunk / 1e3
 
 
 def loop_net(ctl, q0, p, n: int) -> float:
-    """us a step adds to a closed loop timed as a whole (the loop around a function
+    """us a step adds to a closed loop timed in chunks (the same loop around a function
     returning a constant qdot subtracted)."""
     const = np.zeros(ctl.nv)
     empty = _loop(lambda q, p: const, q0, p, n)
     return _loop(_stepper_f(ctl), q0, p, n) - empty
+
+
+class _Ready:
+    """A stand-in controller whose step returns a result made beforehand: timed like the
+    real ones, it is the cost of the measurement (the closure, the clock readings)."""
+
+    def __init__(self, nv: int, ny: int):
+        self._r = runtime.StepResult(np.zeros(nv), np.zeros(ny), 0, 0)
+        self.step = lambda q, t, p=None: self._r
+
+    def reset(self) -> None:
+        pass
 
 
 def ext_pieces(ctl, q0, p, n: int, hot: bool = False) -> dict:
@@ -146,16 +165,16 @@ def ctypes_pieces(ctl, q0, p, n: int) -> dict:
     pc = time.perf_counter_ns
     ctl.reset()
     q = np.array(q0)
-    qb, pb, field = ctl._qbuf, ctl._pbuf, ctl._phase_field
-    names = ("copy_q", "copy_p", "ctypes_call", "copies_out", "result")
+    field = ctl._phase_field
+    names = ("copy_q", "copy_p", "ctypes_call", "copies_out", "result", "ctypes_call_null")
     rec = np.empty((n, len(names)))
     t = 0.0
     for k in range(WARMUP + n):
         t += DT
         a = pc()
-        np.copyto(qb, q, casting="same_kind")
+        ctl._qmv[:] = q
         b = pc()
-        np.copyto(pb, p, casting="same_kind")
+        ctl._pmv[:] = p
         c = pc()
         status = ctl._fast_step(ctl._w, t, ctl._pq, ctl._pp, ctl._pqdot, ctl._py)
         d = pc()
@@ -163,11 +182,16 @@ def ctypes_pieces(ctl, q0, p, n: int) -> dict:
         e = pc()
         tuple.__new__(runtime.StepResult, (qdot, y, status, field.value))
         f = pc()
+        # the same call with a NULL work: the C returns at once (NOT_INITIALIZED), so this
+        # is ctypes' own cost of the call
+        ctl._fast_step(None, t, ctl._pq, ctl._pp, ctl._pqdot, ctl._py)
+        g = pc()
         if k >= WARMUP:
-            rec[k - WARMUP] = (b - a, c - b, d - c, e - d, f - e)
+            rec[k - WARMUP] = (b - a, c - b, d - c, e - d, f - e, g - f)
         q = q + DT * qdot
-    med = (np.median(rec, axis=0) - _pc_pair()) / 1e3
-    return dict(zip(names, map(float, med), strict=True))
+    pair = _pc_pair()
+    med = (np.median(rec, axis=0) - pair) / 1e3
+    return {**dict(zip(names, map(float, med), strict=True)), "perf_counter_pair": pair / 1e3}
 
 
 def bench(rounds: int, steps: int) -> dict:
@@ -189,6 +213,8 @@ def bench(rounds: int, steps: int) -> dict:
         for label, ctl in (("extension", fast), ("ctypes", slow)):
             row[f"{label}_us"] = float(np.median(per_call(ctl, q0, p, steps)))
             row[f"{label}_ratio"] = row[f"{label}_us"] / row["c_us"]
+        row["measurement_us"] = float(np.median(per_call(_Ready(fast.nv, fast.ny), q0, p,
+                                                         steps)))
         for label, ctl in (("extension", fast), ("ctypes", slow)):
             row[f"{label}_loop_us"] = loop_net(ctl, q0, p, steps)
         row["extension_pieces"] = ext_pieces(timing, q0, p, steps)
@@ -224,10 +250,14 @@ def markdown(res: dict) -> str:
         f"({each('extension_ratio')}) |",
         f"| `Controller.step`, ctypes (p50 per call) | {s['ctypes_us']:.2f} "
         f"({each('ctypes_us')}) | {s['ctypes_ratio']:.2f}x ({each('ctypes_ratio')}) |",
-        f"| extension, loop timed as a whole, per step | {s['extension_loop_us']:.2f} "
-        f"({each('extension_loop_us')}) | |",
-        f"| ctypes, loop timed as a whole, per step | {s['ctypes_loop_us']:.2f} "
-        f"({each('ctypes_loop_us')}) | |", "",
+        f"| the same timing around a step that returns a ready result (the measurement's "
+        f"own cost) | {s['measurement_us']:.2f} ({each('measurement_us')}) | |",
+        f"| extension, what a step adds to a loop timed in chunks of 50 | "
+        f"{s['extension_loop_us']:.2f} ({each('extension_loop_us')}) | "
+        f"{s['extension_loop_us'] / s['c_us']:.2f}x |",
+        f"| ctypes, what a step adds to a loop timed in chunks of 50 | "
+        f"{s['ctypes_loop_us']:.2f} ({each('ctypes_loop_us')}) | "
+        f"{s['ctypes_loop_us'] / s['c_us']:.2f}x |", "",
         "Pieces (p50 us):", "",
         "| extension | us | ctypes path | us |", "| --- | --- | --- | --- |",
         f"| before the C step (arguments, copies in) | {ep['before_us']:.3f} | copy q in | "
@@ -238,7 +268,13 @@ def markdown(res: dict) -> str:
         f"ctypes call (with the C step) | {cp['ctypes_call']:.3f} |",
         f"| after (copies out, result) | {ep['after_us']:.3f} | copies of qdot and y | "
         f"{cp['copies_out']:.3f} |",
-        f"| | | the result tuple | {cp['result']:.3f} |", ""]
+        f"| | | the result tuple | {cp['result']:.3f} |",
+        f"| | | the ctypes call with a NULL work (C returns at once) | "
+        f"{cp['ctypes_call_null']:.3f} |", "",
+        f"Each ctypes piece is less a perf_counter_ns pair ({cp['perf_counter_pair']:.3f} us). "
+        "The C step from Python exceeds the harness's by "
+        f"{ep['c_step_us'] - s['c_us']:+.3f} us in the closed loop and "
+        f"{hot['c_step_us'] - s['c_us']:+.3f} us with nothing between the calls.", ""]
     return "\n".join(lines)
 
 

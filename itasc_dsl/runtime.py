@@ -100,6 +100,17 @@ def _vec(x, n: int, what: str) -> np.ndarray:
     return a
 
 
+def _convert_into(buf: np.ndarray, x, n: int, what: str) -> None:
+    """``x`` (n numbers in any form numpy casts to float64 same_kind, else what _vec
+    accepts) into ``buf`` (n entries, or 1 when n is 0); UsageError otherwise."""
+    try:
+        if len(x) != n or not n:
+            raise ValueError
+        np.copyto(buf, x, casting="same_kind")
+    except (TypeError, ValueError):
+        buf[:n] = _vec(x, n, what)
+
+
 def _index(value, count: int, what: str, first: int = 0) -> int:
     """``value`` as an index in first..first+count-1; UsageError otherwise (ctypes would
     truncate a large int silently)."""
@@ -180,6 +191,10 @@ class Controller:
         self._pq, self._pp, self._pqdot, self._py = (
             v.ctypes.data for v in (self._qbuf, self._pbuf, self._qdot, self._y))
         self._yv = self._y[: self.ny]
+        # the inputs' buffers as memoryviews: assigning a float64 array to one is a copy of
+        # its bytes, several times faster than np.copyto for a handful of numbers
+        self._qmv = memoryview(self._qbuf)
+        self._pmv = memoryview(self._pbuf[: self.np]) if self.np else None
         self._fast_step = getattr(self._lib, f"{self.name}_step")
         self._fast_step.restype = ctypes.c_int
         self._fast_step.argtypes = [_VP, ctypes.c_double, _VP, _VP, _VP, _VP]
@@ -272,26 +287,25 @@ class Controller:
         the spec's defaults)."""
         # The ctypes path: what the extension's Stepper (codegen/pyext.c) does in C, and
         # what it hands anything unusual to (so both raise the same errors). Written for
-        # speed (docs/benchmarks.md): one copy in per input, one ctypes call, one copy out
-        # per output; anything unusual goes through _vec's checks
-        qb = self._qbuf
+        # speed (docs/benchmarks.md): one copy in per input (a native float64 vector by its
+        # bytes through a memoryview, else numpy's cast, else _vec's checks), one ctypes
+        # call, one copy out per output
         try:
-            if len(q) != self.nq:
-                raise ValueError
-            np.copyto(qb, q, casting="same_kind")
+            if type(q) is not np.ndarray:
+                raise TypeError
+            self._qmv[:] = q  # ValueError unless a native float64 vector of NQ entries
         except (TypeError, ValueError):
-            qb[:] = _vec(q, self.nq, "q")
+            _convert_into(self._qbuf, q, self.nq, "q")
         if p is None:
             pp = None
         else:
             pp = self._pp
-            pb = self._pbuf
             try:
-                if len(p) != self.np or not self.np:
-                    raise ValueError
-                np.copyto(pb, p, casting="same_kind")
+                if type(p) is not np.ndarray or self._pmv is None:
+                    raise TypeError
+                self._pmv[:] = p
             except (TypeError, ValueError):
-                pb[: self.np] = _vec(p, self.np, "p")
+                _convert_into(self._pbuf, p, self.np, "p")
         status = self._fast_step(self._w, t, self._pq, pp, self._pqdot, self._py)
         field = self._phase_field
         # tuple.__new__ is StepResult(...) without its Python-level __new__
