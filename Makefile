@@ -7,7 +7,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
 .PHONY: demo contacts claim2-map collision collision-mc collision-sweep uncertainty uncertainty-conveyor uncertainty-range test \
-	golden lint fmt bench fuzz sanitize montecarlo montecarlo-wide montecarlo-ray robustness \
+	golden lint fmt bench bench-binding fuzz sanitize montecarlo montecarlo-wide montecarlo-ray robustness \
 	clean setup
 
 setup: $(STAMP)
@@ -76,6 +76,12 @@ bench: $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[bench]'
 	$(BIN)/python benchmarks/run.py
 	$(BIN)/python benchmarks/lsp_latency.py --json benchmarks/lsp_latency.json
+	$(BIN)/python benchmarks/bench_binding.py
+
+# Controller.step from Python piece by piece (docs/benchmarks.md, "The binding"): about
+# a minute; benchmarks/binding.{md,json}
+bench-binding: $(STAMP)
+	$(BIN)/python benchmarks/bench_binding.py
 
 # The long robustness runs (docs/robustness.md): fuzz, sanitizers, Monte Carlo.
 include robustness.mk

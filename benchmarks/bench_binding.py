@@ -22,7 +22,9 @@ On `common_arm` (the common problem's controller), in ``rounds`` interleaved rou
    ctypes call, the copies out, the result tuple), less the cost of a perf_counter_ns pair;
 6. the C step called from Python with nothing between the calls but the loop (the same q,
    t moving on), from the timing build: the C step with the interpreter's work between
-   steps taken away (item 4 minus this is what that work costs the C step in its caches).
+   steps taken away (item 4 minus this is what that work costs the C step in its caches);
+7. `Controller.integrate` on float64 arrays, the closed loops' other call, against the
+   general path such arrays took before its shortcut.
 
 Ratios count within a round; the summary gives the median over rounds and each round's.
 """
@@ -194,6 +196,23 @@ def ctypes_pieces(ctl, q0, p, n: int) -> dict:
     return {**dict(zip(names, map(float, med), strict=True)), "perf_counter_pair": pair / 1e3}
 
 
+def integrate_pieces(ctl, q0, n: int) -> dict:
+    """p50 (us) of Controller.integrate on float64 arrays (its shortcut) and of the general
+    path those arrays took before it (_vec's conversions and checks, then q + h qdot)."""
+    pc = time.perf_counter_ns
+    q, qdot = np.array(q0), np.full(ctl.nv, 0.1)
+    rec = np.empty((n, 2))
+    for k in range(n):
+        a = pc()
+        ctl.integrate(q, qdot, DT)
+        b = pc()
+        runtime._vec(q, ctl.nq, "q").copy() + DT * runtime._vec(qdot, ctl.nv, "qdot")
+        c = pc()
+        rec[k] = (b - a, c - b)
+    med = (np.median(rec, axis=0) - _pc_pair()) / 1e3
+    return {"integrate_us": float(med[0]), "general_path_us": float(med[1])}
+
+
 def bench(rounds: int, steps: int) -> dict:
     spec = HERE / "specs" / "common_arm.itasc"
     d = WORK / "common_arm"
@@ -220,10 +239,11 @@ def bench(rounds: int, steps: int) -> dict:
         row["extension_pieces"] = ext_pieces(timing, q0, p, steps)
         row["extension_hot"] = ext_pieces(timing, q0, p, steps, hot=True)
         row["ctypes_pieces"] = ctypes_pieces(slow, q0, p, steps)
+        row["integrate"] = integrate_pieces(fast, q0, steps)
         per_round.append(row)
     flat = [k for k, v in per_round[0].items() if not isinstance(v, dict)]
     summary = {k: float(np.median([r[k] for r in per_round])) for k in flat}
-    for k in ("extension_pieces", "extension_hot", "ctypes_pieces"):
+    for k in ("extension_pieces", "extension_hot", "ctypes_pieces", "integrate"):
         summary[k] = {name: float(np.median([r[k][name] for r in per_round]))
                       for name in per_round[0][k]}
     return {"rounds": rounds, "steps": steps, "load_average": list(os.getloadavg()),
@@ -274,7 +294,11 @@ def markdown(res: dict) -> str:
         f"Each ctypes piece is less a perf_counter_ns pair ({cp['perf_counter_pair']:.3f} us). "
         "The C step from Python exceeds the harness's by "
         f"{ep['c_step_us'] - s['c_us']:+.3f} us in the closed loop and "
-        f"{hot['c_step_us'] - s['c_us']:+.3f} us with nothing between the calls.", ""]
+        f"{hot['c_step_us'] - s['c_us']:+.3f} us with nothing between the calls.", "",
+        f"`Controller.integrate(q, qdot, h)` on float64 arrays (the loops' other call): "
+        f"{s['integrate']['integrate_us']:.3f} us; the general path those arrays took "
+        f"before (_vec twice, then q + h qdot): {s['integrate']['general_path_us']:.3f} us.",
+        ""]
     return "\n".join(lines)
 
 

@@ -55,11 +55,23 @@ class Common:
 
     # -- implementations
 
-    def generated_python(self):
-        """The generated controller through its Python binding (ctypes)."""
-        import itasc_dsl
+    def generated_python(self, extension: bool = True):
+        """The generated controller through its Python binding: the extension
+        (codegen/pyext.c) or, ``extension=False``, ctypes (``ITASC_NO_PYEXT=1`` at load)."""
+        import os
 
-        ctl = itasc_dsl.load_controller(self.build_dir)
+        import itasc_dsl
+        from itasc_dsl.backend import pyext
+
+        old = os.environ.get(pyext.ENV_DISABLE)
+        os.environ[pyext.ENV_DISABLE] = "0" if extension else "1"
+        try:
+            ctl = itasc_dsl.load_controller(self.build_dir)
+        finally:
+            if old is None:
+                del os.environ[pyext.ENV_DISABLE]
+            else:
+                os.environ[pyext.ENV_DISABLE] = old
         clock = [0.0]
 
         def f(q, p):
@@ -67,6 +79,10 @@ class Common:
             return ctl.step(q, clock[0], p).qdot
 
         return f
+
+    def generated_python_ctypes(self):
+        """The generated controller through the ctypes binding (the fallback)."""
+        return self.generated_python(extension=False)
 
     def mink(self):
         """mink.solve_ik with daqp: FrameTask + PostureTask, ConfigurationLimit +

@@ -278,13 +278,17 @@ def goals(res: dict) -> list[dict]:
                   "measured": f"{med:.1f}x (rounds: " + ", ".join(f"{x:.0f}" for x in mink)
                               + ")", "met": med >= 50})
     py = cm.get("python", {})
-    binding = [k for k in py if "ctypes" in k]
+    # the extension's row (results.json files older than it have only the ctypes one)
+    binding = [k for k in py if "binding: extension" in k] or [k for k in py if "ctypes" in k]
     if binding:
         ratio = py[binding[0]]["ratio_to_c_p50"]
+        fallback = [k for k in py if "ctypes fallback" in k]
+        also = (f"; the ctypes fallback {py[fallback[0]]['ratio_to_c_p50']:.2f}x"
+                if fallback else "")
         g.append({"what": "one step from Python through the binding",
                   "goal": "within 2x of the C",
                   "measured": f"{ratio:.2f}x ({py[binding[0]]['p50_us']:.2f} us against "
-                              f"{cm['c']['p50_us']:.2f} us)", "met": ratio <= 2.0})
+                              f"{cm['c']['p50_us']:.2f} us){also}", "met": ratio <= 2.0})
     ro = cm.get("rollout")
     if ro:
         g.append({"what": f"a Python kinematic loop of {ro['steps']} steps (Controller.rollout)",

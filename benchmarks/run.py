@@ -118,7 +118,8 @@ def section_common(steps_c: int, steps_py: int, warmup: int, rounds: int = 5) ->
     build_harness(d, "common_arm")
     c = Common(d)
     have_mink = ensure_mink() is not None
-    makers = {"generated C, from Python (ctypes binding)": c.generated_python,
+    makers = {"generated C, from Python (binding: extension)": c.generated_python,
+              "generated C, from Python (binding: ctypes fallback)": c.generated_python_ctypes,
               "CasADi step function from Python (data + ca.conic daqp)": c.casadi_step,
               "CasADi data from Python + qpsolvers daqp": c.casadi_data_qpsolvers,
               "plain Python: Pinocchio + qpsolvers daqp": c.pinocchio_qpsolvers}

@@ -83,6 +83,7 @@ class Rollout:
 
 _DP = ctypes.POINTER(ctypes.c_double)
 _new_tuple = tuple.__new__
+_F64 = np.dtype(np.float64)  # numpy's own float64 dtype (native byte order)
 _VP = ctypes.c_void_p
 _RECORDS = ("q", "qdot", "y", "status")
 
@@ -412,6 +413,11 @@ class Controller:
         of its angular velocity (in the rotated frame), normalised; a free joint's position
         by its linear velocity (in its parent's frame); a diff-drive base along the arc of
         its forward speed and yaw rate; locked joints not at all."""
+        if (not self._blocks and type(q) is np.ndarray and type(qdot) is np.ndarray
+                and q.dtype is _F64 and qdot.dtype is _F64 and q.shape == qdot.shape
+                and q.shape == (self.nq,)):
+            # the loops' case (docs/benchmarks.md): what _vec would pass unchanged
+            return q + float(h) * qdot
         qv = _vec(q, self.nq, "q").copy()
         vv = _vec(qdot, self.nv, "qdot")
         if not self._blocks:

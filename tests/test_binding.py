@@ -263,3 +263,21 @@ def test_a_controller_with_the_extension_is_collected(built):
     del ctl
     gc.collect()
     assert ref() is None
+
+
+def test_integrate_of_arrays_is_that_of_any_other_form(built):
+    """integrate's shortcut for float64 arrays (the loops' case) gives the bits of the
+    general path (lists, converted and checked by _vec), returns a new array and leaves
+    its arguments alone."""
+    ctl = runtime.load_controller(built)
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        q, qdot = rng.normal(0, 2, ctl.nq), rng.normal(0, 5, ctl.nv)
+        q[rng.integers(ctl.nq)] = rng.choice([np.nan, np.inf, 1e300, 0.0])
+        h = float(rng.choice([0.0, 1e-3, -2.5, 1e300]))
+        keep = q.tobytes(), qdot.tobytes()
+        with np.errstate(over="ignore", invalid="ignore"):
+            fast = ctl.integrate(q, qdot, h)
+            general = ctl.integrate(q.tolist(), qdot.tolist(), h)
+        assert fast.tobytes() == general.tobytes() and fast is not q
+        assert (q.tobytes(), qdot.tobytes()) == keep
