@@ -10,7 +10,8 @@ On `common_arm` (the common problem's controller), in ``rounds`` interleaved rou
 2. `Controller.step` through the extension (codegen/pyext.c) and through ctypes (the
    fallback, ``ITASC_NO_PYEXT=1`` at load), timed as `make bench` times it: each call of
    ``f(q, p) = ctl.step(q, t, p).qdot`` of a closed loop between two perf_counter_ns
-   readings; p50, and its ratio to the round's C p50 (the goal: within 2x);
+   readings; p50, and its ratio to the round's C p50 (the goal: within 2x); and the same
+   for main's ctypes step before this work (its code copied here, _AsOnMain);
 3. the same closed loops timed in chunks of 50 steps (the median chunk), minus the same
    loop around a function that returns a constant qdot: what a step adds to a Python loop,
    without a clock reading around each call; and the per-call timing of item 2 around a
@@ -121,6 +122,42 @@ def loop_net(ctl, q0, p, n: int) -> float:
     return _loop(_stepper_f(ctl), q0, p, n) - empty
 
 
+class _AsOnMain:
+    """The ctypes step as main had it before the extension (runtime.py at a4487b9), over
+    a loaded controller's buffers: the "before" of this branch, timed in the same run."""
+
+    def __init__(self, ctl):
+        self.ctl = ctl
+        self._view = np.frombuffer(ctl._work, dtype=np.intc, count=2)[1:]
+
+    def reset(self) -> None:
+        self.ctl.reset()
+
+    def step(self, q, t, p=None):
+        ctl = self.ctl
+        qb = ctl._qbuf
+        try:
+            if len(q) != ctl.nq:
+                raise ValueError
+            np.copyto(qb, q, casting="same_kind")
+        except (TypeError, ValueError):
+            qb[:] = runtime._vec(q, ctl.nq, "q")
+        if p is None:
+            pp = None
+        else:
+            pp = ctl._pp
+            pb = ctl._pbuf
+            try:
+                if len(p) != ctl.np or not ctl.np:
+                    raise ValueError
+                np.copyto(pb, p, casting="same_kind")
+            except (TypeError, ValueError):
+                pb[: ctl.np] = runtime._vec(p, ctl.np, "p")
+        status = ctl._fast_step(ctl._w, t, ctl._pq, pp, ctl._pqdot, ctl._py)
+        view = self._view
+        return runtime.StepResult(ctl._qdot.copy(), ctl._yv.copy(), status, int(view[0]))
+
+
 class _Ready:
     """A stand-in controller whose step returns a result made beforehand: timed like the
     real ones, it is the cost of the measurement (the closure, the clock readings)."""
@@ -229,7 +266,7 @@ def bench(rounds: int, steps: int) -> dict:
     for rnd in range(rounds):
         log(f"binding: round {rnd + 1}/{rounds}")
         row = {"c_us": run_harness(d, "step", steps, 1000)["p50_us"]}
-        for label, ctl in (("extension", fast), ("ctypes", slow)):
+        for label, ctl in (("extension", fast), ("ctypes", slow), ("main", _AsOnMain(slow))):
             row[f"{label}_us"] = float(np.median(per_call(ctl, q0, p, steps)))
             row[f"{label}_ratio"] = row[f"{label}_us"] / row["c_us"]
         row["measurement_us"] = float(np.median(per_call(_Ready(fast.nv, fast.ny), q0, p,
@@ -270,6 +307,9 @@ def markdown(res: dict) -> str:
         f"({each('extension_ratio')}) |",
         f"| `Controller.step`, ctypes (p50 per call) | {s['ctypes_us']:.2f} "
         f"({each('ctypes_us')}) | {s['ctypes_ratio']:.2f}x ({each('ctypes_ratio')}) |",
+        f"| ctypes as on main before the extension (runtime.py at a4487b9) | "
+        f"{s['main_us']:.2f} ({each('main_us')}) | {s['main_ratio']:.2f}x "
+        f"({each('main_ratio')}) |",
         f"| the same timing around a step that returns a ready result (the measurement's "
         f"own cost) | {s['measurement_us']:.2f} ({each('measurement_us')}) | |",
         f"| extension, what a step adds to a loop timed in chunks of 50 | "

@@ -12,7 +12,7 @@ and the pointers to them are computed once. It goes through a small CPython exte
 (codegen/pyext.c, compiled once into the build cache by backend/pyext.py) that does this in
 C, so that a step costs the C step and a few tenths of a microsecond; without the
 extension (no Python.h, no C compiler, ``ITASC_NO_PYEXT=1``) through ctypes, with the same
-results and errors and about two microseconds more (docs/benchmarks.md, "The binding").
+results and errors and about 1.5 microseconds more (docs/benchmarks.md, "The binding").
 ``rollout`` runs a whole kinematic loop in one call.
     q = ctl.integrate(q, r.qdot, h)  # q after moving with qdot for h seconds
 
