@@ -178,7 +178,7 @@ class Controller:
         self.state_names: list[str] = list(est.get("state", []))
         self.sensors: list[dict] = list(est.get("sensors", []))
         self._bind()
-        self._check_build()
+        _refuse_other_builds(self)
         size = int(self._work_size())
         # an array of doubles: the workspace must be aligned for double
         self._work = (ctypes.c_double * ((size + 7) // 8))()
@@ -233,31 +233,6 @@ class Controller:
             fn.restype = abi.ctypes_type(e.returns)
             fn.argtypes = [abi.ctypes_type(c_type) for c_type, _ in e.params]
             setattr(self, f"_{e.suffix}", fn)
-
-    def _check_build(self) -> None:
-        """Refuse a library that does not belong to the manifest beside it (an interrupted
-        or concurrent rebuild leaves a new manifest beside an old library, whose sizes
-        differ: stepping it would overrun the buffers)."""
-        want_abi = int(self.manifest.get("abi_version", 1))
-        if want_abi != abi.ABI_VERSION:
-            raise RuntimeLoadError(
-                f"controller `{self.name}` in {self.directory} was built for ABI version "
-                f"{want_abi}; this itasc-dsl reads version {abi.ABI_VERSION}: recompile it "
-                "with `itascc compile`")
-        have_abi = int(self._abi_version())
-        have_id = self._build_id().decode("utf-8", "replace")
-        want_id = str(self.manifest.get("build_id", ""))
-        if have_abi != want_abi or have_id != want_id:
-            raise RuntimeLoadError(
-                f"the library and the manifest in {self.directory} are from different "
-                f"builds (library {have_id!r}, manifest {want_id!r}): recompile with "
-                "`itascc compile`")
-        # the header a C caller compiles against: absent is fine (Python does not read it)
-        if self._header_id is not None and self._header_id != have_id:
-            raise RuntimeLoadError(
-                f"the header {self.name}.h and the library in {self.directory} are from "
-                f"different builds (header {self._header_id!r}, library {have_id!r}): "
-                "recompile with `itascc compile`")
 
     def set_phase(self, phase: int | str, t: float = 0.0) -> None:
         """Enter a phase (index or name) as if its transition fired at time ``t``."""
@@ -437,6 +412,32 @@ class Controller:
     @property
     def iterations(self) -> int:
         return int(self._iterations(self._work))
+
+
+def _refuse_other_builds(ctl: Controller) -> None:
+    """Refuse a library that does not belong to the manifest beside it (an interrupted
+    or concurrent rebuild leaves a new manifest beside an old library, whose sizes
+    differ: stepping it would overrun the buffers)."""
+    want_abi = int(ctl.manifest.get("abi_version", 1))
+    if want_abi != abi.ABI_VERSION:
+        raise RuntimeLoadError(
+            f"controller `{ctl.name}` in {ctl.directory} was built for ABI version "
+            f"{want_abi}; this itasc-dsl reads version {abi.ABI_VERSION}: recompile it "
+            "with `itascc compile`")
+    have_abi = int(ctl._abi_version())
+    have_id = ctl._build_id().decode("utf-8", "replace")
+    want_id = str(ctl.manifest.get("build_id", ""))
+    if have_abi != want_abi or have_id != want_id:
+        raise RuntimeLoadError(
+            f"the library and the manifest in {ctl.directory} are from different "
+            f"builds (library {have_id!r}, manifest {want_id!r}): recompile with "
+            "`itascc compile`")
+    # the header a C caller compiles against: absent is fine (Python does not read it)
+    if ctl._header_id is not None and ctl._header_id != have_id:
+        raise RuntimeLoadError(
+            f"the header {ctl.name}.h and the library in {ctl.directory} are from "
+            f"different builds (header {ctl._header_id!r}, library {have_id!r}): "
+            "recompile with `itascc compile`")
 
 
 def attach_stepper(ctl: Controller, mod=None):
