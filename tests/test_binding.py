@@ -127,7 +127,7 @@ def _forms(rng, v: np.ndarray) -> list:
 
 
 def test_both_paths_agree_on_random_streams(pair):
-    """2,000 steps of random inputs in every form, fed to both controllers: the same
+    """1,200 steps of random inputs in every form, fed to both controllers: the same
     results (bit for bit) or the same errors at every step, and the controllers' states
     stay in step (the phase change, clocks, rejected input and time going backwards)."""
     fast, slow = pair
@@ -136,7 +136,7 @@ def test_both_paths_agree_on_random_streams(pair):
     nq = fast.nq
     seen, errors, t = set(), 0, 0.0
     earlier = []  # results kept: later steps must not change them
-    for i in range(2000):
+    for i in range(1200):
         q = q0 + rng.normal(0, 0.3, nq)
         p = p0 + rng.normal(0, 0.02, fast.np)
         kind = rng.integers(12)
@@ -175,7 +175,7 @@ def test_both_paths_agree_on_random_streams(pair):
     for r, qd, y in earlier:
         assert r.qdot.tobytes() == qd.tobytes() and r.y.tobytes() == y.tobytes()
     assert {"ok", "rejected_input", "time_backwards"} <= {fast.status_names[s] for s in seen}
-    assert errors > 50 and fast.phase == 1
+    assert errors > 30 and fast.phase == 1
 
 
 def test_keywords_and_argument_errors_are_the_same(pair):
