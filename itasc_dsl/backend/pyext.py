@@ -42,9 +42,10 @@ __all__ = ["ENV_DISABLE", "stepper_module", "unavailable_reason", "compile_exten
 ENV_DISABLE = "ITASC_NO_PYEXT"
 _MODULE = "_itasc_step"
 _SOURCE = "pyext.c"
-#: the extension's flags; warnings are not errors here: Python's and numpy's headers are
-#: outside this project and may warn with a newer compiler
-_FLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-Wall", "-fvisibility=hidden")
+#: the extension's flags: the compiler's own C standard (newer Pythons' headers need more
+#: than C99), and warnings are not errors: Python's and numpy's headers are outside this
+#: project and may warn with a newer compiler
+_FLAGS = ("-O2", "-fPIC", "-shared", "-Wall", "-fvisibility=hidden")
 _TIMEOUT_S = 120
 
 _reason = ""
