@@ -281,3 +281,22 @@ def test_integrate_of_arrays_is_that_of_any_other_form(built):
             general = ctl.integrate(q.tolist(), qdot.tolist(), h)
         assert fast.tobytes() == general.tobytes() and fast is not q
         assert (q.tobytes(), qdot.tobytes()) == keep
+
+
+@pytest.mark.slow  # two compiles of the extension (about 1 s)
+def test_a_damaged_cache_entry_is_compiled_again(built, monkeypatch, tmp_path):
+    """An object-store entry that does not load (truncated, say) is replaced, not a
+    reason to fall back for good."""
+    monkeypatch.setenv("ITASC_CACHE_DIR", str(tmp_path / "cache"))
+    pyext._load.cache_clear()
+    try:
+        if pyext.stepper_module() is None:
+            pytest.skip(pyext.unavailable_reason())
+        entries = list((tmp_path / "cache" / "objects").iterdir())
+        assert len(entries) == 1
+        entries[0].write_bytes(b"not an ELF file")
+        pyext._load.cache_clear()
+        assert pyext.stepper_module() is not None
+        assert entries[0].read_bytes()[:4] == b"\x7fELF"
+    finally:
+        pyext._load.cache_clear()

@@ -132,7 +132,10 @@ def _load(timing: bool, no_cache: bool) -> tuple[ModuleType | None, str]:
             key = _key(cache, cc, timing)
             hit = cache.get_object(key)
             if hit is not None:
-                return _import(hit), ""
+                try:
+                    return _import(hit), ""
+                except ImportError:  # a damaged entry: compiled again and replaced below
+                    pass
         tmp = Path(tempfile.mkdtemp(prefix="itasc-pyext-"))
         try:
             built = tmp / f"{_MODULE}.so"
