@@ -148,7 +148,7 @@ def test_reference_data_function_in_two_stages(reference):
 def test_reference_parts_name_the_stages(reference, cut_small):
     src = emit.emit(reference)
     names = [p.name for p in src.parts]
-    assert names == ["data", "data1", "outputs", "kernel", "entry"]
+    assert names == ["data", "data1", "outputs", "kernel", "entry", "values"]
     data1 = next(p for p in src.parts if p.name == "data1").text
     assert "int pinch_grasp_data(const casadi_real **arg" in data1
     # the carried vector is read and written without CasADi's null checks

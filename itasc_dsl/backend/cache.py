@@ -4,7 +4,7 @@
     cache.root                         # $ITASC_CACHE_DIR, else $XDG_CACHE_HOME/itasc-dsl,
                                        # else ~/.cache/itasc-dsl
 
-Two stores under ``root``:
+Three stores under ``root``:
 
 * ``objects/``: one object file per compiled part of a controller (backend/build.py), named
   by a hash of its source text, the compiler's identity and the flags. The QP kernel is
@@ -15,6 +15,8 @@ Two stores under ``root``:
   reads, the ``--set`` overrides, the compiler, the flags, and the compiler's own code.
   ``Pipeline.compile_file`` looks here after parsing and before the checker, so a
   recompile of an unchanged spec imports neither Pinocchio nor CasADi.
+* ``retune/``: builds by structure (backend/retune.py), for a recompile after an edit of
+  only tunable values (gains, targets, band bounds, limits), tried after the checker.
 
 Safe against concurrent use: every entry is written under ``tmp/`` and moved into place
 with one ``rename`` (a reader sees a whole entry or none); an entry that disappears while
@@ -28,11 +30,12 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import importlib.metadata
 import os
 import pickle
+import re
 import shutil
 import subprocess
+import sys
 import tempfile
 import xml.etree.ElementTree as ET
 from collections.abc import Iterable, Mapping, Sequence
@@ -105,11 +108,35 @@ def code_fingerprint() -> str:
         if f.is_file():
             chunks += [str(f.relative_to(f.parents[1])), f.read_bytes()]
     for dist in ("casadi", "pin", "numpy", "pyyaml"):
-        try:
-            chunks.append(f"{dist} {importlib.metadata.version(dist)}")
-        except importlib.metadata.PackageNotFoundError:
-            chunks.append(f"{dist} -")
+        chunks.append(f"{dist} {_dist_version(dist)}")
     return _sha(*chunks)
+
+
+def _normal(name: str) -> str:
+    return re.sub(r"[-_.]+", "_", name).lower()
+
+
+@functools.lru_cache(maxsize=1)
+def _installed() -> dict[str, str]:
+    """Normalised distribution name -> version, from the ``NAME-VERSION.dist-info`` (or
+    ``.egg-info``) folders on sys.path, first found first: what importlib.metadata reads,
+    without importing it (about 30 ms of every recompile from the cache)."""
+    found: dict[str, str] = {}
+    for entry in sys.path:
+        try:
+            names = os.listdir(entry or ".")
+        except OSError:
+            continue
+        for n in names:
+            if n.endswith((".dist-info", ".egg-info")):
+                name, _, version = n.rsplit(".", 1)[0].partition("-")
+                found.setdefault(_normal(name), version.split("-")[0] or "?")
+    return found
+
+
+def _dist_version(dist: str) -> str:
+    """The installed version of the distribution ``dist``, "-" if none is."""
+    return _installed().get(_normal(dist), "-")
 
 
 def _xml_includes(path: Path, seen: set[Path]) -> None:
@@ -134,16 +161,35 @@ def _xml_includes(path: Path, seen: set[Path]) -> None:
 
 def files_read(source: Source, spec: syntax.Spec) -> list[Path]:
     """Every file compiling ``spec`` reads besides the spec itself: its robot models (with
-    their MJCF includes) and its scene."""
-    named = [i.path.value for i in spec.items if isinstance(i, (syntax.Robot, syntax.Scene))]
+    their MJCF includes), its scene, and the specs it imports with the files they read
+    (front/imports.py: paths relative to each importing file's folder)."""
     seen: set[Path] = set()
-    for rel in named:
-        p = (source.directory / rel).resolve()
-        if p.suffix.lower() == ".xml":
-            _xml_includes(p, seen)
-        else:
-            seen.add(p)
+    _spec_files(source, spec, seen, 0)
     return sorted(seen)
+
+
+def _spec_files(source: Source, spec: syntax.Spec, seen: set[Path], depth: int) -> None:
+    from ..errors import SpecErrors
+    from ..front.imports import MAX_DEPTH
+    from ..front.parser import parse, read_source
+
+    for item in spec.items:
+        if isinstance(item, (syntax.Robot, syntax.Scene)):
+            p = (source.directory / item.path.value).resolve()
+            if p.suffix.lower() == ".xml":
+                _xml_includes(p, seen)
+            else:
+                seen.add(p)
+        elif isinstance(item, syntax.Import) and depth < MAX_DEPTH:
+            p = (source.directory / item.path.value).resolve()
+            if p in seen:  # imported twice, or a cycle (the checker's error)
+                continue
+            seen.add(p)
+            try:
+                imported = read_source(p)
+                _spec_files(imported, parse(imported), seen, depth + 1)
+            except SpecErrors:  # unreadable or not a spec: the checker says so; its
+                pass            # bytes (or absence) are in the key all the same
 
 
 def build_key(source: Source, spec: syntax.Spec, overrides: Mapping[str, str],
