@@ -17,7 +17,7 @@ import casadi as ca
 from ..model.indices import DEFAULT_DAMPING, INDEX_KINDS
 
 __all__ = ["INDICES", "IndexType", "directional_manipulability", "yoshikawa", "DEFAULT_DAMPING",
-           "output_jacobian"]
+           "output_jacobian", "index_rows", "jacobian_reverse_rows"]
 
 
 def _cholesky(M: ca.SX) -> ca.SX:
@@ -170,7 +170,18 @@ def output_jacobian(y: ca.SX, q: ca.SX, outputs: Sequence) -> ca.SX:
     with it forward, about half with it reverse; docs/benchmarks.md). The same derivative,
     to rounding.
     """
-    reverse = {k for k, o in enumerate(outputs) if o.kind == "index"}
+    return jacobian_reverse_rows(y, q, index_rows(outputs))
+
+
+def index_rows(outputs: Sequence) -> tuple[int, ...]:
+    """The positions of the configuration indices among the outputs (their IR entries)."""
+    return tuple(k for k, o in enumerate(outputs) if o.kind == "index")
+
+
+def jacobian_reverse_rows(y: ca.SX, q: ca.SX, rows: Sequence[int]) -> ca.SX:
+    """dy/dq (ny, nq), the ``rows`` by reverse mode and the others together (see
+    :func:`output_jacobian`)."""
+    reverse = set(rows)
     if not reverse:
         return ca.jacobian(y, q)
     rest = [k for k in range(y.numel()) if k not in reverse]

@@ -26,7 +26,7 @@ from ..model.robot import RobotLoadError, load_robot
 from ..version import __version__
 from . import avoidance, estimation
 from .features import UnsupportedChain, chain_type
-from .indices import INDICES, output_jacobian
+from .indices import INDICES, index_rows, output_jacobian
 from .joint_bounds import joint_bounds, tunable_fields
 from .kinematics import build_scene, pose_from_position_quaternion, pose_inverse, twist_jacobian
 from .motion import has_motion_limits, motion_bounds
@@ -66,9 +66,8 @@ def lower(program: ir.TaskProgram, tunable: TunableSplit | None = None) -> Symbo
     With ``tunable`` (front/tunable.py: ``split_program(program)``) its values are the
     entries of the symbol ``SymbolicProblem.tunable``, an input of the data and bounds
     functions, instead of constants."""
-    if tunable is None:
-        return _Lowering(program).run()
-    return _Lowering(tunable.program, tunable).run()
+    lw = _Lowering(program) if tunable is None else _Lowering(tunable.program, tunable)
+    return dataclasses.replace(lw.run(), index_outputs=index_rows(lw.program.outputs))
 
 
 def _infinite(e: ir.Expr) -> bool:

@@ -198,6 +198,9 @@ class SymbolicProblem:
     # came from (front.tunable.TunableSplit); None: every value is folded
     tunable: ca.SX | None = None
     tunable_split: Any = None
+    # the outputs that are configuration indices: their gradient is taken in reverse mode
+    # (indices.output_jacobian), in the outputs function's dy/dq as in the rows
+    index_outputs: tuple[int, ...] = ()
 
     @property
     def nv(self) -> int:

@@ -22,6 +22,7 @@ import casadi as ca
 
 from . import estimation
 from .collision_code import CollisionSynthesis, synthesize_collision
+from .indices import jacobian_reverse_rows
 from .problem import (  # noqa: F401 - the formulation's constants, re-exported
     BIG,
     DEP_TOL,
@@ -257,7 +258,8 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
     uses_time = y.numel() > 0 and bool(ca.depends_on(y, tau))
     t_in = [tau] if uses_time else []
     outputs = ca.Function(f"{name}_outputs_cg", [q, p, *u_in, *t_in],
-                          ca.cse([ca.densify(y), ca.densify(ca.jacobian(y, q))]),
+                          ca.cse([ca.densify(y),
+                                  ca.densify(jacobian_reverse_rows(y, q, pr.index_outputs))]),
                           ["q", "p"] + (["u"] if uses_u else []) + (["tau"] if uses_time
                                                                      else []),
                           ["y", "dy_dq"])

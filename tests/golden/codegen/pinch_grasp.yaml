@@ -234,7 +234,7 @@ phases:
   - stay_y
   transitions: []
 abi_version: 7
-build_id: pinch_grasp-abi7-nq15-np7-ny21-718757ebbc10e309
+build_id: pinch_grasp-abi7-nq15-np7-ny21-ed171873f8c6161d
 status_codes:
   ok:
     value: 0
