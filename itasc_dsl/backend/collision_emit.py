@@ -7,6 +7,8 @@ from __future__ import annotations
 
 from ..symbolic import synthesis as ctl
 from ..symbolic.avoidance import RECOVERY
+from ..symbolic.collision_code import function_kinds
+from ..symbolic.competing import feature_count
 
 #: codegen/collision.c.in's shape kinds (a cylinder is bounded as its enclosing capsule)
 _KIND = {"sphere": 0, "capsule": 1, "cylinder": 1, "box": 2, "plane": 3}
@@ -70,8 +72,15 @@ def tables(syn: ctl.Synthesis, P: str, U: str, num, array) -> str:
     for ph in syn.phase_rows:
         active = {r for level in ph for r in level}
         inphase.append([int(r >= 0 and r in active) for r in rows])
+    # competing features per pair (symbolic/competing.py): rows r + 1 .. r + F of its
+    # avoidance row r; none for a pair that only a clearance reads
+    nfeat = [feature_count(cp.kinds[pr.a], cp.kinds[pr.b]) if pr.row >= 0 else 0
+             for pr in cp.pairs]
+    maxf = max([feature_count(*function_kinds(cp.kinds[a], cp.kinds[b]))
+                for a, b, _ in cs.pairs] + [1])
     out = [
         f"#define {U}_NSHAPES {ns}",
+        f"#define {U}_COL_MAXF {maxf}",
         f"#define {U}_NPAIRS {npairs}",
         f"#define {U}_NCLR {len(cp.clearances)}",
         f"#define {U}_NCLRPAIRS1 {max(longest, 1)}",
@@ -85,6 +94,7 @@ def tables(syn: ctl.Synthesis, P: str, U: str, num, array) -> str:
         f"static const int {P}col_b[{npairs}] = {array([b for _, b, _ in cs.pairs])};",
         f"static const int {P}col_fn[{npairs}] = {array([f for _, _, f in cs.pairs])};",
         f"static const int {P}col_row[{npairs}] = {array(rows)};",
+        f"static const int {P}col_nfeat[{npairs}] = {array(nfeat)};",
         f"static const double {P}col_margin[{npairs}] = "
         f"{array([pr.margin for pr in cp.pairs], num)};",
         f"static const double {P}col_act[{npairs}] = "

@@ -30,6 +30,7 @@ import numpy as np
 
 from ..errors import SpecErrors, Unsupported
 from ..front import ir
+from .competing import features
 from .distance import distance, method, place
 from .kinematics import pose_from_position_quaternion
 from .problem import CollisionPair, CollisionProblem, Rows
@@ -84,6 +85,10 @@ class Geometry:
         if key not in self._d:
             self._d[key] = distance(self.placed(a), self.placed(b))[0]
         return self._d[key]
+
+    def features(self, a: str, b: str) -> list[ca.SX]:
+        """The competing features of the pair's distance (symbolic/competing.py)."""
+        return features(self.placed(a), self.placed(b))
 
 
 def _supported(low) -> None:
@@ -157,14 +162,18 @@ def avoidance_rows(geo: Geometry, av: ir.Avoidance) -> tuple[list[Rows], list[di
     for a, b in av.pairs:
         if (a, b) in dropped:
             continue
-        d = geo.distance(a, b)
+        # the distance's row first, then one per competing feature (absent while the
+        # feature is the distance's own candidate or beyond the activation distance)
+        feats = geo.features(a, b)
+        d = ca.vertcat(geo.distance(a, b), *feats)
         A = ca.jacobian(d, low.q)
         gain = ca.if_else(d < av.margin, RECOVERY * av.gain, av.gain)
         lb = ca.if_else(d < av.activation, -gain * (d - av.margin), -ca.inf)
         name = f"{av.name}[{a}, {b}]"
-        rows.append(Rows(name, 0, "band", A, lb, ca.SX(ca.inf), 1.0, 0.0))
+        rows.append(Rows(name, 0, "band", A, lb, ca.repmat(ca.SX(ca.inf), d.numel(), 1),
+                         1.0, 0.0))
         meta.append({"name": name, "level": 0, "kind": "avoidance", "outputs": [],
-                     "pair": [a, b],
+                     "pair": [a, b], "features": len(feats),
                      "method": method(geo.by_name[a].kind, geo.by_name[b].kind)})
     summary = {
         "margin": av.margin, "activation": av.activation, "gain": av.gain,

@@ -29,11 +29,12 @@ from dataclasses import dataclass
 
 import casadi as ca
 
+from .competing import RANK, feature_terms
 from .distance import Placed, box_parts, distance, slab_gap
 from .problem import CollisionProblem
 
 #: kinds in the order a distance function takes them (a pair is stored in this order)
-_RANK = {"sphere": 0, "capsule": 1, "cylinder": 2, "box": 3, "plane": 4}
+_RANK = RANK
 #: entries of a shape's size that the kind uses
 _NSIZE = {"sphere": 1, "capsule": 2, "cylinder": 2, "box": 3, "plane": 0}
 
@@ -66,9 +67,11 @@ def _skew(w: ca.SX) -> ca.SX:
 
 
 def distance_function(prefix: str, kind_a: str, kind_b: str) -> ca.Function:
-    """``(Ta (12), Tb (12), sa (3), sb (3)) -> (d, g (12))`` for two shapes of these kinds
-    (T: R column-major then p; s: the size, padded with zeros): the signed distance and
-    ``g = [dd/d(v_a, w_a); dd/d(v_b, w_b)]`` (see the module docstring)."""
+    """``(Ta (12), Tb (12), sa (3), sb (3)) -> (d, g (12), fd (F), fg (12 F))`` for two
+    shapes of these kinds (T: R column-major then p; s: the size, padded with zeros): the
+    signed distance, ``g = [dd/d(v_a, w_a); dd/d(v_b, w_b)]`` (see the module
+    docstring), and the pair's F competing features (symbolic/competing.py, ABSENT where
+    not a row) with their gradients, column by column."""
     T = [ca.SX.sym("Ta", 12), ca.SX.sym("Tb", 12)]
     S = [ca.SX.sym("sa", 3), ca.SX.sym("sb", 3)]
     dt = ca.SX.sym("dt", 12)
@@ -78,6 +81,7 @@ def distance_function(prefix: str, kind_a: str, kind_b: str) -> ca.Function:
         dv, dw = dt[6 * i: 6 * i + 3], dt[6 * i + 3: 6 * i + 6]
         placed.append(Placed(kind, tuple(S[i][k] for k in range(_NSIZE[kind])),
                              R + ca.mtimes(_skew(dw), R), T[i][9:12] + dv))
+    fv, fg = _feature_gradients(T, placed, dt)
     if kind_b == "box" and kind_a in ("capsule", "cylinder", "box"):
         d0, g0 = _box_pair(T, placed, dt)
         if kind_a == "cylinder":  # raised to the cylinder's slab gap (distance.py)
@@ -89,8 +93,30 @@ def distance_function(prefix: str, kind_a: str, kind_b: str) -> ca.Function:
         d = distance(placed[0], placed[1])[0]
         g = ca.jacobian(d, dt).T
         d0, g0 = ca.substitute([d, g], [dt], [ca.DM.zeros(12)])
-    return ca.Function(f"{prefix}dist_{kind_a}_{kind_b}", T + S, ca.cse([d0, g0]),
-                       ["Ta", "Tb", "sa", "sb"], ["d", "g"])
+    return ca.Function(f"{prefix}dist_{kind_a}_{kind_b}", T + S,
+                       ca.cse([d0, g0, fv, ca.vec(fg)]),
+                       ["Ta", "Tb", "sa", "sb"], ["d", "g", "fd", "fg"])
+
+
+def _feature_gradients(T: list[ca.SX], placed: list[Placed], dt: ca.SX
+                       ) -> tuple[ca.SX, ca.SX]:
+    """The pair's competing features (F, 1) and their gradients in the twists (12, F),
+    at dt = 0: from the witness points where a feature has them (the box candidates,
+    as ``_box_pair`` does for the distance: half the code), else by differentiating."""
+    terms = feature_terms(placed[0], placed[1])
+    if not terms:
+        return ca.SX(0, 1), ca.SX(12, 0)
+    fv = ca.vertcat(*[v for v, _w in terms])
+    cols = []
+    pa, pb = T[0][9:12], T[1][9:12]
+    for v, w in terms:
+        if w is None:
+            cols.append(ca.jacobian(v, dt).T)
+            continue
+        n = w[1] - w[0]
+        n = n / ca.sqrt(ca.dot(n, n) + 1e-24)
+        cols.append(ca.vertcat(-n, -ca.cross(w[0] - pa, n), n, ca.cross(w[1] - pb, n)))
+    return tuple(ca.substitute([fv, ca.horzcat(*cols)], [dt], [ca.DM.zeros(12)]))
 
 
 def _box_pair(T: list[ca.SX], placed: list[Placed], dt: ca.SX) -> tuple[ca.SX, ca.SX]:

@@ -95,6 +95,14 @@ def _core(s: Placed) -> tuple[ca.SX, ca.SX, float]:
 def _segment_segment(p1, q1, p2, q2):
     """Closest points c1 on [p1, q1] and c2 on [p2, q2] (Ericson's clamped solution; where
     the segments are parallel s = 0 and the clamps pick the overlap's end)."""
+    s, t, d1, d2 = segment_parameters(p1, q1, p2, q2)
+    return p1 + s * d1, p2 + t * d2
+
+
+def segment_parameters(p1, q1, p2, q2):
+    """(s, t, q1 - p1, q2 - p2): the closest points of ``_segment_segment`` are
+    p1 + s (q1 - p1) and p2 + t (q2 - p2), s and t in [0, 1], exactly 0 or 1 where
+    clamped (symbolic/competing.py reads which end the witness is at)."""
     d1, d2, r = q1 - p1, q2 - p2, p1 - p2
     a = _dot(d1, d1) + _TINY2
     e = _dot(d2, d2) + _TINY2
@@ -107,7 +115,7 @@ def _segment_segment(p1, q1, p2, q2):
     t = (b * s + f) / e
     s = _pick(t < 0, _clamp(-c / a, 0, 1), _pick(t > 1, _clamp((b - c) / a, 0, 1), s))
     t = _clamp(t, 0, 1)
-    return p1 + s * d1, p2 + t * d2
+    return s, t, d1, d2
 
 
 def _point_segment(x, a, b):
@@ -174,11 +182,19 @@ def _box_vertices(h):
 
 def _best(cands):
     """The candidate (d, pa, pb) of smallest d."""
+    return best_candidate(cands)[:3]
+
+
+def best_candidate(cands):
+    """(d, pa, pb, k): the candidate (d, pa, pb) of smallest d and its index k (SX; the
+    first of equal ones)."""
     d, pa, pb = cands[0]
-    for dk, pak, pbk in cands[1:]:
+    k = ca.SX(0)
+    for i, (dk, pak, pbk) in enumerate(cands[1:], start=1):
         better = dk < d
         d, pa, pb = _pick(better, dk, d), _pick(better, pak, pa), _pick(better, pbk, pb)
-    return d, pa, pb
+        k = _pick(better, i, k)
+    return d, pa, pb, k
 
 
 def _sat_overlap(axes, centre_gap, radius_a, radius_b):
@@ -200,6 +216,14 @@ def _segment_box_apart(a, b, box: Placed):
     the segment and the box and the closest points on each (world). Where the segment
     enters the box this is 0 (an end point's depth where an end is inside): the
     separating-axis depth (``_segment_box_depth``) takes over there."""
+    d, cs, cb = _best(segment_box_candidates(a, b, box))
+    return d, box.p + ca.mtimes(box.R, cs), box.p + ca.mtimes(box.R, cb)
+
+
+def segment_box_candidates(a, b, box: Placed):
+    """The candidates (d, c_s, c_b) of ``_segment_box_apart`` (closest points in the box's
+    frame): the two end points against the box, then the segment against the box's
+    three edges farthest towards it (one per edge direction)."""
     h = box.size
     Rt = box.R.T
     la, lb = ca.mtimes(Rt, a - box.p), ca.mtimes(Rt, b - box.p)
@@ -216,8 +240,7 @@ def _segment_box_apart(a, b, box: Placed):
         e0, e1 = _extreme_edge(I3, ca.DM.zeros(3), h, j, n)
         c1, c2 = _segment_segment(la, lb, e0, e1)
         cands.append((_norm(c2 - c1), c1, c2))
-    d, cs, cb = _best(cands)
-    return d, box.p + ca.mtimes(box.R, cs), box.p + ca.mtimes(box.R, cb)
+    return cands
 
 
 def _segment_box_depth(a, b, box: Placed):
@@ -249,6 +272,12 @@ def _segment_box(a, b, r, box: Placed):
 
 def _box_box_apart(A: Placed, B: Placed):
     """Two boxes, ignoring any overlap: their distance and closest points (world)."""
+    return _best(box_box_candidates(A, B))
+
+
+def box_box_candidates(A: Placed, B: Placed):
+    """The candidates (d, p_a, p_b) of ``_box_box_apart`` (world): A's 8 vertices against
+    B, B's 8 against A, then the 9 pairs of extreme edges."""
     ha, hb = A.size, B.size
     RtA, RtB = A.R.T, B.R.T
     cands = []
@@ -271,7 +300,7 @@ def _box_box_apart(A: Placed, B: Placed):
             b0, b1 = _extreme_edge(B.R, B.p, hb, j, -n)
             c1, c2 = _segment_segment(a0, a1, b0, b1)
             cands.append((_norm(c2 - c1), c1, c2))
-    return _best(cands)
+    return cands
 
 
 def _box_box_depth(A: Placed, B: Placed):
