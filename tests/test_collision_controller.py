@@ -73,16 +73,37 @@ def test_c_agrees_with_the_oracle_and_mujoco(compiled, tmp_path):
                 best, side = dist, abs(z) < 0.15 - 1e-4
         return best, side
 
+    rows, cost = _level_rows(problem)
     rng = np.random.default_rng(5)
-    sides = 0
+    sides = ill = smooth = 0
     for k in ks:
         q = trace.q[k]
         ctl.reset()
         r = ctl.step(q, 0.0, P_HEAD_ON)
         o = qp_oracle.solve(problem, q, P_HEAD_ON, 0.0, 0)
-        # a relaxed level on active inequality rows: DAQP's primal tolerance (in scaled
-        # variables) leaves ~2e-7 between the two solvers; far from the glass 1e-14
-        assert np.max(np.abs(r.qdot - o.qdot)) < 1e-6, k
+        # every avoidance row (the distances' and their features') met by both, to the
+        # solvers' row tolerances (1e-9 the oracle's, 2e-9 the kernel's)
+        A, lb = (np.array(v) for v in rows(q, P_HEAD_ON))
+        lb = lb.ravel()
+        on = lb > -1e19
+        assert np.all(A[on] @ r.qdot >= lb[on] - 1e-8), k
+        assert np.all(A[on] @ o.qdot >= lb[on] - 1e-8), k
+        # the reach level's cost: the C's solution as good as the oracle's (to the
+        # tolerance the rows leave)
+        assert cost(r.qdot, q) <= cost(o.qdot, q) + 1e-9, k
+        tight = on & (A @ o.qdot - lb < 1e-8)
+        smin = np.linalg.svd(A[tight], compute_uv=False).min() if tight.any() else np.inf
+        if smin >= 0.05:
+            # a relaxed level on active inequality rows: DAQP's primal tolerance (in
+            # scaled variables) leaves ~2e-7 between the two solvers; far from the glass
+            # 1e-14
+            assert np.max(np.abs(r.qdot - o.qdot)) < 1e-6, k
+        else:
+            # tight rows nearly dependent (both end points of a finger nearly parallel to
+            # the glass, each with its row): the optimum is ill-conditioned, solutions
+            # within the row tolerances differ by up to ~1e-5 rad/s with equal costs;
+            # the two checks above are what is well defined there
+            ill += 1
         y, J = ctl.outputs(q, 0.0, P_HEAD_ON)
         ys, Js = (np.array(v) for v in clearance(q, P_HEAD_ON))
         assert abs(y[gi] - ys.item()) < 1e-12 and np.max(np.abs(J[gi] - Js.ravel())) < 1e-10
@@ -94,8 +115,50 @@ def test_c_agrees_with_the_oracle_and_mujoco(compiled, tmp_path):
             v = rng.normal(size=q.size)
             up, _ = mj_distance(q + 1e-6 * v)
             down, _ = mj_distance(q - 1e-6 * v)
-            assert abs((up - down) / 2e-6 - J[gi] @ v) < 1e-5, k
-    assert sides >= 4, sides
+            # only where MuJoCo's distance is smooth along v: the rows now hold several
+            # features at the margin at once (both ends of a finger parallel to the
+            # glass), where the distance has a kink and one-sided slopes differ
+            if abs((up - d_mj) - (d_mj - down)) < 1e-11:
+                smooth += 1
+                assert abs((up - down) / 2e-6 - J[gi] @ v) < 1e-5, k
+    assert sides >= 4 and smooth >= 3, (sides, smooth)
+    assert ill < len(ks) // 2, ill  # the qdot comparison still covers most states
+
+
+def _level_rows(problem):
+    """(q, p) -> (A, lb) of every avoidance row, and cost(qdot, q): the reach level's
+    objective sum s^2 + mu qdot' Wq qdot (s the rows' slack; docs/abi.md, "The QP
+    cascade"), both from the symbolic problem."""
+    av = [i for i, m in enumerate(problem.constraint_meta) if m["kind"] == "avoidance"]
+    lv1 = [i for i, m in enumerate(problem.constraint_meta) if m["level"] == 1]
+    rows = ca.Function("rows", [problem.q, problem.p],
+                       [ca.vertcat(*[problem.constraints[i].A for i in av]),
+                        ca.vertcat(*[problem.constraints[i].lb for i in av])])
+    lvl = ca.Function("lvl", [problem.q, problem.p, problem.tau],
+                      [ca.vertcat(*[problem.constraints[i].A for i in lv1]),
+                       ca.vertcat(*[problem.constraints[i].lb for i in lv1]),
+                       ca.vertcat(*[problem.constraints[i].ub for i in lv1])])
+    mu = max([1e-6] + [problem.constraints[i].damping ** 2 for i in lv1])
+    wq = np.array(problem.joint_weights)
+
+    def cost(qdot, q):
+        A, lo, hi = (np.array(v) for v in lvl(q, P_HEAD_ON, 0.0))
+        v = A @ qdot
+        s = np.clip(v, lo.ravel(), hi.ravel()) - v
+        return float(s @ s + mu * qdot @ (wq * qdot))
+
+    return rows, cost
+
+
+def test_margin_held_in_the_kinematic_loop(compiled):
+    """Head-on, the ideal kinematic loop (q integrated from qdot, no servos): the
+    clearance never goes below the margin (docs/collision.md, "Competing features";
+    without the features' rows it settled 0.39 mm below). The first 6 s hold the
+    approach and the slide along the glass with the fingers parallel to its axis."""
+    ctl = load_controller(compiled["on"][1])
+    gi = ctl.output_names.index("gap")
+    trace = integrate(ctl, params=P_HEAD_ON, duration=6.0)
+    assert trace.y[:, gi].min() >= 0.01 - 1e-9, trace.y[:, gi].min()
 
 
 def test_self_pairs_left_out_by_sampling_never_meet_in_mujoco():
