@@ -6,7 +6,10 @@ form (Faverjon and Tournassoud):
 
     A qdot >= -K (d - d_s)    while d < d_i;   no bound (the row is absent) beyond
 
-(with RECOVERY K instead of K inside the margin, d < d_s)
+(with RECOVERY K instead of K inside the margin, d < d_s), followed by one row of the
+same form for each competing feature of the distance (symbolic/competing.py: the other
+candidates of its minimum, which the nearest pair can jump to within a step; absent
+where a feature is the distance's own candidate or beyond ``d_i``).
 
 ``d_s`` the margin, ``d_i`` the activation distance, ``K`` the gain (1/s): the distance
 may shrink no faster than a first-order approach to the margin, and the QP sees the row
@@ -36,10 +39,10 @@ from .kinematics import pose_from_position_quaternion
 from .problem import CollisionPair, CollisionProblem, Rows
 
 #: inside the margin (d < d_s) the row asks the distance back at RECOVERY times the gain:
-#: where the distance has a concave kink (two capsules side by side, parallel: which end
-#: is nearest flips from step to step) each step's row holds the nearest end while the
-#: other end closes freely, and the distance settles about (closing speed) / gain below
-#: the margin; a stronger recovery shrinks that (1.6 mm at gain 5 in the study, docs/collision.md)
+#: what the rows cannot prevent (a servo that does not execute the command exactly,
+#: docs/collision.md) settles (closing speed) / (RECOVERY gain) below the margin instead
+#: of (closing speed) / gain. The concave kinks of the distance, where this used to
+#: matter most, have rows of their own now (the competing features, symbolic/competing.py)
 RECOVERY = 4.0
 #: configurations sampled to decide which self pairs can meet
 SAMPLES = 2000
