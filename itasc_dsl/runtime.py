@@ -8,9 +8,12 @@
     x, P = ctl.estimate()          # the estimate the last step used (NX,), (NX, NX)
 
 ``step`` is one call of ``<name>_step``: the inputs are copied into buffers allocated once
-and the pointers to them are computed once, so that a step costs the C step and about a
-microsecond of Python (docs/benchmarks.md). ``rollout`` runs a whole kinematic loop in one
-call.
+and the pointers to them are computed once. It goes through a small CPython extension
+(codegen/pyext.c, compiled once into the build cache by backend/pyext.py) that does this in
+C, so that a step costs the C step and a few tenths of a microsecond; without the
+extension (no Python.h, no C compiler, ``ITASC_NO_PYEXT=1``) through ctypes, with the same
+results and errors and about 1.5 microseconds more (docs/benchmarks.md, "The binding").
+``rollout`` runs a whole kinematic loop in one call.
     q = ctl.integrate(q, r.qdot, h)  # q after moving with qdot for h seconds
 
 q has NQ entries (``manifest["joints"]``), qdot NV (``manifest["velocities"]``): they
@@ -30,7 +33,7 @@ from typing import NamedTuple
 import numpy as np
 import yaml
 
-from .backend import abi
+from .backend import abi, pyext
 from .backend.install import folder_lock
 from .errors import ControllerLoadError, UsageError
 
@@ -79,6 +82,8 @@ class Rollout:
 
 
 _DP = ctypes.POINTER(ctypes.c_double)
+_new_tuple = tuple.__new__
+_F64 = np.dtype(np.float64)  # numpy's own float64 dtype (native byte order)
 _VP = ctypes.c_void_p
 _RECORDS = ("q", "qdot", "y", "status")
 
@@ -94,6 +99,17 @@ def _vec(x, n: int, what: str) -> np.ndarray:
     if a.size != n:
         raise UsageError(f"{what} must have {n} entries, got {a.size}")
     return a
+
+
+def _convert_into(buf: np.ndarray, x, n: int, what: str) -> None:
+    """``x`` (n numbers in any form numpy casts to float64 same_kind, else what _vec
+    accepts) into ``buf`` (n entries, or 1 when n is 0); UsageError otherwise."""
+    try:
+        if len(x) != n or not n:
+            raise ValueError
+        np.copyto(buf, x, casting="same_kind")
+    except (TypeError, ValueError):
+        buf[:n] = _vec(x, n, what)
 
 
 def _index(value, count: int, what: str, first: int = 0) -> int:
@@ -162,7 +178,7 @@ class Controller:
         self.state_names: list[str] = list(est.get("state", []))
         self.sensors: list[dict] = list(est.get("sensors", []))
         self._bind()
-        self._check_build()
+        _refuse_other_builds(self)
         size = int(self._work_size())
         # an array of doubles: the workspace must be aligned for double
         self._work = (ctypes.c_double * ((size + 7) // 8))()
@@ -176,24 +192,30 @@ class Controller:
         self._pq, self._pp, self._pqdot, self._py = (
             v.ctypes.data for v in (self._qbuf, self._pbuf, self._qdot, self._y))
         self._yv = self._y[: self.ny]
+        # the inputs' buffers as memoryviews: assigning a float64 array to one is a copy of
+        # its bytes, several times faster than np.copyto for a handful of numbers
+        self._qmv = memoryview(self._qbuf)
+        self._pmv = memoryview(self._pbuf[: self.np]) if self.np else None
         self._fast_step = getattr(self._lib, f"{self.name}_step")
         self._fast_step.restype = ctypes.c_int
         self._fast_step.argtypes = [_VP, ctypes.c_double, _VP, _VP, _VP, _VP]
-        self._phase_view = self._phase_in_work()
+        self._phase_field = self._phase_in_work()
         self.reset()
+        #: the fast path's Stepper (codegen/pyext.c), None when stepping through ctypes
+        self._stepper = attach_stepper(self)
 
     def _phase_in_work(self):
-        """The work buffer's phase field as a one-element int view (codegen/
+        """The work buffer's phase field as a ctypes int over the buffer (codegen/
         controller_state.c.in keeps `phase` right after the magic number), or None if the
         library disagrees: reading it costs a tenth of a ctypes call."""
-        view = np.frombuffer(self._work, dtype=np.intc, count=2)[1:]
+        field = ctypes.c_int.from_buffer(self._work, ctypes.sizeof(ctypes.c_int))
         for phase in (len(self.manifest["phases"]) - 1, 0):
             self._init(self._work)
             if phase and self._set_phase(self._work, phase, 0.0) != 0:
                 return None
-            if int(view[0]) != int(self._phase(self._work)) or int(view[0]) != phase:
+            if field.value != int(self._phase(self._work)) or field.value != phase:
                 return None
-        return view
+        return field
 
     def _bind(self) -> None:
         """One ctypes function per entry point of the ABI table (``self._<suffix>``)."""
@@ -211,31 +233,6 @@ class Controller:
             fn.restype = abi.ctypes_type(e.returns)
             fn.argtypes = [abi.ctypes_type(c_type) for c_type, _ in e.params]
             setattr(self, f"_{e.suffix}", fn)
-
-    def _check_build(self) -> None:
-        """Refuse a library that does not belong to the manifest beside it (an interrupted
-        or concurrent rebuild leaves a new manifest beside an old library, whose sizes
-        differ: stepping it would overrun the buffers)."""
-        want_abi = int(self.manifest.get("abi_version", 1))
-        if want_abi != abi.ABI_VERSION:
-            raise RuntimeLoadError(
-                f"controller `{self.name}` in {self.directory} was built for ABI version "
-                f"{want_abi}; this itasc-dsl reads version {abi.ABI_VERSION}: recompile it "
-                "with `itascc compile`")
-        have_abi = int(self._abi_version())
-        have_id = self._build_id().decode("utf-8", "replace")
-        want_id = str(self.manifest.get("build_id", ""))
-        if have_abi != want_abi or have_id != want_id:
-            raise RuntimeLoadError(
-                f"the library and the manifest in {self.directory} are from different "
-                f"builds (library {have_id!r}, manifest {want_id!r}): recompile with "
-                "`itascc compile`")
-        # the header a C caller compiles against: absent is fine (Python does not read it)
-        if self._header_id is not None and self._header_id != have_id:
-            raise RuntimeLoadError(
-                f"the header {self.name}.h and the library in {self.directory} are from "
-                f"different builds (header {self._header_id!r}, library {have_id!r}): "
-                "recompile with `itascc compile`")
 
     def set_phase(self, phase: int | str, t: float = 0.0) -> None:
         """Enter a phase (index or name) as if its transition fired at time ``t``."""
@@ -264,30 +261,33 @@ class Controller:
     def step(self, q, t: float, p=None) -> StepResult:
         """One control step: qdot (NV) from q (NQ) at time t with parameters p (NP; None:
         the spec's defaults)."""
-        # written for speed (docs/benchmarks.md): one copy in per input, one ctypes call,
-        # one copy out per output; anything unusual goes through _vec's checks
-        qb = self._qbuf
+        # The ctypes path: what the extension's Stepper (codegen/pyext.c) does in C, and
+        # what it hands anything unusual to (so both raise the same errors). Written for
+        # speed (docs/benchmarks.md): one copy in per input (a native float64 vector by its
+        # bytes through a memoryview, else numpy's cast, else _vec's checks), one ctypes
+        # call, one copy out per output
         try:
-            if len(q) != self.nq:
-                raise ValueError
-            np.copyto(qb, q, casting="same_kind")
+            if type(q) is not np.ndarray:
+                raise TypeError
+            self._qmv[:] = q  # ValueError unless a native float64 vector of NQ entries
         except (TypeError, ValueError):
-            qb[:] = _vec(q, self.nq, "q")
+            _convert_into(self._qbuf, q, self.nq, "q")
         if p is None:
             pp = None
         else:
             pp = self._pp
-            pb = self._pbuf
             try:
-                if len(p) != self.np or not self.np:
-                    raise ValueError
-                np.copyto(pb, p, casting="same_kind")
+                if type(p) is not np.ndarray or self._pmv is None:
+                    raise TypeError
+                self._pmv[:] = p
             except (TypeError, ValueError):
-                pb[: self.np] = _vec(p, self.np, "p")
+                _convert_into(self._pbuf, p, self.np, "p")
         status = self._fast_step(self._w, t, self._pq, pp, self._pqdot, self._py)
-        view = self._phase_view
-        return StepResult(self._qdot.copy(), self._yv.copy(), status,
-                          int(view[0]) if view is not None else self._phase(self._w))
+        field = self._phase_field
+        # tuple.__new__ is StepResult(...) without its Python-level __new__
+        return _new_tuple(StepResult, (self._qdot.copy(), self._yv.copy(), status,
+                                       field.value if field is not None
+                                       else self._phase(self._w)))
 
     def rollout(self, q0, steps: int, h: float = 1e-3, t0: float = 0.0, p=None,
                 record=_RECORDS) -> Rollout:
@@ -365,7 +365,10 @@ class Controller:
 
     @property
     def phase(self) -> int:
-        return int(self._phase(self._work))
+        """The current phase's index (read from the work buffer when the library keeps it
+        where the runtime expects, else through ``<name>_phase``)."""
+        field = self._phase_field
+        return field.value if field is not None else int(self._phase(self._work))
 
     @property
     def last_constraint(self) -> str | None:
@@ -385,6 +388,11 @@ class Controller:
         of its angular velocity (in the rotated frame), normalised; a free joint's position
         by its linear velocity (in its parent's frame); a diff-drive base along the arc of
         its forward speed and yaw rate; locked joints not at all."""
+        if (not self._blocks and type(q) is np.ndarray and type(qdot) is np.ndarray
+                and q.dtype is _F64 and qdot.dtype is _F64 and q.shape == qdot.shape
+                and q.shape == (self.nq,)):
+            # the loops' case (docs/benchmarks.md): what _vec would pass unchanged
+            return q + float(h) * qdot
         qv = _vec(q, self.nq, "q").copy()
         vv = _vec(qdot, self.nv, "qdot")
         if not self._blocks:
@@ -404,6 +412,59 @@ class Controller:
     @property
     def iterations(self) -> int:
         return int(self._iterations(self._work))
+
+
+def _refuse_other_builds(ctl: Controller) -> None:
+    """Refuse a library that does not belong to the manifest beside it (an interrupted
+    or concurrent rebuild leaves a new manifest beside an old library, whose sizes
+    differ: stepping it would overrun the buffers)."""
+    want_abi = int(ctl.manifest.get("abi_version", 1))
+    if want_abi != abi.ABI_VERSION:
+        raise RuntimeLoadError(
+            f"controller `{ctl.name}` in {ctl.directory} was built for ABI version "
+            f"{want_abi}; this itasc-dsl reads version {abi.ABI_VERSION}: recompile it "
+            "with `itascc compile`")
+    have_abi = int(ctl._abi_version())
+    have_id = ctl._build_id().decode("utf-8", "replace")
+    want_id = str(ctl.manifest.get("build_id", ""))
+    if have_abi != want_abi or have_id != want_id:
+        raise RuntimeLoadError(
+            f"the library and the manifest in {ctl.directory} are from different "
+            f"builds (library {have_id!r}, manifest {want_id!r}): recompile with "
+            "`itascc compile`")
+    # the header a C caller compiles against: absent is fine (Python does not read it)
+    if ctl._header_id is not None and ctl._header_id != have_id:
+        raise RuntimeLoadError(
+            f"the header {ctl.name}.h and the library in {ctl.directory} are from "
+            f"different builds (header {ctl._header_id!r}, library {have_id!r}): "
+            "recompile with `itascc compile`")
+
+
+def attach_stepper(ctl: Controller, mod=None):
+    """Bind ``ctl.step`` to the extension's Stepper for the controller's buffers (the same
+    work as the ctypes path, Controller.step, in C: docs/benchmarks.md, "The binding") and
+    return it; None (and ``step`` the ctypes path) when the extension is not available
+    (backend/pyext.py) or a subclass has its own ``step``. ``mod``: the extension to use
+    (the benchmarks pass its timing build)."""
+    if type(ctl).step is not Controller.step:
+        return None
+    mod = mod or pyext.stepper_module()
+    if mod is None:
+        return None
+    field = ctl._phase_field
+
+    def address(fn) -> int:
+        return ctypes.cast(fn, ctypes.c_void_p).value
+
+    stepper = mod.Stepper(
+        step=address(ctl._fast_step), phase=address(ctl._phase), work=ctl._w,
+        phase_field=None if field is None else ctypes.addressof(field), q=ctl._qbuf,
+        p=ctl._pbuf, qdot=ctl._qdot, y=ctl._y, nq=ctl.nq, np=ctl.np, nv=ctl.nv, ny=ctl.ny,
+        result=StepResult, slow=Controller.step.__get__(ctl), keep=(ctl._work, ctl._lib))
+    # an instance attribute: `ctl.step(...)` calls the Stepper without a Python frame; what
+    # it does not handle it passes, unchanged, to Controller.step (the ctypes path)
+    ctl.step = stepper.step
+    return stepper
 
 
 def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
