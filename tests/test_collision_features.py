@@ -160,7 +160,6 @@ def test_plane_and_slab_features_against_numpy():
         assert np.all(fv[:4] >= ABSENT / 2)  # the capsule branch is not the distance's
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("ka,kb", [p for p in PAIRS if feature_count(*p)])
 def test_generated_feature_gradients_against_finite_differences(ka, kb):
     """The generated C's distance functions (symbolic/collision_code.py): each present

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 from ..symbolic import synthesis as ctl
 from ..symbolic.avoidance import RECOVERY
-from ..symbolic.collision_code import function_kinds
 from ..symbolic.competing import feature_count
 
 #: codegen/collision.c.in's shape kinds (a cylinder is bounded as its enclosing capsule)
@@ -76,8 +75,7 @@ def tables(syn: ctl.Synthesis, P: str, U: str, num, array) -> str:
     # avoidance row r; none for a pair that only a clearance reads
     nfeat = [feature_count(cp.kinds[pr.a], cp.kinds[pr.b]) if pr.row >= 0 else 0
              for pr in cp.pairs]
-    maxf = max([feature_count(*function_kinds(cp.kinds[a], cp.kinds[b]))
-                for a, b, _ in cs.pairs] + [1])
+    maxf = max([f.size_out(2)[0] for f in cs.functions] + [1])
     out = [
         f"#define {U}_NSHAPES {ns}",
         f"#define {U}_COL_MAXF {maxf}",

@@ -66,12 +66,14 @@ def _skew(w: ca.SX) -> ca.SX:
                       ca.horzcat(-w[1], w[0], 0))
 
 
-def distance_function(prefix: str, kind_a: str, kind_b: str) -> ca.Function:
+def distance_function(prefix: str, kind_a: str, kind_b: str, features: bool = True
+                      ) -> ca.Function:
     """``(Ta (12), Tb (12), sa (3), sb (3)) -> (d, g (12), fd (F), fg (12 F))`` for two
     shapes of these kinds (T: R column-major then p; s: the size, padded with zeros): the
     signed distance, ``g = [dd/d(v_a, w_a); dd/d(v_b, w_b)]`` (see the module
     docstring), and the pair's F competing features (symbolic/competing.py, ABSENT where
-    not a row) with their gradients, column by column."""
+    not a row) with their gradients, column by column; F = 0 without ``features`` (kinds
+    that only clearance outputs use: they read d and g only)."""
     T = [ca.SX.sym("Ta", 12), ca.SX.sym("Tb", 12)]
     S = [ca.SX.sym("sa", 3), ca.SX.sym("sb", 3)]
     dt = ca.SX.sym("dt", 12)
@@ -81,7 +83,8 @@ def distance_function(prefix: str, kind_a: str, kind_b: str) -> ca.Function:
         dv, dw = dt[6 * i: 6 * i + 3], dt[6 * i + 3: 6 * i + 6]
         placed.append(Placed(kind, tuple(S[i][k] for k in range(_NSIZE[kind])),
                              R + ca.mtimes(_skew(dw), R), T[i][9:12] + dv))
-    fv, fg = _feature_gradients(T, placed, dt)
+    fv, fg = (_feature_gradients(T, placed, dt) if features else
+              (ca.SX(0, 1), ca.SX(12, 0)))
     if kind_b == "box" and kind_a in ("capsule", "cylinder", "box"):
         d0, g0 = _box_pair(T, placed, dt)
         if kind_a == "cylinder":  # raised to the cylinder's slab gap (distance.py)
@@ -165,6 +168,9 @@ def synthesize_collision(name: str, cp: CollisionProblem, q: ca.SX, p: ca.SX
             keys.append(key)
         a, b = (pr.a, pr.b) if _RANK[ka] <= _RANK[kb] else (pr.b, pr.a)
         pairs.append((a, b, keys.index(key)))
-    functions = tuple(distance_function(f"{name}_", ka, kb) for ka, kb in keys)
+    # the features only where a pair of those kinds has avoidance rows
+    rows = {keys[f] for (_a, _b, f), pr in zip(pairs, cp.pairs, strict=True) if pr.row >= 0}
+    functions = tuple(distance_function(f"{name}_", ka, kb, (ka, kb) in rows)
+                      for ka, kb in keys)
     bound = tuple(_bound(k, sz) for k, sz in zip(cp.kinds, cp.sizes, strict=True))
     return CollisionSynthesis(cp, shapes, functions, tuple(pairs), bound)
