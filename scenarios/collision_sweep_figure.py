@@ -41,7 +41,8 @@ def figure(new: Path, old: Path, out: Path) -> Path:
     left.set_ylabel("glass y (m)")
     left.set_title("placements (hand's straight path: x = 0.45 m)")
     order = sorted(runs, key=lambda k: b[k][2])
-    right.plot([1e3 * b[k][2] for k in order], ".", ms=4, label="commit 3bcbef2 (distance rows only)")
+    right.plot([1e3 * b[k][2] for k in order], ".", ms=4,
+               label="commit 3bcbef2 (distance rows only)")
     right.plot([1e3 * a[k][2] for k in order], ".", ms=4,
                label="with the competing features' rows")
     right.axhline(1e3 * MARGIN, color="k", ls="--", lw=1, label="margin")
