@@ -6,7 +6,10 @@ form (Faverjon and Tournassoud):
 
     A qdot >= -K (d - d_s)    while d < d_i;   no bound (the row is absent) beyond
 
-(with RECOVERY K instead of K inside the margin, d < d_s)
+(with RECOVERY K instead of K inside the margin, d < d_s), followed by one row of the
+same form for each competing feature of the distance (symbolic/competing.py: the other
+candidates of its minimum, which the nearest pair can jump to within a step; absent
+where a feature is the distance's own candidate or beyond ``d_i``).
 
 ``d_s`` the margin, ``d_i`` the activation distance, ``K`` the gain (1/s): the distance
 may shrink no faster than a first-order approach to the margin, and the QP sees the row
@@ -30,15 +33,16 @@ import numpy as np
 
 from ..errors import SpecErrors, Unsupported
 from ..front import ir
+from .competing import features
 from .distance import distance, method, place
 from .kinematics import pose_from_position_quaternion
 from .problem import CollisionPair, CollisionProblem, Rows
 
 #: inside the margin (d < d_s) the row asks the distance back at RECOVERY times the gain:
-#: where the distance has a concave kink (two capsules side by side, parallel: which end
-#: is nearest flips from step to step) each step's row holds the nearest end while the
-#: other end closes freely, and the distance settles about (closing speed) / gain below
-#: the margin; a stronger recovery shrinks that (1.6 mm at gain 5 in the study, docs/collision.md)
+#: what the rows cannot prevent (a servo that does not execute the command exactly,
+#: docs/collision.md) settles (closing speed) / (RECOVERY gain) below the margin instead
+#: of (closing speed) / gain. The concave kinks of the distance, where this used to
+#: matter most, have rows of their own now (the competing features, symbolic/competing.py)
 RECOVERY = 4.0
 #: configurations sampled to decide which self pairs can meet
 SAMPLES = 2000
@@ -84,6 +88,10 @@ class Geometry:
         if key not in self._d:
             self._d[key] = distance(self.placed(a), self.placed(b))[0]
         return self._d[key]
+
+    def features(self, a: str, b: str) -> list[ca.SX]:
+        """The competing features of the pair's distance (symbolic/competing.py)."""
+        return features(self.placed(a), self.placed(b))
 
 
 def _supported(low) -> None:
@@ -157,14 +165,18 @@ def avoidance_rows(geo: Geometry, av: ir.Avoidance) -> tuple[list[Rows], list[di
     for a, b in av.pairs:
         if (a, b) in dropped:
             continue
-        d = geo.distance(a, b)
+        # the distance's row first, then one per competing feature (absent while the
+        # feature is the distance's own candidate or beyond the activation distance)
+        feats = geo.features(a, b)
+        d = ca.vertcat(geo.distance(a, b), *feats)
         A = ca.jacobian(d, low.q)
         gain = ca.if_else(d < av.margin, RECOVERY * av.gain, av.gain)
         lb = ca.if_else(d < av.activation, -gain * (d - av.margin), -ca.inf)
         name = f"{av.name}[{a}, {b}]"
-        rows.append(Rows(name, 0, "band", A, lb, ca.SX(ca.inf), 1.0, 0.0))
+        rows.append(Rows(name, 0, "band", A, lb, ca.repmat(ca.SX(ca.inf), d.numel(), 1),
+                         1.0, 0.0))
         meta.append({"name": name, "level": 0, "kind": "avoidance", "outputs": [],
-                     "pair": [a, b],
+                     "pair": [a, b], "features": len(feats),
                      "method": method(geo.by_name[a].kind, geo.by_name[b].kind)})
     summary = {
         "margin": av.margin, "activation": av.activation, "gain": av.gain,
