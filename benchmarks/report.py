@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import statistics
 import sys
 from pathlib import Path
 
@@ -77,7 +78,8 @@ def write_md(res: dict, path: Path) -> None:
           "| controller | steps | p50 us | p99 us | max us | CasADi data p50 us | "
           "statuses (ok, relaxed, ..., failed) |",
           "| --- | --- | --- | --- | --- | --- | --- |"]
-    for label, r in list(res["reference"].items()) + [("common_arm", res["common"]["c"])]:
+    ref_rows = [(k, v) for k, v in res["reference"].items() if k != "ratio_rounds"]
+    for label, r in ref_rows + [("common_arm", res["common"]["c"])]:
         L.append(f"| {label} | {r['n']} | {fmt(r['p50_us'], 2)} | {fmt(r['p99_us'], 2)} | "
                  f"{fmt(r['max_us'])} | "
                  f"{fmt(r['data']['p50_us'], 2) if 'data' in r else '(not timed)'} | "
@@ -253,10 +255,14 @@ def goals(res: dict) -> list[dict]:
     ref = res.get("reference", {})
     if "pinch_grasp" in ref and "pinch_grasp_main" in ref:
         new, old = ref["pinch_grasp"]["p50_us"], ref["pinch_grasp_main"]["p50_us"]
-        scaled = new * MAIN_REFERENCE_P50_US / old
+        ratios = ref.get("ratio_rounds") or [new / old]
+        ratio = float(statistics.median(ratios))
+        scaled = ratio * MAIN_REFERENCE_P50_US
+        each = ", ".join(f"{r:.2f}" for r in ratios)
         g.append({"what": "reference step p50", "goal": "<= 5 us on the machine of main's 9.5 us",
-                  "measured": f"{new:.2f} us here, main's controller {old:.2f} us in the same "
-                              f"run: {new / old:.2f}x, i.e. {scaled:.2f} us where main took "
+                  "measured": f"{new:.2f} us here, main's controller {old:.2f} us (median "
+                              f"rounds); the median of the rounds' ratios {ratio:.2f}x "
+                              f"(rounds: {each}), i.e. {scaled:.2f} us where main took "
                               f"{MAIN_REFERENCE_P50_US} us",
                   "met": scaled <= 5.0})
     if "chain_60" in prof:

@@ -86,7 +86,7 @@ def section_compile(quick: bool) -> tuple[list[dict], dict]:
     return rows, {"builds": {k: str(v) for k, v in named.items()}}
 
 
-def section_reference(builds: dict, steps: int, warmup: int) -> dict:
+def section_reference(builds: dict, steps: int, warmup: int, rounds: int = 5) -> dict:
     """The reference controller's step, and main's as of the issue (the frozen C of the
     calibration, built the way main built it) in the same run: the ratio of the two is the
     speed-up on whatever machine this runs."""
@@ -94,13 +94,26 @@ def section_reference(builds: dict, steps: int, warmup: int) -> dict:
     from compile_bench import calibration_command
 
     subprocess.run(calibration_command(frozen), check=True, capture_output=True)
-    res = {}
-    for label, d in (("pinch_grasp", Path(builds["pinch_grasp"])),
-                     ("pinch_grasp_nomanip", Path(builds["pinch_grasp_nomanip"])),
-                     ("pinch_grasp_main", frozen)):
+    dirs = {"pinch_grasp": Path(builds["pinch_grasp"]),
+            "pinch_grasp_nomanip": Path(builds["pinch_grasp_nomanip"]),
+            "pinch_grasp_main": frozen}
+    for d in dirs.values():
         build_harness(d, manifest(d)["name"])
-        log(f"C step latency {label}")
-        res[label] = run_harness(d, "data", steps, warmup)
+    # Interleaved rounds: one run of each controller per round, so that a slow stretch of
+    # the shared machine slows all three; the goal is the median of the rounds' ratios
+    # (one pass each gave 0.42x and 0.63x in two runs of the same build, 2026-12-16).
+    runs: dict[str, list[dict]] = {label: [] for label in dirs}
+    for k in range(rounds):
+        for label, d in dirs.items():
+            log(f"C step latency {label} (round {k + 1}/{rounds})")
+            runs[label].append(run_harness(d, "data", steps, warmup))
+    res = {}
+    for label, rs in runs.items():  # the round with the median p50 stands for the label
+        order = sorted(range(rounds), key=lambda i: rs[i]["p50_us"])
+        res[label] = dict(rs[order[rounds // 2]],
+                          rounds_p50_us=[r["p50_us"] for r in rs])
+    res["ratio_rounds"] = [n["p50_us"] / m["p50_us"] for n, m in
+                           zip(runs["pinch_grasp"], runs["pinch_grasp_main"], strict=True)]
     return res
 
 
