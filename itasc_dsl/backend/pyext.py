@@ -22,7 +22,6 @@ import importlib.machinery
 import importlib.util
 import os
 import shutil
-import subprocess
 import sys
 import sysconfig
 import tempfile
@@ -34,7 +33,7 @@ import numpy as np
 from ..errors import BuildError
 from ..resources import codegen_dir
 from . import cache as cache_mod
-from .toolchain import cc_command
+from .toolchain import cc_command, run_compiler
 
 __all__ = ["ENV_DISABLE", "stepper_module", "unavailable_reason", "compile_extension"]
 
@@ -93,14 +92,7 @@ def _command(cc: list[str], out: Path, timing: bool) -> list[str]:
 def compile_extension(out: Path, timing: bool = False, cc: list[str] | None = None) -> None:
     """Compile codegen/pyext.c into the shared object ``out`` with the C compiler ``cc``
     (None: toolchain.cc_command()); BuildError if it fails."""
-    cmd = _command(cc or cc_command(), out, timing)
-    try:
-        r = subprocess.run(cmd, capture_output=True, text=True, timeout=_TIMEOUT_S)
-    except (OSError, subprocess.SubprocessError) as e:
-        raise BuildError(f"could not run the C compiler: {e}") from None
-    if r.returncode != 0:
-        raise BuildError(f"compiling {_SOURCE} failed (exit {r.returncode}):\n"
-                         f"{' '.join(cmd)}\n{r.stderr.strip()}")
+    run_compiler(_command(cc or cc_command(), out, timing), _SOURCE, _TIMEOUT_S)
 
 
 def _key(cache: cache_mod.BuildCache, cc: list[str], timing: bool) -> str:

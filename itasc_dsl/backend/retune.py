@@ -28,20 +28,18 @@ import json
 import os
 import pickle
 import shutil
-import subprocess
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import BuildError
 from ..front import syntax
 from ..front.source import Source
 from ..front.tunable import TunableSplit, structure_plain
 from . import values as vals
 from .cache import BuildCache, _sha, code_fingerprint, compiler_identity, files_read
 from .install import BuildResult, install, staging
-from .toolchain import link_command
+from .toolchain import link_command, run_compiler
 
 __all__ = ["RetuneEntry", "structure_key", "lookup", "store", "install_retuned"]
 
@@ -129,16 +127,6 @@ def store(cache: BuildCache, key: str, entry: RetuneEntry) -> None:
             shutil.rmtree(tmp, ignore_errors=True)
 
 
-def _run(cmd: list[str], what: str) -> None:
-    try:
-        run = subprocess.run(cmd, capture_output=True, text=True, timeout=_TIMEOUT_S)
-    except (OSError, subprocess.SubprocessError) as e:
-        raise BuildError(f"could not run the C compiler on {what}: {e}") from None
-    if run.returncode != 0:
-        raise BuildError(f"C compilation of {what} failed (exit {run.returncode}):\n"
-                         f"{' '.join(cmd)}\n{run.stderr.strip()}")
-
-
 def install_retuned(cache: BuildCache, entry: RetuneEntry, values: Sequence[float],
                     out_dir: Path) -> BuildResult | None:
     """The build of ``entry``'s structure with the table ``values``, written and installed
@@ -161,8 +149,8 @@ def install_retuned(cache: BuildCache, entry: RetuneEntry, values: Sequence[floa
         src.write_text(done.values_part, encoding="utf-8", newline="\n")
         library = stage / f"lib{name}.so"
         inputs = [str(src) if part == "values" else str(objects[part]) for part in entry.order]
-        _run(link_command(list(entry.compile_cmd), str(library), inputs, entry.daqp_lib),
-             f"{name}.c (values part)")
+        run_compiler(link_command(list(entry.compile_cmd), str(library), inputs, entry.daqp_lib),
+                     f"{name}.c (values part)", _TIMEOUT_S)
         install([*files, library], out_dir)
     c, h, m = (out_dir / f.name for f in files)
     return BuildResult(name, out_dir, c, h, m, out_dir / library.name,

@@ -6,10 +6,12 @@ from __future__ import annotations
 import os
 import shlex
 import shutil
+import subprocess
+from collections.abc import Sequence
 
 from ..errors import BuildError
 
-__all__ = ["CFLAGS", "SINGLE_TU_OPT", "cc_command", "find_cc", "link_command"]
+__all__ = ["CFLAGS", "SINGLE_TU_OPT", "cc_command", "find_cc", "link_command", "run_compiler"]
 
 #: flags of every controller build (the optimisation level is each part's, backend/emit.py);
 #: the project's own code passes them with -Werror
@@ -47,3 +49,17 @@ def link_command(cc: list[str], library: str, inputs: list[str], daqp_lib: str) 
             # DAQP's symbols stay inside the library: two controllers loaded in one process
             # each keep their own copy instead of sharing whichever was loaded first
             "-Wl,--exclude-libs,ALL"]
+
+
+def run_compiler(cmd: Sequence[str], what: str, timeout_s: float = 120) -> None:
+    """Run one compiler command to its end; BuildError naming ``what`` (the source being
+    compiled) with the command and the compiler's messages if it cannot start, times out
+    or fails. For the one-process compiles (the values part of a retune, the Python
+    extension); a controller's parts run in parallel through backend/build.py."""
+    try:
+        run = subprocess.run(list(cmd), capture_output=True, text=True, timeout=timeout_s)
+    except (OSError, subprocess.SubprocessError) as e:
+        raise BuildError(f"could not run the C compiler on {what}: {e}") from None
+    if run.returncode != 0:
+        raise BuildError(f"C compilation of {what} failed (exit {run.returncode}):\n"
+                         f"{' '.join(cmd)}\n{run.stderr.strip()}")
