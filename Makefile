@@ -27,8 +27,8 @@ contacts: $(STAMP)
 	$(BIN)/python -m scenarios.contacts --out out/contacts
 
 # Collision avoidance (docs/collision.md): the head-on run with and without `avoid`, ~1 min;
-# the Monte Carlo study over 200 glass placements, ~50 min on 2 cores (about 4 placements
-# a minute; restartable),
+# the Monte Carlo study over 200 glass placements, ~21 min on 2 idle cores (about 9.5
+# placements a minute; restartable),
 # refreshing docs/collision_mc.{csv,json} and its figure.
 collision: $(STAMP)
 	$(BIN)/python -m scenarios.collision --out out/collision
