@@ -46,8 +46,8 @@ from ..front import syntax
 from ..front.source import Source
 from ..resources import cache_dir, cache_disabled
 
-__all__ = ["BuildCache", "build_key", "compiler_identity", "code_fingerprint", "cache_dir",
-           "disabled_by_environment"]
+__all__ = ["BuildCache", "build_key", "inputs_key", "compiler_identity", "code_fingerprint",
+           "cache_dir", "disabled_by_environment"]
 
 #: entries kept in each store; the least recently used go first
 MAX_BUILDS = 200
@@ -196,11 +196,22 @@ def build_key(source: Source, spec: syntax.Spec, overrides: Mapping[str, str],
               defines: Sequence[str], cc: Sequence[str], cflags: Sequence[str]) -> str | None:
     """The key of a whole build, or None if one of its inputs cannot be read (the build
     then runs without the cache and reports the problem itself)."""
+    return inputs_key([Path(source.name).name, source.text], source, spec, overrides,
+                      defines, cc, cflags)
+
+
+def inputs_key(what: Sequence[bytes | str], source: Source, spec: syntax.Spec,
+               overrides: Mapping[str, str], defines: Sequence[str], cc: Sequence[str],
+               cflags: Sequence[str]) -> str | None:
+    """A hash of everything a build is made from but the spec itself, with ``what`` standing
+    for the spec (its text for a whole build, its structure for a retune, backend/retune.py):
+    the compiler's own code, the C compiler, flags, defines, overrides, and the bytes of
+    every file the spec reads. None if one of those files cannot be read."""
     chunks: list[bytes | str] = [code_fingerprint(), compiler_identity(cc), *cflags, "|",
                                  *sorted(defines), "|"]
     for k in sorted(overrides):
         chunks += [k, str(overrides[k])]
-    chunks += ["|", Path(source.name).name, source.text]
+    chunks += ["|", *what]
     for f in files_read(source, spec):
         try:
             chunks += [str(f), f.read_bytes()]

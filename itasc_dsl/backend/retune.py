@@ -37,7 +37,7 @@ from ..front import syntax
 from ..front.source import Source
 from ..front.tunable import TunableSplit, structure_plain
 from . import values as vals
-from .cache import BuildCache, _sha, code_fingerprint, compiler_identity, files_read
+from .cache import BuildCache, inputs_key
 from .install import BuildResult, install, staging
 from .toolchain import link_command, run_compiler
 
@@ -64,21 +64,11 @@ def structure_key(split: TunableSplit, source: Source, spec: syntax.Spec,
                   overrides: Mapping[str, str], defines: Sequence[str], cc: Sequence[str],
                   cflags: Sequence[str]) -> str | None:
     """The key of a build's structure, or None if a file it reads cannot be read."""
-    chunks: list[bytes | str] = [_LAYOUT, code_fingerprint(), compiler_identity(cc), *cflags,
-                                 "|", *sorted(defines), "|"]
-    for k in sorted(overrides):
-        chunks += [k, str(overrides[k])]
     try:  # plain data only: a value that json cannot write exactly means no key
-        chunks += ["|", json.dumps(structure_plain(split), sort_keys=True,
-                                   allow_nan=True)]
+        plain = json.dumps(structure_plain(split), sort_keys=True, allow_nan=True)
     except (TypeError, ValueError):
         return None
-    for f in files_read(source, spec):
-        try:
-            chunks += [str(f), f.read_bytes()]
-        except OSError:
-            return None
-    return _sha(*chunks)
+    return inputs_key([_LAYOUT, plain], source, spec, overrides, defines, cc, cflags)
 
 
 def _folder(cache: BuildCache, key: str) -> Path:
