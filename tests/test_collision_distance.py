@@ -7,6 +7,7 @@ numbers these tests measure."""
 from __future__ import annotations
 
 import itertools
+import zlib
 
 import casadi as ca
 import numpy as np
@@ -55,9 +56,19 @@ def _poses(rng, ka, kb, n):
         yield Ta, Tb
 
 
+def _seed(ka: str, kb: str) -> int:
+    """The same poses in every process (``hash`` of strings is salted per process, which
+    made these tests draw new poses on every run)."""
+    return zlib.crc32(f"{ka}-{kb}".encode())
+
+
 def _coal_distance(ka, kb, Ta, Tb):
     req, res = coal.DistanceRequest(), coal.DistanceResult()
     req.enable_signed_distance = True
+    # GJK to 1e-12: at coal's default tolerance its box-box distance is up to 4.5e-7 m above
+    # the exact one (18,000 random poses), which is no oracle for a 1e-9 m comparison
+    req.gjk_tolerance = 1e-12
+    req.gjk_max_iterations = 1000
     coal.distance(_coal_shape(ka, SIZES[ka]), coal.Transform3s(Ta[:3, :3], Ta[:3, 3]),
                   _coal_shape(kb, SIZES[kb]), coal.Transform3s(Tb[:3, :3], Tb[:3, 3]),
                   req, res)
@@ -91,7 +102,7 @@ def test_distance_against_coal(ka, kb):
     depth of exact pairs equals coal's (EPA) to 1e-6 m, cylinders' excepted (EPA's own
     error on cylinders reaches 1 cm, see the MuJoCo test)."""
     f = distance_function(ka, SIZES[ka], kb, SIZES[kb])
-    rng = np.random.default_rng(hash((ka, kb)) % 2**32)
+    rng = np.random.default_rng(_seed(ka, kb))
     exact = (ka, kb) in EXACT
     n_apart = 0
     for Ta, Tb in _poses(rng, ka, kb, 300):
@@ -120,7 +131,7 @@ def test_distance_against_mujoco(ka, kb):
     capsule-box and box-box is not the penetration depth; sphere-cylinder agrees to
     1e-6 m, where coal's EPA is off)."""
     f = distance_function(ka, SIZES[ka], kb, SIZES[kb])
-    rng = np.random.default_rng(1 + hash((kb, ka)) % 2**32)
+    rng = np.random.default_rng(1 + _seed(kb, ka))
     exact = (ka, kb) in EXACT
     for Ta, Tb in _poses(rng, ka, kb, 100):
         d = float(f(Ta, Tb)[0])
