@@ -286,7 +286,7 @@ def _dump(args: argparse.Namespace) -> int:
         _source, spec = _load(args)
         sys.stdout.write(dump_ast(spec))  # type: ignore[arg-type]
         return 0
-    from .front.ir import dump
+    from .front.irdump import dump
 
     _source, program, _warnings = _checked(args)
     sys.stdout.write(dump(program))  # type: ignore[arg-type]

@@ -1,8 +1,8 @@
 """The resolved task program: names bound, units converted to SI, vectors sized.
 
 Produced by ``check.py`` and consumed by the symbolic stage. Every node keeps the span
-of the spec text it came from. ``dump`` writes a stable YAML view for golden files:
-same program, same bytes.
+of the spec text it came from; ``irdump.py`` writes a stable YAML view of it for golden
+files.
 
 Units inside the IR are SI: metres, radians, seconds. Poses are position (3,) in metres
 and unit quaternion (4,) as (w, x, y, z).
@@ -11,7 +11,7 @@ and unit quaternion (4,) as (w, x, y, z).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields, is_dataclass
+from dataclasses import dataclass, field
 from typing import Any, Union
 
 from .source import Span
@@ -553,7 +553,7 @@ class TaskProgram:
         return next(c for c in self.constraints if c.name == name)
 
 
-# ---- stable dump -------------------------------------------------------------------------
+# ---- numbers as the dump and the conditions print them ------------------------------
 
 
 def _fmt(x: float) -> str:
@@ -561,40 +561,3 @@ def _fmt(x: float) -> str:
         return "inf" if x > 0 else "-inf"
     r = repr(float(x))
     return r[:-2] if r.endswith(".0") else r
-
-
-def to_plain(node: Any) -> Any:
-    """IR -> nested dicts/lists of str, int, float, bool; field order kept, spans short."""
-    if isinstance(node, Span):
-        return node.short
-    if isinstance(node, (Num, ParamRef, Op, OutputRef, FrameRef, Elapsed)):
-        return node.value if isinstance(node, Num) else str(node)
-    if isinstance(node, Condition):
-        return {"when": str(node), "at": node.span.short if node.span else None}
-    if is_dataclass(node):
-        out: dict[str, Any] = {}
-        for f in fields(node):
-            if f.name in ("spec_dir", "models"):
-                continue
-            value = getattr(node, f.name)
-            if f.metadata.get("omit_default") and value == f.default:
-                continue
-            out["at" if f.name == "span" else f.name] = to_plain(value)
-        return out
-    if isinstance(node, tuple):
-        if node and all(isinstance(x, tuple) and len(x) == 2 and isinstance(x[0], str)
-                        for x in node):
-            return {k: to_plain(v) for k, v in node}
-        return [to_plain(x) for x in node]
-    if isinstance(node, float):
-        if math.isinf(node):
-            return ".inf" if node > 0 else "-.inf"
-        return node
-    return node
-
-
-def dump(program: TaskProgram) -> str:
-    """Stable YAML text of the program (golden files)."""
-    from ..yamlout import dump_yaml
-
-    return dump_yaml(to_plain(program))
