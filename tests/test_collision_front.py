@@ -7,9 +7,9 @@ from __future__ import annotations
 
 from cli_helpers import ROOT
 
-from itasc_dsl.front import ir
 from itasc_dsl.front.check import check
 from itasc_dsl.front.fmt import format_spec
+from itasc_dsl.front.irdump import to_plain
 from itasc_dsl.front.parser import parse, source_from_bytes
 
 HEAD = """task t
@@ -37,7 +37,7 @@ def _plain(program):
         if isinstance(x, list):
             return [strip(v) for v in x]
         return x
-    return strip(ir.to_plain(program))
+    return strip(to_plain(program))
 
 
 def test_fmt_round_trip_keeps_every_option():
@@ -46,6 +46,7 @@ def test_fmt_round_trip_keeps_every_option():
         "avoid arm , hand with obstacle, table margin 2 cm activation 6 cm gain 3 1/s "
         "if avoidance except in lift\n"
         "avoid self margin 5 mm\n"
+        "avoid hand with table margin 2 cm allowance 0.5 mm\n"
         "phase reach {\n    activate a\n    next lift when elapsed > 1 s\n}\n"
         "phase lift {\n    activate a\n}\n")
     program, source = _check(text)
@@ -54,6 +55,7 @@ def test_fmt_round_trip_keeps_every_option():
     assert ("avoid arm, hand with obstacle, table margin 2 cm activation 6 cm gain 3 1/s "
             "if avoidance except in lift\n") in once
     assert "avoid self margin 5 mm\n" in once
+    assert "avoid hand with table margin 2 cm allowance 0.5 mm\n" in once
     again, again_source = _check(once)
     assert format_spec(parse(again_source), again_source) == once
     assert _plain(again) == _plain(program)
@@ -62,6 +64,11 @@ def test_fmt_round_trip_keeps_every_option():
         0.02, 0.06, 3.0, ("lift",))
     assert program.avoidances[1].margin == 0.005
     assert program.avoidances[1].activation == 0.05  # the default, > 2 margins
+    assert program.avoidances[1].allowance == 0.0 and program.avoidances[1].held == 0.005
+    third = program.avoidances[2]
+    # the rows hold the margin plus the allowance; the default activation 5 cm (> twice it)
+    assert (third.margin, third.allowance) == (0.02, 0.0005)
+    assert abs(third.held - 0.0205) < 1e-15 and third.activation == 0.05
 
 
 def test_self_pairs_left_out_by_the_tree():

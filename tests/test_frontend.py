@@ -13,6 +13,7 @@ from itasc_dsl.errors import SpecErrors
 from itasc_dsl.front import ir
 from itasc_dsl.front.check import check
 from itasc_dsl.front.fmt import format_spec
+from itasc_dsl.front.irdump import to_plain
 from itasc_dsl.front.parser import parse, read_source, source_from_bytes
 
 SPEC_FILES = sorted((ROOT / "specs").glob("*.itasc"))
@@ -175,7 +176,7 @@ def test_fmt_is_idempotent_and_keeps_meaning(spec, tmp_path):
     # Round trip: the formatted text means the same program (spans aside).
     a, _ = check(parse(source), source)
     b, _ = check(parse(again_source), again_source)
-    assert _without_spans(ir.to_plain(a)) == _without_spans(ir.to_plain(b))
+    assert _without_spans(to_plain(a)) == _without_spans(to_plain(b))
     comments = [line.split("#", 1)[1] for line in source.text.splitlines() if "#" in line]
     assert all(c in once for c in comments)
 

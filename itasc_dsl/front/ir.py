@@ -415,13 +415,19 @@ class Avoidance:
     name: str
     pairs: tuple[tuple[str, str], ...]
     excluded: tuple[tuple[str, str, str], ...]
-    margin: float  # m
-    activation: float  # m, > margin
+    margin: float  # m, the clearance never to be crossed
+    activation: float  # m, > held
     gain: float  # 1/s
     excepted: tuple[str, ...]  # phases without these rows
     enabled: bool
     guard: str | None
     span: Span
+    allowance: float = field(default=0.0, metadata=OMIT_DEFAULT)  # m, for tracking errors
+
+    @property
+    def held(self) -> float:
+        """The distance the rows hold (m): the margin plus the allowance."""
+        return self.margin + self.allowance
 
 
 @dataclass(frozen=True)

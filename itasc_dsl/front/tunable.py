@@ -34,6 +34,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from . import ir
+from .irdump import to_plain
 
 __all__ = ["TUNABLE", "TunableSplit", "split_program", "structure_plain", "is_tunable_ref"]
 
@@ -142,5 +143,5 @@ def structure_plain(split: TunableSplit) -> Any:
                    else j for i, j in enumerate(pr.joints))
     gain: object = (pr.limit_gain if split.limit_gain is None
                     else f"{TUNABLE}[{split.limit_gain}]")
-    plain = ir.to_plain(dataclasses.replace(pr, joints=joints, limit_gain=gain))
+    plain = to_plain(dataclasses.replace(pr, joints=joints, limit_gain=gain))
     return _strip_spans(plain)

@@ -11,8 +11,11 @@ same form for each competing feature of the distance (symbolic/competing.py: the
 candidates of its minimum, which the nearest pair can jump to within a step; absent
 where a feature is the distance's own candidate or beyond ``d_i``).
 
-``d_s`` the margin, ``d_i`` the activation distance, ``K`` the gain (1/s): the distance
-may shrink no faster than a first-order approach to the margin, and the QP sees the row
+``d_s`` the distance held, the margin plus the allowance (``Avoidance.held``; the
+allowance, 0 unless stated, is clearance kept in reserve for what the rows cannot see: a
+plant that executes a little less than the commanded qdot), ``d_i`` the activation
+distance, ``K`` the gain (1/s): the distance
+may shrink no faster than a first-order approach to ``d_s``, and the QP sees the row
 only while the pair is nearer than ``d_i`` (the cascade leaves out rows whose bounds are
 both absent, docs/abi.md). The rows are at level 0, solved before every priority level;
 qdot = 0 meets them wherever ``d >= d_s``, so that level keeps them met and every level
@@ -150,9 +153,9 @@ def _never_meet(geo: Geometry, av: ir.Avoidance, pairs) -> dict[tuple[str, str],
         if lo_d > av.activation + SAMPLE_SLACK:
             out[pair] = (f"never nearer than {lo_d:.3f} m on {SAMPLES} configurations "
                          "within the joint limits")
-        elif hi_d < av.margin:
-            out[pair] = (f"always within the margin (at most {hi_d:.3f} m on {SAMPLES} "
-                         "configurations)")
+        elif hi_d < av.held:
+            out[pair] = (f"always within the margin{' and allowance' if av.allowance else ''}"
+                         f" (at most {hi_d:.3f} m on {SAMPLES} configurations)")
     return out
 
 
@@ -170,8 +173,8 @@ def avoidance_rows(geo: Geometry, av: ir.Avoidance) -> tuple[list[Rows], list[di
         feats = geo.features(a, b)
         d = ca.vertcat(geo.distance(a, b), *feats)
         A = ca.jacobian(d, low.q)
-        gain = ca.if_else(d < av.margin, RECOVERY * av.gain, av.gain)
-        lb = ca.if_else(d < av.activation, -gain * (d - av.margin), -ca.inf)
+        gain = ca.if_else(d < av.held, RECOVERY * av.gain, av.gain)
+        lb = ca.if_else(d < av.activation, -gain * (d - av.held), -ca.inf)
         name = f"{av.name}[{a}, {b}]"
         rows.append(Rows(name, 0, "band", A, lb, ca.repmat(ca.SX(ca.inf), d.numel(), 1),
                          1.0, 0.0))
@@ -179,7 +182,8 @@ def avoidance_rows(geo: Geometry, av: ir.Avoidance) -> tuple[list[Rows], list[di
                      "pair": [a, b], "features": len(feats),
                      "method": method(geo.by_name[a].kind, geo.by_name[b].kind)})
     summary = {
-        "margin": av.margin, "activation": av.activation, "gain": av.gain,
+        "margin": av.margin, "allowance": av.allowance, "activation": av.activation,
+        "gain": av.gain,
         "pairs": [[a, b] for a, b in av.pairs if (a, b) not in dropped],
         "excluded": [[a, b, r] for a, b, r in av.excluded]
         + [[a, b, r] for (a, b), r in dropped.items()],
@@ -216,7 +220,7 @@ def collision_problem(geo: Geometry, rows: list[tuple[int, str, str, ir.Avoidanc
             J = ca.SX.zeros(6, n)
             moves.append(False)
         jacs.append(J)
-    pairs = [CollisionPair(at[a], at[b], ci, av.margin, av.activation, av.gain)
+    pairs = [CollisionPair(at[a], at[b], ci, av.held, av.activation, av.gain)
              for ci, a, b, av in rows]
     clr = []
     for k, c in clearances:

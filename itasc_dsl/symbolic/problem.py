@@ -102,8 +102,9 @@ class Phase:
 class CollisionPair:
     """A pair of collision shapes (indices into CollisionProblem's shapes) whose distance
     the generated C evaluates: the avoidance row ``row`` (index into the constraints;
-    -1 for a pair that only a clearance output uses) with its margin, activation distance
-    (m) and gain (1/s)."""
+    -1 for a pair that only a clearance output uses) with the distance its rows hold
+    (``margin``: the statement's margin plus its allowance), activation distance (m) and
+    gain (1/s)."""
 
     a: int
     b: int

@@ -222,11 +222,14 @@ def to_plain(a: Analysis) -> dict:
 
 
 def _collision_lines(collision: dict) -> list[str]:
-    """The `avoid` statements: margin, activation, gain, pairs monitored, pairs left out."""
+    """The `avoid` statements: margin (and allowance), activation, gain, pairs monitored,
+    pairs left out."""
     out = []
     for name, c in collision.items():
+        allowance = f" + allowance {c['allowance']:g} m" if c.get("allowance") else ""
         out.append("")
-        out.append(f"{name}: {len(c['pairs'])} pairs monitored (margin {c['margin']:g} m, "
+        out.append(f"{name}: {len(c['pairs'])} pairs monitored (margin {c['margin']:g} m"
+                   f"{allowance}, "
                    f"activation {c['activation']:g} m, gain {c['gain']:g} 1/s); "
                    f"{len(c['excluded'])} left out")
         out += [f"  - {a} / {b}: {why}" for a, b, why in c["excluded"]]

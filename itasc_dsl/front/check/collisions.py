@@ -259,7 +259,8 @@ def _length(ck: Context, opt: syntax.Option | None, default: float, what: str) -
 
 def avoid(ck: Context, item: syntax.Avoid, k: int) -> ir.Avoidance | None:
     """The `k`-th `avoid` statement (1-based) -> its pairs and options."""
-    opts = ck.options(item.options, ("margin", "activation", "gain", "if"), "`avoid`")
+    opts = ck.options(item.options, ("margin", "allowance", "activation", "gain", "if"),
+                      "`avoid`")
     cat = catalogue(ck)
     is_self = not item.right and [n.name for n in item.left] == ["self"]
     if not item.right and not is_self:
@@ -271,12 +272,16 @@ def avoid(ck: Context, item: syntax.Avoid, k: int) -> ir.Avoidance | None:
         left, right = _resolve(ck, cat, item.left), _resolve(ck, cat, item.right)
         pairs, excluded = pairs_of(ck, cat, left, right)
     margin = _length(ck, opts.get("margin"), MARGIN, "a margin")
-    activation = _length(ck, opts.get("activation"), max(ACTIVATION, 2 * margin),
+    allowance = _length(ck, opts.get("allowance"), 0.0, "an allowance")
+    held = margin + allowance
+    activation = _length(ck, opts.get("activation"), max(ACTIVATION, 2 * held),
                          "an activation distance")
-    if activation <= margin:
-        span = (opts.get("activation") or opts.get("margin") or item).span
-        raise BadValue(f"the activation distance ({activation:g} m) must exceed the margin "
-                       f"({margin:g} m)", span)
+    if activation <= held:
+        span = (opts.get("activation") or opts.get("allowance") or opts.get("margin")
+                or item).span
+        what = (f"the margin plus the allowance ({margin:g} + {allowance:g} m)" if allowance
+                else f"the margin ({margin:g} m)")
+        raise BadValue(f"the activation distance ({activation:g} m) must exceed {what}", span)
     gain = GAIN
     if "gain" in opts:
         gain = ck.positive(ck.number(opts["gain"].value, RATE, "a gain"),  # type: ignore
@@ -294,7 +299,8 @@ def avoid(ck: Context, item: syntax.Avoid, k: int) -> ir.Avoidance | None:
             raise UnknownName(f"unknown phase `{p.name}`" + did_you_mean(p.name, phase_names),
                               p.span)
     return ir.Avoidance(f"avoid_{k}", pairs, excluded, margin, activation, gain,
-                        tuple(p.name for p in item.excepted), enabled, guard, item.span)
+                        tuple(p.name for p in item.excepted), enabled, guard, item.span,
+                        allowance)
 
 
 def clearance(ck: Context, item: syntax.Clearance) -> None:
