@@ -188,3 +188,44 @@ def test_formatting_leaves_canonical_and_broken_specs_alone():
     assert format_text(text.replace("chain grasp:", "chain grasp"), REFERENCE) is None
     assert format_text("\ufeff" + text, REFERENCE) == "\ufeff" + text
     assert format_text("task t\n\x00", None) is None
+
+
+AVOID_SPEC = ROOT / "examples" / "specs" / "avoid_glass.itasc"
+
+
+def test_avoid_completion_offers_what_the_grammar_takes():
+    """After `avoid`: `self` and the sets it may name; after the sets, each option not yet
+    given, and each offered option, written with a value, parses (the parser is the
+    oracle); a value of margin/allowance/activation ranks metres first."""
+    from itasc_dsl.front.parser import parse, source_from_bytes
+
+    text = AVOID_SPEC.read_text()
+    checked = check_document(text, AVOID_SPEC)
+    assert checked.program is not None
+
+    def labels(tail: str, kind: str | None = None) -> list[str]:
+        new = text + "\n" + tail
+        snap = make_snapshot(new, AVOID_SPEC, checked, checked.parsed)
+        lines = new.split("\n")
+        return [e.label for e in complete(snap, len(lines), len(lines[-1]) + 1)
+                if kind is None or e.kind == kind]
+
+    first = set(labels("avoid "))
+    assert {"self", "arm", "hand", "lwr", "obstacle", "world", "arm_link4"} <= first, first
+    assert {"arm", "obstacle", "world"} <= set(labels("avoid hand with "))
+    assert "with" in labels("avoid hand ")
+    values = {"margin": "1 cm", "allowance": "0.1 mm", "activation": "5 cm",
+              "gain": "5 1/s", "if": "avoidance", "except": "in reach"}
+    head = "avoid hand with obstacle"
+    offered = [w for w in labels(head + " ") if w in values or w == "with"]
+    assert sorted(offered) == sorted(values), offered
+    for word in offered:
+        stmt = f"{head} {word} {values[word]}\n"
+        parse(source_from_bytes((text + "\n" + stmt).encode(), str(AVOID_SPEC), AVOID_SPEC))
+    rest = labels(head + " margin 2 cm ")
+    assert "margin" not in rest and {"allowance", "activation", "gain", "if"} <= set(rest)
+    assert labels(head + " allowance 1 ", "unit")[0] == "m"
+    assert "avoidance" in labels(head + " if ")
+    assert {"k_go", "d_go"} <= set(labels(head + " margin "))
+    assert "with" in labels("clearance c2: hand ")
+    assert "obstacle" in labels("clearance c2: hand with ")

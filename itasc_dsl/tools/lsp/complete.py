@@ -43,6 +43,7 @@ BLOCK_STATEMENTS = {
 _DECLARING = ("task", "flag", "const", "param", "robot", "object", "frame", "chain", "index",
               "synergy", "output", "constraint", "phase", "group", "clearance")
 CONSTRAINT_OPTIONS = ("gain", "priority", "weight", "damping", "if")
+AVOID_OPTIONS = ("margin", "allowance", "activation", "gain", "if", "except")
 INDEX_OPTIONS = ("of", "in", "along", "using", "weights", "damping")
 CHAIN_TYPES = ("cartesian", "cylindrical", "spherical", "custom")
 MOTIONS = ("tx", "ty", "tz", "rx", "ry", "rz")
@@ -236,7 +237,57 @@ class _Sources:
 
 
 
-class _Completer(_Sources):
+class _CollisionStatements(_Sources):
+    """`avoid` and `clearance` (docs/collision.md): the shape sets they name and the
+    options of `avoid`."""
+
+    def shape_sets(self) -> None:
+        """What an `avoid` or `clearance` list may name (docs/collision.md, "Names"):
+        groups, robots, objects, the robots' links, `world`; shapes by name are in the
+        scene and not offered."""
+        for g in self.d.of("group"):
+            self.words([g], "group", 2, f"group of {self.d.groups.get(g, '?')}")
+        self.names("robot", "object", rank=2)
+        self.model_names("link_names", "link")
+        self.words(["world"], "builtin", 3, "every scene shape not on a robot")
+
+    def s_avoid(self, rest: list[Token]) -> None:
+        texts = [t.text for t in rest]
+        last = texts[-1] if texts else None
+        if "except" in texts and last in ("in", ","):
+            self.names("phase", rank=1)
+        elif last is None or last in (",", "with"):
+            if last is None:
+                self.words(["self"], "builtin", 2, "every two shapes of one robot")
+            self.shape_sets()
+        elif last == "if":
+            self.names("flag", rank=1)
+        elif last == "except":
+            self.words(["in"], rank=1)
+        elif last in ("margin", "allowance", "activation", "gain"):
+            self.expression()
+        else:
+            if "with" not in texts and texts != ["self"] and not (
+                    set(texts) & set(AVOID_OPTIONS)):
+                self.words(["with"], rank=1)
+            self.avoid_tail(rest)
+
+    def avoid_tail(self, rest: list[Token]) -> None:
+        texts = [t.text for t in rest]
+        if "except" not in texts:
+            self.words([o for o in AVOID_OPTIONS if o not in texts], rank=2)
+
+    def s_clearance(self, rest: list[Token]) -> None:
+        texts = [t.text for t in rest]
+        if len(rest) == 1:
+            self.words([":"], "operator", 1)
+        elif len(rest) >= 2 and texts[-1] in (":", ",", "with"):
+            self.shape_sets()
+        elif len(rest) >= 3 and "with" not in texts:
+            self.words(["with"], rank=1)
+
+
+class _Completer(_CollisionStatements):
     """What may come next in the statement being typed: one method per statement
     keyword (``s_KEYWORD``) over the statement's tokens after the keyword."""
 
@@ -271,6 +322,8 @@ class _Completer(_Sources):
             head = stmt[0].text
             if head == "constraint":
                 self.constraint_tail(stmt[1:])
+            elif head == "avoid":
+                self.avoid_tail(stmt[1:])
             elif head in ("object", "frame", "base"):
                 self.words(["rpy", "quat"], rank=6)
         return True
@@ -522,6 +575,8 @@ def _expected_dims(stmt: list[Token]) -> Dims | None:
     last = keys[-1] if keys else ""
     if last in ("gain",):
         return _RATE
+    if last in ("margin", "allowance", "activation"):
+        return _LENGTH
     if last in ("over", "elapsed"):
         return _TIME
     if last in ("rpy",):
