@@ -227,5 +227,6 @@ def test_avoid_completion_offers_what_the_grammar_takes():
     assert labels(head + " allowance 1 ", "unit")[0] == "m"
     assert "avoidance" in labels(head + " if ")
     assert {"k_go", "d_go"} <= set(labels(head + " margin "))
+    assert "reach" in labels("phase reach {\n    activate go_x\n}\n" + head + " except in ")
     assert "with" in labels("clearance c2: hand ")
     assert "obstacle" in labels("clearance c2: hand with ")
