@@ -45,7 +45,8 @@ sys.path.insert(0, str(HERE))
 from bench_core import DT, build_malloc_counter, compile_timed, log, run_harness  # noqa: E402
 
 SPEC = ROOT / "examples/specs/avoid_glass.itasc"
-EXAMPLE_AVOID = "avoid arm, hand with obstacle, table margin 1 cm if avoidance"
+EXAMPLE_AVOID = ("avoid arm, hand with obstacle, table margin 1 cm allowance 0.1 mm "
+                 "if avoidance")
 FINGERS = "f1_proximal_geom, f1_distal_geom, f2_proximal_geom, f2_distal_geom"
 VARIANTS = {
     "pairs_0": "",

@@ -41,7 +41,8 @@ SPEC = ROOT / "examples/specs/avoid_glass.itasc"
 SCENE = ROOT / "examples/specs/models/glass_obstacle_scene.xml"
 OBSTACLE_Z = 0.15
 DURATION = 25.0
-#: the spec's margin (m): the study's clearance test is margin - CLEARANCE_SLACK
+#: the spec's margin (m; `held_distance` reads it from the controller, and a test checks
+#: that they agree): the study's clearance test is margin - CLEARANCE_SLACK
 MARGIN = 0.01
 CLEARANCE_SLACK = 0.002
 #: reached: the pinch point within this of the goal at the end (m)
@@ -170,9 +171,24 @@ def scenario(out: Path) -> dict:
 
     dirs = compile_modes(out / "build")
     runs = {mode: run_one(dirs[mode], *HEAD_ON, out / mode) for mode in ("off", "on")}
+    margin, allowance = held_distance(dirs["on"])
+    d = np.loadtxt(out / "on" / "clearance.csv", delimiter=",", skiprows=1)[:, 1]
+    runs["on"].update({
+        "margin_m": margin, "allowance_m": allowance,
+        "steps_below_margin": int((d < margin).sum()),
+        "steps_below_held": int((d < margin + allowance).sum()),
+        # how far MuJoCo's clearance went below what the rows hold (the tracking error)
+        "allowance_used_m": max(0.0, margin + allowance - float(d.min()))})
     (out / "summary.json").write_text(json.dumps(runs, indent=1), encoding="utf-8")
-    scenario_figures(out, MARGIN)
+    scenario_figures(out, margin, allowance)
     return runs
+
+
+def held_distance(ctl_dir: Path) -> tuple[float, float]:
+    """The margin and the allowance (m) of the spec's `avoid` statement, from the
+    controller's manifest."""
+    (block,) = load_controller(ctl_dir).manifest["extra"]["collision"].values()
+    return float(block["margin"]), float(block.get("allowance", 0.0))
 
 
 def placements(n: int, seed: int = 2024) -> list[tuple[float, float]]:
@@ -233,6 +249,7 @@ def summarise(rows: list[dict]) -> dict:
         "min_controller_gap_with_avoidance_m": min(f(r, "on_min_controller_gap_m")
                                                    for r in rows),
         "runs_below_margin_minus_2mm": len(below),
+        "runs_below_margin": sum(f(r, "on_min_clearance_m") < MARGIN for r in rows),
         "reached_with_avoidance": len(reached),
         "reached_without_avoidance": sum(f(r, "off_final_error_m") < REACHED_TOL
                                          for r in rows),

@@ -13,19 +13,30 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 
-def scenario_figures(out: Path, margin: float) -> None:
+def scenario_figures(out: Path, margin: float, allowance: float = 0.0) -> None:
     """out/clearance.png (MuJoCo's clearance and the goal error against time, both
-    modes) and out/final_poses.png (renders of the last traced configuration)."""
-    fig, (ax, bx) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    modes; a panel near the margin, in mm, for the run with avoidance) and
+    out/final_poses.png (renders of the last traced configuration)."""
+    fig, (ax, zx, bx) = plt.subplots(3, 1, figsize=(7, 7.5), sharex=True,
+                                     gridspec_kw={"height_ratios": [3, 2, 2]})
     for mode, label in (("off", "without avoidance"), ("on", "with avoidance")):
         d = np.loadtxt(out / mode / "clearance.csv", delimiter=",", skiprows=1)
         ax.plot(d[:, 0], d[:, 1] * 100, label=label)
         bx.plot(d[:, 0], d[:, 2] * 100, label=label)
+        if mode == "on":
+            zx.plot(d[:, 0], d[:, 1] * 1e3, color="C1", label=label)
     ax.axhline(100 * margin, color="k", lw=0.8, ls="--", label=f"margin ({100 * margin:g} cm)")
     ax.axhline(0.0, color="r", lw=0.8)
     ax.set_ylabel("clearance robot-glass (cm)\n(MuJoCo, mj_geomDistance)")
     ax.set_ylim(-1, 8)
     ax.legend(loc="upper right")
+    zx.axhline(1e3 * margin, color="k", lw=0.8, ls="--", label=f"margin ({1e3 * margin:g} mm)")
+    if allowance:
+        zx.axhline(1e3 * (margin + allowance), color="0.5", lw=0.8, ls=":",
+                   label=f"held by the rows (+ allowance {1e3 * allowance:g} mm)")
+    zx.set_ylim(1e3 * margin - 0.05, 1e3 * (margin + allowance) + 0.15)
+    zx.set_ylabel("near the margin (mm)")
+    zx.legend(loc="upper right", fontsize=8)
     bx.set_xlabel("t (s)")
     bx.set_ylabel("pinch point to target (cm)")
     bx.set_yscale("log")

@@ -152,13 +152,18 @@ def _level_rows(problem):
 
 def test_margin_held_in_the_kinematic_loop(compiled):
     """Head-on, the ideal kinematic loop (q integrated from qdot, no servos): the
-    clearance never goes below the margin (docs/collision.md, "Competing features";
-    without the features' rows it settled 0.39 mm below). The first 6 s hold the
-    approach and the slide along the glass with the fingers parallel to its axis."""
+    clearance never goes below what the rows hold, the margin plus the allowance
+    (docs/collision.md, "Competing features"; without the features' rows it settled
+    0.39 mm below). The first 6 s hold the approach and the slide along the glass with
+    the fingers parallel to its axis."""
+    from scenarios.collision import MARGIN, held_distance
+
+    margin, allowance = held_distance(compiled["on"][1])
+    assert margin == MARGIN and allowance > 0  # the spec keeps an allowance
     ctl = load_controller(compiled["on"][1])
     gi = ctl.output_names.index("gap")
     trace = integrate(ctl, params=P_HEAD_ON, duration=6.0)
-    assert trace.y[:, gi].min() >= 0.01 - 1e-9, trace.y[:, gi].min()
+    assert trace.y[:, gi].min() >= margin + allowance - 1e-9, trace.y[:, gi].min()
 
 
 def test_self_pairs_left_out_by_sampling_never_meet_in_mujoco():
@@ -167,7 +172,7 @@ def test_self_pairs_left_out_by_sampling_never_meet_in_mujoco():
     from itasc_dsl.symbolic.lower import lower
 
     text = SPEC.read_text().replace("avoid arm, hand with obstacle, table margin 1 cm "
-                                    "if avoidance", "avoid self margin 1 cm")
+                                    "allowance 0.1 mm if avoidance", "avoid self margin 1 cm")
     assert "avoid self" in text
     source = source_from_bytes(text.encode(), str(SPEC), SPEC)
     problem = lower(check(parse(source), source)[0])
@@ -201,5 +206,6 @@ def test_closed_loop_in_mujoco(compiled, tmp_path):
     off = sc.run_one(compiled["off"][1], x, y, tmp_path / "off", duration=3.0)
     assert off["contact_steps"] > 0 and off["min_clearance_m"] < 0
     assert on["contact_steps"] == 0
-    assert on["min_clearance_m"] >= sc.MARGIN - sc.CLEARANCE_SLACK
+    # with physics the servos' tracking takes some of the allowance, never the margin
+    assert on["min_clearance_m"] >= sc.MARGIN, on["min_clearance_m"]
     assert on["final_error_m"] < 0.01
