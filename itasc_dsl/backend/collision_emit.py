@@ -60,6 +60,9 @@ def tables(syn: ctl.Synthesis, P: str, U: str, num, array) -> str:
     for r, ci in enumerate(syn.row_constraint):
         row_of.setdefault(ci, r)
     rows = [row_of[pr.row] if pr.row >= 0 else -1 for pr in cp.pairs]
+    # col_rows writes these rows' weights as 1 (the data function leaves them out)
+    assert all(syn.problem.constraints[pr.row].weight == 1.0 for pr in cp.pairs
+               if pr.row >= 0)
     clr_pairs = [k for _, ks in cp.clearances for k in ks]
     starts = [0]
     for _, ks in cp.clearances:

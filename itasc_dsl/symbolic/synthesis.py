@@ -296,20 +296,20 @@ class _Data(NamedTuple):
 
 def _data_function(pr: SymbolicProblem, c_rows=frozenset(), c_outs=frozenset()) -> _Data:
     """``(q, p, tau[, y0][, u][, qdot_prev, acc_prev, h][, mon]) -> (At, lb, ub, w, lo, hi,
-    y, cond[, wq])`` of a problem, with the constraints ``c_rows`` and the outputs
-    ``c_outs`` as placeholders (A = 0, no bounds; y = 0) that the C fills."""
+    y, cond[, wq])`` of a problem, without the constraints ``c_rows`` (the collision
+    avoidance rows, the last constraints: At, lb, ub and w cover the rows before them, and
+    the C's collision part writes the rest, codegen/collision.c.in) and with the outputs
+    ``c_outs`` as placeholders (y = 0) that the C fills."""
     n = pr.nv
+    first = min(c_rows) if c_rows else len(pr.constraints)
+    # the C writes the data function's rows from row 0 and the collision part's after them
+    assert set(c_rows) == set(range(first, len(pr.constraints))), "avoidance rows not last"
     a_blocks, lb_blocks, ub_blocks, w_blocks = [], [], [], []
-    for ci, c in enumerate(pr.constraints):
+    for c in pr.constraints[:first]:
         m = c.A.shape[0]
-        if ci in c_rows:
-            a_blocks.append(ca.SX.zeros(m, n))
-            lb_blocks.append(ca.repmat(ca.SX(-ca.inf), m, 1))
-            ub_blocks.append(ca.repmat(ca.SX(ca.inf), m, 1))
-        else:
-            a_blocks.append(ca.SX(c.A))
-            lb_blocks.append(_col(c.lb, m, "lb"))
-            ub_blocks.append(_col(c.ub, m, "ub"))
+        a_blocks.append(ca.SX(c.A))
+        lb_blocks.append(_col(c.lb, m, "lb"))
+        ub_blocks.append(_col(c.ub, m, "ub"))
         w_blocks.append(_col(c.weight, m, "weight"))
     if a_blocks:
         a_all = ca.vertcat(*a_blocks)
