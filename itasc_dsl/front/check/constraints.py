@@ -198,8 +198,7 @@ def rate_constraint(ck: Context, item: syntax.Constraint | syntax.RateLimit,
                             item.ref.span)
         assert item.band is not None
         cap = ck.scalar(item.band, vdims, "a speed", runtime=True)
-        if isinstance(cap, ir.Num):
-            ck.positive(cap.value, item.band.span, "a speed")
+        positive_value(ck, cap, item.band.span, "a speed")
         lower, upper = (ir.Num(-math.inf),), (cap,)
     else:
         assert item.band is not None
@@ -249,11 +248,42 @@ def _per_output(ck: Context, option: syntax.Option | None, size: int, dims: Dims
         raise WrongType(f"{what} must be a scalar, not a vector of {len(v.items)}", e.span)
     items = ck.sized(e, size, dims, what, runtime=True) if v.vector else v.items
     for x in items:
-        if isinstance(x, ir.Num):
-            ck.positive(x.value, e.span, what)
+        positive_value(ck, x, e.span, what)
     if len(items) == 1 or all(x == items[0] for x in items):
         return items[0], None
     return items[0], tuple(items)
+
+
+def positive_value(ck: Context, x: ir.Expr, span, what: str) -> None:
+    """A gain, weight or speed cap, which must be positive: a constant, or an expression
+    of runtime parameters that is positive at their defaults. The controller checks it
+    again at every step, from p (REJECTED_INPUT where it is not: docs/abi.md)."""
+    if isinstance(x, ir.Num):
+        ck.positive(x.value, span, what)
+        return
+    try:
+        v = _at_defaults(ck, x)
+    except ArithmeticError:
+        raise BadValue(f"{what} must be positive; `{x}` has no finite value at the "
+                       "parameters' defaults", span) from None
+    if not v > 0:
+        raise BadValue(f"{what} must be positive; parameter `{x}`'s default is {show(v)}"
+                       if isinstance(x, ir.ParamRef) else f"{what} must be positive; `{x}` "
+                       f"is {show(v)} at the parameters' defaults", span)
+
+
+def _at_defaults(ck: Context, x: ir.Expr) -> float:
+    """The value of an expression of runtime parameters at their defaults (ArithmeticError
+    where it has none)."""
+    if isinstance(x, ir.Num):
+        return x.value
+    if isinstance(x, ir.ParamRef):
+        prm = next(p for p in ck.params if p.name == x.name)
+        return prm.default[x.index or 0]
+    assert isinstance(x, ir.Op), x  # outputs and `elapsed` are not values here
+    v = fold(x.op, tuple(ir.Num(_at_defaults(ck, a)) for a in x.args))
+    assert isinstance(v, ir.Num)
+    return v.value
 
 
 def _profile(ck: Context, t: syntax.Profile, size: int, dims: Dims) -> ir.Trajectory:
