@@ -86,6 +86,8 @@ _new_tuple = tuple.__new__
 _F64 = np.dtype(np.float64)  # numpy's own float64 dtype (native byte order)
 _VP = ctypes.c_void_p
 _RECORDS = ("q", "qdot", "y", "status")
+#: the manifest's `parameter_checks` options, as parameter_fault says them
+_OPTION_WORDS = {"gain": "gain", "weight": "weight", "speed": "speed cap"}
 
 
 def _vec(x, n: int, what: str) -> np.ndarray:
@@ -289,6 +291,14 @@ class Controller:
                                        field.value if field is not None
                                        else self._phase(self._w)))
 
+    def parameter_fault(self, p) -> str | None:
+        """Why every step with parameters ``p`` (NP) is REJECTED_INPUT, when a gain, weight
+        or speed cap that reads them is not finite and positive (the manifest's
+        ``extra.parameter_checks``; docs/abi.md): e.g. "constraint `up`: its gain `k` must
+        be positive (k = -2)"; None when p makes none of them so. It steps a workspace of
+        its own at the initial configuration: this controller's state is not touched."""
+        return _parameter_fault(self, _vec(p, self.np, "p"))
+
     def rollout(self, q0, steps: int, h: float = 1e-3, t0: float = 0.0, p=None,
                 record=_RECORDS) -> Rollout:
         """``steps`` steps of the ideal kinematic loop from ``q0`` (step k at ``t0 + k h``,
@@ -412,6 +422,34 @@ class Controller:
     @property
     def iterations(self) -> int:
         return int(self._iterations(self._work))
+
+
+def _parameter_fault(ctl: Controller, pv: np.ndarray) -> str | None:
+    """Controller.parameter_fault of ``pv`` (NP,)."""
+    checks = (ctl.manifest.get("extra") or {}).get("parameter_checks") or []
+    if not checks:
+        return None
+    work = (ctypes.c_double * len(ctl._work))()  # a workspace of its own
+    ctl._init(work)
+    q = np.array(ctl.manifest["extra"]["initial_configuration"], dtype=np.float64)
+    qdot = np.zeros(max(ctl.nv, 1))
+    status = ctl._fast_step(ctypes.addressof(work), 0.0, q.ctypes.data, pv.ctypes.data,
+                            qdot.ctypes.data, None)
+    which = int(ctl._last_constraint(work))
+    if status != abi.status_value("REJECTED_INPUT") or which < 0:
+        return None  # accepted, or rejected for something else (NaN, a crossed band)
+    name = ctl.manifest["constraints"][which]["name"]
+    names = list(ctl.manifest.get("parameter_names") or [])
+    mine = [c for c in checks if c["constraint"] == name]
+    # the value of a bare parameter is known here: those that fail, else the others
+    bare = [c for c in mine if c["value"] in names]
+    mine = ([c for c in bare if not pv[names.index(c["value"])] > 0]
+            or [c for c in mine if c not in bare] or mine)
+    read = dict.fromkeys(n for c in mine for n in c["parameters"])
+    what = " or ".join(f"{_OPTION_WORDS.get(c['option'], c['option'])} `{c['value']}`"
+                       for c in mine)
+    values = ", ".join(f"{n} = {pv[names.index(n)]:g}" for n in read)
+    return f"constraint `{name}`: its {what} must be positive ({values})"
 
 
 def _refuse_other_builds(ctl: Controller) -> None:

@@ -29,7 +29,7 @@ import casadi as ca
 from ..front.ir import JOINT_WEIGHT_RANGE
 from ..resources import codegen_dir
 from ..symbolic import synthesis as ctl
-from . import abi, collision_emit
+from . import abi, collision_emit, param_check_emit
 from . import values as vals
 from .data_stages import data_stages
 from .integrate import integrate_function
@@ -337,11 +337,12 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
                                                   *syn.collision.functions)
     # a large data function in stages, the later ones in parts of their own (data_stages)
     stages = data_stages(syn.data, P, lambda prefix, fs: _casadi_body(name, prefix, fs))
-    funcs = (stages.sizes, syn.bounds, *syn.sensors, *collision, syn.outputs)
+    checks = param_check_emit.functions(syn)  # gains, weights, caps from p (> 0)
+    funcs = (stages.sizes, syn.bounds, *syn.sensors, *collision, *checks, syn.outputs)
     # two CasADi bodies, so that the build compiles the outputs function (long and only
     # needed now and then) apart, at a lower level
     data_body = stages.first_body + _casadi_body(
-        name, f"{name}_cg_", (*stages.whole, syn.bounds, *syn.sensors, *collision))
+        name, f"{name}_cg_", (*stages.whole, syn.bounds, *syn.sensors, *collision, *checks))
     outputs_body = _casadi_body(name, f"{name}_cgo_", (syn.outputs,))
     nl = len(syn.levels)
     nr = syn.nr
@@ -404,6 +405,7 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
         "status_name_function": abi.status_name_function(name),
         "estimator_defines": _estimator_defines(syn, U),
         **collision_emit.hooks(syn, P, U),
+        **param_check_emit.hooks(syn, P, U),
     }
     header = _fill(_template("controller.h.in"), values)
     kernel = kernel_text()
@@ -415,7 +417,8 @@ def emit(syn: ctl.Synthesis) -> EmittedSources:
         parts.insert(parts.index("step.c.in"), COLLISION_PART)
         values["collision_function_table"] = collision_emit.function_table(syn, P)
         tables += collision_emit.tables(syn, P, U, _num, _array)
-    entry = "".join(_fill(_template(part), values) for part in parts)
+    entry = "".join((param_check_emit.definitions(syn, P, U) if part == "step.c.in" else "")
+                    + _fill(_template(part), values) for part in parts)
     entry += integrate_function(P, U, pr.configuration)
     tables = (_prototypes(funcs) + "\n/* ---- problem constants and tables ---- */\n"
               + defines + vals.declaration(P, U, pr.nt) + tables + "\n")

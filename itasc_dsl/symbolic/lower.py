@@ -24,7 +24,7 @@ from ..front import ir
 from ..front.tunable import TunableSplit, is_tunable_ref
 from ..model.robot import RobotLoadError, load_robot
 from ..version import __version__
-from . import avoidance, estimation
+from . import avoidance, estimation, param_checks
 from .features import UnsupportedChain, chain_type
 from .indices import INDICES, index_rows, output_jacobian
 from .joint_bounds import joint_bounds, tunable_fields
@@ -67,7 +67,8 @@ def lower(program: ir.TaskProgram, tunable: TunableSplit | None = None) -> Symbo
     entries of the symbol ``SymbolicProblem.tunable``, an input of the data and bounds
     functions, instead of constants."""
     lw = _Lowering(program) if tunable is None else _Lowering(tunable.program, tunable)
-    return dataclasses.replace(lw.run(), index_outputs=index_rows(lw.program.outputs))
+    problem = dataclasses.replace(lw.run(), index_outputs=index_rows(lw.program.outputs))
+    return param_checks.attach(problem, lw)  # gains, weights, caps read from p: > 0
 
 
 def _infinite(e: ir.Expr) -> bool:

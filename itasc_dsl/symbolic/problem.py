@@ -139,6 +139,18 @@ class CollisionProblem:
 
 
 @dataclass(frozen=True)
+class ParamCheck:
+    """A value that a constraint reads from runtime parameters and that the language
+    requires to be positive (its gain, weight or speed cap: symbolic/param_checks.py);
+    the controller refuses a step whose p makes it not (REJECTED_INPUT, docs/abi.md)."""
+
+    constraint: int  # index into SymbolicProblem.constraints (the manifest's order)
+    option: str  # "gain" | "weight" | "speed"
+    expression: str  # as the IR prints it: `k`, `(2 * k)`
+    parameters: tuple[int, ...]  # the entries of p it reads
+
+
+@dataclass(frozen=True)
 class SymbolicProblem:
     name: str
     q: ca.SX  # (n, 1)
@@ -201,6 +213,10 @@ class SymbolicProblem:
     # the outputs that are configuration indices: their gradient is taken in reverse mode
     # (indices.output_jacobian), in the outputs function's dy/dq as in the rows
     index_outputs: tuple[int, ...] = ()
+    # (k, 1) the values of `param_check_info`, functions of p alone; None: no constraint
+    # reads a gain, weight or speed cap from a runtime parameter
+    param_checks: ca.SX | None = None
+    param_check_info: tuple[ParamCheck, ...] = ()
 
     @property
     def nv(self) -> int:

@@ -23,6 +23,7 @@ import casadi as ca
 from . import estimation
 from .collision_code import CollisionSynthesis, synthesize_collision
 from .indices import jacobian_reverse_rows
+from .param_checks import check_function
 from .problem import (  # noqa: F401 - the formulation's constants, re-exported
     BIG,
     DEP_TOL,
@@ -90,6 +91,9 @@ class Synthesis:
     # posture or synergy target, a joint band); -1 otherwise. The cascade's kernel skips
     # the zeros of such rows and knows when joint rows fix every joint.
     row_joint: tuple[int, ...] = ()
+    # p -> the gains, weights and speed caps read from runtime parameters, each of which
+    # must be finite and > 0 (param_checks.py; problem.param_check_info); None: none
+    pcheck: ca.Function | None = None
 
     @property
     def nq(self) -> int:
@@ -279,7 +283,8 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
                      fn.uses_motion, fn.uses_monitors, fn.uses_wq, uses_time, collision,
                      # a collision row's A is a placeholder here (zeros): never a joint row
                      row_joint=tuple(-1 if row_c[r] in c_rows else _joint_of_row(a_all[r, :])
-                                     for r in range(nr)))
+                                     for r in range(nr)),
+                     pcheck=check_function(pr))
 
 
 class _Data(NamedTuple):

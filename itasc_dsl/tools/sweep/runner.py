@@ -199,6 +199,16 @@ def _parameters(man: dict, run: RunInput, settings: RunSettings) -> np.ndarray:
     return p
 
 
+def _refuse_faulty_parameters(ctl, p: np.ndarray) -> None:
+    """Raise (the run's outcome: error, with this reason) where the run's parameters make
+    a gain, weight or speed cap not positive: the controller would reject every step
+    (REJECTED_INPUT), and the run would stand still rather than say why."""
+    fault = ctl.parameter_fault(p) if p.size and hasattr(ctl, "parameter_fault") else None
+    if fault is not None:
+        raise ValueError(f"{fault}: the controller rejects every step with these "
+                         "parameters (REJECTED_INPUT)")
+
+
 def _poses(run: RunInput) -> dict[str, dict[str, float]]:
     out: dict[str, dict[str, float]] = {}
     for name, value in run.by_section("pose").items():
@@ -222,6 +232,7 @@ def _physics(ctl, run: RunInput, settings: RunSettings, scene_dir: Path, bundle_
         from ...sim.sensors import SensorOptions
 
         p = _parameters(ctl.manifest, run, settings)
+        _refuse_faulty_parameters(ctl, p)
         # the sensors' noise from the run's own seed: the same on every backend
         sensors = SensorOptions(seed=run.seed, **{k: float(v) for k, v in
                                                    run.by_section("sensor").items()})
@@ -243,6 +254,7 @@ def _kinematic(ctl, run: RunInput, settings: RunSettings):
     from ...sim.trace import common_summary, trace_header
 
     p = _parameters(ctl.manifest, run, settings)
+    _refuse_faulty_parameters(ctl, p)
     kt = integrate(ctl, params=p, duration=settings.duration, rate_hz=settings.rate_hz)
     names = ctl.status_names
     summary = common_summary(output_names=kt.output_names, joints=kt.joints,
