@@ -52,11 +52,13 @@ STATUS: tuple[Status, ...] = (
            "solved; level @name@_last_level() (the highest such) was relaxed"),
     Status("REJECTED_INPUT", 2,
            "NaN/Inf in t, q or p, NULL q, q outside solver.accepted_q, or p giving an "
-           "active row crossed bounds (lower > upper) or a joint weight outside "
-           "[1e-6, 1e6]: safe qdot, state unchanged",
+           "active row crossed bounds (lower > upper), a joint weight outside "
+           "[1e-6, 1e6] or a gain, weight or speed cap <= 0 (extra.parameter_checks): "
+           "safe qdot, state unchanged",
            "NaN/Inf in t, q or p, a NULL q/qdot, a joint reading outside its accepted "
-           "window (manifest), or p crossing an active row's bounds or giving a joint "
-           "weight outside [WQ_MIN, WQ_MAX]: nothing changed"),
+           "window (manifest), or p crossing an active row's bounds, giving a joint "
+           "weight outside [WQ_MIN, WQ_MAX] or a gain, weight or speed cap <= 0: "
+           "nothing changed"),
     Status("TIME_BACKWARDS", 3,
            "t earlier than the previous step: safe qdot, state unchanged",
            "t earlier than the previous step's t: nothing changed"),
@@ -133,7 +135,9 @@ ENTRY_POINTS: tuple[EntryPoint, ...] = (
                "tests); returns @U@_OK, or @U@_REJECTED_INPUT for a bad phase index or t"),
     EntryPoint("last_constraint", "int", (_CWORK,),
                "for @U@_RELAXED: index in the manifest's `constraints` of the constraint "
-               "whose row was furthest from being met in level last_level(); -1 otherwise"),
+               "whose row was furthest from being met in level last_level(); for "
+               "@U@_REJECTED_INPUT because p makes a gain, weight or speed cap <= 0: that "
+               "constraint; -1 otherwise"),
     EntryPoint("last_level", "int", (_CWORK,),
                "level (1..NLEVELS, NLEVELS+1 = final stage) of the last status; 0"),
     EntryPoint("level_slack", "double", (_CWORK, ("int", "level")),

@@ -20,7 +20,7 @@ extern "C" {
 #define PINCH_GRASP_ABI_VERSION 7  /* the ABI of docs/abi.md this controller implements */
 /* identifies these generated sources: the library (pinch_grasp_build_id()), this header and
  * the manifest (build_id) of one build carry the same string */
-#define PINCH_GRASP_BUILD_ID "pinch_grasp-abi7-nq15-np7-ny21-ed171873f8c6161d"
+#define PINCH_GRASP_BUILD_ID "pinch_grasp-abi7-nq15-np7-ny21-224cb3b875d8c9ce"
 
 /* Return codes of pinch_grasp_step / pinch_grasp_outputs / pinch_grasp_init.
  * OK and RELAXED: qdot is the solution of the cascade.  The others: qdot is the safe
@@ -32,8 +32,8 @@ enum pinch_grasp_status {
     /* solved; level pinch_grasp_last_level() (the highest such) was relaxed */
     PINCH_GRASP_RELAXED = 1,
     /* NaN/Inf in t, q or p, a NULL q/qdot, a joint reading outside its accepted window
-     * (manifest), or p crossing an active row's bounds or giving a joint weight outside
-     * [WQ_MIN, WQ_MAX]: nothing changed */
+     * (manifest), or p crossing an active row's bounds, giving a joint weight outside
+     * [WQ_MIN, WQ_MAX] or a gain, weight or speed cap <= 0: nothing changed */
     PINCH_GRASP_REJECTED_INPUT = 2,
     /* t earlier than the previous step's t: nothing changed */
     PINCH_GRASP_TIME_BACKWARDS = 3,
@@ -75,7 +75,8 @@ double pinch_grasp_phase_start(const void *work);
  * PINCH_GRASP_OK, or PINCH_GRASP_REJECTED_INPUT for a bad phase index or t */
 int pinch_grasp_set_phase(void *work, int phase, double t);
 /* for PINCH_GRASP_RELAXED: index in the manifest's `constraints` of the constraint whose
- * row was furthest from being met in level last_level(); -1 otherwise */
+ * row was furthest from being met in level last_level(); for PINCH_GRASP_REJECTED_INPUT
+ * because p makes a gain, weight or speed cap <= 0: that constraint; -1 otherwise */
 int pinch_grasp_last_constraint(const void *work);
 /* level (1..NLEVELS, NLEVELS+1 = final stage) of the last status; 0 */
 int pinch_grasp_last_level(const void *work);

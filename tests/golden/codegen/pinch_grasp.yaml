@@ -234,7 +234,7 @@ phases:
   - stay_y
   transitions: []
 abi_version: 7
-build_id: pinch_grasp-abi7-nq15-np7-ny21-ed171873f8c6161d
+build_id: pinch_grasp-abi7-nq15-np7-ny21-224cb3b875d8c9ce
 status_codes:
   ok:
     value: 0
@@ -246,7 +246,8 @@ status_codes:
   rejected_input:
     value: 2
     meaning: 'NaN/Inf in t, q or p, NULL q, q outside solver.accepted_q, or p giving an active row crossed
-      bounds (lower > upper) or a joint weight outside [1e-6, 1e6]: safe qdot, state unchanged'
+      bounds (lower > upper), a joint weight outside [1e-6, 1e6] or a gain, weight or speed cap <= 0 (extra.parameter_checks):
+      safe qdot, state unchanged'
   time_backwards:
     value: 3
     meaning: 't earlier than the previous step: safe qdot, state unchanged'
