@@ -258,3 +258,18 @@ def test_path_of_robot_is_relative_to_spec(tmp_path):
     # The same spec checked from another working directory finds its models.
     run = itascc("check", str(REF), cwd=Path("/"))
     assert run.code == 0, run.err
+
+
+def test_damping_zero_is_the_default_written_out():
+    """`damping 0` means no damping (docs/language.md: `D >= 0`, default 0), for a
+    constraint and for a rate limit; a negative damping is an error."""
+    def spec(a: str, b: str) -> str:
+        return (ROBOT + f"constraint x: q.arm_j1 -> 0 deg{a}\n"
+                f"constraint v: rate q.arm_j2 <= 1 rad/s{b}\n")
+
+    plain, _ = check_text(spec("", ""))
+    zero, _ = check_text(spec(" damping 0", " damping 0"))
+    assert [c.damping for c in zero.constraints] == [0.0, 0.0]
+    assert _without_spans(to_plain(zero)) == _without_spans(to_plain(plain))
+    errs = errors_of(spec(" damping -0.1", ""))
+    assert errs and "a damping must be non-negative" in errs[0], errs

@@ -78,9 +78,10 @@ def _constraint(ck: Context, item: syntax.Constraint, opts: dict[str, syntax.Opt
     weight, weights = _per_output(ck, opts.get("weight"), size, PLAIN, "a weight", synergy)
     damping = 0.0
     if "damping" in opts:
+        # 0 is the default written out (no damping), as docs/language.md says
         damping = ck.positive(ck.number(opts["damping"].value, PLAIN,  # type: ignore
                                             "a damping"),
-                                opts["damping"].value.span, "a damping")
+                                opts["damping"].value.span, "a damping", allow_zero=True)
     level, enabled, guard = _priority_and_flag(ck, opts)
     return ir.Constraint(item.name.name, level, item.kind, outputs, target, lower, upper,
                          gain, weight, damping, enabled, guard,
@@ -210,7 +211,7 @@ def rate_constraint(ck: Context, item: syntax.Constraint | syntax.RateLimit,
     if "damping" in opts:
         damping = ck.positive(ck.number(opts["damping"].value, PLAIN,  # type: ignore
                                         "a damping"), opts["damping"].value.span,
-                              "a damping")
+                              "a damping", allow_zero=True)
     prio, enabled, guard = _priority_and_flag(ck, opts)
     name = (item.name.name if isinstance(item, syntax.Constraint)
             else f"limits: {rate} {item.ref.text}")
