@@ -88,8 +88,10 @@ class Synthesis:
     # the collision part of the C (docs/collision.md); None without avoid or clearance
     collision: CollisionSynthesis | None = None
     # row r's A is constant with one nonzero, at joint row_joint[r] (a joint row: a
-    # posture or synergy target, a joint band); -1 otherwise. The cascade's kernel skips
-    # the zeros of such rows and knows when joint rows fix every joint.
+    # posture or synergy target, a joint band); -1 otherwise, -2 for a collision
+    # avoidance row (the collision part computes its A from values it has checked, so the
+    # step does not scan it again). The cascade's kernel skips the zeros of joint rows and
+    # knows when joint rows fix every joint; it treats -2 as -1.
     row_joint: tuple[int, ...] = ()
     # p -> the gains, weights and speed caps read from runtime parameters, each of which
     # must be finite and > 0 (param_checks.py; problem.param_check_info); None: none
@@ -281,8 +283,8 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
     return Synthesis(pr, data, bounds, outputs, levels, tuple(row_c), tuple(row_i),
                      tuple(row_l), tuple(phase_rows), uses_y0, curved, uses_u, sensors,
                      fn.uses_motion, fn.uses_monitors, fn.uses_wq, uses_time, collision,
-                     # a collision row's A is a placeholder here (zeros): never a joint row
-                     row_joint=tuple(-1 if row_c[r] in c_rows else _joint_of_row(a_all[r, :])
+                     # a collision row is not in the data function: never a joint row
+                     row_joint=tuple(-2 if row_c[r] in c_rows else _joint_of_row(a_all[r, :])
                                      for r in range(nr)),
                      pcheck=check_function(pr))
 

@@ -20,7 +20,7 @@ extern "C" {
 #define PINCH_GRASP_ABI_VERSION 7  /* the ABI of docs/abi.md this controller implements */
 /* identifies these generated sources: the library (pinch_grasp_build_id()), this header and
  * the manifest (build_id) of one build carry the same string */
-#define PINCH_GRASP_BUILD_ID "pinch_grasp-abi7-nq15-np7-ny21-224cb3b875d8c9ce"
+#define PINCH_GRASP_BUILD_ID "pinch_grasp-abi7-nq15-np7-ny21-d17dc167fd61389b"
 
 /* Return codes of pinch_grasp_step / pinch_grasp_outputs / pinch_grasp_init.
  * OK and RELAXED: qdot is the solution of the cascade.  The others: qdot is the safe

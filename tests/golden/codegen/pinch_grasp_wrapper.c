@@ -165,7 +165,7 @@ typedef struct itasc_rt_s {
     const double *at;     /* [nr][n] A transposed: row r of A at at + r n */
     const double *lb, *ub, *wr; /* [nr] row bounds and weights */
     const double *lo, *hi;      /* [n] hard bounds on qdot */
-    const int *row_joint; /* [nr] the joint of a joint row (A constant, one nonzero), or -1 */
+    const int *row_joint; /* [nr] the joint of a joint row (A constant, one nonzero), or < 0 */
     double *slack, *vrow; /* [nr] each row's slack and A qdot at its level's solution */
     int *pin_ineq;        /* [nr] met by its level: an inequality in the levels below */
     int *bstate;          /* [nr] side a band row ended on at its last solve (-1, 0, 1),
@@ -1928,12 +1928,14 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
             return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_NONFINITE_DATA);
 #endif
     /* the rows of the current phase (the others do not enter the cascade; a joint row's A
-     * is a constant), the hard bounds, the outputs and the transition conditions */
+     * is a constant, a collision row's (row_joint -2) is made of the distances' gradients
+     * and the shapes' Jacobians, checked where they are computed), the hard bounds, the
+     * outputs and the transition conditions */
     for (k = 0; k < PINCH_GRASP_NLEVELS; ++k)
         for (i = 0; i < pinch_grasp_nrows[w->phase][k]; ++i) {
             const int r = pinch_grasp_rows[w->phase][k][i];
             if (isnan(w->lb[r]) || isnan(w->ub[r]) || !isfinite(w->w[r]) || !(w->w[r] > 0.0) ||
-                (pinch_grasp_row_joint[r] < 0 && !pinch_grasp_all_finite(w->at + (size_t)r * PINCH_GRASP_NV, PINCH_GRASP_NV)))
+                (pinch_grasp_row_joint[r] == -1 && !pinch_grasp_all_finite(w->at + (size_t)r * PINCH_GRASP_NV, PINCH_GRASP_NV)))
                 return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_NONFINITE_DATA);
         }
     if (!pinch_grasp_all_finite(w->lo, PINCH_GRASP_NV) || !pinch_grasp_all_finite(w->hi, PINCH_GRASP_NV) ||
