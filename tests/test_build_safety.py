@@ -154,6 +154,10 @@ def test_a_failing_compiler_leaves_the_previous_build(previous, tmp_path, refere
     assert np.array_equal(_qdots(runtime.load_controller(out)), reference)
 
 
+def _sigint_default() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.parametrize("how", ["kill the compiler", "Ctrl-C itascc"])
 def test_an_interrupted_compile_leaves_the_previous_build(previous, tmp_path, reference, how):
     """The compiler hangs (a wrapper that waits); then either it is killed (SIGKILL, as a
@@ -161,9 +165,13 @@ def test_an_interrupted_compile_leaves_the_previous_build(previous, tmp_path, re
     out, changed, before = previous
     started = tmp_path / "cc-started"
     cc = _failing_cc(tmp_path, f'echo $$ >> "{started}"; exec sleep 600')
+    # Ctrl-C reaches a foreground itascc, whose SIGINT is not ignored; a test suite started
+    # in the background by a shell (`make test &`) ignores SIGINT, and its children inherit
+    # that: itascc then starts as a terminal's Ctrl-C would find it
     proc = subprocess.Popen([sys.executable, "-m", "itasc_dsl.cli", "compile", str(changed),
                              "-o", str(out), "--no-cache"], cwd=ROOT, stderr=subprocess.PIPE,
-                            text=True, env={**os.environ, "CC": str(cc)})
+                            text=True, env={**os.environ, "CC": str(cc)},
+                            preexec_fn=_sigint_default)
     deadline = time.monotonic() + 120
     while not started.exists() and time.monotonic() < deadline:
         time.sleep(0.05)
