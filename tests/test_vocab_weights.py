@@ -72,15 +72,19 @@ def test_weights_change_at_run_time_and_the_step_is_the_weighted_minimum_norm(ct
     assert share[1000] < share[999]  # the wrist, now light, takes more
 
 
-def test_a_weight_that_is_not_positive_is_nonfinite_data(ctl):
+def test_a_weight_that_is_not_positive_is_rejected_with_the_clock_put_back(ctl):
+    """A joint weight that p makes 0 or negative is an input no qdot can honour, like one
+    outside [WQ_MIN, WQ_MAX] (it was NONFINITE_DATA with the clock moved): REJECTED_INPUT,
+    the safe qdot, and a later step at an earlier t is not TIME_BACKWARDS. NaN and Inf in
+    p are rejected before the data function."""
     q = np.array(ctl.manifest["extra"]["initial_configuration"])
-    for bad, status in ((0.0, 6), (-1.0, 6), (np.nan, 2), (np.inf, 2)):
+    good = np.array([1.0, 1.0, 1.0, 1.0])
+    for bad in (0.0, -0.0, -1.0, -1e-300, np.nan, np.inf):
         ctl.reset()
-        r = ctl.step(q, 0.0, np.array([bad, 1.0, 1.0, 1.0]))
-        assert r.status == status, (bad, r.status)
+        r = ctl.step(q, 1.0, np.array([bad, 1.0, 1.0, 1.0]))
+        assert r.status == 2, (bad, r.status)
         assert np.all(r.qdot == 0.0)  # the safe qdot: at rest, inside the limits
-        ctl.reset()
-        assert ctl.step(q, 0.0, np.array([1.0, 1.0, 1.0, 1.0])).status == 0
+        assert ctl.step(q, 0.5, good).status == 0
 
 
 def test_a_weight_outside_the_accepted_range_is_rejected_with_the_clock_put_back(ctl):

@@ -20,7 +20,7 @@ extern "C" {
 #define PINCH_GRASP_ABI_VERSION 7  /* the ABI of docs/abi.md this controller implements */
 /* identifies these generated sources: the library (pinch_grasp_build_id()), this header and
  * the manifest (build_id) of one build carry the same string */
-#define PINCH_GRASP_BUILD_ID "pinch_grasp-abi7-nq15-np7-ny21-d17dc167fd61389b"
+#define PINCH_GRASP_BUILD_ID "pinch_grasp-abi7-nq15-np7-ny21-ede45226a7b046ce"
 
 /* Return codes of pinch_grasp_step / pinch_grasp_outputs / pinch_grasp_init.
  * OK and RELAXED: qdot is the solution of the cascade.  The others: qdot is the safe

@@ -234,7 +234,7 @@ phases:
   - stay_y
   transitions: []
 abi_version: 7
-build_id: pinch_grasp-abi7-nq15-np7-ny21-d17dc167fd61389b
+build_id: pinch_grasp-abi7-nq15-np7-ny21-ede45226a7b046ce
 status_codes:
   ok:
     value: 0

@@ -1922,11 +1922,6 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
     res[8] = w->wq;
 #endif
     if (pinch_grasp_data(arg, res, w->cg_iw, w->cg_w, 0)) return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_NONFINITE_DATA);
-#if PINCH_GRASP_USES_WQ
-    for (i = 0; i < PINCH_GRASP_NV; ++i) /* joint weights read from parameters: finite, > 0 */
-        if (!isfinite(w->wq[i]) || !(w->wq[i] > 0.0))
-            return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_NONFINITE_DATA);
-#endif
     /* the rows of the current phase (the others do not enter the cascade; a joint row's A
      * is a constant, a collision row's (row_joint -2) is made of the distances' gradients
      * and the shapes' Jacobians, checked where they are computed), the hard bounds, the
@@ -1943,8 +1938,8 @@ int pinch_grasp_step(void *work, double t, const double *q, const double *p, dou
         return pinch_grasp_fail(w, q, p, qdot, PINCH_GRASP_NONFINITE_DATA);
     /* A row whose bounds cross (lower > upper: a band from p upside down) cannot be met by
      * any qdot, and a joint weight from p outside [WQ_MIN, WQ_MAX] (the range check accepts
-     * for a compiled one) leaves the answer to rounding: the input is rejected and the
-     * step undone, where the slacks would say 0. */
+     * for a compiled one; NaN, 0 and negative ones too) leaves the answer to rounding or
+     * has none: the input is rejected and the step undone, where the slacks would say 0. */
     if (pinch_grasp_bad_input(w)) {
         w->started = was_started;
         w->stepped = was_stepped;
