@@ -243,7 +243,7 @@ def synthesize(problem: SymbolicProblem) -> Synthesis:
         row_l += [levels.index(c.level)] * m
     nr = len(row_c)
     # the rows and outputs that the C fills (collision avoidance, docs/collision.md) are
-    # left out of the CasADi functions: placeholders (no bound, no output) stand for them
+    # left out of the CasADi functions: the rows are not there, the outputs are 0
     cp = pr.collision
     c_rows = {pair.row for pair in cp.pairs if pair.row >= 0} if cp else set()
     c_outs = {k for k, _ in cp.clearances} if cp else set()
