@@ -33,7 +33,6 @@ Ratios count within a round; the summary gives the median over rounds and each r
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
@@ -47,7 +46,15 @@ WORK = HERE / "work"
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(HERE))
 
-from bench_core import DT, build_harness, compile_timed, log, run_harness  # noqa: E402
+from bench_core import (  # noqa: E402
+    DT,
+    build_harness,
+    compile_timed,
+    log,
+    loop_times,
+    run_harness,
+    write_results,
+)
 
 from itasc_dsl import runtime  # noqa: E402
 from itasc_dsl.backend import pyext  # noqa: E402
@@ -86,17 +93,7 @@ def _stepper_f(ctl):
 
 def per_call(ctl, q0, p, n: int) -> np.ndarray:
     """us of each call of the closure in a closed loop (make bench's measurement)."""
-    f = _stepper_f(ctl)
-    q = np.array(q0)
-    out = np.empty(n)
-    for k in range(WARMUP + n):
-        t0 = time.perf_counter_ns()
-        v = f(q, p)
-        t1 = time.perf_counter_ns()
-        if k >= WARMUP:
-            out[k - WARMUP] = (t1 - t0) / 1e3
-        q = q + DT * np.asarray(v)
-    return out
+    return loop_times(_stepper_f(ctl), q0, p, n, WARMUP)[0]
 
 
 def _loop(f, q0, p, n: int, chunk: int = 50) -> float:
@@ -349,9 +346,8 @@ def main(argv=None) -> int:
     ap.add_argument("--json", default=str(HERE / "binding.json"))
     a = ap.parse_args(argv)
     res = bench(a.rounds, a.steps)
-    Path(a.json).write_text(json.dumps(res, indent=1) + "\n", encoding="utf-8")
     md = markdown(res)
-    Path(a.json).with_suffix(".md").write_text(md, encoding="utf-8")
+    write_results(res, a.json, md)
     print(md)
     return 0
 

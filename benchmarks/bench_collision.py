@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import argparse
 import ctypes
-import json
 import resource
 import sys
 import time
@@ -42,7 +41,14 @@ WORK = HERE / "work" / "collision"
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(HERE))
 
-from bench_core import DT, build_malloc_counter, compile_timed, log, run_harness  # noqa: E402
+from bench_core import (  # noqa: E402
+    DT,
+    build_malloc_counter,
+    compile_timed,
+    log,
+    run_harness,
+    write_results,
+)
 
 SPEC = ROOT / "examples/specs/avoid_glass.itasc"
 EXAMPLE_AVOID = ("avoid arm, hand with obstacle, table margin 1 cm allowance 0.1 mm "
@@ -185,9 +191,8 @@ def main(argv=None) -> int:
     ap.add_argument("--json", default=str(HERE / "collision.json"))
     a = ap.parse_args(argv)
     res = bench(a.quick)
-    Path(a.json).write_text(json.dumps(res, indent=1) + "\n", encoding="utf-8")
     md = markdown(res)
-    Path(a.json).with_suffix(".md").write_text(md, encoding="utf-8")
+    write_results(res, a.json, md)
     print(md)
     return 0
 

@@ -150,6 +150,28 @@ def run_harness(build_dir: Path, mode: str, steps: int, warmup: int,
     return out
 
 
+def loop_times(f, q0, p, steps: int, warmup: int) -> tuple[np.ndarray, np.ndarray]:
+    """Closed loop q += DT f(q, p) from ``q0``: the wall time of each of the ``steps`` calls
+    after ``warmup`` (us, (steps,)) and the final q."""
+    q = np.array(q0, dtype=float)
+    times = np.empty(steps)
+    for k in range(warmup + steps):
+        t0 = time.perf_counter_ns()
+        v = f(q, p)
+        t1 = time.perf_counter_ns()
+        if k >= warmup:
+            times[k - warmup] = (t1 - t0) / 1e3
+        q = q + DT * np.asarray(v)
+    return times, q
+
+
+def write_results(res: dict, json_path: str | Path, md: str) -> None:
+    """A benchmark's results: ``json_path`` and the markdown table beside it (.md)."""
+    json_path = Path(json_path)
+    json_path.write_text(json.dumps(res, indent=1) + "\n", encoding="utf-8")
+    json_path.with_suffix(".md").write_text(md, encoding="utf-8")
+
+
 def stats(us: np.ndarray) -> dict:
     us = np.asarray(us, dtype=float)
     return {"n": int(us.size), "p50_us": float(np.percentile(us, 50)),

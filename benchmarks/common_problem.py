@@ -4,7 +4,6 @@ mink, the CasADi step function, and Pinocchio + qpsolvers, beside the generated 
 from __future__ import annotations
 
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +16,7 @@ sys.path.insert(0, str(HERE))
 
 import make_models  # noqa: E402,F401
 import make_specs as ms  # noqa: E402,F401
-from bench_core import DT, MINK_DAMPING, manifest, run_harness, stats  # noqa: E402
+from bench_core import DT, MINK_DAMPING, loop_times, manifest, run_harness, stats  # noqa: E402
 
 # ---- the common problem in Python: mink, CasADi, Pinocchio + qpsolvers -------------------
 
@@ -231,15 +230,7 @@ class Common:
 
 def time_loop(f, q0, p, steps: int, warmup: int) -> tuple[dict, np.ndarray]:
     """Closed loop q += dt f(q, p); wall time of every call of f."""
-    q = np.array(q0, dtype=float)
-    times = np.empty(steps)
-    for k in range(warmup + steps):
-        t0 = time.perf_counter_ns()
-        v = f(q, p)
-        t1 = time.perf_counter_ns()
-        if k >= warmup:
-            times[k - warmup] = (t1 - t0) / 1e3
-        q = q + DT * np.asarray(v)
+    times, q = loop_times(f, q0, p, steps, warmup)
     return stats(times), q
 
 
